@@ -1,0 +1,17 @@
+# One joint transition xi = {s, o, a, r, s', o'} (Algorithm 1, lines 8-10), from the sim to the learner
+# on /fleet/experience. Observation blocks are flattened row-major: M rows of obs_dim values.
+
+std_msgs/Header header
+uint32 episode
+uint32 step
+
+uint32 num_uavs                   # M
+uint32 obs_dim                    # length of one o_m
+float32[] state                   # global state s = {c_mn, q_mn} (length 2*M*N), raw
+float32[] observations            # joint observation o, M * obs_dim values, raw
+uint8[] actions                   # joint action a (M values, Move constants) actually applied
+float32 reward                    # r(s, a, s'), Eq. (reward)
+float32[] next_state              # s'
+float32[] next_observations       # o'
+bool done                         # the episode ended with this transition (time limit or all batteries empty)
+bool terminal                     # the episode ended because no UAV is alive (no bootstrapping from s')
