@@ -1,0 +1,40 @@
+"""ament_python package qmacn_ros: the pure core (qmacn_ros/*) and the ROS 2 nodes (qmacn_ros/nodes)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "qmacn_ros"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="qmacn_ros maintainers",
+    maintainer_email="maintainers@qmacn-ros.org",
+    description="UAV fleet mobile access trained with quantum multi-agent actor-critic networks (QMACN).",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            # ROS 2 executables: ros2 run qmacn_ros <name>
+            "sim = qmacn_ros.nodes.sim_node:main",
+            "agent = qmacn_ros.nodes.agent_node:main",
+            "learner = qmacn_ros.nodes.learner_node:main",
+            "recorder = qmacn_ros.nodes.recorder_node:main",
+            # tools (also on PATH after sourcing scripts/env.sh)
+            "qmacn-env-info = qmacn_ros.env.info:main",
+            "qmacn-qasm = qmacn_ros.quantum.qasm_cli:main",
+            "qmacn-train = qmacn_ros.experiments.train_cli:main",
+            "qmacn-experiment = qmacn_ros.experiments.experiment_cli:main",
+            "qmacn-analyze = qmacn_ros.bag.analyze:main",
+            "qmacn-play = qmacn_ros.nodes.play:main",
+        ],
+    },
+)

@@ -1,0 +1,36 @@
+"""The colcon install resolves both packages through the ament index, as `ros2 run` would."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+ament_index_python = pytest.importorskip("ament_index_python", reason="needs ROS: run scripts/test.sh")
+
+EXECUTABLES = ["sim", "agent", "learner", "recorder", "qmacn-train", "qmacn-experiment",
+               "qmacn-analyze", "qmacn-play", "qmacn-env-info", "qmacn-qasm"]
+
+
+def test_ament_index_resolves_both_packages():
+    for package in ("qmacn_ros", "qmacn_msgs"):
+        prefix = Path(ament_index_python.get_package_prefix(package))
+        assert prefix.is_dir(), package
+        assert (prefix / "share" / package / "package.xml").is_file()
+
+
+def test_share_holds_package_xml_and_configs():
+    share = Path(ament_index_python.get_package_share_directory("qmacn_ros"))
+    assert (share / "package.xml").read_text().count("<name>qmacn_ros</name>") == 1
+    installed = {p.name for p in (share / "config").glob("*.yaml")}
+    in_repo = {p.name for p in (Path(__file__).parents[1] / "config").glob("*.yaml")}
+    assert in_repo and installed == in_repo
+
+
+@pytest.mark.parametrize("exe", EXECUTABLES)
+def test_ros2_run_executables_are_installed(exe):
+    # `ros2 run qmacn_ros EXE` resolves <prefix>/lib/qmacn_ros/EXE (setup.cfg install_scripts)
+    prefix = Path(ament_index_python.get_package_prefix("qmacn_ros"))
+    path = prefix / "lib" / "qmacn_ros" / exe
+    assert path.is_file() and os.access(path, os.X_OK), path
