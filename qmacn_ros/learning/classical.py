@@ -1,0 +1,86 @@
+"""Classical MLP actor and critic for CMARL, with the same interface as the quantum networks.
+
+ReLU hidden layers (paper Table "Experimental setup": activation ReLU), linear output: the actor
+returns logits (softmax outside, as for QuantumActor), the critic a value per row.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import torch
+from torch import nn
+
+
+def mlp_parameter_count(input_dim: int, output_dim: int, hidden: int, layers: int) -> int:
+    """Number of weights and biases of an MLP input -> hidden (x layers) -> output."""
+    widths = [input_dim] + [hidden] * layers + [output_dim]
+    return sum(a * b + b for a, b in itertools.pairwise(widths))
+
+
+def matched_hidden(input_dim: int, output_dim: int, target: int, layers: int = 1) -> int:
+    """Smallest hidden width >= 1 whose MLP parameter count is closest to ``target`` (ties: smaller)."""
+    best, best_gap = 1, abs(mlp_parameter_count(input_dim, output_dim, 1, layers) - target)
+    hidden = 1
+    while mlp_parameter_count(input_dim, output_dim, hidden, layers) < target:
+        hidden += 1
+        gap = abs(mlp_parameter_count(input_dim, output_dim, hidden, layers) - target)
+        if gap < best_gap:
+            best, best_gap = hidden, gap
+    return best
+
+
+class _MLP(nn.Module):
+    def __init__(self, kind: str, input_dim: int, output_dim: int, hidden: int, layers: int) -> None:
+        super().__init__()
+        if min(input_dim, output_dim, hidden, layers) < 1:
+            raise ValueError("input_dim, output_dim, hidden and layers must all be >= 1")
+        self.kind, self.input_dim, self.output_dim = kind, input_dim, output_dim
+        self.hidden, self.layers = hidden, layers
+        modules: list[nn.Module] = []
+        width = input_dim
+        for _ in range(layers):
+            modules += [nn.Linear(width, hidden), nn.ReLU()]
+            width = hidden
+        modules.append(nn.Linear(width, output_dim))
+        self.net = nn.Sequential(*modules)
+
+    def num_parameters(self) -> int:
+        return sum(p.numel() for p in self.parameters())
+
+    def get_flat_parameters(self) -> torch.Tensor:
+        return torch.cat([p.detach().reshape(-1) for p in self.parameters()]).to(torch.float32)
+
+    def set_flat_parameters(self, vector: torch.Tensor) -> None:
+        vector = torch.as_tensor(vector, dtype=torch.float32).reshape(-1)
+        if vector.numel() != self.num_parameters():
+            raise ValueError(f"expected {self.num_parameters()} parameters, got {vector.numel()}")
+        offset = 0
+        with torch.no_grad():
+            for p in self.parameters():
+                p.copy_(vector[offset:offset + p.numel()].view_as(p))
+                offset += p.numel()
+
+    def architecture(self) -> str:
+        return (f"{self.kind}:hidden={self.hidden},layers={self.layers},"
+                f"in={self.input_dim},out={self.output_dim}")
+
+
+class ClassicalActor(_MLP):
+    """pi_theta_m(a | o_m) = softmax(MLP(o_m)); forward returns the logits (B, n_actions)."""
+
+    def __init__(self, input_dim: int, n_actions: int, hidden: int, layers: int = 1) -> None:
+        super().__init__("mlp-actor", input_dim, n_actions, hidden, layers)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+
+class ClassicalCritic(_MLP):
+    """V_phi(s): forward returns the values (B,)."""
+
+    def __init__(self, input_dim: int, hidden: int, layers: int = 1) -> None:
+        super().__init__("mlp-critic", input_dim, 1, hidden, layers)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x).squeeze(-1)
