@@ -1,0 +1,27 @@
+"""Counting of dropped (malformed, stale, unexpected) inputs by reason."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+
+class DropCounter:
+    """Per-reason counts of inputs a node rejected; ``total`` is their sum."""
+
+    def __init__(self) -> None:
+        self._counts: Counter[str] = Counter()
+
+    def add(self, reason: str) -> int:
+        """Count one drop for ``reason``; returns the new count of that reason."""
+        self._counts[reason] += 1
+        return self._counts[reason]
+
+    def __getitem__(self, reason: str) -> int:
+        return self._counts[reason]
+
+    @property
+    def total(self) -> int:
+        return sum(self._counts.values())
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(sorted(self._counts.items()))

@@ -1,0 +1,56 @@
+"""ROS parameters of the fleet's nodes (``config/fleet.yaml``), validated like the profile sections.
+
+Each node reads its declared parameters into a mapping and builds one of these dataclasses with
+:func:`qmacn_ros.configuration.build`, so a bad ``-p`` value is rejected naming ``<node>.<parameter>``.
+An empty ``profile`` means the embedded default profile (``share/qmacn_ros/config/default.yaml``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from qmacn_ros.configuration import bounded
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Parameters of the ``sim`` node."""
+
+    profile: str = ""
+    seed: int = bounded(0, ge=0, doc="seed of the environment (episode e is reset with seed + e)")
+    training_episodes: int = bounded(2, ge=0, doc="episodes in training mode (epsilon-greedy, experiences)")
+    inference_episodes: int = bounded(1, ge=0, doc="episodes in inference mode afterwards (greedy)")
+    max_steps_per_episode: int = bounded(0, ge=0, doc="cut episodes to this many steps; 0 = the profile's")
+    move_timeout_s: float = bounded(1.0, gt=0.0, doc="wait for the moves of one step; missing ones hover")
+    startup_timeout_s: float = bounded(60.0, ge=0.0, doc="wait for agents (and learner) before step 0")
+    wait_for_learner: bool = True
+    episode_pause_s: float = bounded(0.0, ge=0.0, doc="pause between episodes (lets the learner train)")
+    step_period_s: float = bounded(0.0, ge=0.0, doc="minimum wall time per step (0 = as fast as possible)")
+    publish_markers: bool = True
+    summary_path: str = ""
+    shutdown_when_done: bool = True
+
+
+@dataclass(frozen=True)
+class AgentSettings:
+    """Parameters of one ``agent`` node."""
+
+    uav_id: int = bounded(-1, ge=0, doc="which UAV m this agent flies (required)")
+    profile: str = ""
+    seed: int = bounded(0, ge=0, doc="seed of the exploration RNG (offset by uav_id)")
+    torch_threads: int = bounded(1, ge=1)
+
+
+@dataclass(frozen=True)
+class LearnerSettings:
+    """Parameters of the ``learner`` node."""
+
+    profile: str = ""
+    seed: int = bounded(0, ge=0, doc="seed of the networks' initial parameters and of sampling")
+    checkpoint_path: str = ""
+    resume: bool = True
+    publish_every_updates: int = bounded(1, ge=1, doc="K: publish actor parameters every K updates")
+    checkpoint_every_updates: int = bounded(10, ge=1)
+    learning_starts: int = bounded(0, ge=0, doc="transitions before training; 0 = the profile's")
+    updates_per_episode: int = bounded(0, ge=0, doc="update rounds per episode; 0 = the profile's")
+    torch_threads: int = bounded(1, ge=1)

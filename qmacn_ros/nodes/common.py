@@ -1,0 +1,88 @@
+"""What the fleet's nodes share: validated ROS parameters, the profile, the Jazzy ``main()`` idiom."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from qmacn_ros.configuration import ConfigError, build
+
+T = TypeVar("T")
+
+SOURCE_PROFILE = Path(__file__).resolve().parents[2] / "config" / "default.yaml"
+
+
+def declare_settings(node: Node, cls: type[T], section: str) -> T:
+    """Declare one ROS parameter per field of ``cls`` and build ``cls`` from their values.
+
+    Parameters are dynamically typed so that ``build`` (not rclpy) judges a value and its error
+    names ``<section>.<field>``.
+    """
+    values: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        descriptor = ParameterDescriptor(dynamic_typing=True, description=f.metadata.get("doc", ""))
+        values[f.name] = node.declare_parameter(f.name, f.default, descriptor).value
+    return build(cls, values, section)
+
+
+def resolve_profile(path: str) -> Path:
+    """The profile YAML: ``path`` if given, else the installed share/qmacn_ros/config/default.yaml."""
+    if path:
+        return Path(path).expanduser()
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+        try:
+            installed = Path(get_package_share_directory("qmacn_ros")) / "config" / "default.yaml"
+            if installed.is_file():
+                return installed
+        except PackageNotFoundError:
+            pass
+    except ImportError:  # pragma: no cover - ament_index_python ships with the ROS wheels
+        pass
+    return SOURCE_PROFILE
+
+
+class FleetNode(Node):
+    """A node that can tell the executor it is done (``finished``) with an exit code."""
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.finished = False
+        self.exit_code = 0
+
+    def finish(self, exit_code: int = 0) -> None:
+        self.finished = True
+        self.exit_code = exit_code
+
+    def close(self) -> None:
+        """Called once before the node is destroyed (flush, checkpoint...)."""
+
+
+def main_for(factory: Callable[[], FleetNode], argv: list[str] | None) -> int:
+    """Run ``factory()``'s node until it finishes, Ctrl-C or an external shutdown (Jazzy idiom)."""
+    rclpy.init(args=sys.argv if argv is None else ["node", *argv])
+    node: FleetNode | None = None
+    try:
+        node = factory()
+        while rclpy.ok() and not node.finished:
+            rclpy.spin_once(node, timeout_sec=0.2)
+        return node.exit_code
+    except ConfigError as exc:
+        print(f"configuration error: {exc}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0 if node is None else node.exit_code
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
