@@ -1,0 +1,199 @@
+"""The batched mobile-access Dec-POMDP (sections 4, 5-A): B independent episodes stepped with array code.
+
+B = 1 (the ROS simulator node) and large B (offline training) run the same code. Each episode b
+draws everything random (users, traffic, initial charge, the whole episode's GPS and wind noise)
+at reset from its own ``episode_seed``, so an episode replays identically alone or inside any batch
+(``reset(episode_seeds=[...])``) and independently of the actions taken. No auto-reset: every
+episode of a batch ends after ``steps_per_episode`` steps (``done`` for all), then call ``reset``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from qmacn_ros.env.config import EnvConfig
+from qmacn_ros.env.energy import action_power_table, battery_energy_j
+from qmacn_ros.env.links import LinkModel
+from qmacn_ros.env.noise import gps_noise, wind, wind_drift
+
+N_ACTIONS = 5
+# Action index -> unit move (east, north): 0 hover, 1 +x, 2 -x, 3 +y, 4 -y (= qmacn_msgs/Move).
+MOVES = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """Per-step metrics and ground truth (numpy, leading batch dimension B)."""
+
+    support_rate: np.ndarray         # (B,) share of users served
+    total_qos: np.ndarray            # (B,) sum_mn c_mn q_mn
+    overlap: np.ndarray              # (B,) tau
+    uav_xy: np.ndarray               # (B, M, 2) true position [m]
+    gps_xy: np.ndarray               # (B, M, 2) GPS-reported position [m]
+    altitude_m: np.ndarray           # (B, M)
+    energy_j: np.ndarray             # (B, M) residual battery energy
+    energy_used_j: np.ndarray        # (B, M) energy drawn this step
+    alive: np.ndarray                # (B, M) bool, 1(e_m)
+    user_xy: np.ndarray              # (B, N, 2)
+    traffic_class: np.ndarray        # (B, N) int: 0 video, 1 gaming, 2 web
+    requested_rate_mbps: np.ndarray  # (B, N)
+    serving_uav: np.ndarray          # (B, N) int, -1 none
+    rate_mbps: np.ndarray            # (B, N) delivered (MCS, capped by the request)
+    shannon_mbps: np.ndarray         # (B, N) Shannon capacity of the associated link
+    sinr_db: np.ndarray              # (B, N), -inf unassociated
+    qos: np.ndarray                  # (B, N)
+    served: np.ndarray               # (B, M, N) bool c_mn
+    wind_xy_mps: np.ndarray          # (B, 2) wind velocity (east, north), 0 without action noise
+    step: np.ndarray                 # (B,) int, steps taken in the episode
+    episode_seed: np.ndarray         # (B,) int, replays the episode alone
+
+
+@dataclass(frozen=True)
+class StepOutput:
+    """What ``reset`` and ``step`` return (numpy, leading batch dimension B)."""
+
+    observations: np.ndarray  # (B, M, obs_dim) raw o_m = [x, y, d_m0 .. d_m(M-1), e_m]
+    state: np.ndarray         # (B, 2 M N) raw s = [c_mn (M x N, row-major), q_mn (M x N)]
+    reward: np.ndarray        # (B,)
+    done: np.ndarray          # (B,) bool: time limit reached (the same step for the whole batch)
+    terminal: np.ndarray      # (B,) bool: absorbing, every battery empty
+    info: StepInfo
+
+
+class MobileAccessEnv:
+    """B episodes of M UAVs serving N ground users; see the module docstring and docs/environment.md."""
+
+    n_actions = N_ACTIONS
+
+    def __init__(self, config: EnvConfig, batch_size: int = 1, seed: int = 0) -> None:
+        if not isinstance(config, EnvConfig):
+            raise TypeError(f"config must be an EnvConfig, got {type(config).__name__}")
+        if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
+            raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
+        self.config = config
+        self.batch_size = int(batch_size)
+        w = config.world
+        self.n_uavs, self.n_users = w.n_uavs, w.n_users
+        self.obs_dim = 2 + self.n_uavs + 1
+        self.state_dim = 2 * self.n_uavs * self.n_users
+        self.steps_per_episode = config.steps_per_episode
+        self.battery_j = battery_energy_j(config.uav)
+        self._links = LinkModel(config)
+        self._step_energy = action_power_table(config.uav, N_ACTIONS) * w.step_s   # J per action
+        self._moves = MOVES * (config.uav.speed_mps * w.step_s)
+        self._upper = np.array([w.width_m, w.height_m])
+        self._master = np.random.default_rng(seed)
+        self._t = -1  # no episode yet
+
+    # ---------------------------------------------------------------- episodes
+    def reset(self, seed: int | None = None, *, episode_seeds: np.ndarray | list[int] | None = None
+              ) -> StepOutput:
+        """Start B new episodes. ``seed`` reseeds the env's seed stream; ``episode_seeds`` (B ints) fixes
+        each episode directly (an episode is a pure function of its episode seed)."""
+        if seed is not None:
+            self._master = np.random.default_rng(seed)
+        B, M, N, T = self.batch_size, self.n_uavs, self.n_users, self.steps_per_episode
+        if episode_seeds is None:
+            seeds = self._master.integers(0, 2**63 - 1, size=B, dtype=np.int64)
+        else:
+            seeds = np.asarray(episode_seeds, dtype=np.int64).reshape(-1)
+            if seeds.shape != (B,) or np.any(seeds < 0):
+                raise ValueError(f"episode_seeds must be {B} non-negative integers, got {episode_seeds!r}")
+        cfg, w, tr, nz = self.config, self.config.world, self.config.traffic, self.config.noise
+        self._user_xy = np.empty((B, N, 2))
+        self._class = np.empty((B, N), dtype=np.int64)
+        self._request = np.empty((B, N))
+        charge = np.empty((B, M))
+        self._gps = np.zeros((B, T + 1, M, 2))
+        self._wind = np.zeros((B, T, 2))
+        probs = np.asarray(tr.class_probabilities) / sum(tr.class_probabilities)
+        bounds = np.array([tr.video_rate_mbps, tr.gaming_rate_mbps, tr.web_rate_mbps])
+        for b, s in enumerate(seeds):
+            streams = np.random.SeedSequence(int(s)).spawn(3)
+            world_rng, gps_rng, wind_rng = (np.random.default_rng(c) for c in streams)
+            self._user_xy[b] = world_rng.random((N, 2)) * self._upper
+            self._class[b] = world_rng.choice(3, size=N, p=probs)
+            lo, hi = bounds[self._class[b]].T
+            self._request[b] = lo + (hi - lo) * world_rng.random(N)
+            lo_c, hi_c = cfg.uav.initial_charge
+            charge[b] = lo_c + (hi_c - lo_c) * world_rng.random(M)
+            if nz.state_noise:   # section 4-C: n_s on x and y
+                self._gps[b] = nz.gps_unit_m * gps_noise((T + 1, M, 2), gps_rng, k=nz.gps_k, v=nz.gps_v,
+                                                          sigma2=nz.gps_sigma2)
+            if nz.action_noise:  # section 4-C: n_a, one wind per step shared by the episode's fleet
+                speed, direction = wind(T, wind_rng, scale=nz.wind_scale_mps, shape=nz.wind_shape,
+                                        rose=nz.wind_rose)
+                self._wind[b] = wind_drift(speed, direction)
+        self._seeds = seeds
+        self._user_xyz = np.concatenate([self._user_xy, np.zeros((B, N, 1))], axis=2)
+        self._xy = np.broadcast_to(self._upper / 2.0, (B, M, 2)).copy()   # all start at the map centre
+        self._alt = np.full((B, M), w.altitude_m)
+        self._energy = charge * self.battery_j
+        self._t = 0
+        zeros = np.zeros((B, M))
+        return self._output(zeros, np.zeros((B, 2)), reward_zero=True)
+
+    def step(self, actions: np.ndarray) -> StepOutput:
+        """Apply one joint action per episode, ``actions`` (B, M) ints in [0, 5)."""
+        if self._t < 0:
+            raise RuntimeError("call reset() before step()")
+        if self._t >= self.steps_per_episode:
+            raise RuntimeError("the episode is over (done); call reset()")
+        a = self._check_actions(actions)
+        alive = self._energy > 0.0
+        # Eqs. (hovering)/(round-trip traveling): energy by the action taken, never below zero.
+        used = np.where(alive, np.minimum(self._step_energy[a], self._energy), 0.0)
+        self._energy = self._energy - used
+        wind_xy = self._wind[:, self._t, :]                                     # zero without action noise
+        # a_real = a_ideal + n_a: the wind drifts the UAV by coupling * wind velocity * step length.
+        drift = wind_xy * (self.config.noise.wind_coupling * self.config.world.step_s)
+        move = self._moves[a] + drift[:, None, :]
+        self._xy = np.where(alive[..., None], np.clip(self._xy + move, 0.0, self._upper), self._xy)
+        self._t += 1
+        return self._output(used, wind_xy, reward_zero=False)
+
+    # ---------------------------------------------------------------- internals
+    def _check_actions(self, actions: np.ndarray) -> np.ndarray:
+        a = np.asarray(actions)
+        if a.shape != (self.batch_size, self.n_uavs):
+            raise ValueError(f"actions must have shape {(self.batch_size, self.n_uavs)}, got {a.shape}")
+        if a.dtype.kind not in "iu":
+            if a.dtype.kind == "f" and np.all(np.isfinite(a)) and np.all(a == np.round(a)):
+                a = a.astype(np.int64)
+            else:
+                raise ValueError(f"actions must be integers, got dtype {a.dtype}")
+        if a.size and (a.min() < 0 or a.max() >= N_ACTIONS):
+            raise ValueError(f"actions must be in [0, {N_ACTIONS}), got values {np.unique(a).tolist()}")
+        return a
+
+    def _output(self, used: np.ndarray, wind_xy: np.ndarray, *, reward_zero: bool) -> StepOutput:
+        B, M, N = self.batch_size, self.n_uavs, self.n_users
+        alive = self._energy > 0.0
+        uav_xyz = np.concatenate([self._xy, self._alt[..., None]], axis=2)
+        link = self._links.evaluate(uav_xyz, self._user_xyz, alive, self._request, self._class)
+        c = link.served
+        contrib = (c * link.qos_mn).sum(axis=2) * alive                     # sum_n c_mn q_mn 1(e_m)
+        total_qos = (c * link.qos_mn).sum(axis=(1, 2))
+        tau = link.overlap
+        factor = 1.0 - tau if self.config.reward.overlap_form == "one_minus_tau" else tau
+        reward = np.zeros(B) if reward_zero else self.config.reward.weight * contrib.sum(axis=1) * factor
+        gps_xy = self._xy + self._gps[:, self._t]                           # s_real = s_ideal + n_s
+        obs = np.empty((B, M, self.obs_dim))
+        obs[:, :, 0:2] = gps_xy
+        d = np.sqrt(((gps_xy[:, :, None, :] - gps_xy[:, None, :, :]) ** 2).sum(axis=-1))
+        obs[:, :, 2:2 + M] = np.where(d <= self.config.world.observation_range_m, d, -1.0)
+        obs[:, :, 2 + M] = self._energy
+        state = np.concatenate([c.reshape(B, M * N).astype(float), link.qos_mn.reshape(B, M * N)], axis=1)
+        done = np.full(B, self._t >= self.steps_per_episode)
+        info = StepInfo(
+            support_rate=c.any(axis=1).mean(axis=1), total_qos=total_qos, overlap=tau,
+            uav_xy=self._xy.copy(), gps_xy=gps_xy, altitude_m=self._alt.copy(), energy_j=self._energy.copy(),
+            energy_used_j=used, alive=alive, user_xy=self._user_xy, traffic_class=self._class,
+            requested_rate_mbps=self._request, serving_uav=link.serving_uav, rate_mbps=link.rate_mbps,
+            shannon_mbps=link.shannon_mbps, sinr_db=link.sinr_db, qos=link.qos, served=c,
+            wind_xy_mps=wind_xy, step=np.full(B, self._t), episode_seed=self._seeds.copy(),
+        )
+        return StepOutput(observations=obs, state=state, reward=reward, done=done,
+                          terminal=~alive.any(axis=1), info=info)

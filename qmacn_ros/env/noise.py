@@ -1,0 +1,110 @@
+"""Exact samplers and densities of the state noise (GPS) and action noise (wind), section 4-C.
+
+* GPS error per axis: generalized Cauchy density, Eq. (state_noise),
+  p(z) = Y / (1 + v^{-1} (|z|/X)^k)^{v + 1/k}, X = [sigma^2 Gamma(1/k)/Gamma(3/k)]^{1/2}.
+  With T = (|z|/X)^k / v the magnitude maps to T ~ BetaPrime(1/k, v) = G_a / G_b with
+  G_a ~ Gamma(1/k), G_b ~ Gamma(v): |z| = X (v T)^{1/k}, a uniformly random sign. Exact, no rejection.
+* Wind speed: Weibull with scale A [m/s] and shape c, p(u) = (c/A)(u/A)^{c-1} exp(-(u/A)^c)
+  (the paper's Eq. (action_noise) prints exp(-u c/A) and swaps the names of A and c; see docs).
+* Wind direction: the direction the wind blows FROM, clockwise from north, drawn from a wind rose of
+  equal sectors centred on 0, 360/S, ...; uniform within the chosen sector.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import special
+
+
+def _gps_scale(k: float, sigma2: float) -> float:
+    return math.sqrt(sigma2 * math.exp(math.lgamma(1.0 / k) - math.lgamma(3.0 / k)))
+
+
+def _check_gps(k: float, v: float, sigma2: float) -> None:
+    for name, value in (("k", k), ("v", v), ("sigma2", sigma2)):
+        if not value > 0.0:
+            raise ValueError(f"gps noise: {name} must be > 0, got {value!r}")
+
+
+def gps_noise(n: int | tuple[int, ...], rng: np.random.Generator, *, k: float, v: float,
+              sigma2: float) -> np.ndarray:
+    """Draw generalized-Cauchy samples of shape ``n`` (in the units of sigma, i.e. sqrt(sigma2))."""
+    _check_gps(k, v, sigma2)
+    shape = (n,) if isinstance(n, int) else tuple(n)
+    log_t = np.log(rng.standard_gamma(1.0 / k, size=shape)) - np.log(rng.standard_gamma(v, size=shape))
+    magnitude = np.exp(math.log(_gps_scale(k, sigma2)) + (math.log(v) + log_t) / k)
+    sign = np.where(rng.random(size=shape) < 0.5, -1.0, 1.0)
+    return sign * magnitude
+
+
+def gps_density(z: np.ndarray | float, *, k: float, v: float, sigma2: float) -> np.ndarray:
+    """p_cy(z), Eq. (state_noise)."""
+    _check_gps(k, v, sigma2)
+    x = _gps_scale(k, sigma2)
+    log_y = (math.log(k) - math.log(v) / k + math.lgamma(v + 1.0 / k) - math.log(2.0 * x)
+             - math.lgamma(v) - math.lgamma(1.0 / k))
+    r = np.abs(np.asarray(z, dtype=float)) / x
+    return np.exp(log_y - (v + 1.0 / k) * np.log1p(r**k / v))
+
+
+def gps_cdf(z: np.ndarray | float, *, k: float, v: float, sigma2: float) -> np.ndarray:
+    """CDF of p_cy through the beta-prime map: P(|Z| <= a) = I_{t/(1+t)}(1/k, v), t = (a/X)^k / v."""
+    _check_gps(k, v, sigma2)
+    z = np.asarray(z, dtype=float)
+    t = (np.abs(z) / _gps_scale(k, sigma2)) ** k / v
+    half = 0.5 * special.betainc(1.0 / k, v, t / (1.0 + t))
+    return 0.5 + np.sign(z) * half
+
+
+def gps_variance(*, k: float, v: float, sigma2: float) -> float:
+    """Var Z = sigma^2 v^{2/k} Gamma(v - 2/k) / Gamma(v) (finite for k v > 2, else inf)."""
+    _check_gps(k, v, sigma2)
+    if k * v <= 2.0:
+        return math.inf
+    return sigma2 * math.exp((2.0 / k) * math.log(v) + math.lgamma(v - 2.0 / k) - math.lgamma(v))
+
+
+def _rose(rose: np.ndarray | tuple[float, ...]) -> np.ndarray:
+    p = np.asarray(rose, dtype=float)
+    if p.ndim != 1 or p.size == 0 or np.any(p < 0) or not p.sum() > 0:
+        raise ValueError("wind rose: needs a 1-D list of non-negative weights with a positive sum")
+    return p / p.sum()
+
+
+def wind(n: int | tuple[int, ...], rng: np.random.Generator, *, scale: float, shape: float,
+         rose: np.ndarray | tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Draw wind (speed [m/s], direction_rad it blows FROM, clockwise from north in [0, 2 pi))."""
+    if not (scale > 0.0 and shape > 0.0):
+        raise ValueError(f"wind: scale and shape must be > 0, got {scale!r}, {shape!r}")
+    p = _rose(rose)
+    size = (n,) if isinstance(n, int) else tuple(n)
+    speed = scale * rng.weibull(shape, size=size)
+    width = 2.0 * math.pi / p.size
+    sector = np.minimum(np.searchsorted(np.cumsum(p), rng.random(size=size), side="right"), p.size - 1)
+    direction = np.mod((sector + rng.random(size=size) - 0.5) * width, 2.0 * math.pi)
+    return speed, direction
+
+
+def wind_speed_density(u: np.ndarray | float, *, scale: float, shape: float) -> np.ndarray:
+    """Weibull density (c/A)(u/A)^{c-1} exp(-(u/A)^c) for u >= 0."""
+    u = np.asarray(u, dtype=float)
+    r = np.maximum(u, 0.0) / scale
+    pdf = (shape / scale) * r ** (shape - 1.0) * np.exp(-(r**shape))
+    return np.where(u >= 0.0, pdf, 0.0)
+
+
+def wind_direction_density(direction_rad: np.ndarray | float, *,
+                           rose: np.ndarray | tuple[float, ...]) -> np.ndarray:
+    """Piecewise-constant density of the direction on [0, 2 pi): weight of its sector / sector width."""
+    p = _rose(rose)
+    width = 2.0 * math.pi / p.size
+    d = np.mod(np.asarray(direction_rad, dtype=float), 2.0 * math.pi)
+    sector = np.mod(np.floor(d / width + 0.5).astype(int), p.size)
+    return p[sector] / width
+
+
+def wind_drift(speed: np.ndarray, direction_rad: np.ndarray) -> np.ndarray:
+    """Velocity (east, north) [m/s] of air blowing FROM ``direction_rad`` (clockwise from north)."""
+    return np.stack([-speed * np.sin(direction_rad), -speed * np.cos(direction_rad)], axis=-1)
