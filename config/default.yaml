@@ -1,7 +1,68 @@
 # qmacn_ros profile: default
 # Sections: env (the world, qmacn_ros.env), actor and critic (the QNNs, qmacn_ros.quantum),
 # training (CTDE, qmacn_ros.learning), experiment (qmacn-experiment).
-env: {}
+env:
+  # The world (qmacn_ros.env, docs/environment.md). Non-degenerate profile: the paper's 60 GHz link,
+  # UAV and noise models, on a 3 km map at 100 m altitude (the paper's 6 km / 2500 m serve nobody).
+  world:
+    width_m: 3000.0
+    height_m: 3000.0
+    n_uavs: 4
+    n_users: 25
+    altitude_m: 100.0            # MCS0 footprint radius ~618 m; nadir Rx -62 dBm (MCS7)
+    episode_s: 1800.0            # T = 30 min
+    step_s: 10.0                 # 180 steps, a move is 200 m (1/3 of the footprint radius)
+    observation_range_m: 1500.0  # D_th > 2 footprint radii: every UAV whose footprint can overlap
+  uav:                           # Table UAV (DJI Phantom 4 Pro v2), typos corrected
+    speed_mps: 20.0
+    mass_kg: 1.375
+    gravity_mps2: 9.81
+    rotor_radius_m: 0.4
+    rotor_solidity: 0.05
+    blade_angular_velocity_rad_s: 300.0
+    air_density_kg_m3: 1.225
+    mean_induced_velocity_mps: 4.03
+    fuselage_drag_ratio: 0.6
+    profile_drag_coefficient: 0.012
+    induced_power_correction: 0.1
+    battery_mah: 5870.0
+    battery_v: 15.2
+    service_ceiling_m: 6000.0
+    initial_charge: [0.9, 1.0]   # a full-speed episode needs 95.4 % of a battery: energy binds
+  channel:                       # appendix A, IEEE 802.11ad
+    carrier_ghz: 60.0
+    path_loss_exponent: 2.0
+    tx_power_dbm: 24.0
+    max_gain_dbi: 19.0
+    beamwidth_az_deg: 10.0
+    beamwidth_el_deg: 10.0
+    rx_gain_dbi: 3.0
+    bandwidth_hz: 2.16e+9
+    noise_psd_dbm_hz: -174.0
+    noise_extra_db: 15.0
+    interference_rx_gain: true
+  traffic:                       # Eq. (quality), kappa in Mbps
+    class_probabilities: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]
+    video_rate_mbps: [500.0, 2500.0]
+    gaming_rate_mbps: [50.0, 500.0]
+    web_rate_mbps: [10.0, 100.0]
+    w_a: 0.01
+    w_b: 1024.0
+    w_c: 1.0
+    w_d: 1.0
+  noise:                         # section 4-C; switches set per experiment (with_noise)
+    state_noise: false
+    action_noise: false
+    gps_k: 0.2
+    gps_v: 40.0
+    gps_sigma2: 0.22
+    gps_unit_m: 5.0              # z in units of 5 m: 5 m RMS per axis, impulsive outliers
+    wind_scale_mps: 10.97
+    wind_shape: 2.29
+    wind_coupling: 0.1           # 10 % of the wind velocity is uncompensated drift
+  reward:
+    weight: 0.01                 # w_c
+    overlap_form: one_minus_tau  # (1 - tau); "tau" is the paper's literal Eq. (reward)
 actor: {}
 critic: {}
 training: {}

@@ -63,7 +63,7 @@ class UavConfig:
     battery_mah: float = bounded(5870.0, gt=0.0)
     battery_v: float = bounded(15.2, gt=0.0)
     service_ceiling_m: float = bounded(6000.0, gt=0.0)
-    initial_charge: tuple[float, float] = bounded((1.0, 1.0), gt=0.0, le=1.0,
+    initial_charge: tuple[float, float] = bounded((0.9, 1.0), gt=0.0, le=1.0,
                                                   doc="range of the initial state of charge (uniform)")
 
     def __post_init__(self) -> None:

@@ -1,0 +1,103 @@
+"""Static placements of the fleet and their service: the k-means reference (full knowledge of the users)
+and uniformly random placements. Used by ``qmacn-env-info`` and as the training's "static placement" baseline.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from qmacn_ros.env.config import EnvConfig
+from qmacn_ros.env.links import LinkModel
+
+Method = Literal["kmeans", "random"]
+
+
+def kmeans_placement(user_xy: np.ndarray, n_uavs: int, rng: np.random.Generator, *,
+                     restarts: int = 8, iterations: int = 100) -> np.ndarray:
+    """Lloyd's k-means (k-means++ seeding, best of ``restarts``) of ``user_xy`` (N, 2) -> (n_uavs, 2)."""
+    pts = np.asarray(user_xy, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) == 0:
+        raise ValueError(f"user_xy must be (N, 2) with N >= 1, got {pts.shape}")
+    best, best_inertia = None, np.inf
+    for _ in range(restarts):
+        centres = _kmeans_pp(pts, n_uavs, rng)
+        for _ in range(iterations):
+            d2 = ((pts[:, None, :] - centres[None, :, :]) ** 2).sum(-1)
+            label = d2.argmin(1)
+            new = centres.copy()
+            for j in range(n_uavs):
+                members = pts[label == j]
+                if len(members):
+                    new[j] = members.mean(0)
+            if np.allclose(new, centres):
+                break
+            centres = new
+        inertia = ((pts[:, None, :] - centres[None]) ** 2).sum(-1).min(1).sum()
+        if inertia < best_inertia:
+            best, best_inertia = centres, inertia
+    return best
+
+
+def _kmeans_pp(pts: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    centres = [pts[rng.integers(len(pts))]]
+    for _ in range(1, k):
+        d2 = ((pts[:, None, :] - np.asarray(centres)[None]) ** 2).sum(-1).min(1)
+        total = d2.sum()
+        idx = rng.choice(len(pts), p=d2 / total) if total > 0 else rng.integers(len(pts))
+        centres.append(pts[idx])
+    return np.asarray(centres, dtype=float)
+
+
+def random_placement(config: EnvConfig, rng: np.random.Generator) -> np.ndarray:
+    """Uniformly random UAV positions on the map, (M, 2)."""
+    w = config.world
+    return rng.random((w.n_uavs, 2)) * np.array([w.width_m, w.height_m])
+
+
+def evaluate_placement(config: EnvConfig, uav_xy: np.ndarray, user_xy: np.ndarray,
+                       requested_mbps: np.ndarray, traffic_class: np.ndarray) -> dict[str, np.ndarray]:
+    """Service of fixed fleets ``uav_xy`` (B, M, 2) over users (B, N, ...), all UAVs alive.
+
+    Returns (B,) arrays ``support_rate``, ``total_qos``, ``overlap`` and ``reward`` (the per-step
+    reward of Eq. (reward) while hovering there).
+    """
+    uav_xy = np.asarray(uav_xy, dtype=float)
+    B, M, _ = uav_xy.shape
+    uav_xyz = np.concatenate([uav_xy, np.full((B, M, 1), config.world.altitude_m)], axis=2)
+    user_xyz = np.concatenate([np.asarray(user_xy, float), np.zeros((B, user_xy.shape[1], 1))], axis=2)
+    link = LinkModel(config).evaluate(uav_xyz, user_xyz, np.ones((B, M), bool),
+                                      np.asarray(requested_mbps, float), np.asarray(traffic_class))
+    total_qos = (link.served * link.qos_mn).sum(axis=(1, 2))
+    tau = link.overlap
+    factor = 1.0 - tau if config.reward.overlap_form == "one_minus_tau" else tau
+    return {
+        "support_rate": link.served.any(axis=1).mean(axis=1),
+        "total_qos": total_qos,
+        "overlap": tau,
+        "reward": config.reward.weight * total_qos * factor,
+    }
+
+
+def placement_reference(config: EnvConfig, episode_seeds: np.ndarray | list[int], method: Method = "kmeans",
+                        seed: int = 0) -> dict[str, np.ndarray]:
+    """Static-placement metrics for the users of the given episodes (as ``MobileAccessEnv`` draws them).
+
+    Also returns ``uav_xy`` (B, M, 2), the placements evaluated.
+    """
+    from qmacn_ros.env.mobile_access import MobileAccessEnv
+
+    seeds = np.asarray(episode_seeds, dtype=np.int64).reshape(-1)
+    env = MobileAccessEnv(config, batch_size=len(seeds))
+    info = env.reset(episode_seeds=seeds).info
+    rng = np.random.default_rng(seed)
+    if method == "kmeans":
+        xy = np.stack([kmeans_placement(u, config.world.n_uavs, rng) for u in info.user_xy])
+    elif method == "random":
+        xy = np.stack([random_placement(config, rng) for _ in seeds])
+    else:
+        raise ValueError(f"method must be 'kmeans' or 'random', got {method!r}")
+    out = evaluate_placement(config, xy, info.user_xy, info.requested_rate_mbps, info.traffic_class)
+    out["uav_xy"] = xy
+    return out
