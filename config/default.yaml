@@ -18,6 +18,7 @@ env:
     mass_kg: 1.375
     gravity_mps2: 9.81
     rotor_radius_m: 0.4
+    rotor_disc_area_m2: 0.503
     rotor_solidity: 0.05
     blade_angular_velocity_rad_s: 300.0
     air_density_kg_m3: 1.225

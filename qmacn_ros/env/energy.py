@@ -14,8 +14,8 @@ from qmacn_ros.env.config import UavConfig
 
 
 def rotor_disc_area(uav: UavConfig) -> float:
-    """A = pi R^2 [m^2]."""
-    return math.pi * uav.rotor_radius_m**2
+    """A [m^2], the table's value of pi R^2 (0.503 for R = 0.4 m)."""
+    return uav.rotor_disc_area_m2
 
 
 def tip_speed(uav: UavConfig) -> float:

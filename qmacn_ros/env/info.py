@@ -1,0 +1,107 @@
+"""``qmacn-env-info --config FILE [--json]``: the derived figures of a profile's ``env`` section."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from qmacn_ros.configuration import ConfigError
+from qmacn_ros.env.channel import boresight_rx_dbm, noise_floor_dbm, range_for_level_m
+from qmacn_ros.env.config import EnvConfig, gps_unit_note, load_env_config
+from qmacn_ros.env.energy import battery_energy_j, hover_power, travel_power
+from qmacn_ros.env.mobile_access import MobileAccessEnv
+from qmacn_ros.env.placement import placement_reference
+
+
+def derived_figures(config: EnvConfig, n_seeds: int = 8, seed: int = 0) -> dict:
+    """Physical figures, static-placement and random-walk service over ``n_seeds`` episodes, warnings."""
+    w, ch = config.world, config.channel
+    hover, travel, battery = hover_power(config.uav), travel_power(config.uav), battery_energy_j(config.uav)
+    mcs0 = ch.mcs_sensitivity_dbm[0]
+    mcs0_range = range_for_level_m(mcs0, ch)
+    footprint = math.sqrt(mcs0_range**2 - w.altitude_m**2) if mcs0_range > w.altitude_m else 0.0
+    nadir = float(boresight_rx_dbm(w.altitude_m, ch))
+    seeds = np.random.default_rng(seed).integers(0, 2**63 - 1, size=n_seeds)
+    kmeans = placement_reference(config, seeds, "kmeans", seed)
+    random = placement_reference(config, seeds, "random", seed)
+    walk = _random_walk(config, seeds, seed)
+    figures = {
+        "hover_power_w": hover,
+        "travel_power_w": travel,
+        "battery_j": battery,
+        "hover_endurance_s": battery / hover,
+        "travel_endurance_s": battery / travel,
+        "noise_floor_dbm": noise_floor_dbm(ch),
+        "nadir_rx_dbm": nadir,
+        "mcs0_range_m": mcs0_range,
+        "footprint_radius_m": footprint,
+        "steps_per_episode": config.steps_per_episode,
+        "move_length_m": config.uav.speed_mps * w.step_s,
+        "gps_noise": gps_unit_note(config),
+        "seeds": int(n_seeds),
+        "kmeans_support_rate": float(kmeans["support_rate"].mean()),
+        "kmeans_reward_per_step": float(kmeans["reward"].mean()),
+        "random_placement_support_rate": float(random["support_rate"].mean()),
+        "random_walk_support_rate": walk["support_rate"],
+        "random_walk_reward_per_step": walk["reward"],
+    }
+    warnings = []
+    if nadir < mcs0:
+        warnings.append(f"degenerate: the nadir Rx {nadir:.1f} dBm is below MCS0's {mcs0:.0f} dBm (altitude "
+                        f"{w.altitude_m:g} m > MCS0 range {mcs0_range:.0f} m): no user can be served")
+    elif figures["kmeans_support_rate"] == 0.0:
+        warnings.append("degenerate: even the k-means placement serves no user")
+    if battery / travel < w.episode_s and battery / hover >= w.episode_s:
+        warnings.append("a UAV moving all episode empties its battery before the end (energy binds)")
+    if battery / hover < w.episode_s:
+        warnings.append("a hovering UAV empties its battery before the end of the episode")
+    figures["warnings"] = warnings
+    return figures
+
+
+def _random_walk(config: EnvConfig, seeds: np.ndarray, seed: int) -> dict[str, float]:
+    env = MobileAccessEnv(config, batch_size=len(seeds))
+    env.reset(episode_seeds=seeds)
+    rng = np.random.default_rng(seed)
+    support, reward = [], []
+    for _ in range(env.steps_per_episode):
+        out = env.step(rng.integers(0, env.n_actions, size=(env.batch_size, env.n_uavs)))
+        support.append(out.info.support_rate.mean())
+        reward.append(out.reward.mean())
+    return {"support_rate": float(np.mean(support)), "reward": float(np.mean(reward))}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="qmacn-env-info", description=__doc__)
+    parser.add_argument("--config", required=True, help="profile YAML (its env section is used)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--seeds", type=int, default=8, help="episodes for the placement figures (>= 1)")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    if args.seeds < 1:
+        parser.error(f"--seeds must be >= 1, got {args.seeds}")
+    try:
+        config = load_env_config(args.config)
+    except ConfigError as exc:
+        print(f"qmacn-env-info: invalid config: {exc}", file=sys.stderr)
+        return 2
+    figures = derived_figures(config, args.seeds, args.seed)
+    if args.json:
+        print(json.dumps(figures, indent=2))
+        return 0
+    for key, value in figures.items():
+        if key == "warnings":
+            continue
+        text = f"{value:.6g}" if isinstance(value, float) else str(value)
+        print(f"{key:32s} {text}")
+    for warning in figures["warnings"]:
+        print(f"WARNING: {warning}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,54 @@
+"""The normalisation step between the raw Dec-POMDP arrays and the networks (float32).
+
+Observations o_m = [x, y, d_m0 .. d_m(M-1), e_m]:
+  x / width, y / height      in [0, 1] (GPS-reported positions may stray slightly outside)
+  d_mm' / D_th               in [0, 1]; the "beyond D_th" marker -1 stays -1
+  e_m / battery capacity     in [0, 1]
+State s = [c_mn, q_mn]:
+  c_mn                       in {0, 1}
+  q_mn / q_max               in [0, 1], q_max = max(1, log(w_c r_max + w_d)), r_max the top MCS rate
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from qmacn_ros.env.config import EnvConfig
+from qmacn_ros.env.energy import battery_energy_j
+from qmacn_ros.env.qos import max_quality
+
+
+def observation_scale(config: EnvConfig) -> np.ndarray:
+    """Divisors of each observation entry, (obs_dim,)."""
+    w = config.world
+    battery = battery_energy_j(config.uav)
+    return np.array([w.width_m, w.height_m] + [w.observation_range_m] * w.n_uavs + [battery])
+
+
+def normalize_observations(obs: np.ndarray, config: EnvConfig) -> np.ndarray:
+    """Scale raw observations (..., obs_dim) to the documented ranges, float32, same shape."""
+    obs = np.asarray(obs, dtype=float)
+    scale = observation_scale(config)
+    if obs.shape[-1] != scale.size:
+        raise ValueError(f"observations must end with obs_dim = {scale.size}, got shape {obs.shape}")
+    out = obs / scale
+    m = config.world.n_uavs
+    dist = obs[..., 2:2 + m]
+    out[..., 2:2 + m] = np.where(dist < 0.0, -1.0, out[..., 2:2 + m])
+    return out.astype(np.float32)
+
+
+def state_scale(config: EnvConfig) -> float:
+    """q_max, the divisor of the q_mn half of the state."""
+    return max_quality(config.traffic, max(config.channel.mcs_rate_mbps))
+
+
+def normalize_state(state: np.ndarray, config: EnvConfig) -> np.ndarray:
+    """Scale raw states (..., 2 M N) to the documented ranges, float32, same shape."""
+    state = np.asarray(state, dtype=float)
+    mn = config.world.n_uavs * config.world.n_users
+    if state.shape[-1] != 2 * mn:
+        raise ValueError(f"states must end with state_dim = {2 * mn}, got shape {state.shape}")
+    out = state.copy()
+    out[..., mn:] /= state_scale(config)
+    return out.astype(np.float32)
