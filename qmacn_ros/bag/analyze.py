@@ -1,0 +1,175 @@
+"""``qmacn-analyze BAG --out DIR``: per-episode metrics, CSV and plots from a recorded fleet bag.
+
+Writes to DIR: ``episodes.csv`` (rebuilt metrics, the live ``EpisodeMetrics`` next to them and
+whether they agree), ``metrics.png`` (curves over episodes), ``map_episode_<n>.png`` (trajectories
+over the users with coverage; the last episode of each mode, or ``--episode``) and ``report.txt``
+(how the bag was read, what was missing or unreadable).
+
+Exit status: 0 the bag is complete and every rebuilt metric equals the live one; 3 the bag was
+incomplete (truncated, corrupt, not closed) or metrics disagree, outputs hold what could be read;
+1 nothing could be read; 2 bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from pathlib import Path
+
+from qmacn_ros.bag.metrics import (
+    EPISODE_METRICS,
+    EXPERIENCE,
+    UAV_STATE,
+    USER_STATES,
+    EpisodeRow,
+    collect,
+    compare,
+    rebuild,
+)
+from qmacn_ros.bag.reader import BagContents, BagReadError, read_bag
+
+_TYPES = {UAV_STATE, USER_STATES, EXPERIENCE, EPISODE_METRICS}
+
+
+def decode_fleet_messages(contents: BagContents) -> tuple[list[tuple[str, int, object]], list[str]]:
+    """Decode the messages metrics need; undecodable ones are counted per topic, not fatal."""
+    decoded, failures = [], {}
+    for message in contents.messages:
+        if message.msgtype not in _TYPES:
+            continue
+        try:
+            decoded.append((message.msgtype, message.timestamp_ns, contents.decode(message)))
+        except Exception as exc:  # corrupt CDR raises assorted errors inside rosbags
+            failures.setdefault(message.topic, [0, str(exc)])[0] += 1
+    problems = [
+        f"{topic}: {n} messages could not be decoded (first error: {err})"
+        for topic, (n, err) in sorted(failures.items())
+    ]
+    return decoded, problems
+
+
+def _fmt(value: float) -> str:
+    return "" if isinstance(value, float) and math.isnan(value) else repr(value)
+
+
+def write_csv(rows: list[EpisodeRow], path: Path) -> None:
+    """One line per episode; per-UAV energies as ``..._uav<m>`` columns."""
+    n_uavs = max((len(r.energy_consumed_j) for r in rows), default=0)
+    uav_cols = [f"{name}_uav{m}" for name in ("energy_consumed_j", "final_residual_j") for m in range(n_uavs)]
+    live_cols = [
+        "live_total_reward",
+        "live_mean_support_rate",
+        "live_mean_total_qos",
+        "live_mean_overlap",
+        "live_mean_residual_j",
+        "live_move_timeouts",
+        "live_epsilon",
+        "live_policy_version",
+    ]
+    header = [
+        "episode",
+        "mode",
+        "steps",
+        "total_reward",
+        "mean_support_rate",
+        "mean_total_qos",
+        "energy_consumed_j",
+        "mean_residual_j",
+        *uav_cols,
+        *live_cols,
+        "matches_live",
+        "problems",
+    ]
+    with path.open("w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(header)
+        for r in rows:
+            per_uav = []
+            for values in (r.energy_consumed_j, r.final_residual_j):
+                per_uav += [_fmt(values[m]) if m < len(values) else "" for m in range(n_uavs)]
+            live = r.live or {}
+            diffs = compare(r)
+            out.writerow(
+                [
+                    r.episode,
+                    r.mode,
+                    r.steps,
+                    _fmt(r.total_reward),
+                    _fmt(r.mean_support_rate),
+                    _fmt(r.mean_total_qos),
+                    _fmt(sum(r.energy_consumed_j)) if r.energy_consumed_j else "",
+                    _fmt(r.mean_residual_j),
+                    *per_uav,
+                    *[live.get(c[5:], "") for c in live_cols],
+                    "" if r.live is None else ("yes" if not diffs else "no"),
+                    "; ".join([*r.problems, *diffs]),
+                ]
+            )
+
+
+def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tuple[int, str]:
+    """Run the whole analysis; returns (exit status, report text)."""
+    from qmacn_ros.bag.plots import plot_map, plot_metric_curves  # matplotlib only when plotting
+
+    contents = read_bag(bag)
+    decoded, problems = decode_fleet_messages(contents)
+    traces = collect(decoded)
+    rows = [rebuild(traces[e]) for e in sorted(traces)]
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(rows, out / "episodes.csv")
+    written = ["episodes.csv"]
+    if rows:
+        plot_metric_curves(rows, out / "metrics.png")
+        written.append("metrics.png")
+    if map_episodes is None:
+        map_episodes = sorted(
+            {max(r.episode for r in rows if r.mode == mode) for mode in {r.mode for r in rows}}
+        )
+    for episode in map_episodes:
+        if episode not in traces:
+            problems.append(f"--episode {episode}: no such episode in the bag")
+            continue
+        plot_map(traces[episode], out / f"map_episode_{episode}.png")
+        written.append(f"map_episode_{episode}.png")
+
+    mismatched = [r for r in rows if compare(r)]
+    lines = [contents.report(), *[f"problem: {p}" for p in problems], f"episodes: {len(rows)}"]
+    for r in rows:
+        state = "no live metrics" if r.live is None else ("matches live" if not compare(r) else "DIFFERS")
+        lines.append(
+            f"  episode {r.episode} [{r.mode}] steps={r.steps} reward={r.total_reward:.6g} "
+            f"support={r.mean_support_rate:.4f} qos={r.mean_total_qos:.4f}: {state}"
+        )
+        lines += [f"    {p}" for p in (*r.problems, *compare(r))]
+    lines.append(f"wrote: {', '.join(str(out / w) for w in written)}")
+    report = "\n".join(lines)
+    (out / "report.txt").write_text(report + "\n")
+    ok = contents.complete and not problems and not mismatched
+    return (0 if ok else 3), report
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="qmacn-analyze", description=__doc__.split("\n\n")[0])
+    parser.add_argument("bag", type=Path, help="rosbag2 directory (or one .mcap file)")
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument(
+        "--episode",
+        type=int,
+        action="append",
+        default=None,
+        help="episode to draw a map of (repeatable; default: the last of each mode)",
+    )
+    args = parser.parse_args(argv)
+    try:
+        status, report = analyze(args.bag, args.out, args.episode)
+    except BagReadError as exc:
+        print(f"qmacn-analyze: {exc}", file=sys.stderr)
+        return 1
+    print(report)
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

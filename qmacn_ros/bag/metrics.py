@@ -1,0 +1,227 @@
+"""Per-episode metrics rebuilt from recorded messages, the same definitions as the sim's live ones.
+
+Recording contract (docs/architecture.md "Recording"): ``UavState`` and ``UserStates`` with
+``step = k`` describe the world after ``k`` moves, ``k = 0`` (after reset) .. ``T`` (after the last
+move); episode numbers are unique over a run.  With them, over the steps ``k = 1..T``
+(as :mod:`qmacn_ros.fleet.metrics` defines the live ``EpisodeMetrics``):
+
+* ``total_reward``      sum of ``Experience.reward`` of the episode (float32 on the wire; inference
+  episodes carry no experiences, so their reward is NaN here)
+* ``mean_support_rate`` mean_k of the share of users with ``serving_uav != NO_UAV``
+* ``mean_total_qos``    mean_k of sum_n ``qos[n]`` over served users (= sum_mn c_mn q_mn)
+* ``energy_consumed_j`` per UAV, residual at ``k = 0`` minus residual at ``k = T``
+* ``final_residual_j``  per UAV, residual at ``k = T``
+* ``mean_residual_j``   mean over UAVs and ``k = 1..T`` of the residual
+
+Steps missing from the recording (best-effort topics may drop messages) are reported per episode;
+the means are then over the steps present.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+UAV_STATE = "qmacn_msgs/msg/UavState"
+USER_STATES = "qmacn_msgs/msg/UserStates"
+EXPERIENCE = "qmacn_msgs/msg/Experience"
+EPISODE_METRICS = "qmacn_msgs/msg/EpisodeMetrics"
+
+
+@dataclass
+class UsersSample:
+    xy: np.ndarray  # (N, 2)
+    serving: np.ndarray  # (N,) int, -1 = none
+    qos: np.ndarray  # (N,)
+
+
+@dataclass
+class EpisodeTrace:
+    """What the bag holds about one episode."""
+
+    episode: int
+    uav: dict[int, dict[int, tuple[float, float, float, bool]]] = field(
+        default_factory=dict
+    )  # k -> m -> x,y,e,alive
+    users: dict[int, UsersSample] = field(default_factory=dict)  # k -> users
+    rewards: dict[int, float] = field(default_factory=dict)  # Experience.step -> reward
+    live: object | None = None  # the recorded EpisodeMetrics
+    first_stamp_ns: int = 0
+
+    def n_uavs(self) -> int:
+        return 1 + max((m for per in self.uav.values() for m in per), default=-1)
+
+    def trajectory(self, uav_id: int) -> np.ndarray:
+        """(K, 2) true positions of ``uav_id`` in step order."""
+        rows = [self.uav[k][uav_id][:2] for k in sorted(self.uav) if uav_id in self.uav[k]]
+        return np.asarray(rows, dtype=np.float64).reshape(-1, 2)
+
+
+@dataclass(frozen=True)
+class EpisodeRow:
+    """Rebuilt metrics of one episode, the live ones next to them, and what was missing."""
+
+    episode: int
+    mode: str
+    steps: int
+    total_reward: float
+    mean_support_rate: float
+    mean_total_qos: float
+    energy_consumed_j: tuple[float, ...]
+    final_residual_j: tuple[float, ...]
+    mean_residual_j: float
+    live: dict[str, object] | None
+    problems: tuple[str, ...]
+    reward_abs_sum: float = 0.0  # sum_k |r_k|, the scale of the float32 rounding of the reward
+
+
+def collect(messages: Iterable[tuple[str, int, object]]) -> dict[int, EpisodeTrace]:
+    """Group decoded ``(msgtype, timestamp_ns, message)`` by episode."""
+    traces: dict[int, EpisodeTrace] = {}
+
+    def trace(episode: int, stamp: int) -> EpisodeTrace:
+        if episode not in traces:
+            traces[episode] = EpisodeTrace(int(episode), first_stamp_ns=stamp)
+        return traces[episode]
+
+    for msgtype, stamp, msg in messages:
+        if msgtype == UAV_STATE:
+            t = trace(msg.episode, stamp)
+            pos = msg.true_position
+            t.uav.setdefault(int(msg.step), {})[int(msg.uav_id)] = (
+                float(pos.x),
+                float(pos.y),
+                float(msg.residual_energy_j),
+                bool(msg.alive),
+            )
+        elif msgtype == USER_STATES:
+            xy = np.array([[p.x, p.y] for p in msg.positions], dtype=np.float64).reshape(-1, 2)
+            trace(msg.episode, stamp).users[int(msg.step)] = UsersSample(
+                xy, np.asarray(msg.serving_uav, dtype=np.int64), np.asarray(msg.qos, dtype=np.float64)
+            )
+        elif msgtype == EXPERIENCE:
+            trace(msg.episode, stamp).rewards[int(msg.step)] = float(msg.reward)
+        elif msgtype == EPISODE_METRICS:
+            trace(msg.episode, stamp).live = msg
+    return traces
+
+
+def _live_dict(msg: object) -> dict[str, object]:
+    return {
+        "mode": str(msg.mode),
+        "steps": int(msg.steps),
+        "total_reward": float(msg.total_reward),
+        "mean_support_rate": float(msg.mean_support_rate),
+        "mean_total_qos": float(msg.mean_total_qos),
+        "mean_overlap": float(msg.mean_overlap),
+        "energy_consumed_j": tuple(float(v) for v in msg.energy_consumed_j),
+        "final_residual_j": tuple(float(v) for v in msg.final_residual_j),
+        "mean_residual_j": float(msg.mean_residual_j),
+        "move_timeouts": int(msg.move_timeouts),
+        "epsilon": float(msg.epsilon),
+        "policy_version": int(msg.policy_version),
+    }
+
+
+def _missing(name: str, present: Iterable[int], expected: range) -> list[str]:
+    absent = sorted(set(expected) - set(present))
+    if not absent:
+        return []
+    shown = ", ".join(map(str, absent[:10])) + (" ..." if len(absent) > 10 else "")
+    return [f"{name} missing for {len(absent)} of {len(expected)} steps ({shown})"]
+
+
+def rebuild(trace: EpisodeTrace) -> EpisodeRow:
+    """The metrics of one episode from its trace (see the module docstring)."""
+    live = _live_dict(trace.live) if trace.live is not None else None
+    recorded_steps = max([*trace.users, *trace.uav], default=0)
+    steps = int(live["steps"]) if live else recorded_steps
+    problems: list[str] = []
+    if live is None:
+        problems.append("no EpisodeMetrics recorded (episode unfinished or message lost)")
+    elif recorded_steps != steps:
+        problems.append(f"states recorded up to step {recorded_steps}, EpisodeMetrics says {steps} steps")
+    played = range(1, steps + 1)
+    problems += _missing("UserStates", trace.users, played)
+    n_uavs = trace.n_uavs()
+    uav_steps = [k for k, per in trace.uav.items() if len(per) == n_uavs]
+    problems += _missing("UavState", uav_steps, range(0, steps + 1))
+
+    support, qos = [], []
+    for k in played:
+        if k in trace.users:
+            sample = trace.users[k]
+            served = sample.serving >= 0
+            support.append(float(served.sum()) / max(served.size, 1))
+            qos.append(float(sample.qos[served].sum()))
+
+    mode = str(live["mode"]) if live else ("training" if trace.rewards else "unknown")
+    if trace.rewards:
+        reward = 0.0
+        for k in sorted(trace.rewards):
+            reward += trace.rewards[k]
+        if mode == "training":
+            problems += _missing("Experience", trace.rewards, range(0, steps))
+    else:
+        reward = math.nan
+        if mode == "training":
+            problems.append("no Experience recorded: reward unknown")
+
+    residual = {k: np.array([trace.uav[k][m][2] for m in range(n_uavs)]) for k in uav_steps}
+    first = residual.get(0)
+    last = residual.get(steps)
+    consumed = tuple(float(v) for v in (first - last)) if first is not None and last is not None else ()
+    final = tuple(float(v) for v in last) if last is not None else ()
+    residual_means = [float(residual[k].mean()) for k in played if k in residual]
+
+    return EpisodeRow(
+        episode=trace.episode,
+        mode=mode,
+        steps=steps,
+        total_reward=reward,
+        mean_support_rate=_mean(support),
+        mean_total_qos=_mean(qos),
+        energy_consumed_j=consumed,
+        final_residual_j=final,
+        mean_residual_j=_mean(residual_means),
+        live=live,
+        problems=tuple(problems),
+        reward_abs_sum=float(sum(abs(r) for r in trace.rewards.values())),
+    )
+
+
+def _mean(values: list[float]) -> float:
+    total = 0.0
+    for v in values:
+        total += v
+    return total / len(values) if values else math.nan
+
+
+def compare(row: EpisodeRow, rel_tol: float = 1e-9) -> list[str]:
+    """Differences between the rebuilt and the live metrics of ``row`` (empty when they agree).
+
+    The reward is compared to float32 precision (Experience carries each r_k as float32, a relative
+    rounding of at most 2**-24): ``|rebuilt - live| <= 1e-6 * sum_k |r_k|``.
+    """
+    if row.live is None:
+        return []
+    diffs = []
+    live = row.live
+    for name in ("mean_support_rate", "mean_total_qos", "mean_residual_j"):
+        a, b = getattr(row, name), float(live[name])
+        if not math.isclose(a, b, rel_tol=rel_tol, abs_tol=rel_tol):
+            diffs.append(f"{name}: rebuilt {a!r} != live {b!r}")
+    if not math.isnan(row.total_reward):
+        a, b = row.total_reward, float(live["total_reward"])
+        if abs(a - b) > 1e-6 * row.reward_abs_sum + 1e-12:
+            diffs.append(f"total_reward: rebuilt {a!r} != live {b!r}")
+    for name in ("energy_consumed_j", "final_residual_j"):
+        a, b = getattr(row, name), live[name]
+        if len(a) != len(b) or not all(
+            math.isclose(x, y, rel_tol=rel_tol, abs_tol=1e-6) for x, y in zip(a, b, strict=True)
+        ):
+            diffs.append(f"{name}: rebuilt {a!r} != live {b!r}")
+    return diffs

@@ -1,0 +1,125 @@
+"""PNG figures of ``qmacn-analyze``: metric curves over episodes and a map of one episode."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from qmacn_ros.bag.metrics import EpisodeRow, EpisodeTrace
+
+_MODES = {"training": ("tab:blue", "o"), "inference": ("tab:orange", "s")}
+
+
+def plot_metric_curves(rows: list[EpisodeRow], path: Path) -> None:
+    """Reward, support rate, total QoS and consumed energy per episode; live values as crosses."""
+    panels = [
+        ("total_reward", "total reward", lambda r: r.total_reward),
+        ("mean_support_rate", "mean support rate", lambda r: r.mean_support_rate),
+        ("mean_total_qos", "mean total QoS", lambda r: r.mean_total_qos),
+        (
+            "energy_consumed_j",
+            "energy consumed (all UAVs), J",
+            lambda r: sum(r.energy_consumed_j) if r.energy_consumed_j else math.nan,
+        ),
+    ]
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    for ax, (key, label, value) in zip(axes.flat, panels, strict=True):
+        for mode in sorted({r.mode for r in rows}):
+            sel = [r for r in rows if r.mode == mode]
+            colour, marker = _MODES.get(mode, ("tab:gray", "^"))
+            ax.plot(
+                [r.episode for r in sel],
+                [value(r) for r in sel],
+                marker=marker,
+                color=colour,
+                label=f"{mode} (rebuilt)",
+                linewidth=1,
+            )
+            live = [(r.episode, r.live[key]) for r in sel if r.live is not None]
+            if live:
+                ys = [sum(v) if isinstance(v, tuple) else v for _, v in live]
+                ax.plot(
+                    [e for e, _ in live],
+                    ys,
+                    "x",
+                    color="black",
+                    markersize=5,
+                    label=f"{mode} (live EpisodeMetrics)",
+                )
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("episode")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("per-episode metrics rebuilt from the bag")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def observed_coverage_radius(trace: EpisodeTrace) -> float:
+    """Largest horizontal UAV-user distance of a served link seen in the episode (NaN if none)."""
+    best = math.nan
+    for k, users in trace.users.items():
+        for n in np.flatnonzero(users.serving >= 0):
+            m = int(users.serving[n])
+            if k in trace.uav and m in trace.uav[k]:
+                x, y = trace.uav[k][m][:2]
+                d = float(np.hypot(users.xy[n, 0] - x, users.xy[n, 1] - y))
+                best = d if math.isnan(best) else max(best, d)
+    return best
+
+
+def plot_map(trace: EpisodeTrace, path: Path) -> None:
+    """UAV trajectories over the users; users coloured by their serving UAV at the last step, the
+    coverage discs (observed radius) around the UAVs' final positions."""
+    fig, ax = plt.subplots(figsize=(8, 8))
+    colours = plt.get_cmap("tab10")
+    n_uavs = trace.n_uavs()
+    last_k = max(trace.users) if trace.users else None
+    radius = observed_coverage_radius(trace)
+    if last_k is not None:
+        users = trace.users[last_k]
+        served = users.serving >= 0
+        ax.scatter(
+            users.xy[~served, 0],
+            users.xy[~served, 1],
+            s=14,
+            c="lightgray",
+            edgecolors="gray",
+            linewidths=0.5,
+            label="user, not served",
+            zorder=2,
+        )
+        for m in range(n_uavs):
+            sel = users.serving == m
+            if sel.any():
+                ax.scatter(users.xy[sel, 0], users.xy[sel, 1], s=18, color=colours(m % 10), zorder=2)
+    for m in range(n_uavs):
+        traj = trace.trajectory(m)
+        if not len(traj):
+            continue
+        colour = colours(m % 10)
+        ax.plot(traj[:, 0], traj[:, 1], "-", color=colour, linewidth=1.5, label=f"UAV {m}", zorder=3)
+        ax.plot(*traj[0], "o", color=colour, markersize=6, markerfacecolor="white", zorder=4)
+        ax.plot(*traj[-1], "^", color=colour, markersize=9, zorder=4)
+        if not math.isnan(radius):
+            ax.add_patch(plt.Circle(tuple(traj[-1]), radius, color=colour, alpha=0.12, zorder=1))
+    title = f"episode {trace.episode}: trajectories (o start, ^ end), users by serving UAV at step {last_k}"
+    if not math.isnan(radius):
+        title += f"\ncoverage discs: largest served distance seen, {radius:.0f} m"
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("x (m, east)")
+    ax.set_ylabel("y (m, north)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,268 @@
+""":class:`BagWriter`: a rosbag2 bag (format version 9, MCAP storage) written from raw CDR messages.
+
+A bag is a directory ``NAME/`` holding ``NAME_0.mcap``, ``NAME_1.mcap``, ... and, once closed,
+``metadata.yaml`` (the file ``ros2 bag info`` and rosbags read).  Every MCAP file embeds, for each
+topic, the full ``ros2msg`` definition of its type (with dependencies) and its RIHS01 hash, so any
+standard MCAP or rosbag2 reader decodes it without qmacn_msgs installed.
+
+Splitting: a new file starts before a message that would make the current one exceed
+``max_file_bytes`` or span more than ``max_file_duration_s`` (0 disables either).
+
+Flushing: messages are buffered and written as one MCAP chunk when ``flush_interval_s`` has passed
+since the last flush or ``flush_bytes`` are pending, whichever comes first (checked on every write and
+on :meth:`BagWriter.tick`, which an idle recorder calls from a timer).  A recorder killed with SIGKILL
+loses only the messages received since its last flush: at most ``flush_interval_s`` of data (plus
+what was still queued in DDS).  With ``fsync`` false the flushed bytes are in the OS page cache,
+which survives the death of the process but not of the machine.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+
+import yaml
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2.metadata import dump_qos_v9
+from rosbags.typesys.store import Typestore
+
+from qmacn_ros.bag.mcap import McapFile
+from qmacn_ros.bag.typestore import fleet_typestore, message_definition, normalize_type_name
+from qmacn_ros.configuration import ConfigError, bounded
+
+ROSBAG2_VERSION = 9
+
+
+@dataclass(frozen=True)
+class BagWriterConfig:
+    """How a bag is split and flushed (section ``recorder`` of the recorder's parameters)."""
+
+    max_file_bytes: int = bounded(0, ge=0, doc="split when a file would exceed this size, bytes; 0 = never")
+    max_file_duration_s: float = bounded(0.0, ge=0.0, doc="split when a file would span longer, s; 0 = never")
+    flush_interval_s: float = bounded(1.0, gt=0.0, le=3600.0, doc="longest time between flushes, s")
+    flush_bytes: int = bounded(1 << 20, gt=0, doc="flush once this many message bytes are pending")
+    fsync: bool = False
+
+    def __post_init__(self) -> None:
+        if 0 < self.max_file_bytes < 4096:
+            raise ConfigError("max_file_bytes", f"must be 0 or at least 4096, got {self.max_file_bytes}")
+
+
+def qos_profile(reliability: str = "reliable", durability: str = "volatile", depth: int = 10) -> Qos:
+    """A rosbags QoS description (what the bag records as a topic's offered QoS)."""
+    try:
+        rel = QosReliability[reliability.upper()]
+        dur = QosDurability[durability.upper()]
+    except KeyError as exc:
+        raise ValueError(f"unknown QoS value {exc.args[0]!r}") from None
+    zero = QosTime(0, 0)
+    return Qos(QosHistory.KEEP_LAST, int(depth), rel, dur, zero, zero, QosLiveliness.AUTOMATIC, zero, False)
+
+
+@dataclass
+class _Topic:
+    name: str
+    msgtype: str
+    msgdef: str
+    digest: str
+    qos: tuple[Qos, ...]
+
+
+@dataclass
+class _FileInfo:
+    path: str
+    start_ns: int
+    end_ns: int
+    count: int
+
+
+class BagWriter:
+    """Write raw CDR messages to a new rosbag2 directory; use as a context manager or call close()."""
+
+    def __init__(
+        self,
+        path: str | Path,
+        config: BagWriterConfig | None = None,
+        *,
+        typestore: Typestore | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self.path = Path(path)
+        if self.path.exists():
+            raise FileExistsError(f"bag {self.path} exists already, not overwriting")
+        self.config = config or BagWriterConfig()
+        self.typestore = typestore or fleet_typestore()
+        self._clock = clock
+        self.path.mkdir(parents=True)
+        self._topics: dict[str, _Topic] = {}
+        self._channels: dict[str, int] = {}
+        self._closed_files: list[_FileInfo] = []
+        self._counts: dict[str, int] = {}
+        self._file: McapFile | None = None
+        self._last_flush = clock()
+        self.closed = False
+        self._open_file()
+
+    # -- files ---------------------------------------------------------------------------------------
+    def _open_file(self) -> None:
+        index = len(self._closed_files)
+        self._file = McapFile(self.path / f"{self.path.name}_{index}.mcap", fsync=self.config.fsync)
+        self._channels = {}
+        self._schemas: dict[str, int] = {}
+        for topic in self._topics.values():
+            self._add_channel(topic)
+        self._file.flush()
+
+    def _add_channel(self, topic: _Topic) -> None:
+        assert self._file is not None
+        if topic.msgtype not in self._schemas:
+            self._schemas[topic.msgtype] = self._file.add_schema(topic.msgtype, "ros2msg", topic.msgdef)
+        qos = yaml.safe_dump(dump_qos_v9(list(topic.qos)), default_flow_style=False).strip()
+        self._channels[topic.name] = self._file.add_channel(
+            self._schemas[topic.msgtype], topic.name, "cdr", {"offered_qos_profiles": qos}
+        )
+
+    def _close_file(self) -> None:
+        assert self._file is not None
+        current = self._file
+        current.close(yaml.safe_dump(self._metadata_info(extra=self._info(current)), sort_keys=False))
+        self._closed_files.append(self._info(current))
+        self._file = None
+
+    @staticmethod
+    def _info(file: McapFile) -> _FileInfo:
+        start = file.start_ns if file.message_count else 0
+        return _FileInfo(file.path.name, start, file.end_ns, file.message_count)
+
+    # -- public API ----------------------------------------------------------------------------------
+    @property
+    def topics(self) -> dict[str, str]:
+        """Registered topics and their message types."""
+        return {name: t.msgtype for name, t in self._topics.items()}
+
+    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> None:
+        """Register ``topic`` of ``msgtype`` (``pkg/Name`` or ``pkg/msg/Name``) before writing to it."""
+        self._check_open()
+        if not topic.startswith("/"):
+            raise ValueError(f"topic {topic!r} must be an absolute name starting with '/'")
+        msgtype = normalize_type_name(msgtype)
+        if topic in self._topics:
+            if self._topics[topic].msgtype != msgtype:
+                raise ValueError(f"topic {topic} is already recorded as {self._topics[topic].msgtype}")
+            return
+        msgdef, digest = message_definition(self.typestore, msgtype)
+        self._topics[topic] = _Topic(topic, msgtype, msgdef, digest, tuple(qos))
+        self._counts[topic] = 0
+        self._add_channel(self._topics[topic])
+        self._file.flush()
+
+    def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
+        """Append one serialized (CDR) message received at ``timestamp_ns``."""
+        self._check_open()
+        if topic not in self._topics:
+            raise KeyError(f"topic {topic} was not registered with add_topic")
+        if timestamp_ns < 0:
+            raise ValueError(f"timestamp must be >= 0 ns, got {timestamp_ns}")
+        if self._must_split(timestamp_ns, len(data)):
+            self._close_file()
+            self._open_file()
+        assert self._file is not None
+        self._file.write_message(self._channels[topic], int(timestamp_ns), data)
+        self._counts[topic] += 1
+        self.tick()
+
+    def _must_split(self, timestamp_ns: int, size: int) -> bool:
+        file = self._file
+        assert file is not None
+        if not file.message_count:
+            return False
+        cfg = self.config
+        too_big = cfg.max_file_bytes and file.size_bytes + size + 64 > cfg.max_file_bytes
+        too_long = cfg.max_file_duration_s and (timestamp_ns - file.start_ns) > cfg.max_file_duration_s * 1e9
+        return bool(too_big or too_long)
+
+    def tick(self) -> None:
+        """Flush if the flush interval has passed or enough bytes are pending."""
+        assert self._file is not None
+        now = self._clock()
+        if (
+            self._file.pending_bytes >= self.config.flush_bytes
+            or now - self._last_flush >= self.config.flush_interval_s
+        ):
+            self.flush()
+
+    def flush(self) -> None:
+        """Write everything buffered to the file now."""
+        self._check_open()
+        assert self._file is not None
+        self._file.flush()
+        self._last_flush = self._clock()
+
+    def close(self) -> None:
+        """Finish the current file and write ``metadata.yaml``; idempotent."""
+        if self.closed:
+            return
+        self._close_file()
+        tmp = self.path / "metadata.yaml.tmp"
+        tmp.write_text(
+            yaml.safe_dump({"rosbag2_bagfile_information": self._metadata_info()}, sort_keys=False)
+        )
+        tmp.replace(self.path / "metadata.yaml")
+        self.closed = True
+
+    def _check_open(self) -> None:
+        if self.closed:
+            raise RuntimeError(f"bag {self.path} is closed")
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+    # -- metadata ------------------------------------------------------------------------------------
+    def _metadata_info(self, extra: _FileInfo | None = None) -> dict:
+        files = self._closed_files + ([extra] if extra else [])
+        counted = [f for f in files if f.count]
+        start = min((f.start_ns for f in counted), default=0)
+        end = max((f.end_ns for f in counted), default=0)
+        info = {
+            "version": ROSBAG2_VERSION,
+            "storage_identifier": "mcap",
+            "relative_file_paths": [f.path for f in files],
+            "duration": {"nanoseconds": end - start},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": sum(f.count for f in files),
+            "topics_with_message_count": [
+                {
+                    "topic_metadata": {
+                        "name": t.name,
+                        "type": t.msgtype,
+                        "serialization_format": "cdr",
+                        "offered_qos_profiles": dump_qos_v9(list(t.qos)),
+                        "type_description_hash": t.digest,
+                    },
+                    "message_count": self._counts[t.name],
+                }
+                for t in self._topics.values()
+            ],
+            "compression_format": "",
+            "compression_mode": "",
+            "files": [
+                {
+                    "path": f.path,
+                    "starting_time": {"nanoseconds_since_epoch": f.start_ns},
+                    "duration": {"nanoseconds": max(0, f.end_ns - f.start_ns)},
+                    "message_count": f.count,
+                }
+                for f in files
+            ],
+            "custom_data": {"writer": "qmacn_ros.bag.BagWriter"},
+            "ros_distro": "jazzy",
+        }
+        return info

@@ -1,0 +1,151 @@
+"""``qmacn-play BAG [--rate R] [--topics T ...]``: republish a recorded bag on its original timeline.
+
+There is no ``ros2 bag play`` without ros2cli.  Each recorded message is published as the raw CDR
+bytes that were recorded (``Publisher.publish(bytes)``), on its original topic and type, with the QoS
+its publisher offered when it was recorded (reliability, durability, depth), at the times given by
+:mod:`qmacn_ros.bag.timeline` (``rate`` 2 plays twice as fast).  An incomplete bag is played as far
+as it could be read, with a warning.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import QosDurability, QosReliability
+
+from qmacn_ros.bag.reader import BagContents, BagReadError, RawMessage, read_bag
+from qmacn_ros.bag.timeline import PlaybackStats, Player, select, validate_rate
+from qmacn_ros.nodes.recorder_node import message_class
+
+
+def publisher_qos(offered: Sequence[object]) -> QoSProfile:
+    """The QoS to republish with: the first recorded offered profile, else reliable depth 10."""
+    if not offered:
+        return QoSProfile(depth=10)
+    qos = offered[0]
+    best_effort = qos.reliability == QosReliability.BEST_EFFORT
+    transient = qos.durability == QosDurability.TRANSIENT_LOCAL
+    return QoSProfile(
+        depth=max(int(qos.depth), 1),
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
+    )
+
+
+class BagPlayer:
+    """Publishers for the selected topics of ``contents`` on ``node``, and the paced playback."""
+
+    def __init__(
+        self, node: Node, contents: BagContents, topics: Sequence[str] | None = None, rate: float = 1.0
+    ) -> None:
+        self.node = node
+        self.messages = select(contents.messages, topics)
+        self.rate = validate_rate(rate)
+        self.publishers = {}
+        for topic in sorted({m.topic for m in self.messages}):
+            info = contents.topics[topic]
+            self.publishers[topic] = node.create_publisher(
+                message_class(info.msgtype), topic, publisher_qos(info.offered_qos)
+            )
+
+    def wait_for_subscribers(self, spin: callable, timeout_s: float) -> bool:
+        """Spin until every publisher has a subscriber or ``timeout_s`` passes."""
+        deadline = time.monotonic() + timeout_s
+        while any(p.get_subscription_count() == 0 for p in self.publishers.values()):
+            if time.monotonic() > deadline:
+                return False
+            spin(0.05)
+        return True
+
+    def play(self, spin: callable, should_stop: callable = lambda: False) -> PlaybackStats:
+        """Publish every message when due, spinning ``spin(seconds)`` while waiting."""
+
+        def emit(message: RawMessage) -> None:
+            self.publishers[message.topic].publish(message.data)
+
+        return Player(self.messages, self.rate, sleep=spin).run(emit, should_stop)
+
+
+def _topic_list(values: list[str] | None) -> list[str] | None:
+    if not values:
+        return None
+    return [t for v in values for t in v.split(",") if t]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="qmacn-play", description=__doc__.split("\n\n")[0])
+    parser.add_argument("bag", type=Path, help="rosbag2 directory (or one .mcap file)")
+    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (> 0), default 1")
+    parser.add_argument("--topics", nargs="+", help="only these topics (default: all)")
+    parser.add_argument(
+        "--wait-for-subscribers",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="wait up to S seconds for every topic to have a subscriber before playing",
+    )
+    parser.add_argument(
+        "--delay",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="seconds to let discovery settle before playing (default 0.5)",
+    )
+    args, ros_args = parser.parse_known_args(sys.argv[1:] if argv is None else argv)
+    try:
+        validate_rate(args.rate)
+        contents = read_bag(args.bag)
+        topics = _topic_list(args.topics)
+        select(contents.messages, topics)
+    except (ValueError, BagReadError) as exc:
+        print(f"qmacn-play: {exc}", file=sys.stderr)
+        return 2 if isinstance(exc, ValueError) else 1
+    if not contents.complete:
+        print(
+            "qmacn-play: warning: the bag is incomplete, playing what could be read:\n" + contents.report(),
+            file=sys.stderr,
+        )
+
+    rclpy.init(args=["qmacn-play", *ros_args])
+    node = Node("qmacn_play")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def spin(seconds: float) -> None:
+        executor.spin_once(timeout_sec=max(seconds, 0.0))
+
+    try:
+        player = BagPlayer(node, contents, topics, args.rate)
+        if args.wait_for_subscribers > 0 and not player.wait_for_subscribers(spin, args.wait_for_subscribers):
+            node.get_logger().warning("not every topic has a subscriber; playing anyway")
+        end = time.monotonic() + max(args.delay, 0.0)
+        while time.monotonic() < end:
+            spin(end - time.monotonic())
+        stats = player.play(spin)
+        node.get_logger().info(
+            f"published {stats.published} messages on {len(player.publishers)} topics "
+            f"(max lag {stats.max_lag_s * 1e3:.1f} ms)"
+        )
+        # let reliable and transient-local data reach late readers before the publishers go away
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            spin(end - time.monotonic())
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

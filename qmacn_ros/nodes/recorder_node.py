@@ -1,0 +1,203 @@
+"""``ros2 run qmacn_ros recorder``: writes the fleet's topics to a rosbag2 (MCAP) bag.
+
+Subscriptions are raw (``raw=True``): each message arrives as the CDR bytes the publisher sent and is
+written unchanged with :class:`qmacn_ros.bag.writer.BagWriter`, stamped with the recorder's receive
+time (like ``ros2 bag record``).
+
+* At start it subscribes the fleet's topics (docs/architecture.md "Topics", ``n_uavs`` per-UAV pairs)
+  with :func:`qmacn_ros.nodes.qos.recording_qos`, so nothing published after the recorder is up is missed.
+* Every ``discovery_period_s`` it also subscribes any other topic under ``namespace`` that has a
+  publisher, with a QoS adapted to the publishers (best effort if any offers best effort; transient
+  local if all offer it).
+* ``topics`` (comma-separated) restricts recording to those names.
+
+It closes the bag (``metadata.yaml``) on Ctrl-C, SIGTERM or after ``max_duration_s``; killed with SIGKILL
+it leaves a bag readable up to its last flush (``flush_interval_s``; see docs/recording.md).
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
+from qmacn_ros.configuration import ConfigError, bounded
+from qmacn_ros.nodes import qos as fleet_qos
+from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
+
+FLEET_TYPES = {
+    fleet_qos.UAV_STATES: "qmacn_msgs/msg/UavState",
+    fleet_qos.USERS: "qmacn_msgs/msg/UserStates",
+    fleet_qos.EXPERIENCE: "qmacn_msgs/msg/Experience",
+    fleet_qos.ACTOR_PARAMETERS: "qmacn_msgs/msg/ActorParameters",
+    fleet_qos.EPISODE_METRICS: "qmacn_msgs/msg/EpisodeMetrics",
+    fleet_qos.MARKERS: "visualization_msgs/msg/MarkerArray",
+}
+
+
+@dataclass(frozen=True)
+class RecorderSettings:
+    """ROS parameters of the recorder node."""
+
+    bag_path: str = ""  # new bag directory; "" = bags/fleet_<UTC time>
+    namespace: str = fleet_qos.NAMESPACE
+    topics: str = ""  # comma-separated topic names to record; "" = all fleet topics
+    n_uavs: int = bounded(4, ge=1, le=255, doc="number of UAVs (per-UAV observation/move topics)")
+    discovery_period_s: float = bounded(0.5, gt=0.0, doc="period of the search for new topics, s")
+    max_duration_s: float = bounded(0.0, ge=0.0, doc="stop and close the bag after this long, s; 0 = never")
+    max_file_bytes: int = bounded(0, ge=0, doc="split when a file would exceed this size, bytes; 0 = never")
+    max_file_duration_s: float = bounded(0.0, ge=0.0, doc="split when a file would span longer, s; 0 = never")
+    flush_interval_s: float = bounded(1.0, gt=0.0, le=3600.0, doc="longest time between flushes, s")
+    flush_bytes: int = bounded(1 << 20, gt=0, doc="flush once this many message bytes are pending")
+    fsync: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.namespace.startswith("/"):
+            raise ConfigError("namespace", f"must start with '/', got {self.namespace!r}")
+        for name in self.topic_list():
+            if not name.startswith("/"):
+                raise ConfigError("topics", f"topic names must be absolute, got {name!r}")
+
+    def topic_list(self) -> list[str]:
+        return [t.strip() for t in self.topics.split(",") if t.strip()]
+
+    def writer_config(self) -> BagWriterConfig:
+        return BagWriterConfig(
+            max_file_bytes=self.max_file_bytes,
+            max_file_duration_s=self.max_file_duration_s,
+            flush_interval_s=self.flush_interval_s,
+            flush_bytes=self.flush_bytes,
+            fsync=self.fsync,
+        )
+
+
+def message_class(type_name: str) -> type:
+    """The Python class of ``pkg/msg/Name`` (imported from ``pkg.msg``)."""
+    package, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+def bag_qos(profile: QoSProfile) -> object:
+    """The rosbags description of an rclpy QoS profile (stored as the topic's offered QoS)."""
+    reliability = "best_effort" if profile.reliability == ReliabilityPolicy.BEST_EFFORT else "reliable"
+    durability = "transient_local" if profile.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile"
+    return qos_profile(reliability, durability, max(int(profile.depth), 1))
+
+
+def adapted_qos(offered: list[QoSProfile], depth: int = 100) -> QoSProfile:
+    """A subscription QoS that matches every offered profile and keeps what they keep."""
+    best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
+    transient = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    return QoSProfile(
+        depth=max([depth, *[int(p.depth) for p in offered]]),
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
+    )
+
+
+class RecorderNode(FleetNode):
+    """Records topics to a bag; :meth:`close` finishes the bag."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("recorder", **kwargs)
+        self.settings = declare_settings(self, RecorderSettings, "recorder")
+        s = self.settings
+        path = Path(s.bag_path or f"bags/fleet_{time.strftime('%Y%m%d_%H%M%S', time.gmtime())}")
+        if path.exists():
+            raise ConfigError("recorder.bag_path", f"{path} exists already; a recorder only writes new bags")
+        self.writer = BagWriter(path, s.writer_config())
+        self.counts: dict[str, int] = {}
+        self.dropped: dict[str, str] = {}
+        self.write_errors: dict[str, int] = {}
+        self._subscriptions: dict[str, object] = {}
+        self._started = time.monotonic()
+        wanted = s.topic_list()
+        self._wanted = set(wanted) if wanted else None
+        for topic, (msgtype, profile) in self._fleet_topics().items():
+            if self._wanted is None or topic in self._wanted:
+                self._subscribe(topic, msgtype, profile, bag_qos(profile))
+        self._discover()
+        self.create_timer(s.discovery_period_s, self._discover)
+        self.create_timer(min(s.flush_interval_s, 0.5), self._tick)
+        self.get_logger().info(f"recording {len(self._subscriptions)} topics to {path}")
+
+    def _fleet_topics(self) -> dict[str, tuple[str, QoSProfile]]:
+        n = self.settings.n_uavs
+        topics = {t: (ty, fleet_qos.recording_qos(t, n)) for t, ty in FLEET_TYPES.items()}
+        for m in range(n):
+            topics[fleet_qos.observation_topic(m)] = (
+                "qmacn_msgs/msg/Observation",
+                fleet_qos.observation_qos(),
+            )
+            topics[fleet_qos.move_topic(m)] = ("qmacn_msgs/msg/Move", fleet_qos.move_qos())
+        ns = self.settings.namespace.rstrip("/")
+        if ns != fleet_qos.NAMESPACE:
+            topics = {ns + t[len(fleet_qos.NAMESPACE) :]: v for t, v in topics.items()}
+        return topics
+
+    def _subscribe(self, topic: str, msgtype: str, profile: QoSProfile, offered: object) -> None:
+        try:
+            cls = message_class(msgtype)
+            self.writer.add_topic(topic, msgtype, [offered])
+        except (ImportError, AttributeError, KeyError, ValueError) as exc:
+            if topic not in self.dropped:
+                self.get_logger().warning(f"not recording {topic} ({msgtype}): {exc}")
+            self.dropped[topic] = str(exc)
+            return
+        self.counts[topic] = 0
+        self._subscriptions[topic] = self.create_subscription(
+            cls, topic, lambda data, t=topic: self._on_message(t, data), profile, raw=True
+        )
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        try:
+            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+        except OSError as exc:  # disk full, bag removed...: keep running, say so once per topic
+            if self.write_errors.get(topic, 0) == 0:
+                self.get_logger().error(f"cannot write {topic} to the bag: {exc}")
+            self.write_errors[topic] = self.write_errors.get(topic, 0) + 1
+            return
+        self.counts[topic] += 1
+
+    def _discover(self) -> None:
+        prefix = self.settings.namespace.rstrip("/") + "/"
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subscriptions or topic in self.dropped or not types:
+                continue
+            if (self._wanted is not None and topic not in self._wanted) or (
+                self._wanted is None and not topic.startswith(prefix)
+            ):
+                continue
+            offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+            if not offered:
+                continue
+            profile = adapted_qos(offered)
+            self._subscribe(topic, types[0], profile, bag_qos(offered[0]))
+            self.get_logger().info(f"recording discovered topic {topic} ({types[0]})")
+
+    def _tick(self) -> None:
+        self.writer.tick()
+        limit = self.settings.max_duration_s
+        if limit and time.monotonic() - self._started >= limit:
+            self.get_logger().info(f"max_duration_s={limit} reached")
+            self.finish(0)
+
+    def close(self) -> None:
+        if not self.writer.closed:
+            self.writer.close()
+            total = sum(self.counts.values())
+            self.get_logger().info(
+                f"bag {self.writer.path} closed: {total} messages on {len(self.counts)} topics"
+            )
+
+
+def main(argv: list[str] | None = None) -> int:
+    return main_for(RecorderNode, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
