@@ -32,7 +32,33 @@ env:
   reward:
     weight: 0.01
     overlap_form: tau            # Eq. (reward) as printed
-actor: {}
-critic: {}
+actor:
+  # Quantum actor (qmacn_ros.quantum, docs/quantum.md): 4 qubits, 3 re-uploading layers over the
+  # 7-dim observation (2 chunks) = 6 blocks of U3 + CU3 ring: 144 parameters.
+  qubits: 4
+  layers: 3
+  encoding: rx
+  input_scale: 3.141592653589793
+  beta: 3.0            # beta_a of Eq. (obs:actor): logits in [-3, 3]
+  entangler: cu3
+  gradient: autograd   # or parameter_shift (Eq. param-shift, exact, slower)
+  precision: complex64
+  shots: 0             # 0 = exact expectations
+  depolarizing: 0.0
+  amplitude_damping: 0.0
+critic:
+  # Quantum centralized critic: 4 qubits, 1 layer over the 200-dim state (50 chunks) = 50 blocks:
+  # 1200 parameters, readout Z0.
+  qubits: 4
+  layers: 1
+  encoding: rx
+  input_scale: 3.141592653589793
+  beta: 10.0           # beta_c of Eq. (obs:critic): values in [-10, 10]
+  entangler: cu3
+  gradient: autograd
+  precision: complex64
+  shots: 0
+  depolarizing: 0.0
+  amplitude_damping: 0.0
 training: {}
 experiment: {}

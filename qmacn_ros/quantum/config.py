@@ -1,0 +1,56 @@
+"""QNNConfig: the ``actor`` and ``critic`` sections of a profile (one dataclass for both)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+from qmacn_ros.configuration import ConfigError, bounded
+
+MAX_QUBITS = 12
+#: Qubit limit of the density-matrix (noise) path: rho has 4**n entries per sample.
+MAX_NOISY_QUBITS = 8
+
+Encoding = Literal["rx", "ry", "rz"]
+Entangler = Literal["cu3", "cnot", "cz"]
+GradientMethod = Literal["autograd", "parameter_shift"]
+Precision = Literal["complex64", "complex128"]
+
+
+@dataclass(frozen=True)
+class QNNConfig:
+    """Shape, gradient method and simulation options of one quantum network (docs/quantum.md).
+
+    The circuit has ``layers`` passes over the input; each pass encodes the input chunk by chunk
+    (``qubits`` features per chunk) and follows every encoding with one trainable block
+    (a U3 on every qubit and a ring of ``entangler`` gates).
+    """
+
+    qubits: int = bounded(4, ge=1, le=MAX_QUBITS, doc="number of qubits q")
+    layers: int = bounded(3, ge=1, le=64, doc="passes of data re-uploading over the whole input")
+    encoding: Encoding = "rx"
+    input_scale: float = bounded(math.pi, gt=0.0, doc="encoding angle = input_scale * x [rad]")
+    beta: float = bounded(3.0, gt=0.0, doc="output scale beta_a / beta_c of Eqs. (obs:actor)/(obs:critic)")
+    entangler: Entangler = "cu3"
+    gradient: GradientMethod = "autograd"
+    precision: Precision = "complex64"
+    shots: int = bounded(0, ge=0, doc="0: exact expectations; S > 0: estimated from S sampled bitstrings")
+    depolarizing: float = bounded(0.0, ge=0.0, le=0.75, doc="depolarizing probability after every gate")
+    amplitude_damping: float = bounded(0.0, ge=0.0, le=1.0, doc="damping gamma after every gate")
+    init_scale: float = bounded(math.pi, gt=0.0, doc="initial angles uniform in [-init_scale, init_scale]")
+
+    def __post_init__(self) -> None:
+        if self.noisy and self.qubits > MAX_NOISY_QUBITS:
+            raise ConfigError(
+                "qubits",
+                f"noise uses a density matrix, limited to {MAX_NOISY_QUBITS} qubits, got {self.qubits}",
+            )
+
+    @property
+    def noisy(self) -> bool:
+        """Whether a hardware-noise channel is enabled."""
+        return self.depolarizing > 0.0 or self.amplitude_damping > 0.0
+
+
+__all__ = ["MAX_NOISY_QUBITS", "MAX_QUBITS", "QNNConfig"]

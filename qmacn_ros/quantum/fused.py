@@ -1,0 +1,99 @@
+"""Fast noise-free simulation: every block fused into one shared 2^q x 2^q matrix.
+
+An encoding layer of single-qubit rotations is V D(x) V^dagger with a fixed V (H^{(x)q} for RX,
+(S H)^{(x)q} for RY, I for RZ) and a per-sample *diagonal* D(x) = exp(-i/2 sum_j a_j Z_j). The fixed V
+is absorbed into the neighbouring trainable blocks T_k, so the circuit is
+
+    psi = (T_{K-1} V) D_{K-1} (V^dag T_{K-2} V) D_{K-2} ... (V^dag T_0 V) D_0 (V^dag psi_0)
+
+with V^dag psi_0 the uniform vector for all three encodings. Per block and sample that is one
+elementwise phase and one product with a shared matrix; the per-sample work has no Python loop
+over the batch. The matrices M_k depend only on the weights: they are built once per forward for
+all blocks together (and cached by the networks while the weights do not change).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor
+
+from qmacn_ros.quantum import engine, gates
+from qmacn_ros.quantum.circuit import Ansatz, entangler_matrix
+
+
+def _kron_all(mat: Tensor, n: int) -> Tensor:
+    out = mat
+    for _ in range(n - 1):
+        out = torch.kron(out, mat)
+    return out
+
+
+class FusedCircuit:
+    """Fused simulator of one :class:`Ansatz` at one complex precision."""
+
+    def __init__(self, ansatz: Ansatz, dtype: torch.dtype) -> None:
+        self.ansatz = ansatz
+        self.dtype = dtype
+        self.real_dtype = torch.float64 if dtype == torch.complex128 else torch.float32
+        n = ansatz.qubits
+        self.dim = 2**n
+        h = torch.tensor(gates.HADAMARD, dtype=dtype)
+        if ansatz.encoding == "rx":
+            v1 = h
+        elif ansatz.encoding == "ry":
+            v1 = torch.diag(torch.tensor([1, 1j], dtype=dtype)) @ h
+        else:
+            v1 = torch.eye(2, dtype=dtype)
+        self._v1 = v1  # V = v1^{(x)q}
+        self._vc = _kron_all(v1, n).conj().contiguous()  # psi_row @ conj(V) = (V^dagger psi)_row
+        self._signs = engine.z_signs(n, self.real_dtype)  # (q, 2^q)
+        self.table = engine.z_product_table(n, list(ansatz.observables), self.real_dtype)
+
+    def block_matrices(self, weights: Tensor) -> Tensor:
+        """Row-form block matrices (*S, K, 2^q, 2^q) from weights (*S, K, rows, 3).
+
+        Row b of (T V)^T is the state T V e_b: start from the Kronecker product of the U3 gates
+        (with V's single-qubit factor folded in), apply the ring to those row states, and multiply
+        by conj(V) on the right for all blocks but the last (M_k^T = V^T T_k^T conj(V)).
+        """
+        a, n = self.ansatz, self.ansatz.qubits
+        w = weights.to(self.real_dtype)
+        u = gates.u3(w[..., :n, 0], w[..., :n, 1], w[..., :n, 2]) @ self._v1  # (*S, K, q, 2, 2)
+        ut = u.transpose(-1, -2)
+        rows = ut[..., 0, :, :]
+        for j in range(1, n):
+            f = ut[..., j, :, :]
+            size = rows.shape[-1] * 2
+            rows = (rows[..., :, None, :, None] * f[..., None, :, None, :]).reshape(*f.shape[:-2], size, size)
+        for i, pair in enumerate(a.pairs):
+            ang = w[..., n + i, :] if a.entangler == "cu3" else None
+            rows = engine.apply_gate(rows, entangler_matrix(a, ang, self.dtype), pair, n)
+        inner = rows[..., :-1, :, :] @ self._vc
+        return torch.cat((inner, rows[..., -1:, :, :]), dim=-3)
+
+    def phases(self, angles: Tensor) -> Tensor:
+        """Per-sample diagonals D (B, C, 2^q) = exp(-i/2 * sum_j a_j z_j(b))."""
+        theta = -0.5 * (angles.to(self.real_dtype) @ self._signs)
+        return torch.polar(torch.ones_like(theta), theta)
+
+    def amplitudes(self, matrices: Tensor, angles: Tensor) -> Tensor:
+        """Final state (*S, B, 2^q) from block matrices (*S, K, d, d) and angles (B, C, q)."""
+        phases = self.phases(angles)
+        chunks = self.ansatz.chunks
+        lead = matrices.shape[:-3]
+        psi = phases[:, 0, :].expand(*lead, -1, -1) * (1.0 / math.sqrt(self.dim))
+        psi = psi @ matrices[..., 0, :, :]
+        for k in range(1, matrices.shape[-3]):
+            psi = (psi * phases[:, k % chunks, :]) @ matrices[..., k, :, :]
+        return psi
+
+    def probabilities(self, weights: Tensor, angles: Tensor, matrices: Tensor | None = None) -> Tensor:
+        """|psi|^2 (*S, B, 2^q); pass precomputed ``matrices`` to skip building them."""
+        if matrices is None:
+            matrices = self.block_matrices(weights)
+        return engine.probabilities(self.amplitudes(matrices, angles))
+
+
+__all__ = ["FusedCircuit"]

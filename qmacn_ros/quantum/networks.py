@@ -1,0 +1,180 @@
+"""QuantumActor and QuantumCritic (Eqs. obs:actor, obs:critic) as torch modules."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from qmacn_ros.quantum import shots as shot_sampling
+from qmacn_ros.quantum.circuit import Ansatz, observable_name, reference_probabilities
+from qmacn_ros.quantum.config import QNNConfig
+from qmacn_ros.quantum.fused import FusedCircuit
+from qmacn_ros.quantum.param_shift import ParameterShift, ShiftPlan
+
+#: Upper bound on simulated amplitudes per parameter-shift chunk (memory of one backward step).
+_SHIFT_CHUNK_ELEMENTS = 1 << 22
+
+
+class QuantumNetwork(nn.Module):
+    """Data re-uploading circuit with Pauli-Z-product readout scaled by beta (docs/quantum.md)."""
+
+    kind = "quantum"
+
+    def __init__(self, config: QNNConfig, input_dim: int, n_outputs: int) -> None:
+        super().__init__()
+        if not isinstance(config, QNNConfig):
+            raise TypeError(f"config must be a QNNConfig, got {type(config).__name__}")
+        for name, value in (("input_dim", input_dim), ("n_outputs", n_outputs)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        self.config = config
+        self.input_dim = input_dim
+        self.ansatz = Ansatz.from_config(config, input_dim, n_outputs)
+        self.complex_dtype = torch.complex128 if config.precision == "complex128" else torch.complex64
+        self.fused = FusedCircuit(self.ansatz, self.complex_dtype)
+        self.table = self.fused.table
+        init = torch.empty(self.ansatz.weight_shape).uniform_(-config.init_scale, config.init_scale)
+        self.weights = nn.Parameter(init)
+        self._plan: ShiftPlan | None = None
+        self._cache_key: tuple[int, int] | None = None
+        self._cache: Tensor | None = None
+
+    # --- simulation -------------------------------------------------------------------------------
+    def _probabilities(self, weights: Tensor, angles: Tensor) -> Tensor:
+        real = self.fused.real_dtype
+        if self.config.noisy:
+            noise = (self.config.depolarizing, self.config.amplitude_damping)
+            return reference_probabilities(
+                self.ansatz, weights.to(real), angles.to(real), self.complex_dtype, noise
+            )
+        matrices = None
+        if weights is self.weights and not (torch.is_grad_enabled() and weights.requires_grad):
+            matrices = self._cached_matrices()
+        return self.fused.probabilities(weights, angles, matrices)
+
+    def _cached_matrices(self) -> Tensor:
+        key = (self.weights._version, self.weights.data_ptr())
+        if self._cache is None or self._cache_key != key:
+            self._cache = self.fused.block_matrices(self.weights.detach())
+            self._cache_key = key
+        return self._cache
+
+    def _measure(self, probs: Tensor) -> Tensor:
+        """Exact expectations, or shot estimates when ``shots`` > 0 (straight-through gradient)."""
+        exact = probs @ self.table.to(probs.dtype)
+        if self.config.shots == 0:
+            return exact
+        estimate = shot_sampling.estimate(probs, self.table, self.config.shots)
+        return exact + (estimate - exact).detach()
+
+    def _evaluate(self, weights: Tensor, angles: Tensor) -> Tensor:
+        return self._measure(self._probabilities(weights, angles))
+
+    def _shift_chunk(self, batch: int) -> int:
+        per_set = max(1, self.ansatz.blocks * self.fused.dim**2 + batch * self.fused.dim)
+        if self.config.noisy:
+            per_set = batch * self.fused.dim**2 * 2
+        return max(1, _SHIFT_CHUNK_ELEMENTS // per_set)
+
+    def expectations(self, x: Tensor) -> Tensor:
+        """<O_i> (B, n_outputs) in [-1, 1] for inputs (B, input_dim) (or (input_dim,) -> (n_outputs,))."""
+        x, single = self._check_input(x)
+        angles = self.ansatz.chunked_angles(x, self.config.input_scale).to(self.fused.real_dtype)
+        training = torch.is_grad_enabled() and self.weights.requires_grad
+        if self.config.gradient == "parameter_shift" and training:
+            if self._plan is None:
+                self._plan = ShiftPlan(self.ansatz)
+            values = ParameterShift.apply(
+                self.weights, angles, self._evaluate, self._plan, self._shift_chunk(x.shape[0])
+            )
+        else:
+            values = self._evaluate(self.weights, angles)
+        values = values.to(torch.float32)
+        return values[0] if single else values
+
+    def _check_input(self, x: Tensor) -> tuple[Tensor, bool]:
+        if not isinstance(x, Tensor):
+            x = torch.as_tensor(np.asarray(x, dtype=np.float32))
+        single = x.dim() == 1
+        if single:
+            x = x.unsqueeze(0)
+        if x.dim() != 2 or x.shape[1] != self.input_dim:
+            raise ValueError(
+                f"{self.kind} expects inputs of shape (B, {self.input_dim}), got {tuple(x.shape)}"
+            )
+        if not torch.isfinite(x).all():
+            raise ValueError(f"{self.kind} input contains NaN or infinite values")
+        return x, single
+
+    # --- parameters -------------------------------------------------------------------------------
+    def num_parameters(self) -> int:
+        """Number of trainable angles."""
+        return self.weights.numel()
+
+    def get_flat_parameters(self) -> Tensor:
+        """A float32 copy of all trainable angles (the order of ``weights.flatten()``)."""
+        return self.weights.detach().reshape(-1).to(torch.float32).clone()
+
+    def set_flat_parameters(self, values: Tensor | Sequence[float] | np.ndarray) -> None:
+        """Overwrite all trainable angles from a flat vector of length :meth:`num_parameters`."""
+        v = torch.as_tensor(np.asarray(values.detach().cpu() if isinstance(values, Tensor) else values))
+        if v.dim() != 1 or v.numel() != self.num_parameters():
+            raise ValueError(
+                f"{self.architecture()}: expected a flat parameter vector of length "
+                f"{self.num_parameters()}, got shape {tuple(v.shape)}"
+            )
+        if not v.is_floating_point() and v.dtype not in (torch.int32, torch.int64):
+            raise ValueError(f"parameter vector must be numeric, got {v.dtype}")
+        v = v.to(torch.float32)
+        if not torch.isfinite(v).all():
+            raise ValueError(f"{self.architecture()}: parameter vector contains NaN or infinite values")
+        with torch.no_grad():
+            self.weights.copy_(v.reshape(self.weights.shape))
+
+    def observable_names(self) -> list[str]:
+        """Names of the measured observables, e.g. ['Z0', 'Z1', 'Z2', 'Z3', 'Z0Z1']."""
+        return [observable_name(w) for w in self.ansatz.observables]
+
+    def architecture(self) -> str:
+        """Identifies the circuit shape, e.g. 'quantum-actor:qubits=4,layers=3,in=7,out=5,...'."""
+        a = self.ansatz
+        return (
+            f"quantum-{self.kind}:qubits={a.qubits},layers={a.layers},in={a.input_dim},"
+            f"out={len(a.observables)},encoding={a.encoding},entangler={a.entangler}"
+        )
+
+    def extra_repr(self) -> str:
+        return f"{self.architecture()}, parameters={self.num_parameters()}"
+
+
+class QuantumActor(QuantumNetwork):
+    """Quantum actor: logits beta_a * <O_a>_{o,theta} (Eq. obs:actor); softmax is the caller's."""
+
+    kind = "actor"
+
+    def __init__(self, config: QNNConfig, input_dim: int, n_actions: int) -> None:
+        super().__init__(config, input_dim, n_actions)
+        self.n_actions = n_actions
+
+    def forward(self, x: Tensor) -> Tensor:
+        """Logits (B, n_actions) for observations (B, input_dim)."""
+        return self.config.beta * self.expectations(x)
+
+
+class QuantumCritic(QuantumNetwork):
+    """Quantum centralized critic: V(s) = beta_c * <O_c>_{s,phi} with O_c = Z_0 (Eq. obs:critic)."""
+
+    kind = "critic"
+
+    def __init__(self, config: QNNConfig, input_dim: int) -> None:
+        super().__init__(config, input_dim, 1)
+
+    def forward(self, x: Tensor) -> Tensor:
+        """Values (B,) for global states (B, input_dim)."""
+        return self.config.beta * self.expectations(x)[..., 0]
+
+
+__all__ = ["QuantumActor", "QuantumCritic", "QuantumNetwork"]
