@@ -1,0 +1,36 @@
+# ROS 2 parameters of the fleet's nodes (ros2 run qmacn_ros <node> --ros-args --params-file config/fleet.yaml).
+# Each node validates its parameters (qmacn_ros/fleet/settings.py) and names the one it rejects.
+# `profile: ""` is the embedded default profile (share/qmacn_ros/config/default.yaml).
+# Agents run in the namespaces /fleet/uav_<m> (scripts/fleet.sh), hence the wildcard key; uav_id is
+# given per agent on the command line (-p uav_id:=<m>).
+sim:
+  ros__parameters:
+    profile: ""
+    seed: 0
+    training_episodes: 3
+    inference_episodes: 1
+    max_steps_per_episode: 0       # 0 = the profile's (180 steps of 10 s)
+    move_timeout_s: 1.0            # a missing move hovers after this wait
+    startup_timeout_s: 120.0       # wait this long for every agent and the learner before step 0
+    wait_for_learner: true
+    episode_pause_s: 0.0
+    step_period_s: 0.0             # 0 = lockstep as fast as the agents answer
+    publish_markers: true
+    summary_path: ""
+    shutdown_when_done: true
+/**/agent:
+  ros__parameters:
+    profile: ""
+    seed: 0                        # same seed as the learner: identical initial actors (version 0)
+    torch_threads: 1
+learner:
+  ros__parameters:
+    profile: ""
+    seed: 0
+    checkpoint_path: ""            # fleet.sh sets runs/<run>/learner.pt
+    resume: true
+    publish_every_updates: 1       # K
+    checkpoint_every_updates: 10
+    learning_starts: 180           # one episode (the profile's 1000 needs ~6 episodes)
+    updates_per_episode: 0         # 0 = the profile's
+    torch_threads: 1

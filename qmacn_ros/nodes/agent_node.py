@@ -1,0 +1,126 @@
+"""``agent``: one UAV's decentralized quantum actor (``-p uav_id:=M``), see docs/fleet.md.
+
+Subscribes its own observation, answers it with a Move chosen by pi_theta_m (epsilon-greedy in
+training mode, greedy in inference mode) and the policy version used. Actor parameters arrive on a
+TRANSIENT_LOCAL topic (a late or restarted agent gets the latest at once); a valid packet is staged
+and swapped in before the next observation is answered, a bad one is dropped and counted.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from qmacn_msgs.msg import ActorParameters, Move, Observation
+from qmacn_ros.configuration import ConfigError, load_section
+from qmacn_ros.env import load_env_config
+from qmacn_ros.env.mobile_access import N_ACTIONS
+from qmacn_ros.env.normalize import normalize_observations
+from qmacn_ros.fleet import parameters
+from qmacn_ros.fleet.drops import DropCounter
+from qmacn_ros.fleet.networks import build_actor
+from qmacn_ros.fleet.policy import choose
+from qmacn_ros.fleet.settings import AgentSettings
+from qmacn_ros.learning.config import TrainingConfig
+from qmacn_ros.nodes import convert, qos
+from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
+from qmacn_ros.quantum import QNNConfig
+
+STALE_STEP = "stale_step"
+NOT_ALIVE = "not_alive"
+
+
+class AgentNode(FleetNode):
+    """The agent of one UAV; see the module docstring."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("agent", **kwargs)
+        self.settings = declare_settings(self, AgentSettings, "agent")
+        profile = resolve_profile(self.settings.profile)
+        self.env_config = load_env_config(str(profile))
+        n_uavs = self.env_config.world.n_uavs
+        self.uav_id = self.settings.uav_id
+        if self.uav_id >= n_uavs:
+            raise ConfigError("agent.uav_id", f"must be < the profile's {n_uavs} UAVs, got {self.uav_id}")
+        torch.set_num_threads(self.settings.torch_threads)
+        self.selection = load_section(profile, "training", TrainingConfig).action_selection
+        self.obs_dim = 2 + n_uavs + 1
+        # The learner builds its actors with the same seed: version 0 is identical on both sides.
+        self.actor = build_actor(load_section(profile, "actor", QNNConfig), self.obs_dim, N_ACTIONS,
+                                 self.settings.seed, self.uav_id)
+        self.actor.eval()
+        self.architecture = self.actor.architecture()
+        self.layout = parameters.layout_of(self.actor)
+        self.version = 0
+        self.staged: tuple[int, np.ndarray] | None = None
+        self.rng = np.random.default_rng((self.settings.seed, self.uav_id))
+        self.drops = DropCounter()
+        self.answered = 0
+        self.last_key: tuple[int, int] | None = None
+
+        self.move_pub = self.create_publisher(Move, qos.move_topic(self.uav_id), qos.move_qos())
+        self.create_subscription(Observation, qos.observation_topic(self.uav_id), self._on_observation,
+                                 qos.observation_qos())
+        self.create_subscription(ActorParameters, qos.ACTOR_PARAMETERS, self._on_parameters,
+                                 qos.actor_parameters_qos(n_uavs))
+        self.get_logger().info(f"agent of UAV {self.uav_id}: {self.architecture}, "
+                               f"{self.layout.size} parameters, selection {self.selection}")
+
+    def _drop(self, reason: str, what: str) -> None:
+        n = self.drops.add(reason)
+        self.get_logger().warning(f"dropped {what}: {reason} ({n} so far)", throttle_duration_sec=1.0)
+
+    def _on_parameters(self, msg: ActorParameters) -> None:
+        if msg.uav_id != self.uav_id:
+            return  # the packet of another UAV's actor: not ours, not an error
+        try:
+            packet = convert.parse_parameters(msg)
+            values = parameters.validate(packet, self.uav_id, self.architecture, self.layout)
+        except parameters.ParameterError as exc:
+            self._drop(exc.reason, f"parameters v{msg.version}")
+            return
+        newest = self.staged[0] if self.staged is not None else self.version
+        if packet.version <= newest:
+            self._drop(parameters.OLD_VERSION, f"parameters v{packet.version} (have v{newest})")
+            return
+        self.staged = (packet.version, values)  # swapped in between steps, before the next answer
+
+    def _swap(self) -> None:
+        if self.staged is not None:
+            version, values = self.staged
+            parameters.apply(self.actor, values)
+            self.get_logger().info(f"using actor parameters v{version} (was v{self.version})")
+            self.version, self.staged = version, None
+
+    def _on_observation(self, msg: Observation) -> None:
+        try:
+            raw = convert.parse_observation(msg, self.uav_id, self.obs_dim)
+        except convert.MalformedError as exc:
+            self._drop(exc.reason, f"observation ({msg.episode}, {msg.step})")
+            return
+        key = (int(msg.episode), int(msg.step))
+        if self.last_key is not None and key <= self.last_key and key != (0, 0):  # (0, 0): a new run
+            self._drop(STALE_STEP, f"observation {key} (answered {self.last_key})")
+            return
+        if not msg.alive:
+            self.last_key = key
+            return  # a dead UAV does not move
+        self._swap()
+        x = normalize_observations(raw[None, None, :], self.env_config)[0, 0]
+        epsilon = float(msg.epsilon) if msg.explore else 0.0
+        choice = choose(self.actor, x, epsilon, self.rng, self.selection)
+        self.move_pub.publish(convert.move_msg(self.get_clock().now().to_msg(), msg.episode, msg.step,
+                                               self.uav_id, choice.action, self.version, choice.probabilities,
+                                               choice.explored))
+        self.last_key = key
+        self.answered += 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    return main_for(AgentNode, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,140 @@
+"""All fleet nodes in one process on one executor: lockstep, experiences, parameters, metrics, faults."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
+pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
+
+from rclpy.parameter import Parameter  # noqa: E402
+
+from qmacn_msgs.msg import EpisodeMetrics, Experience, Move  # noqa: E402
+from qmacn_ros.env import MobileAccessEnv, load_env_config  # noqa: E402
+from qmacn_ros.fleet.metrics import EpisodeAccumulator  # noqa: E402
+from qmacn_ros.fleet.schedule import episode_seed  # noqa: E402
+from qmacn_ros.nodes import qos  # noqa: E402
+from qmacn_ros.nodes.agent_node import AgentNode  # noqa: E402
+from qmacn_ros.nodes.learner_node import LearnerNode  # noqa: E402
+from qmacn_ros.nodes.sim_node import SimNode  # noqa: E402
+
+STEPS = 4
+N_UAVS = 3
+
+
+@pytest.fixture(scope="module")
+def profile(tmp_path_factory) -> Path:
+    """A small, fast profile: 3 UAVs, 8 users, 4 steps per episode, tiny QNNs, training from 4 transitions."""
+    root = Path(__file__).resolve().parents[1]
+    data = yaml.safe_load((root / "config" / "default.yaml").read_text())
+    data["env"]["world"].update(n_uavs=N_UAVS, n_users=8, episode_s=STEPS * 10.0, step_s=10.0)
+    data["actor"].update(qubits=3, layers=1)
+    data["critic"].update(qubits=2, layers=1)
+    data["training"] = {**(data.get("training") or {}), "batch_size": 4, "learning_starts": 4,
+                        "buffer_capacity": 100, "updates_per_episode": 1}
+    path = tmp_path_factory.mktemp("profile") / "small.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def params(**values) -> list[Parameter]:
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def make_sim(ros, profile, **overrides):
+    settings = dict(profile=str(profile), seed=3, training_episodes=2, inference_episodes=1,
+                    move_timeout_s=2.0, startup_timeout_s=20.0, shutdown_when_done=True, publish_markers=True)
+    settings.update(overrides)
+    return ros.add_node(SimNode(context=ros.context, parameter_overrides=params(**settings)))
+
+
+def make_agent(ros, profile, m):
+    return ros.add_node(AgentNode(context=ros.context, namespace=f"/fleet/uav_{m}",
+                                  parameter_overrides=params(profile=str(profile), uav_id=m, seed=5)))
+
+
+def make_learner(ros, profile, checkpoint="", **overrides):
+    settings = dict(profile=str(profile), seed=5, checkpoint_path=str(checkpoint), publish_every_updates=1,
+                    checkpoint_every_updates=1)
+    settings.update(overrides)
+    return ros.add_node(LearnerNode(context=ros.context, parameter_overrides=params(**settings)))
+
+
+class Tap:
+    """A plain node recording what the fleet publishes."""
+
+    def __init__(self, ros):
+        self.node = ros.make_node("tap")
+        self.experiences, self.metrics, self.moves = [], [], []
+        self.node.create_subscription(Experience, qos.EXPERIENCE, self.experiences.append, qos.experience_qos())
+        self.node.create_subscription(EpisodeMetrics, qos.EPISODE_METRICS, self.metrics.append,
+                                      qos.episode_metrics_qos())
+        for m in range(N_UAVS):
+            self.node.create_subscription(Move, qos.move_topic(m), self.moves.append, qos.move_qos())
+
+
+def replay_offline(profile: Path, seed: int, episode: int, actions: list[np.ndarray]) -> dict:
+    """The metrics of one episode replayed on a fresh offline environment with the fleet's actions."""
+    env = MobileAccessEnv(load_env_config(str(profile)), batch_size=1, seed=0)
+    env.reset(episode_seeds=[episode_seed(seed, episode)])
+    acc = EpisodeAccumulator(env.n_uavs)
+    rewards = []
+    for a in actions:
+        out = env.step(np.asarray(a)[None, :])
+        rewards.append(float(out.reward[0]))
+        acc.add(out.reward[0], out.info.support_rate[0], out.info.total_qos[0], out.info.overlap[0],
+                out.info.energy_used_j[0], out.info.energy_j[0])
+    return {"summary": acc.summary(episode, "", 0.0), "rewards": rewards}
+
+
+def test_fleet_in_one_process(ros, profile, tmp_path):
+    tap = Tap(ros)
+    learner = make_learner(ros, profile, tmp_path / "learner.pt")
+    agents = [make_agent(ros, profile, m) for m in range(N_UAVS)]
+    sim = make_sim(ros, profile)
+    assert ros.spin_until(lambda: sim.finished, timeout_s=60.0), sim.statistics()
+    assert sim.exit_code == 0
+    ros.spin_until(lambda: len(tap.metrics) == 3, timeout_s=5.0)
+    stats = sim.statistics()
+    assert stats["episodes"] == 3 and stats["steps"] == 3 * STEPS
+    assert stats["move_timeouts"] == 0 and stats["dropped_moves"] == {}
+
+    # experiences: training episodes only, every step, actions = the moves the agents sent
+    assert [(e.episode, e.step) for e in tap.experiences] == [(e, s) for e in range(2) for s in range(STEPS)]
+    assert [e.done for e in tap.experiences] == [s == STEPS - 1 for e in range(2) for s in range(STEPS)]
+    moves = {(mv.episode, mv.step, mv.uav_id): mv for mv in tap.moves}
+    for exp in tap.experiences:
+        assert list(exp.actions) == [moves[(exp.episode, exp.step, m)].action for m in range(N_UAVS)]
+    assert all(moves[(2, s, m)].explored is False for s in range(STEPS) for m in range(N_UAVS))
+
+    # parameters flow: the learner trained after each training episode, agents swapped to newer versions
+    ros.spin_until(lambda: all(a.version == learner.version for a in agents), timeout_s=5.0)
+    assert learner.learner.updates == 2
+    assert learner.version == 3  # v1 at start, one publication per update
+    assert [a.version for a in agents] == [3] * N_UAVS
+    assert max(mv.policy_version for mv in tap.moves if mv.episode == 2) >= 2
+    for m, agent in enumerate(agents):
+        assert np.array_equal(agent.actor.get_flat_parameters().numpy(),
+                              learner.learner.actors[m].get_flat_parameters().numpy())
+    assert (tmp_path / "learner.pt").is_file()
+
+    # metrics equal the offline environment replayed with the same seed and actions
+    for msg in tap.metrics:
+        actions = [np.array([moves[(msg.episode, s, m)].action for m in range(N_UAVS)]) for s in range(STEPS)]
+        offline = replay_offline(profile, 3, msg.episode, actions)
+        ref = offline["summary"]
+        assert msg.steps == STEPS
+        assert msg.mode == ("training" if msg.episode < 2 else "inference")
+        assert msg.total_reward == pytest.approx(ref.total_reward, rel=1e-12, abs=1e-12)
+        assert msg.mean_support_rate == pytest.approx(ref.mean_support_rate)
+        assert msg.mean_total_qos == pytest.approx(ref.mean_total_qos)
+        assert msg.mean_overlap == pytest.approx(ref.mean_overlap)
+        assert list(msg.energy_consumed_j) == pytest.approx(list(ref.energy_consumed_j))
+        assert list(msg.final_residual_j) == pytest.approx(list(ref.final_residual_j))
+        if msg.episode < 2:
+            rewards = [e.reward for e in tap.experiences if e.episode == msg.episode]
+            assert rewards == pytest.approx(offline["rewards"], rel=1e-6)
