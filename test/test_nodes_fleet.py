@@ -11,9 +11,9 @@ import yaml
 rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
 pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
 
+from qmacn_msgs.msg import EpisodeMetrics, Experience, Move  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
-from qmacn_msgs.msg import EpisodeMetrics, Experience, Move  # noqa: E402
 from qmacn_ros.env import MobileAccessEnv, load_env_config  # noqa: E402
 from qmacn_ros.fleet.metrics import EpisodeAccumulator  # noqa: E402
 from qmacn_ros.fleet.schedule import episode_seed  # noqa: E402
@@ -70,7 +70,8 @@ class Tap:
     def __init__(self, ros):
         self.node = ros.make_node("tap")
         self.experiences, self.metrics, self.moves = [], [], []
-        self.node.create_subscription(Experience, qos.EXPERIENCE, self.experiences.append, qos.experience_qos())
+        self.node.create_subscription(Experience, qos.EXPERIENCE, self.experiences.append,
+                                      qos.experience_qos())
         self.node.create_subscription(EpisodeMetrics, qos.EPISODE_METRICS, self.metrics.append,
                                       qos.episode_metrics_qos())
         for m in range(N_UAVS):

@@ -10,7 +10,8 @@ INFERENCE = "inference"
 
 def episode_seed(seed: int, episode: int) -> int:
     """The environment's episode seed of episode ``episode`` of a run seeded ``seed``."""
-    return int(np.random.SeedSequence((int(seed), int(episode))).generate_state(1, np.uint64)[0] >> np.uint64(1))
+    state = np.random.SeedSequence((int(seed), int(episode))).generate_state(1, np.uint64)[0]
+    return int(state >> np.uint64(1))
 
 
 def mode_of(episode: int, training_episodes: int) -> str:

@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 import torch
-
 from qmacn_msgs.msg import ActorParameters, Move, Observation
+
 from qmacn_ros.configuration import ConfigError, load_section
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS

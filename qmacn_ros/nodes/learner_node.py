@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 import torch
-
 from qmacn_msgs.msg import ActorParameters, Experience
+
 from qmacn_ros.configuration import load_section, load_yaml, replace
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS
@@ -79,8 +79,9 @@ class LearnerNode(FleetNode):
         self.publish_parameters()
         self.get_logger().info(
             f"learner: {self.n_uavs} actors ({actors[0].architecture()}), critic "
-            f"({critic.architecture()}), buffer {len(self.buffer)}/{self.buffer.capacity}, learning starts at "
-            f"{self.training.learning_starts}, {self.training.updates_per_episode} update(s) per episode, "
+            f"({critic.architecture()}), buffer {len(self.buffer)}/{self.buffer.capacity}, "
+            f"learning starts at {self.training.learning_starts}, "
+            f"{self.training.updates_per_episode} update(s) per episode, "
             f"publishing every {s.publish_every_updates}, {self.learner.updates} updates so far")
 
     # ------------------------------------------------------------------ checkpoints
@@ -168,8 +169,9 @@ class LearnerNode(FleetNode):
             if self.learner.updates % s.checkpoint_every_updates == 0:
                 self.save()
         losses = " ".join(f"{k}={v:.4g}" for k, v in self.last_losses.items())
-        self.get_logger().info(f"episode {episode}: {self.learner.updates} updates, buffer {len(self.buffer)}, "
-                               f"{losses}" + (f", published v{self.version}" if published else ""))
+        self.get_logger().info(f"episode {episode}: {self.learner.updates} updates, "
+                               f"buffer {len(self.buffer)}, {losses}"
+                               + (f", published v{self.version}" if published else ""))
 
 
 def main(argv: list[str] | None = None) -> int:

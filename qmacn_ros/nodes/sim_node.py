@@ -13,10 +13,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from qmacn_msgs.msg import EpisodeMetrics, Experience, Move, Observation, UavState, UserStates
 from rclpy.duration import Duration
 from visualization_msgs.msg import MarkerArray
 
-from qmacn_msgs.msg import EpisodeMetrics, Experience, Move, Observation, UavState, UserStates
 from qmacn_ros.configuration import load_section
 from qmacn_ros.env import MobileAccessEnv, StepOutput, load_env_config
 from qmacn_ros.fleet.drops import DropCounter
@@ -62,7 +62,8 @@ class SimNode(FleetNode):
         self.uav_pub = self.create_publisher(UavState, qos.UAV_STATES, qos.uav_states_qos())
         self.users_pub = self.create_publisher(UserStates, qos.USERS, qos.users_qos())
         self.exp_pub = self.create_publisher(Experience, qos.EXPERIENCE, qos.experience_qos())
-        self.metrics_pub = self.create_publisher(EpisodeMetrics, qos.EPISODE_METRICS, qos.episode_metrics_qos())
+        self.metrics_pub = self.create_publisher(EpisodeMetrics, qos.EPISODE_METRICS,
+                                                 qos.episode_metrics_qos())
         self.marker_pub = (self.create_publisher(MarkerArray, qos.MARKERS, qos.markers_qos())
                            if self.settings.publish_markers else None)
 
@@ -239,7 +240,8 @@ class SimNode(FleetNode):
             pub.wait_for_all_acked(Duration(seconds=2.0))
         stats = self.statistics()
         self.get_logger().info(
-            f"done: {stats['episodes']} episodes, {stats['steps']} steps, {stats['steps_per_s']:.1f} steps/s, "
+            f"done: {stats['episodes']} episodes, {stats['steps']} steps, "
+            f"{stats['steps_per_s']:.1f} steps/s, "
             f"step latency p50 {stats['latency_p50_ms']:.2f} ms p99 {stats['latency_p99_ms']:.2f} ms, "
             f"{stats['move_timeouts']} move timeouts, {self.drops.total} dropped moves")
         if self.settings.summary_path:
