@@ -1,0 +1,408 @@
+"""Figures (PNG) and DIR/results.md of an experiment folder (paper section 6).
+
+Relative performance is (ours - reference) / |reference| * 100 on seed means of the final values
+(the last ``experiment.final_fraction`` of the training episodes), as the paper's Tables training and
+inference report them. Claims get a Welch t-test over seeds.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from qmacn_ros.config import ProjectConfig
+from qmacn_ros.env import MobileAccessEnv
+from qmacn_ros.env.placement import placement_reference
+from qmacn_ros.experiments.aggregate import Results, Summary, band, moving_average
+from qmacn_ros.experiments.plan import LABELS, hidden_name, lr_name
+from qmacn_ros.experiments.runs import EVAL_EPISODE, RunSpec, derive_seed
+
+# The paper's Tables training and inference (unit %) and section 6-E (energy).
+PAPER_TABLE_TRAINING = {
+    "qmacn": (21.27, 27.44, 6.390),
+    "qmacn_state": (15.98, 24.22, 4.513),
+    "qmacn_action": (19.36, 23.83, 5.460),
+    "qmacn_dual": (8.150, 15.28, 2.566),
+}
+PAPER_TABLE_INFERENCE = {
+    "qmacn_dual": (46.96, 28.75),
+    "qmacn_state": (36.12, 19.41),
+    "qmacn_action": (35.87, 19.47),
+}
+PAPER_ENERGY = (11.8, 47.8)
+TRAIN_COLUMNS = (
+    ("total_reward", "Total reward"),
+    ("support_rate", "Average support rate"),
+    ("total_qos", "Average total QoS"),
+)
+QMACN_VARIANTS = ("qmacn", "qmacn_state", "qmacn_action", "qmacn_dual")
+
+
+def relative(a: float, b: float) -> float:
+    return math.nan if not b or math.isnan(a) or math.isnan(b) else (a - b) / abs(b) * 100.0
+
+
+def verdict(a: Summary, b: Summary) -> str:
+    """Whether a > b over seeds: a plain word and the evidence."""
+    if a.n == 0 or b.n == 0:
+        return "not measured"
+    diff = a.mean - b.mean
+    if a.n < 2 or b.n < 2:
+        return f"{'holds' if diff > 0 else 'does not hold'} in the mean ({min(a.n, b.n)} seed, no test)"
+    p = float(stats.ttest_ind(a.values, b.values, equal_var=False).pvalue)
+    if math.isnan(p):
+        p = 0.0 if diff != 0 else 1.0
+    if diff > 0:
+        return (
+            f"holds (Welch p = {p:.3g})" if p < 0.05 else f"holds in the mean, not significant (p = {p:.3g})"
+        )
+    return f"does not hold, reversed (p = {p:.3g})" if p < 0.05 else f"does not hold (p = {p:.3g})"
+
+
+def fmt(s: Summary, digits: int = 3) -> str:
+    if s.n == 0:
+        return "n/a"
+    return f"{s.mean:.{digits}g}" + ("" if math.isnan(s.half_width) else f" ± {s.half_width:.2g}")
+
+
+def pct(x: float) -> str:
+    return "n/a" if math.isnan(x) else f"{x:+.2f} %"
+
+
+def _plot_curves(
+    ax, results: Results, names: list[str], column: str, window: int, labels: dict[str, str]
+) -> None:
+    for name in names:
+        runs = results.metrics.get(name)
+        if not runs:
+            continue
+        mean, lo, hi = band([moving_average(m[column], window) for m in runs])
+        x = np.arange(1, len(mean) + 1)
+        (line,) = ax.plot(x, mean, label=f"{labels.get(name, name)} (n={len(runs)})", lw=1.2)
+        ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
+    ax.set_xlabel("training episode")
+    ax.grid(alpha=0.3)
+
+
+def static_reference(project: ProjectConfig) -> dict[str, float]:
+    """k-means placement with full knowledge of the users, hovering all episode (ideal env)."""
+    ex = project.experiment
+    seeds = [derive_seed(ex.seed_base, EVAL_EPISODE, i) for i in range(ex.inference_episodes)]
+    ref = placement_reference(project.env, seeds, "kmeans", seed=ex.seed_base)
+    steps = MobileAccessEnv(project.env, batch_size=1).steps_per_episode
+    return {
+        "total_reward": float(ref["reward"].mean() * steps),
+        "support_rate": float(ref["support_rate"].mean()),
+        "total_qos": float(ref["total_qos"].mean()),
+    }
+
+
+def make_figures(
+    project: ProjectConfig, results: Results, root: Path, static: dict[str, float] | None
+) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ex, w = project.experiment, project.experiment.smoothing
+    figdir = root / "figures"
+    figdir.mkdir(parents=True, exist_ok=True)
+    written = []
+    bench = [b for b in ex.benchmarks if b in results.metrics]
+    if bench:
+        fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+        for ax, (col, title) in zip(axes, TRAIN_COLUMNS, strict=True):
+            _plot_curves(ax, results, bench, col, w, LABELS)
+            if static is not None:
+                ax.axhline(static[col], color="k", ls="--", lw=1, label="static k-means placement")
+            ax.set_title(title)
+        axes[0].legend(fontsize=7)
+        fig.suptitle(
+            f"Training (Fig. overall_result), moving average over {w} episodes, 95 % band over seeds"
+        )
+        fig.tight_layout()
+        fig.savefig(figdir / "training.png", dpi=110)
+        plt.close(fig)
+        written.append("figures/training.png")
+    sweep = [hidden_name(h) for h in ex.hidden_sweep if hidden_name(h) in results.metrics]
+    if sweep:
+        fig, ax = plt.subplots(figsize=(7, 4.2))
+        labels = {hidden_name(h): f"CMARL dim={h}" for h in ex.hidden_sweep} | LABELS
+        _plot_curves(ax, results, [*sweep, "qmacn", "random"], "total_reward", w, labels)
+        ax.set_title("Hidden-size sweep, ideal env (Fig. with_classical_NN)")
+        ax.set_ylabel("total reward")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(figdir / "hidden_sweep.png", dpi=110)
+        plt.close(fig)
+        written.append("figures/hidden_sweep.png")
+    lrs = [lr_name(x) for x in ex.learning_rates if lr_name(x) in results.metrics]
+    if lrs:
+        fig, ax = plt.subplots(figsize=(7, 4.2))
+        labels = {lr_name(x): f"lr = {x:g}" for x in ex.learning_rates}
+        labels["qmacn"] = f"lr = {project.training.lr_actor:g}"
+        _plot_curves(ax, results, ["qmacn", *lrs], "total_reward", w, labels)
+        ax.set_title("Actor learning rate, QMACN ideal (Fig. lr)")
+        ax.set_ylabel("total reward")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(figdir / "lr_study.png", dpi=110)
+        plt.close(fig)
+        written.append("figures/lr_study.png")
+    variants = [v for v in (*QMACN_VARIANTS, "cmarl", "random") if results.evals.get(v, {}).get("noisy")]
+    if variants:
+        fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+        for col, key, title in ((0, "support_rate", "Support rate"), (1, "total_qos", "Total QoS")):
+            ax = axes[0, col]
+            for v in variants:
+                mean, lo, hi = band([e.curves[key] for e in results.evals[v]["noisy"]])
+                x = np.arange(1, len(mean) + 1)
+                (line,) = ax.plot(x, mean, label=LABELS[v], lw=1.2)
+                ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
+            ax.set_title(f"{title} per step, {ex.inference_noise}-noise env")
+            ax.set_xlabel("time step")
+            ax.grid(alpha=0.3)
+            ax = axes[1, col]
+            sums = [results.eval_value(v, "noisy", key) for v in variants]
+            ax.bar(
+                range(len(variants)),
+                [s.mean for s in sums],
+                yerr=[0 if math.isnan(s.half_width) else s.half_width for s in sums],
+                capsize=4,
+            )
+            ax.set_xticks(
+                range(len(variants)), [LABELS[v] for v in variants], rotation=25, ha="right", fontsize=7
+            )
+            ax.set_title(f"Average {title.lower()} ({ex.inference_episodes} episodes per seed)")
+        axes[0, 0].legend(fontsize=7)
+        fig.suptitle("Inference in the noisy environment (Fig. inference)")
+        fig.tight_layout()
+        fig.savefig(figdir / "inference.png", dpi=110)
+        plt.close(fig)
+        written.append("figures/inference.png")
+    ev = results.evals.get("qmacn", {})
+    if ev.get("trained") and ev.get("untrained"):
+        fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+        for label, style in (("untrained", "--"), ("trained", "-")):
+            mean, lo, hi = band([e.curves["energy_total_j"] / 1e3 for e in ev[label]])
+            x = np.arange(1, len(mean) + 1)
+            axes[0].plot(x, mean, style, label=label)
+            axes[0].fill_between(x, lo, hi, alpha=0.2, lw=0)
+        axes[0].set_title("Total residual energy of the fleet [kJ]")
+        axes[0].set_xlabel("time step")
+        axes[0].legend()
+        for ax, key, title in (
+            (axes[1], "energy_avg_j", "Average residual per UAV [kJ]"),
+            (axes[2], "energy_final_j", "Final residual per UAV [kJ]"),
+        ):
+            sums = [results.eval_value("qmacn", lab, key) for lab in ("untrained", "trained")]
+            ax.bar(
+                [0, 1],
+                [s.mean / 1e3 for s in sums],
+                yerr=[0 if math.isnan(s.half_width) else s.half_width / 1e3 for s in sums],
+                capsize=4,
+            )
+            ax.set_xticks([0, 1], ["untrained", "trained"])
+            ax.set_title(title)
+        fig.suptitle("QMACN fleet energy before/after training, ideal env (Fig. energy)")
+        fig.tight_layout()
+        fig.savefig(figdir / "energy.png", dpi=110)
+        plt.close(fig)
+        written.append("figures/energy.png")
+    return written
+
+
+def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Path:
+    """Figures and ``root/results.md`` from whatever runs of ``specs`` have finished."""
+    results = Results(Path(root), specs)
+    ex, frac = project.experiment, project.experiment.final_fraction
+    static = static_reference(project) if ex.static_placement else None
+    figures = make_figures(project, results, Path(root), static)
+    lines = [
+        "# Results",
+        "",
+        f"Profile: {ex.episodes} episodes per run, {ex.seeds} seed(s) planned, "
+        f"{project.env.steps_per_episode} steps per episode. Final values: mean of the last "
+        f"{frac:.0%} of the training episodes per seed, then mean ± 95 % t-interval over seeds.",
+        "",
+        "## Runs finished",
+        "",
+        "| run | seeds | actor params | critic params | architecture |",
+        "|---|---|---|---|---|",
+    ]
+    for name in results.names():
+        s = results.summaries[name][0]
+        p = s.get("parameters", {})
+        arch = " / ".join(s.get("architecture", [])) or "-"
+        lines.append(
+            f"| {name} | {len(results.summaries[name])} | {p.get('actor', '-')} | "
+            f"{p.get('critic', '-')} | {arch} |"
+        )
+    lines += [
+        "",
+        "## Final training values",
+        "",
+        "| run | total reward | support rate | total QoS |",
+        "|---|---|---|---|",
+    ]
+    for name in results.names():
+        cells = [fmt(results.final(name, c, frac)) for c, _ in TRAIN_COLUMNS]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    if static is not None:
+        lines.append(
+            f"| static k-means placement (reference, not trained) | {static['total_reward']:.3g} | "
+            f"{static['support_rate']:.3g} | {static['total_qos']:.3g} |"
+        )
+    lines += [
+        "",
+        "## Table training: relative performance over CMARL (%)",
+        "",
+        "| benchmark | reward (ours) | reward (paper) | support (ours) | support (paper) | "
+        "QoS (ours) | QoS (paper) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for v in QMACN_VARIANTS:
+        ours = [
+            relative(results.final(v, c, frac).mean, results.final("cmarl", c, frac).mean)
+            for c, _ in TRAIN_COLUMNS
+        ]
+        paper = PAPER_TABLE_TRAINING[v]
+        lines.append(
+            f"| {LABELS[v]} | "
+            + " | ".join(f"{pct(o)} | {p:+.2f} %" for o, p in zip(ours, paper, strict=True))
+            + " |"
+        )
+    lines += [
+        "",
+        f"## Table inference: noise-trained over ideal QMACN in the {ex.inference_noise}-noise env (%)",
+        "",
+        "| benchmark | avg support (ours) | (paper) | avg QoS (ours) | (paper) | support abs. | QoS abs. |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    base_sr = results.eval_value("qmacn", "noisy", "support_rate")
+    base_q = results.eval_value("qmacn", "noisy", "total_qos")
+    for v in ("qmacn_dual", "qmacn_state", "qmacn_action"):
+        sr, q = results.eval_value(v, "noisy", "support_rate"), results.eval_value(v, "noisy", "total_qos")
+        ps, pq = PAPER_TABLE_INFERENCE[v]
+        lines.append(
+            f"| {LABELS[v]} | {pct(relative(sr.mean, base_sr.mean))} | {ps:+.2f} % | "
+            f"{pct(relative(q.mean, base_q.mean))} | {pq:+.2f} % | {fmt(sr)} | {fmt(q)} |"
+        )
+    lines.append(f"| {LABELS['qmacn']} (reference) | | | | | {fmt(base_sr)} | {fmt(base_q)} |")
+    tr_avg = results.eval_value("qmacn", "trained", "energy_avg_j")
+    un_avg = results.eval_value("qmacn", "untrained", "energy_avg_j")
+    tr_fin = results.eval_value("qmacn", "trained", "energy_final_j")
+    un_fin = results.eval_value("qmacn", "untrained", "energy_final_j")
+    lines += [
+        "",
+        "## Energy: trained vs untrained QMACN fleet (ideal env)",
+        "",
+        "| | untrained [J] | trained [J] | ours | paper |",
+        "|---|---|---|---|---|",
+        f"| average residual per UAV | {fmt(un_avg, 6)} | {fmt(tr_avg, 6)} | "
+        f"{pct(relative(tr_avg.mean, un_avg.mean))} | +{PAPER_ENERGY[0]} % |",
+        f"| final residual per UAV | {fmt(un_fin, 6)} | {fmt(tr_fin, 6)} | "
+        f"{pct(relative(tr_fin.mean, un_fin.mean))} | +{PAPER_ENERGY[1]} % |",
+    ]
+    lines += ["", "## The paper's claims on our environment", "", "| claim | verdict |", "|---|---|"]
+    R = results.final
+    claims = [
+        (
+            "QMACN (ideal) reaches a higher final total reward than CMARL",
+            verdict(R("qmacn", "total_reward", frac), R("cmarl", "total_reward", frac)),
+        ),
+        (
+            "QMACN (ideal) beats the random walk in final total reward",
+            verdict(R("qmacn", "total_reward", frac), R("random", "total_reward", frac)),
+        ),
+        (
+            "CMARL beats the random walk in final total reward",
+            verdict(R("cmarl", "total_reward", frac), R("random", "total_reward", frac)),
+        ),
+    ]
+    for v in QMACN_VARIANTS[1:]:
+        claims.append(
+            (
+                f"{LABELS[v]} beats CMARL in final total reward",
+                verdict(R(v, "total_reward", frac), R("cmarl", "total_reward", frac)),
+            )
+        )
+    order = list(
+        zip(
+            ("qmacn", "qmacn_action", "qmacn_state"),
+            ("qmacn_action", "qmacn_state", "qmacn_dual"),
+            strict=True,
+        )
+    )
+    for a, b in order:
+        claims.append(
+            (
+                f"final reward order: {LABELS[a]} > {LABELS[b]}",
+                verdict(R(a, "total_reward", frac), R(b, "total_reward", frac)),
+            )
+        )
+    for v in ("qmacn_dual", "qmacn_state", "qmacn_action"):
+        claims.append(
+            (
+                f"in the noisy env, {LABELS[v]} serves more users than ideal QMACN",
+                verdict(results.eval_value(v, "noisy", "support_rate"), base_sr),
+            )
+        )
+    claims.append(
+        (
+            "in the noisy env, QMACN w/ dual noise has the highest support rate of the QMACN variants",
+            " / ".join(
+                f"vs {LABELS[v]}: "
+                + verdict(
+                    results.eval_value("qmacn_dual", "noisy", "support_rate"),
+                    results.eval_value(v, "noisy", "support_rate"),
+                )
+                for v in ("qmacn_state", "qmacn_action")
+            ),
+        )
+    )
+    claims.append(
+        ("trained fleets keep more energy than untrained ones (average residual)", verdict(tr_avg, un_avg))
+    )
+    claims.append(
+        ("trained fleets keep more energy than untrained ones (final residual)", verdict(tr_fin, un_fin))
+    )
+    base_lr = R("qmacn", "total_reward", frac)
+    for x in ex.learning_rates:
+        if lr_name(x) in results.metrics:
+            claims.append(
+                (
+                    f"lr {project.training.lr_actor:g} beats lr {x:g} (final reward)",
+                    verdict(base_lr, R(lr_name(x), "total_reward", frac)),
+                )
+            )
+    sweep = {
+        h: R(hidden_name(h), "total_reward", frac)
+        for h in ex.hidden_sweep
+        if hidden_name(h) in results.metrics
+    }
+    if sweep:
+        best = max(sweep, key=lambda h: sweep[h].mean)
+        claims.append(
+            (
+                "hidden width 64 is the best CMARL width of the sweep",
+                f"best measured width: {best} ({fmt(sweep[best])}); "
+                + (f"64: {fmt(sweep[64])}" if 64 in sweep else "64 not run"),
+            )
+        )
+        claims.append(
+            (
+                "QMACN beats every CMARL width of the sweep",
+                " / ".join(f"vs dim {h}: " + verdict(base_lr, s) for h, s in sweep.items()),
+            )
+        )
+    for claim, text in claims:
+        lines.append(f"| {claim} | {text} |")
+    lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
+    path = Path(root) / "results.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,108 @@
+"""qmacn-train: one training run (then its greedy evaluations) into a folder.
+
+qmacn-train --config config/default.yaml --algo qmacn --noise dual --episodes 10000 --seed 0 --out runs/q
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from qmacn_ros.config import load_config
+from qmacn_ros.configuration import ConfigError
+from qmacn_ros.experiments.runs import RunSpec
+from qmacn_ros.experiments.trainer import train
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _non_negative(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="qmacn-train", description=__doc__.split("\n")[0])
+    p.add_argument("--config", required=True, help="profile YAML (e.g. config/default.yaml)")
+    p.add_argument("--algo", required=True, choices=("qmacn", "cmarl", "random"))
+    p.add_argument(
+        "--noise",
+        default="none",
+        choices=("none", "state", "action", "dual"),
+        help="noise of the training environment",
+    )
+    p.add_argument("--episodes", type=_positive, default=None, help="default: experiment.episodes")
+    p.add_argument("--seed", type=_non_negative, default=0)
+    p.add_argument("--out", required=True, help="run folder (resumed if it holds an unfinished run)")
+    p.add_argument("--lr-actor", type=_positive_float, default=None, help="override training.lr_actor")
+    p.add_argument("--hidden", type=_positive, default=None, help="CMARL hidden width (default: matched)")
+    p.add_argument(
+        "--stop-after",
+        type=_positive,
+        default=None,
+        help="checkpoint and exit once this many episodes are done (resume later)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        project = load_config(args.config)
+    except ConfigError as exc:
+        print(f"qmacn-train: error: {exc}", file=sys.stderr)
+        return 2
+    if args.hidden is not None and args.algo != "cmarl":
+        print("qmacn-train: error: --hidden applies to --algo cmarl only", file=sys.stderr)
+        return 2
+    episodes = args.episodes or project.experiment.episodes
+    name = args.algo if args.noise == "none" else f"{args.algo}_{args.noise}"
+    spec = RunSpec(
+        name, args.algo, args.noise, args.seed, episodes, lr_actor=args.lr_actor, classical_hidden=args.hidden
+    )
+    try:
+        outcome = train(
+            project,
+            spec,
+            args.out,
+            progress_position=None if args.no_progress else 0,
+            stop_after_episodes=args.stop_after,
+        )
+    except (ConfigError, ValueError) as exc:
+        print(f"qmacn-train: error: {exc}", file=sys.stderr)
+        return 2
+    if not outcome.completed:
+        print(f"stopped after {outcome.episodes_done} episodes; run the same command again to resume")
+        return 0
+    summary = json.loads((outcome.directory / "summary.json").read_text())
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
