@@ -1,0 +1,291 @@
+"""MobileAccessEnv: shapes, determinism, batched == per-episode, energy, reward, noise modes, links."""
+
+import math
+
+import numpy as np
+import pytest
+
+from qmacn_ros.configuration import replace
+from qmacn_ros.env import EnvConfig, MobileAccessEnv, with_noise
+from qmacn_ros.env.energy import hover_power, travel_power
+
+
+def short(config=None, **world):
+    config = config or EnvConfig()
+    world.setdefault("episode_s", 100.0)
+    return replace(config, "env", world=replace(config.world, "env.world", **world))
+
+
+def run(env, actions):
+    outs = [env.reset()]
+    for a in actions:
+        outs.append(env.step(a))
+    return outs
+
+
+def random_actions(env, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.integers(0, 5, size=(env.steps_per_episode, env.batch_size, env.n_uavs))
+
+
+def test_shapes_and_interface():
+    env = MobileAccessEnv(short(), batch_size=3, seed=1)
+    assert (env.n_uavs, env.n_users, env.n_actions) == (4, 25, 5)
+    assert env.obs_dim == 2 + 4 + 1 and env.state_dim == 2 * 4 * 25 and env.steps_per_episode == 10
+    out = env.reset()
+    assert out.observations.shape == (3, 4, 7) and out.state.shape == (3, 200)
+    assert np.all(out.reward == 0) and not out.done.any()
+    np.testing.assert_allclose(out.info.uav_xy, 1500.0)            # all start at the map centre
+    out = env.step(np.zeros((3, 4), dtype=int))
+    for name in ("support_rate", "total_qos", "overlap", "reward"):
+        arr = getattr(out.info, name, None) if name != "reward" else out.reward
+        assert arr.shape == (3,)
+    assert out.info.served.shape == (3, 4, 25) and out.info.serving_uav.shape == (3, 25)
+
+
+def test_same_seed_same_episode_and_different_seed_differs():
+    cfg = with_noise(short(), "dual")
+    a = MobileAccessEnv(cfg, 2, seed=7)
+    b = MobileAccessEnv(cfg, 2, seed=7)
+    acts = random_actions(a)
+    for oa, ob in zip(run(a, acts), run(b, acts), strict=True):
+        np.testing.assert_array_equal(oa.observations, ob.observations)
+        np.testing.assert_array_equal(oa.reward, ob.reward)
+    c = MobileAccessEnv(cfg, 2, seed=8)
+    assert not np.array_equal(c.reset().info.user_xy, a.reset(seed=7).info.user_xy)
+
+
+@pytest.mark.parametrize("mode", ["none", "dual"])
+def test_batched_equals_per_episode(mode):
+    cfg = with_noise(short(), mode)
+    batch = MobileAccessEnv(cfg, 3, seed=11)
+    acts = random_actions(batch, seed=3)
+    outs = run(batch, acts)
+    seeds = outs[0].info.episode_seed
+    for b in range(3):
+        single = MobileAccessEnv(cfg, 1, seed=999)
+        first = single.reset(episode_seeds=[seeds[b]])
+        singles = [first] + [single.step(a[b:b + 1]) for a in acts]
+        for ob, os_ in zip(outs, singles, strict=True):
+            np.testing.assert_allclose(ob.observations[b], os_.observations[0], rtol=0, atol=1e-9)
+            np.testing.assert_allclose(ob.state[b], os_.state[0], rtol=0, atol=1e-12)
+            assert ob.reward[b] == pytest.approx(os_.reward[0], abs=1e-12)
+            np.testing.assert_array_equal(ob.info.serving_uav[b], os_.info.serving_uav[0])
+
+
+def test_energy_drains_by_action_and_is_monotone():
+    cfg = short()
+    env = MobileAccessEnv(cfg, 2, seed=0)
+    e0 = env.reset().info.energy_j
+    acts = np.zeros((2, 4), dtype=int)
+    acts[:, 1:] = [1, 3, 4]
+    out = env.step(acts)
+    np.testing.assert_allclose(out.info.energy_used_j[:, 0], hover_power(cfg.uav) * 10.0)
+    np.testing.assert_allclose(out.info.energy_used_j[:, 1:], travel_power(cfg.uav) * 10.0)
+    np.testing.assert_allclose(out.info.energy_j, e0 - out.info.energy_used_j)
+    prev = out.info.energy_j
+    for a in random_actions(env)[1:]:
+        e = env.step(a).info.energy_j
+        assert np.all(e <= prev) and np.all(e >= 0)
+        prev = e
+
+
+def test_dead_uavs_give_zero_reward_and_stop():
+    cfg = short()
+    cfg = replace(cfg, "env", uav=replace(cfg.uav, "env.uav", initial_charge=(0.002, 0.002)))  # < one step
+    env = MobileAccessEnv(cfg, 2, seed=0)
+    env.reset()
+    out = env.step(np.full((2, 4), 1))
+    assert not out.info.alive.any() and out.terminal.all()
+    assert np.all(out.reward == 0) and np.all(out.info.support_rate == 0)
+    np.testing.assert_allclose(out.info.energy_j, 0.0)
+    xy = out.info.uav_xy
+    out = env.step(np.full((2, 4), 1))
+    np.testing.assert_array_equal(out.info.uav_xy, xy)                 # a fallen UAV does not move
+    assert np.all(out.info.energy_used_j == 0) and np.all(out.reward == 0)
+
+
+@pytest.mark.parametrize("form", ["one_minus_tau", "tau"])
+def test_reward_is_eq_reward_of_the_reported_state(form):
+    cfg = short(width_m=1500.0, height_m=1500.0)
+    cfg = replace(cfg, "env", reward=replace(cfg.reward, "env.reward", overlap_form=form),
+                  uav=replace(cfg.uav, "env.uav", initial_charge=(0.004, 1.0)))
+    env = MobileAccessEnv(cfg, 4, seed=2)
+    env.reset()
+    saw_overlap = saw_dead = False
+    for a in random_actions(env, seed=5):
+        out = env.step(a)
+        mn = 4 * 25
+        c = out.state[:, :mn].reshape(4, 4, 25)
+        q = out.state[:, mn:].reshape(4, 4, 25)
+        tau = out.info.overlap
+        factor = (1 - tau) if form == "one_minus_tau" else tau
+        expected = 0.01 * (c * q * out.info.alive[:, :, None]).sum(axis=(1, 2)) * factor
+        np.testing.assert_allclose(out.reward, expected, rtol=1e-12)
+        np.testing.assert_allclose(out.info.total_qos, (c * q).sum(axis=(1, 2)))
+        np.testing.assert_allclose(out.info.support_rate, c.sum(axis=(1, 2)) / 25)
+        assert np.all(c.sum(axis=1) <= 1)                              # at most one UAV per user
+        assert np.all(c[~out.info.alive] == 0)
+        saw_overlap |= bool((tau > 0).any())
+        saw_dead |= bool((~out.info.alive).any())
+    assert saw_overlap and saw_dead
+
+
+def test_observation_distances_and_range():
+    cfg = short(observation_range_m=250.0)
+    env = MobileAccessEnv(cfg, 1, seed=0)
+    env.reset()
+    out = env.step(np.array([[1, 2, 0, 3]]))   # east, west, stay, north by 200 m
+    d = out.observations[0, :, 2:6]
+    np.testing.assert_allclose(np.diag(d), 0.0)
+    assert d[0, 2] == pytest.approx(200.0) and d[2, 3] == pytest.approx(200.0)
+    assert d[0, 1] == -1.0 and d[0, 3] == -1.0                            # 400 m and 283 m > D_th
+    np.testing.assert_allclose(d, d.T)
+    np.testing.assert_allclose(out.observations[0, :, 0:2], out.info.uav_xy[0])   # no state noise
+    np.testing.assert_allclose(out.observations[0, :, 6], out.info.energy_j[0])
+
+
+def test_moves_and_boundary_clipping():
+    env = MobileAccessEnv(short(episode_s=1800.0), 1, seed=0)
+    env.reset()
+    out = env.step(np.array([[1, 2, 3, 4]]))
+    np.testing.assert_allclose(out.info.uav_xy[0], [[1700, 1500], [1300, 1500], [1500, 1700], [1500, 1300]])
+    for _ in range(20):
+        out = env.step(np.array([[1, 2, 3, 4]]))
+    np.testing.assert_allclose(out.info.uav_xy[0], [[3000, 1500], [0, 1500], [1500, 3000], [1500, 0]])
+
+
+def test_noise_modes():
+    base = short()
+    acts = random_actions(MobileAccessEnv(base, 2), seed=4)
+    modes = ("none", "state", "action")
+    runs = {m: run(MobileAccessEnv(with_noise(base, m), 2, seed=3), acts) for m in modes}
+    for m in ("state", "action"):
+        np.testing.assert_array_equal(runs[m][0].info.user_xy, runs["none"][0].info.user_xy)   # same users
+    last = {m: r[-1].info for m, r in runs.items()}
+    np.testing.assert_array_equal(last["state"].uav_xy, last["none"].uav_xy)     # GPS noise: true path kept
+    assert np.any(last["state"].gps_xy != last["state"].uav_xy)
+    np.testing.assert_array_equal(last["none"].gps_xy, last["none"].uav_xy)
+    assert np.any(np.abs(last["action"].uav_xy - last["none"].uav_xy) > 1.0)     # the wind drifts the fleet
+    assert np.all(last["none"].wind_xy_mps == 0) and np.any(last["action"].wind_xy_mps != 0)
+
+
+def test_wind_drift_is_coupling_times_wind_times_step():
+    cfg = with_noise(short(), "action")
+    env = MobileAccessEnv(cfg, 1, seed=0)
+    env.reset()
+    out = env.step(np.zeros((1, 4), dtype=int))
+    expected = 1500.0 + 0.1 * out.info.wind_xy_mps[0] * 10.0
+    np.testing.assert_allclose(out.info.uav_xy[0], np.broadcast_to(expected, (4, 2)))
+
+
+def test_action_validation_and_episode_end():
+    env = MobileAccessEnv(short(), 2, seed=0)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros((2, 4), dtype=int))
+    env.reset()
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros((1, 4), dtype=int))
+    with pytest.raises(ValueError, match=r"\[0, 5\)"):
+        env.step(np.full((2, 4), 5))
+    with pytest.raises(ValueError, match="integers"):
+        env.step(np.full((2, 4), 0.5))
+    with pytest.raises(ValueError, match="episode_seeds"):
+        env.reset(episode_seeds=[1])
+    env.reset()
+    for t in range(env.steps_per_episode):
+        out = env.step(np.zeros((2, 4), dtype=int))
+        assert out.done.all() == (t == env.steps_per_episode - 1)
+    with pytest.raises(RuntimeError, match="over"):
+        env.step(np.zeros((2, 4), dtype=int))
+
+
+# ---------------------------------------------------------------- an independent scalar link model
+def scalar_links(cfg, uav_xyz, user_xyz, request, klass):
+    ch, tr = cfg.channel, cfg.traffic
+    M, N = len(uav_xyz), len(user_xyz)
+
+    def loss(d):
+        return 32.5 + 20 * math.log10(60) + 20 * math.log10(d)
+
+    rx = [[43 + 3 - loss(math.dist(uav_xyz[m], user_xyz[n])) for n in range(N)] for m in range(M)]
+    serving = []
+    for n in range(N):
+        cands = [m for m in range(M) if rx[m][n] >= -78]
+        serving.append(max(cands, key=lambda m: rx[m][n]) if cands else -1)
+    tau = sum(1 for n in range(N) if sum(rx[m][n] >= -78 for m in range(M)) >= 2) / N
+
+    def angle(m, a, b):  # angle at UAV m between users a and b
+        va = [user_xyz[a][i] - uav_xyz[m][i] for i in range(3)]
+        vb = [user_xyz[b][i] - uav_xyz[m][i] for i in range(3)]
+        cross = math.sqrt(sum(c * c for c in np.cross(va, vb)))
+        return math.atan2(cross, sum(x * y for x, y in zip(va, vb, strict=True)))
+
+    def gain(delta):
+        return 19 - 12 * delta**2 if delta < 1 else 19 - 12 - 15 * math.log(delta)
+
+    noise_mw = 10 ** ((-174 + 10 * math.log10(2.16e9) + 15) / 10)
+    out = []
+    for n in range(N):
+        m = serving[n]
+        if m < 0:
+            out.append((-1, 0.0, 0.0))
+            continue
+        interf = 0.0
+        for mp in range(M):
+            users = [k for k in range(N) if serving[k] == mp]
+            if mp == m or not users:
+                continue
+            d = math.dist(uav_xyz[mp], user_xyz[n])
+            for k in users:
+                g = gain(math.degrees(angle(mp, k, n)) / 10.0)
+                interf += 10 ** ((24 + g - loss(d) + 3) / 10) / len(users)
+        sinr_db = rx[m][n] - 10 * math.log10(noise_mw + interf)
+        level = sinr_db + (-174 + 10 * math.log10(2160e6) + 15)
+        rates = [r for s, r in zip(ch.mcs_sensitivity_dbm, ch.mcs_rate_mbps, strict=True) if s <= level]
+        if not rates:
+            out.append((-1, 0.0, 0.0))
+            continue
+        rate = min(rates[-1], request[n])
+        q = 1 / (1 + math.exp(-0.01 * (rate - 1024))) if klass[n] == 0 else math.log(rate + 1)
+        out.append((m, rate, q))
+    del tr
+    return out, tau
+
+
+def test_links_against_an_independent_scalar_model():
+    cfg = short(width_m=1200.0, height_m=1200.0, altitude_m=60.0)
+    env = MobileAccessEnv(cfg, 3, seed=21)
+    env.reset()
+    for a in random_actions(env, seed=2)[:4]:
+        out = env.step(a)
+        for b in range(3):
+            i = out.info
+            uav = np.concatenate([i.uav_xy[b], i.altitude_m[b][:, None]], axis=1)
+            users = np.concatenate([i.user_xy[b], np.zeros((25, 1))], axis=1)
+            ref, tau = scalar_links(cfg, uav.tolist(), users.tolist(), i.requested_rate_mbps[b],
+                                    i.traffic_class[b])
+            assert i.overlap[b] == pytest.approx(tau)
+            for n, (m, rate, q) in enumerate(ref):
+                assert i.serving_uav[b, n] == m
+                assert i.rate_mbps[b, n] == pytest.approx(rate)
+                assert i.qos[b, n] == pytest.approx(q, rel=1e-9, abs=1e-12)
+
+
+def test_interference_limited_link_matches_the_scalar_model():
+    from qmacn_ros.env.links import LinkModel
+
+    # Low flight so that UAV 1's beam to user 1 grazes user 0 (2.5 deg off boresight).
+    cfg = short(altitude_m=5.0)
+    uav = np.array([[0.0, 0.0, 5.0], [120.0, 0.0, 5.0]])
+    users = np.array([[30.0, 0.0, 0.0], [70.0, 0.0, 0.0], [0.0, -40.0, 0.0]])
+    request, klass = np.array([4000.0, 4000.0, 4000.0]), np.array([2, 2, 2])
+    link = LinkModel(cfg).evaluate(uav[None], users[None], np.ones((1, 2), bool), request[None], klass[None])
+    ref, tau = scalar_links(cfg, uav.tolist(), users.tolist(), request, klass)
+    assert [m for m, _, _ in ref] == [0, 1, 0] and link.serving_uav[0].tolist() == [0, 1, 0]
+    np.testing.assert_allclose(link.rate_mbps[0], [r for _, r, _ in ref])
+    np.testing.assert_allclose(link.qos[0], [q for _, _, q in ref])
+    assert link.overlap[0] == pytest.approx(tau)
+    snr_db = 43 + 3 - (32.5 + 20 * math.log10(60) + 20 * math.log10(math.hypot(30, 5))) + 65.6555
+    assert link.sinr_db[0, 0] < snr_db - 3.0
+    assert link.rate_mbps[0, 0] < 4620.0

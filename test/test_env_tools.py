@@ -1,0 +1,103 @@
+"""qmacn-env-info, normalisation, static placements, the PettingZoo adapter."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test
+
+from qmacn_ros.configuration import replace
+from qmacn_ros.env import EnvConfig, MobileAccessEnv, with_noise
+from qmacn_ros.env.config import load_env_config
+from qmacn_ros.env.info import derived_figures, main
+from qmacn_ros.env.normalize import normalize_observations, normalize_state
+from qmacn_ros.env.pettingzoo_env import MobileAccessParallelEnv
+from qmacn_ros.env.placement import evaluate_placement, kmeans_placement, placement_reference
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_env_info_json_default_profile(capsys):
+    assert main(["--config", str(ROOT / "config" / "default.yaml"), "--json", "--seeds", "3"]) == 0
+    fig = json.loads(capsys.readouterr().out)
+    assert fig["hover_power_w"] == pytest.approx(128.95, abs=0.01)
+    assert fig["travel_power_w"] == pytest.approx(170.3, abs=0.05)
+    assert fig["battery_j"] == pytest.approx(321.2e3, abs=100)
+    assert fig["noise_floor_dbm"] == pytest.approx(-65.66, abs=0.01)
+    assert fig["mcs0_range_m"] == pytest.approx(626, abs=1)
+    assert fig["nadir_rx_dbm"] > -78
+    assert not any("degenerate" in w for w in fig["warnings"])
+    # Non-degenerate: a random walk serves some users, the k-means placement far more.
+    assert fig["random_walk_support_rate"] > 0.1
+    assert fig["kmeans_support_rate"] > 1.5 * fig["random_walk_support_rate"]
+    assert fig["kmeans_support_rate"] > 1.5 * fig["random_placement_support_rate"]
+
+
+def test_env_info_paper_profile_is_degenerate():
+    fig = derived_figures(load_env_config(ROOT / "config" / "paper.yaml"), n_seeds=2)
+    assert fig["nadir_rx_dbm"] == pytest.approx(-90.0, abs=0.1)
+    assert fig["kmeans_support_rate"] == 0.0 and fig["random_walk_support_rate"] == 0.0
+    assert any("degenerate" in w for w in fig["warnings"])
+
+
+def test_env_info_rejects_bad_config(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("env:\n  world:\n    altitude_m: 7000.0\n")
+    assert main(["--config", str(bad)]) == 2
+    assert "env.world.altitude_m" in capsys.readouterr().err
+    assert main(["--config", str(tmp_path / "missing.yaml")]) == 2
+
+
+def test_normalisation_ranges():
+    cfg = with_noise(EnvConfig(), "none")
+    cfg = replace(cfg, "env", world=replace(cfg.world, "env.world", episode_s=100.0))
+    env = MobileAccessEnv(cfg, 4, seed=0)
+    out = env.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(env.steps_per_episode):
+        out = env.step(rng.integers(0, 5, (4, 4)))
+        obs = normalize_observations(out.observations, cfg)
+        st = normalize_state(out.state, cfg)
+        assert obs.dtype == np.float32 and obs.shape == out.observations.shape
+        assert st.dtype == np.float32 and st.shape == out.state.shape
+        assert np.all((obs[..., :2] >= 0) & (obs[..., :2] <= 1))
+        d = obs[..., 2:6]
+        assert np.all((d == -1) | ((d >= 0) & (d <= 1)))
+        np.testing.assert_array_equal(d == -1, out.observations[..., 2:6] == -1)
+        assert np.all((obs[..., 6] >= 0) & (obs[..., 6] <= 1))
+        assert np.all((st >= 0) & (st <= 1))
+    assert np.any(st[:, 100:] > 0.3)
+    with pytest.raises(ValueError, match="obs_dim"):
+        normalize_observations(np.zeros((2, 6)), cfg)
+    with pytest.raises(ValueError, match="state_dim"):
+        normalize_state(np.zeros((2, 10)), cfg)
+
+
+def test_kmeans_finds_separated_clusters():
+    rng = np.random.default_rng(0)
+    centres = np.array([[500.0, 500.0], [2500.0, 500.0], [500.0, 2500.0], [2500.0, 2500.0]])
+    users = np.concatenate([c + rng.normal(0, 30, (6, 2)) for c in centres])
+    found = kmeans_placement(users, 4, rng)
+    dist = np.linalg.norm(found[:, None] - centres[None], axis=2).min(axis=0)
+    assert np.all(dist < 40)
+
+
+def test_placement_above_every_user_serves_all():
+    cfg = EnvConfig()
+    users = np.array([[[300.0, 300.0], [2700.0, 300.0], [300.0, 2700.0], [2700.0, 2700.0]]])
+    res = evaluate_placement(cfg, users, users, np.full((1, 4), 50.0), np.full((1, 4), 2))
+    assert res["support_rate"][0] == 1.0 and res["overlap"][0] == 0.0
+    assert res["reward"][0] == pytest.approx(0.01 * 4 * np.log(51.0))
+    ref = placement_reference(cfg, [1, 2, 3], "kmeans")
+    rnd = placement_reference(cfg, [1, 2, 3], "random")
+    assert ref["uav_xy"].shape == (3, 4, 2)
+    assert ref["support_rate"].mean() > rnd["support_rate"].mean()
+
+
+def test_pettingzoo_parallel_api():
+    env = MobileAccessParallelEnv(with_noise(EnvConfig(), "dual"), seed=0)
+    parallel_api_test(env, num_cycles=200)
+    env.reset(seed=1)
+    assert env.state().shape == (200,) and env.state().dtype == np.float32
+    assert env.observation_space("uav_0").shape == (7,)
