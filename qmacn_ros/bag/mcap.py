@@ -6,8 +6,8 @@ Layout of a file (https://mcap.dev/spec)::
     Schema and Channel records, written to the data section (outside chunks) as they are added,
     Chunk + MessageIndex records, one chunk per :meth:`McapFile.flush`,
     ... ,
-    DataEnd, Metadata "rosbag2", summary (Schema, Channel, ChunkIndex, MetadataIndex, Statistics,
-    SummaryOffset records), Footer, magic                                  (only on :meth:`close`)
+    DataEnd, summary (Schema, Channel, ChunkIndex, Statistics, SummaryOffset records), Footer, magic
+                                                                           (only on :meth:`close`)
 
 Messages are buffered in memory until the next flush; a flush writes them as one uncompressed chunk
 (CRC-32 checked) and hands the bytes to the operating system (``fsync`` optional).  A process killed
@@ -36,8 +36,6 @@ OP_CHUNK = 0x06
 OP_MESSAGE_INDEX = 0x07
 OP_CHUNK_INDEX = 0x08
 OP_STATISTICS = 0x0B
-OP_METADATA = 0x0C
-OP_METADATA_INDEX = 0x0D
 OP_SUMMARY_OFFSET = 0x0E
 OP_DATA_END = 0x0F
 
@@ -166,18 +164,45 @@ class McapFile:
         if self._fsync:
             os.fsync(self._file.fileno())
 
-    def close(self, rosbag2_metadata: str = "") -> None:
-        """Flush, then write the summary and footer; ``rosbag2_metadata`` goes in a Metadata record."""
+    def _summary_bytes(self, pending_channels: int = -1) -> int:
+        """Size of DataEnd, summary and footer as :meth:`close` would write them (``pending_channels``:
+        channels in the chunk still to be flushed, -1 if none)."""
+        n_channels = len(self.channel_counts)
+        extra = 0 if pending_channels < 0 else 9 + 64 + 10 * pending_channels
+        stats = 9 + 42 + 4 + 10 * n_channels
+        groups = sum(1 for r in (self._schemas, self._channels) if r) + 1
+        groups += 1 if self._chunk_indexes or extra else 0
+        return (
+            13
+            + sum(map(len, self._schemas))
+            + sum(map(len, self._channels))
+            + sum(map(len, self._chunk_indexes))
+            + extra
+            + stats
+            + groups * 26
+            + 29
+            + len(MAGIC)
+        )
+
+    def size_if_closed(self, extra_message_bytes: int = 0) -> int:
+        """The file size :meth:`close` would leave after one more message of ``extra_message_bytes``
+        (exact, or up to 25 bytes over when that message opens a channel's index in the chunk)."""
+        chunk = self._chunk
+        pending = chunk.data.tell() + (9 + 22 + extra_message_bytes if extra_message_bytes else 0)
+        entries = sum(map(len, chunk.index.values())) + (1 if extra_message_bytes else 0)
+        if not pending:
+            return self._file.tell() + self._summary_bytes()
+        channels = len(chunk.index) + (1 if extra_message_bytes else 0)
+        chunk_record = 9 + 28 + 4 + 8 + pending
+        message_indexes = 15 * channels + 16 * entries
+        return self._file.tell() + chunk_record + message_indexes + self._summary_bytes(channels)
+
+    def close(self) -> None:
+        """Flush, then write the summary section and footer."""
         if self.closed:
             return
         self.flush()
         self._write(_record(OP_DATA_END, struct.pack("<I", 0)))
-        metadata_start = self._file.tell()
-        self._write(
-            _record(OP_METADATA, _string("rosbag2") + _string_map({"serialized_metadata": rosbag2_metadata}))
-        )
-        metadata_length = self._file.tell() - metadata_start
-
         summary_start = self._file.tell()
         groups: list[tuple[int, int, int]] = []
         for opcode, records in (
@@ -190,13 +215,6 @@ class McapFile:
                 self._write(b"".join(records))
                 groups.append((opcode, start, self._file.tell() - start))
         start = self._file.tell()
-        self._write(
-            _record(
-                OP_METADATA_INDEX, struct.pack("<QQ", metadata_start, metadata_length) + _string("rosbag2")
-            )
-        )
-        groups.append((OP_METADATA_INDEX, start, self._file.tell() - start))
-        start = self._file.tell()
         counts = b"".join(struct.pack("<HQ", c, n) for c, n in sorted(self.channel_counts.items()))
         message_start = self.start_ns if self.message_count else 0
         stats = struct.pack(
@@ -205,7 +223,7 @@ class McapFile:
             len(self._schemas),
             len(self._channels),
             0,
-            1,
+            0,
             len(self._chunk_indexes),
         )
         stats += struct.pack("<QQI", message_start, self.end_ns, len(counts)) + counts

@@ -128,7 +128,7 @@ class BagWriter:
     def _close_file(self) -> None:
         assert self._file is not None
         current = self._file
-        current.close(yaml.safe_dump(self._metadata_info(extra=self._info(current)), sort_keys=False))
+        current.close()
         self._closed_files.append(self._info(current))
         self._file = None
 
@@ -180,7 +180,7 @@ class BagWriter:
         if not file.message_count:
             return False
         cfg = self.config
-        too_big = cfg.max_file_bytes and file.size_bytes + size + 64 > cfg.max_file_bytes
+        too_big = cfg.max_file_bytes and file.size_if_closed(size) > cfg.max_file_bytes
         too_long = cfg.max_file_duration_s and (timestamp_ns - file.start_ns) > cfg.max_file_duration_s * 1e9
         return bool(too_big or too_long)
 
@@ -226,8 +226,8 @@ class BagWriter:
         self.close()
 
     # -- metadata ------------------------------------------------------------------------------------
-    def _metadata_info(self, extra: _FileInfo | None = None) -> dict:
-        files = self._closed_files + ([extra] if extra else [])
+    def _metadata_info(self) -> dict:
+        files = self._closed_files
         counted = [f for f in files if f.count]
         start = min((f.start_ns for f in counted), default=0)
         end = max((f.end_ns for f in counted), default=0)

@@ -1,0 +1,187 @@
+"""Synthetic fleet runs for the bag tests: the sim's message conventions, without ROS.
+
+:func:`synthetic_run` plays a tiny made-up world (random-walk UAVs, nearest-UAV association within a
+radius, random QoS, linear energy use) and returns the messages the sim would publish, built with
+rosbags' typestore, plus the live EpisodeMetrics computed independently of qmacn_ros.bag with the
+sim's own accumulator (qmacn_ros.fleet.metrics).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from qmacn_ros.bag.typestore import fleet_typestore
+from qmacn_ros.fleet.metrics import EpisodeAccumulator
+
+TOPIC_UAV = "/fleet/uav_states"
+TOPIC_USERS = "/fleet/users"
+TOPIC_EXP = "/fleet/experience"
+TOPIC_METRICS = "/fleet/episode_metrics"
+TYPES = {
+    TOPIC_UAV: "qmacn_msgs/msg/UavState",
+    TOPIC_USERS: "qmacn_msgs/msg/UserStates",
+    TOPIC_EXP: "qmacn_msgs/msg/Experience",
+    TOPIC_METRICS: "qmacn_msgs/msg/EpisodeMetrics",
+}
+
+
+@dataclass
+class Recorded:
+    topic: str
+    timestamp_ns: int
+    msg: object
+
+    def cdr(self) -> bytes:
+        return fleet_typestore().serialize_cdr(self.msg, TYPES[self.topic])
+
+
+def _types():
+    t = fleet_typestore().types
+    return (
+        t["std_msgs/msg/Header"],
+        t["builtin_interfaces/msg/Time"],
+        t["geometry_msgs/msg/Point"],
+        t["qmacn_msgs/msg/UavState"],
+        t["qmacn_msgs/msg/UserStates"],
+        t["qmacn_msgs/msg/Experience"],
+        t["qmacn_msgs/msg/EpisodeMetrics"],
+    )
+
+
+def synthetic_run(
+    n_episodes: int = 3,
+    steps: int = 6,
+    n_uavs: int = 2,
+    n_users: int = 5,
+    seed: int = 0,
+    inference_from: int | None = None,
+    t0_ns: int = 1_000_000_000,
+    dt_ns: int = 10_000_000,
+) -> list[Recorded]:
+    """Messages of ``n_episodes`` episodes in publication order, stamped ``dt_ns`` apart."""
+    Header, Time, Point, UavState, UserStates, Experience, EpisodeMetrics = _types()
+    rng = np.random.default_rng(seed)
+    out: list[Recorded] = []
+    clock = [t0_ns]
+
+    def emit(topic: str, msg: object) -> None:
+        out.append(Recorded(topic, clock[0], msg))
+        clock[0] += dt_ns
+
+    def header() -> object:
+        return Header(Time(clock[0] // 10**9, clock[0] % 10**9), "map")
+
+    capacity = 5000.0
+    for episode in range(n_episodes):
+        mode = "inference" if inference_from is not None and episode >= inference_from else "training"
+        uav = rng.uniform(0, 100, size=(n_uavs, 2))
+        energy = np.full(n_uavs, capacity) - rng.uniform(0, 50, size=n_uavs)
+        users = rng.uniform(0, 100, size=(n_users, 2))
+        acc = EpisodeAccumulator(n_uavs)
+
+        def publish_state(k: int, uav=uav, users=users, energy=energy, episode=episode):
+            for m in range(n_uavs):
+                p = Point(float(uav[m, 0]), float(uav[m, 1]), 50.0)
+                emit(
+                    TOPIC_UAV,
+                    UavState(
+                        header(),
+                        episode,
+                        k,
+                        m,
+                        p,
+                        p,
+                        50.0,
+                        float(energy[m]),
+                        float(energy[m] / capacity),
+                        bool(energy[m] > 0),
+                    ),
+                )
+            d = np.linalg.norm(users[:, None, :] - uav[None, :, :], axis=2)
+            nearest = d.argmin(axis=1)
+            serving = np.where(d.min(axis=1) < 40.0, nearest, -1).astype(np.int16)
+            served = serving >= 0
+            qos = np.where(served, rng.uniform(0.1, 1.0, size=n_users), 0.0)
+            rate = np.where(served, 385.0, 0.0)
+            emit(
+                TOPIC_USERS,
+                UserStates(
+                    header(),
+                    episode,
+                    k,
+                    [Point(float(x), float(y), 0.0) for x, y in users],
+                    np.zeros(n_users, dtype=np.uint8),
+                    np.full(n_users, 100.0),
+                    serving,
+                    rate,
+                    rate * 2,
+                    np.where(served, 10.0, -1000.0),
+                    qos,
+                ),
+            )
+            return float(served.mean()), float(qos[served].sum())
+
+        publish_state(0)
+        for t in range(steps):
+            actions = rng.integers(0, 5, size=n_uavs)
+            moves = np.array([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]], dtype=float)[actions] * 5.0
+            uav += moves
+            used = 80.0 + 20.0 * (actions != 0)
+            energy -= used
+            reward = float(rng.normal())
+            if mode == "training":
+                emit(
+                    TOPIC_EXP,
+                    Experience(
+                        header(),
+                        episode,
+                        t,
+                        n_uavs,
+                        3,
+                        np.zeros(4, dtype=np.float32),
+                        np.zeros(3 * n_uavs, dtype=np.float32),
+                        actions.astype(np.uint8),
+                        np.float32(reward),
+                        np.zeros(4, dtype=np.float32),
+                        np.zeros(3 * n_uavs, dtype=np.float32),
+                        t == steps - 1,
+                        False,
+                    ),
+                )
+                reward = float(np.float32(reward))
+            support, qos_sum = publish_state(t + 1)
+            acc.add(reward, support, qos_sum, 0.25, used, energy.copy())
+        s = acc.summary(episode, mode, 0.1 if mode == "training" else 0.0)
+        emit(
+            TOPIC_METRICS,
+            EpisodeMetrics(
+                header(),
+                s.episode,
+                s.mode,
+                s.steps,
+                s.total_reward,
+                s.mean_support_rate,
+                s.mean_total_qos,
+                s.mean_overlap,
+                np.array(s.energy_consumed_j),
+                np.array(s.final_residual_j),
+                s.mean_residual_j,
+                s.move_timeouts,
+                np.float32(s.epsilon),
+                s.policy_version,
+            ),
+        )
+    return out
+
+
+def write_run(path, run: list[Recorded], config=None) -> None:
+    """Record ``run`` into a new bag at ``path`` with BagWriter."""
+    from qmacn_ros.bag.writer import BagWriter, qos_profile
+
+    with BagWriter(path, config) as writer:
+        for topic, msgtype in TYPES.items():
+            writer.add_topic(topic, msgtype, [qos_profile()])
+        for r in run:
+            writer.write(r.topic, r.timestamp_ns, r.cdr())

@@ -1,0 +1,176 @@
+"""qmacn-analyze: metrics rebuilt from a bag equal the sim's live EpisodeMetrics; CSV, PNG, reports."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+from bag_synthetic import TYPES, synthetic_run, write_run
+
+from qmacn_ros.bag.analyze import main
+from qmacn_ros.bag.metrics import collect, compare, rebuild
+from qmacn_ros.bag.typestore import fleet_typestore
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _tiny_episode() -> list[tuple[str, int, object]]:
+    """2 UAVs, 3 users, 2 steps, numbers chosen by hand."""
+    t = fleet_typestore().types
+    hdr = t["std_msgs/msg/Header"](t["builtin_interfaces/msg/Time"](0, 0), "map")
+    pt = t["geometry_msgs/msg/Point"]
+    uav = t["qmacn_msgs/msg/UavState"]
+    users = t["qmacn_msgs/msg/UserStates"]
+    exp = t["qmacn_msgs/msg/Experience"]
+    residual = {0: (1000.0, 900.0), 1: (990.0, 880.0), 2: (970.0, 870.0)}
+    serving = {0: [0, -1, -1], 1: [0, 1, -1], 2: [-1, -1, 1]}
+    qos = {0: [0.5, 0.0, 0.0], 1: [0.5, 0.25, 0.0], 2: [0.0, 0.0, 0.75]}
+    out = []
+    for k in range(3):
+        for m in range(2):
+            out.append(
+                (
+                    "qmacn_msgs/msg/UavState",
+                    k,
+                    uav(hdr, 7, k, m, pt(k, m, 50), pt(k, m, 50), 50.0, residual[k][m], 0.5, True),
+                )
+            )
+        out.append(
+            (
+                "qmacn_msgs/msg/UserStates",
+                k,
+                users(
+                    hdr,
+                    7,
+                    k,
+                    [pt(0, 0, 0)] * 3,
+                    np.zeros(3, np.uint8),
+                    np.zeros(3),
+                    np.array(serving[k], np.int16),
+                    np.zeros(3),
+                    np.zeros(3),
+                    np.zeros(3),
+                    np.array(qos[k]),
+                ),
+            )
+        )
+        if k < 2:
+            out.append(
+                (
+                    "qmacn_msgs/msg/Experience",
+                    k,
+                    exp(
+                        hdr,
+                        7,
+                        k,
+                        2,
+                        1,
+                        np.zeros(0, np.float32),
+                        np.zeros(2, np.float32),
+                        np.zeros(2, np.uint8),
+                        np.float32([0.5, -0.25][k]),
+                        np.zeros(0, np.float32),
+                        np.zeros(2, np.float32),
+                        k == 1,
+                        False,
+                    ),
+                )
+            )
+    return out
+
+
+def test_rebuild_by_hand():
+    (row,) = [rebuild(t) for t in collect(_tiny_episode()).values()]
+    assert row.episode == 7 and row.steps == 2 and row.mode == "training"
+    assert row.total_reward == 0.25
+    assert row.mean_support_rate == pytest.approx((2 / 3 + 1 / 3) / 2)  # steps 1 and 2, not the reset state
+    assert row.mean_total_qos == pytest.approx((0.75 + 0.75) / 2)
+    assert row.energy_consumed_j == (30.0, 30.0)
+    assert row.final_residual_j == (970.0, 870.0)
+    assert row.mean_residual_j == pytest.approx(((990 + 880) / 2 + (970 + 870) / 2) / 2)
+    assert any("no EpisodeMetrics" in p for p in row.problems)
+
+
+def test_rebuilt_metrics_equal_the_live_ones(tmp_path):
+    run = synthetic_run(n_episodes=5, steps=7, n_uavs=3, n_users=8, seed=3, inference_from=3)
+    write_run(tmp_path / "bag", run)
+    assert main([str(tmp_path / "bag"), "--out", str(tmp_path / "out")]) == 0
+    rows = list(csv.DictReader((tmp_path / "out" / "episodes.csv").open()))
+    assert [int(r["episode"]) for r in rows] == [0, 1, 2, 3, 4]
+    assert all(r["matches_live"] == "yes" and r["problems"] == "" for r in rows)
+    assert [r["mode"] for r in rows] == ["training"] * 3 + ["inference"] * 2
+    live = [r.msg for r in run if r.topic == "/fleet/episode_metrics"]
+    for row, msg in zip(rows, live, strict=True):
+        assert float(row["mean_support_rate"]) == pytest.approx(msg.mean_support_rate, rel=1e-12)
+        assert float(row["mean_total_qos"]) == pytest.approx(msg.mean_total_qos, rel=1e-12)
+        assert float(row["energy_consumed_j_uav2"]) == pytest.approx(msg.energy_consumed_j[2], rel=1e-12)
+        if row["mode"] == "training":
+            assert float(row["total_reward"]) == pytest.approx(msg.total_reward, rel=1e-6, abs=1e-6)
+        else:
+            assert row["total_reward"] == ""  # no experiences in inference
+    for name in ("metrics.png", "map_episode_2.png", "map_episode_4.png"):
+        assert (tmp_path / "out" / name).read_bytes().startswith(PNG)
+    assert "matches live" in (tmp_path / "out" / "report.txt").read_text()
+
+
+def test_a_tampered_metric_is_caught():
+    run = synthetic_run(n_episodes=1, steps=4)
+    store = fleet_typestore()
+    decoded = [(TYPES[r.topic], r.timestamp_ns, store.deserialize_cdr(r.cdr(), TYPES[r.topic])) for r in run]
+    decoded[-1][2].mean_total_qos += 1e-6
+    (row,) = [rebuild(t) for t in collect(decoded).values()]
+    assert [d.split(":")[0] for d in compare(row)] == ["mean_total_qos"]
+
+
+def test_missing_steps_are_reported_with_exit_status_3(tmp_path):
+    run = synthetic_run(n_episodes=2, steps=5)
+    users = [i for i, r in enumerate(run) if r.topic == "/fleet/users"]
+    lost = run.pop(users[3])  # episode 0, state after move 3
+    assert lost.msg.step == 3
+    write_run(tmp_path / "bag", run)
+    assert main([str(tmp_path / "bag"), "--out", str(tmp_path / "out")]) == 3
+    rows = list(csv.DictReader((tmp_path / "out" / "episodes.csv").open()))
+    assert "UserStates missing for 1 of 5 steps (3)" in rows[0]["problems"]
+    assert rows[1]["problems"] == "" and rows[1]["matches_live"] == "yes"
+
+
+def test_truncated_bag_reports_and_analyzes_what_is_readable(tmp_path, capsys):
+    from qmacn_ros.bag.writer import BagWriterConfig
+
+    run = synthetic_run(n_episodes=3, steps=5)
+    write_run(tmp_path / "bag", run, BagWriterConfig(flush_bytes=1000))
+    mcap = tmp_path / "bag" / "bag_0.mcap"
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size * 2 // 3])
+    assert (
+        main([str(tmp_path / "bag"), "--out", str(tmp_path / "out"), "--episode", "0", "--episode", "9"]) == 3
+    )
+    report = (tmp_path / "out" / "report.txt").read_text()
+    assert "complete: NO" in report and "file truncated" in report
+    assert "--episode 9: no such episode" in report
+    rows = list(csv.DictReader((tmp_path / "out" / "episodes.csv").open()))
+    assert rows[0]["matches_live"] == "yes"  # episode 0 was fully flushed before the cut
+    assert len(rows) < 3 or rows[-1]["matches_live"] != "yes"
+    assert (tmp_path / "out" / "map_episode_0.png").read_bytes().startswith(PNG)
+    assert "complete: NO" in capsys.readouterr().out
+
+
+def test_reward_tolerance_is_float32_scale():
+    rows = [rebuild(t) for t in collect(_tiny_episode()).values()]
+    row = rows[0]
+    live = {
+        "steps": 2,
+        "total_reward": 0.25 + 1e-8,
+        "mean_support_rate": row.mean_support_rate,
+        "mean_total_qos": row.mean_total_qos,
+        "mean_residual_j": row.mean_residual_j,
+        "energy_consumed_j": row.energy_consumed_j,
+        "final_residual_j": row.final_residual_j,
+    }
+    assert compare(type(row)(**{**row.__dict__, "live": live})) == []
+    live["total_reward"] = 0.25 + 1e-5
+    assert compare(type(row)(**{**row.__dict__, "live": live}))[0].startswith("total_reward")
+    assert math.isnan(
+        rebuild(collect([m for m in _tiny_episode() if "Experience" not in m[0]])[7]).total_reward
+    )

@@ -1,0 +1,143 @@
+"""Truncated, unclosed, corrupt and killed bags: read what is there, say what is not."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from bag_synthetic import synthetic_run, write_run
+
+from qmacn_ros.bag.analyze import main as analyze_main
+from qmacn_ros.bag.reader import BagReadError, read_bag
+from qmacn_ros.bag.writer import BagWriterConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _bag(tmp_path, **config):
+    run = synthetic_run(n_episodes=2, steps=5)
+    write_run(tmp_path / "bag", run, BagWriterConfig(**config) if config else None)
+    return run, tmp_path / "bag", tmp_path / "bag" / "bag_0.mcap"
+
+
+def test_truncation_anywhere_yields_a_prefix_and_a_report(tmp_path):
+    run, bag, mcap = _bag(tmp_path, flush_bytes=1500)
+    full = mcap.read_bytes()
+    (bag / "metadata.yaml").unlink()  # the recorder never closed it
+    expected = [r.cdr() for r in run]
+    lengths = set()
+    for cut in range(0, len(full), 211):
+        mcap.write_bytes(full[:cut])
+        try:
+            contents = read_bag(bag)
+        except BagReadError as exc:  # only a file cut inside its magic is unreadable
+            assert cut < 8, cut
+            assert "not an MCAP file" in str(exc)
+            continue
+        got = [m.data for m in contents.messages]
+        assert got == expected[: len(got)], cut
+        lengths.add(len(got))
+        assert not contents.complete and contents.method == "salvage"
+        assert any("no metadata.yaml" in p for p in contents.problems)
+    assert len(lengths) >= 4 and max(lengths) == len(expected)  # a cut in the summary loses nothing
+
+
+def test_truncated_file_of_a_closed_bag_falls_back_to_salvage(tmp_path):
+    run, bag, mcap = _bag(tmp_path, flush_bytes=1500)
+    mcap.write_bytes(mcap.read_bytes()[:-300])
+    contents = read_bag(bag)
+    assert contents.method == "salvage" and not contents.complete
+    assert any("standard reader failed" in p for p in contents.problems)
+    assert [m.data for m in contents.messages] == [r.cdr() for r in run]  # only the summary was cut
+
+
+def test_corrupt_chunk_is_reported_and_skipped(tmp_path):
+    run, bag, mcap = _bag(tmp_path, flush_bytes=1500)
+    data = bytearray(mcap.read_bytes())
+    pos, chunks = 8, []
+    while pos < len(data):
+        op, length = data[pos], int.from_bytes(data[pos + 1 : pos + 9], "little")
+        if op == 0x06:
+            chunks.append((pos, length))
+        if op == 0x0F:
+            break
+        pos += 9 + length
+    assert len(chunks) >= 3
+    start, length = chunks[1]
+    data[start + 9 + length - 5] ^= 0xFF  # a byte of the chunk's messages
+    mcap.write_bytes(bytes(data))
+    (bag / "metadata.yaml").unlink()
+    contents = read_bag(bag)
+    assert any("checksum" in p.lower() and "lost" in p for p in contents.problems)
+    got = [m.data for m in contents.messages]
+    expected = [r.cdr() for r in run]
+    assert 0 < len(got) < len(expected)
+    assert all(g in expected for g in got)
+    assert got[0] == expected[0] and got[-1] == expected[-1]
+
+
+def test_unreadable_inputs_give_clear_errors(tmp_path):
+    with pytest.raises(BagReadError, match="no such bag"):
+        read_bag(tmp_path / "nothing")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(BagReadError, match=r"no \.mcap files"):
+        read_bag(tmp_path / "empty")
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "junk_0.mcap").write_bytes(b"this is not mcap at all")
+    with pytest.raises(BagReadError, match="not an MCAP file"):
+        read_bag(tmp_path / "junk")
+    assert analyze_main([str(tmp_path / "junk"), "--out", str(tmp_path / "out")]) == 1
+
+
+_CHILD = textwrap.dedent("""
+    import sys, time
+    sys.path.insert(0, {test_dir!r})
+    from bag_synthetic import synthetic_run, TYPES
+    from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
+    run = synthetic_run(n_episodes=40, steps=10)
+    writer = BagWriter({bag!r}, BagWriterConfig(flush_interval_s=3600.0, flush_bytes=1 << 30))
+    for topic, msgtype in TYPES.items():
+        writer.add_topic(topic, msgtype, [qos_profile()])
+    for i, r in enumerate(run):
+        writer.write(r.topic, r.timestamp_ns, r.cdr())
+        if i % 25 == 24:
+            writer.flush()
+            print(i + 1, flush=True)
+        time.sleep(0.001)
+    print("done", flush=True)
+    time.sleep(60)
+""")
+
+
+def test_writer_killed_with_sigkill_keeps_everything_up_to_its_last_flush(tmp_path):
+    bag = tmp_path / "bag"
+    script = _CHILD.format(test_dir=str(ROOT / "test"), bag=str(bag))
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        flushed = 0
+        for _ in range(4):  # wait for four flushes, then kill between flushes
+            line = child.stdout.readline().strip()
+            assert line and line != "done", line
+            flushed = int(line)
+        child.send_signal(signal.SIGKILL)
+        child.wait(timeout=30)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+        child.stdout.close()
+    assert child.returncode == -signal.SIGKILL
+    contents = read_bag(bag)
+    expected = [r.cdr() for r in synthetic_run(n_episodes=40, steps=10)]
+    got = [m.data for m in contents.messages]
+    assert len(got) >= flushed == 100
+    assert got == expected[: len(got)]
+    assert len(got) % 25 == 0  # whole flushes only: nothing half-written is returned
+    assert not contents.complete
+    assert any("no metadata.yaml" in p for p in contents.problems)

@@ -1,0 +1,194 @@
+"""BagWriter: rosbag2 v9 + MCAP readable by rosbags and by the reference MCAP reader, splits, flushes."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from bag_synthetic import TYPES, synthetic_run, write_run
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from qmacn_ros.bag.reader import read_bag
+from qmacn_ros.bag.salvage import salvage_mcap
+from qmacn_ros.bag.typestore import custom_types, fleet_typestore, normalize_type_name
+from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
+from qmacn_ros.configuration import ConfigError, build
+
+
+def test_every_qmacn_msgs_type_is_registered():
+    names = {p.stem for p in Path(__file__).resolve().parents[1].joinpath("msg_defs", "msg").glob("*.msg")}
+    assert {n.split("/")[-1] for n in custom_types()} >= names
+    assert "visualization_msgs/msg/MarkerArray" in fleet_typestore().fielddefs
+
+
+def test_type_names_are_normalised_and_bad_ones_rejected():
+    assert normalize_type_name("qmacn_msgs/Move") == "qmacn_msgs/msg/Move"
+    assert normalize_type_name("/qmacn_msgs/msg/Move") == "qmacn_msgs/msg/Move"
+    with pytest.raises(ValueError, match="message type"):
+        normalize_type_name("Move")
+
+
+def test_rosbags_reads_metadata_and_decodes_custom_types(tmp_path):
+    run = synthetic_run(n_episodes=2, steps=4)
+    write_run(tmp_path / "bag", run)
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    assert meta["message_count"] == len(run)
+    assert {t["topic_metadata"]["name"] for t in meta["topics_with_message_count"]} == set(TYPES)
+    with AnyReader([tmp_path / "bag"]) as reader:  # definitions come from the bag only
+        got = [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
+    assert [(topic, t) for topic, t, _ in got] == [(r.topic, r.timestamp_ns) for r in run]
+    for (_, _, msg), r in zip(got, run, strict=True):
+        if r.topic == "/fleet/users":
+            np.testing.assert_array_equal(msg.serving_uav, r.msg.serving_uav)
+            np.testing.assert_array_equal(msg.qos, r.msg.qos)
+            assert msg.positions[2].x == r.msg.positions[2].x
+        assert msg.episode == r.msg.episode
+
+
+def test_reference_mcap_reader_decodes_with_embedded_definitions(tmp_path):
+    run = synthetic_run(n_episodes=1, steps=3)
+    write_run(tmp_path / "bag", run)
+    (mcap_file,) = (tmp_path / "bag").glob("*.mcap")
+    with mcap_file.open("rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert summary.statistics.message_count == len(run)
+        decoded = list(reader.iter_decoded_messages())
+    assert [d[1].topic for d in decoded] == [r.topic for r in run]
+    metrics = [m for _, ch, _, m in decoded if ch.topic == "/fleet/episode_metrics"]
+    assert metrics[0].mode == "training" and metrics[0].steps == 3
+    assert list(metrics[0].energy_consumed_j) == list(run[-1].msg.energy_consumed_j)
+    schemas = {s.name: s.encoding for s in summary.schemas.values()}
+    assert schemas["qmacn_msgs/msg/UserStates"] == "ros2msg"
+    # every chunk CRC checks out when streamed
+    records = list(StreamReader(io.BytesIO(mcap_file.read_bytes()), validate_crcs=True).records)
+    assert len(records) > len(summary.chunk_indexes)
+
+
+def test_split_by_size_keeps_every_message_in_order(tmp_path):
+    run = synthetic_run(n_episodes=4, steps=10, n_users=20)
+    write_run(tmp_path / "bag", run, BagWriterConfig(max_file_bytes=32768, flush_bytes=4096))
+    files = sorted((tmp_path / "bag").glob("*.mcap"), key=lambda f: int(f.stem.split("_")[-1]))
+    total = sum(len(r.cdr()) for r in run)
+    assert len(files) >= total // 32768 + 1 >= 3
+    assert all(f.stat().st_size <= 32768 for f in files)
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == [f"bag_{i}.mcap" for i in range(len(files))]
+    assert sum(f["message_count"] for f in meta["files"]) == len(run)
+    contents = read_bag(tmp_path / "bag")
+    assert contents.method == "rosbags" and contents.complete
+    assert [m.data for m in contents.messages] == [r.cdr() for r in run]
+
+
+def test_split_by_duration(tmp_path):
+    run = synthetic_run(n_episodes=2, steps=5, dt_ns=100_000_000)  # 10 messages per second
+    write_run(tmp_path / "bag", run, BagWriterConfig(max_file_duration_s=1.0))
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    for f in meta["files"]:
+        assert f["duration"]["nanoseconds"] <= 1_000_000_000
+    span = run[-1].timestamp_ns - run[0].timestamp_ns
+    assert len(meta["files"]) >= span // 1_000_000_000
+    assert [m.timestamp_ns for m in read_bag(tmp_path / "bag").messages] == [r.timestamp_ns for r in run]
+
+
+def _move_writer(path, clock, **config):
+    store = fleet_typestore()
+    t = store.types
+    writer = BagWriter(path, BagWriterConfig(**config), clock=clock)
+    writer.add_topic("/fleet/uav_0/move", "qmacn_msgs/Move", [qos_profile()])
+
+    def write(i: int) -> None:
+        msg = t["qmacn_msgs/msg/Move"](
+            t["std_msgs/msg/Header"](t["builtin_interfaces/msg/Time"](0, i), "map"),
+            0,
+            i,
+            0,
+            i % 5,
+            0,
+            np.zeros(0, dtype=np.float32),
+            False,
+        )
+        writer.write("/fleet/uav_0/move", 1000 + i, store.serialize_cdr(msg, "qmacn_msgs/msg/Move"))
+
+    return writer, write
+
+
+def test_flush_interval_bounds_what_reaches_the_file(tmp_path):
+    now = [0.0]
+    writer, write = _move_writer(tmp_path / "bag", lambda: now[0], flush_interval_s=1.0)
+    for i in range(25):  # one message every 0.1 s: flushes when i = 10 and i = 20
+        now[0] = i * 0.1 + 1e-9
+        write(i)
+        on_disk = salvage_mcap(tmp_path / "bag" / "bag_0.mcap")
+        flushed = 0 if i < 10 else (11 if i < 20 else 21)
+        assert len(on_disk.messages) == flushed, i
+    now[0] = 10.0
+    writer.tick()  # an idle recorder's timer flushes the rest
+    assert len(salvage_mcap(tmp_path / "bag" / "bag_0.mcap").messages) == 25
+    writer.close()
+
+
+def test_flush_bytes_triggers_a_flush(tmp_path):
+    writer, write = _move_writer(tmp_path / "bag", lambda: 0.0, flush_bytes=500)
+    write(0)
+    assert salvage_mcap(tmp_path / "bag" / "bag_0.mcap").messages == []
+    for i in range(1, 10):
+        write(i)
+    assert len(salvage_mcap(tmp_path / "bag" / "bag_0.mcap").messages) > 0
+    writer.close()
+
+
+def test_writer_rejects_bad_use(tmp_path):
+    (tmp_path / "exists").mkdir()
+    with pytest.raises(FileExistsError):
+        BagWriter(tmp_path / "exists")
+    writer = BagWriter(tmp_path / "bag")
+    with pytest.raises(KeyError, match="not registered"):
+        writer.write("/fleet/nothing", 0, b"")
+    with pytest.raises(ValueError, match="absolute"):
+        writer.add_topic("fleet/x", "qmacn_msgs/Move")
+    with pytest.raises(KeyError, match="not known"):
+        writer.add_topic("/fleet/x", "qmacn_msgs/NoSuchType")
+    writer.add_topic("/fleet/x", "qmacn_msgs/Move")
+    with pytest.raises(ValueError, match="already recorded"):
+        writer.add_topic("/fleet/x", "qmacn_msgs/UavState")
+    writer.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        writer.write("/fleet/x", 0, b"")
+
+
+@pytest.mark.parametrize(
+    ("values", "key"),
+    [
+        ({"flush_interval_s": 0}, "recorder.flush_interval_s"),
+        ({"max_file_bytes": 100}, "max_file_bytes"),
+        ({"flush_bytes": -1}, "recorder.flush_bytes"),
+        ({"max_file_duration_s": float("nan")}, "recorder.max_file_duration_s"),
+    ],
+)
+def test_writer_config_is_validated(values, key):
+    with pytest.raises(ConfigError, match=key):
+        build(BagWriterConfig, values, "recorder")
+
+
+def test_size_projection_matches_the_closed_file(tmp_path):
+    from qmacn_ros.bag.mcap import McapFile
+
+    for n_messages, flush_every in ((0, 1), (7, 3), (12, 100)):
+        f = McapFile(tmp_path / f"f{n_messages}.mcap")
+        schema = f.add_schema("pkg/msg/T", "ros2msg", "uint8 x")
+        channels = [f.add_channel(schema, f"/t{i}", "cdr", {}) for i in range(2)]
+        for i in range(n_messages):
+            f.write_message(channels[i % 2], i, b"\x00\x01\x00\x00" + bytes(i))
+            if i % flush_every == flush_every - 1:
+                f.flush()
+        projected = f.size_if_closed()
+        f.close()
+        assert projected == f.path.stat().st_size
