@@ -6,62 +6,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
 pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
 
+from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
 from qmacn_msgs.msg import EpisodeMetrics, Experience, Move  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
 
 from qmacn_ros.env import MobileAccessEnv, load_env_config  # noqa: E402
 from qmacn_ros.fleet.metrics import EpisodeAccumulator  # noqa: E402
 from qmacn_ros.fleet.schedule import episode_seed  # noqa: E402
 from qmacn_ros.nodes import qos  # noqa: E402
-from qmacn_ros.nodes.agent_node import AgentNode  # noqa: E402
-from qmacn_ros.nodes.learner_node import LearnerNode  # noqa: E402
-from qmacn_ros.nodes.sim_node import SimNode  # noqa: E402
-
-STEPS = 4
-N_UAVS = 3
 
 
 @pytest.fixture(scope="module")
 def profile(tmp_path_factory) -> Path:
-    """A small, fast profile: 3 UAVs, 8 users, 4 steps per episode, tiny QNNs, training from 4 transitions."""
-    root = Path(__file__).resolve().parents[1]
-    data = yaml.safe_load((root / "config" / "default.yaml").read_text())
-    data["env"]["world"].update(n_uavs=N_UAVS, n_users=8, episode_s=STEPS * 10.0, step_s=10.0)
-    data["actor"].update(qubits=3, layers=1)
-    data["critic"].update(qubits=2, layers=1)
-    data["training"] = {**(data.get("training") or {}), "batch_size": 4, "learning_starts": 4,
-                        "buffer_capacity": 100, "updates_per_episode": 1}
-    path = tmp_path_factory.mktemp("profile") / "small.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
-
-
-def params(**values) -> list[Parameter]:
-    return [Parameter(k, value=v) for k, v in values.items()]
-
-
-def make_sim(ros, profile, **overrides):
-    settings = dict(profile=str(profile), seed=3, training_episodes=2, inference_episodes=1,
-                    move_timeout_s=2.0, startup_timeout_s=20.0, shutdown_when_done=True, publish_markers=True)
-    settings.update(overrides)
-    return ros.add_node(SimNode(context=ros.context, parameter_overrides=params(**settings)))
-
-
-def make_agent(ros, profile, m):
-    return ros.add_node(AgentNode(context=ros.context, namespace=f"/fleet/uav_{m}",
-                                  parameter_overrides=params(profile=str(profile), uav_id=m, seed=5)))
-
-
-def make_learner(ros, profile, checkpoint="", **overrides):
-    settings = dict(profile=str(profile), seed=5, checkpoint_path=str(checkpoint), publish_every_updates=1,
-                    checkpoint_every_updates=1)
-    settings.update(overrides)
-    return ros.add_node(LearnerNode(context=ros.context, parameter_overrides=params(**settings)))
+    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
 
 
 class Tap:

@@ -68,6 +68,11 @@ class AgentNode(FleetNode):
         self.get_logger().info(f"agent of UAV {self.uav_id}: {self.architecture}, "
                                f"{self.layout.size} parameters, selection {self.selection}")
 
+    @property
+    def newest_version(self) -> int:
+        """The newest valid parameter version received (staged or in use)."""
+        return self.staged[0] if self.staged is not None else self.version
+
     def _drop(self, reason: str, what: str) -> None:
         n = self.drops.add(reason)
         self.get_logger().warning(f"dropped {what}: {reason} ({n} so far)", throttle_duration_sec=1.0)
@@ -81,7 +86,7 @@ class AgentNode(FleetNode):
         except parameters.ParameterError as exc:
             self._drop(exc.reason, f"parameters v{msg.version}")
             return
-        newest = self.staged[0] if self.staged is not None else self.version
+        newest = self.newest_version
         if packet.version <= newest:
             self._drop(parameters.OLD_VERSION, f"parameters v{packet.version} (have v{newest})")
             return

@@ -1,0 +1,59 @@
+"""Shared pieces of the fleet node tests: a small fast profile and node factories."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from rclpy.parameter import Parameter
+
+from qmacn_ros.nodes.agent_node import AgentNode
+from qmacn_ros.nodes.learner_node import LearnerNode
+from qmacn_ros.nodes.sim_node import SimNode
+
+STEPS = 4
+N_UAVS = 3
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def write_small_profile(path: Path) -> Path:
+    """3 UAVs, 8 users, 4 steps per episode, tiny QNNs, training from 4 transitions."""
+    data = yaml.safe_load((ROOT / "config" / "default.yaml").read_text())
+    data["env"]["world"].update(n_uavs=N_UAVS, n_users=8, episode_s=STEPS * 10.0, step_s=10.0)
+    data["actor"].update(qubits=3, layers=1)
+    data["critic"].update(qubits=2, layers=1)
+    data["training"] = {**(data.get("training") or {}), "batch_size": 4, "learning_starts": 4,
+                        "buffer_capacity": 100, "updates_per_episode": 1}
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def params(**values) -> list[Parameter]:
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def make_sim(ros, profile, **overrides) -> SimNode:
+    settings = dict(profile=str(profile), seed=3, training_episodes=2, inference_episodes=1,
+                    move_timeout_s=2.0, startup_timeout_s=20.0, shutdown_when_done=True, publish_markers=True)
+    settings.update(overrides)
+    return ros.add_node(SimNode(context=ros.context, parameter_overrides=params(**settings)))
+
+
+def make_agent(ros, profile, m, seed=5) -> AgentNode:
+    return ros.add_node(AgentNode(context=ros.context, namespace=f"/fleet/uav_{m}",
+                                  parameter_overrides=params(profile=str(profile), uav_id=m, seed=seed)))
+
+
+def make_learner(ros, profile, checkpoint="", **overrides) -> LearnerNode:
+    settings = dict(profile=str(profile), seed=5, checkpoint_path=str(checkpoint), publish_every_updates=1,
+                    checkpoint_every_updates=1)
+    settings.update(overrides)
+    return ros.add_node(LearnerNode(context=ros.context, parameter_overrides=params(**settings)))
+
+
+def stop(ros, node) -> None:
+    """Stop ``node`` as its process would on Ctrl-C: close (checkpoint...), leave the executor, destroy."""
+    node.close()
+    ros.executor.remove_node(node)
+    ros.nodes.remove(node)
+    node.destroy_node()

@@ -1,0 +1,78 @@
+"""Faults in one process: an agent stopped and restarted, the learner stopped and restarted."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
+pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
+
+from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, stop, write_small_profile  # noqa: E402
+from qmacn_msgs.msg import Move  # noqa: E402
+
+from qmacn_ros.nodes import qos  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def profile(tmp_path_factory) -> Path:
+    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
+
+
+def test_agent_stopped_hovers_and_restarted_gets_latest_parameters(ros, profile, tmp_path):
+    moves: list[Move] = []
+    tap = ros.make_node("tap")
+    tap.create_subscription(Move, qos.move_topic(1), moves.append, qos.move_qos())
+    learner = make_learner(ros, profile)
+    agents = [make_agent(ros, profile, m) for m in range(N_UAVS)]
+    sim = make_sim(ros, profile, training_episodes=4, inference_episodes=1, move_timeout_s=0.5)
+    assert ros.spin_until(lambda: learner.version >= 2 and agents[1].version >= 2, timeout_s=30.0)
+
+    stop(ros, agents[1])  # the fleet goes on: UAV 1 hovers after each timeout
+    before = sim.lockstep.timeouts_per_uav[1]
+    assert ros.spin_until(lambda: sim.lockstep.timeouts_per_uav[1] >= before + 2, timeout_s=30.0)
+    assert not sim.finished
+
+    seen = len(moves)
+    restarted = make_agent(ros, profile, 1)
+    assert restarted.version == 0
+    assert ros.spin_until(lambda: restarted.answered > 0, timeout_s=30.0)
+    # TRANSIENT_LOCAL: the newest parameters were there before the first answer
+    assert restarted.version == learner.version >= 2
+    assert ros.spin_until(lambda: sim.finished, timeout_s=60.0)
+    assert sim.exit_code == 0
+    stats = sim.statistics()
+    assert stats["episodes"] == 5 and stats["steps"] == 5 * STEPS
+    assert stats["move_timeouts_per_uav"][1] >= 2
+    new_moves = moves[seen:]
+    assert len(new_moves) == restarted.answered
+    assert new_moves[-1].policy_version == learner.version
+    assert np.array_equal(restarted.actor.get_flat_parameters().numpy(),
+                          learner.learner.actors[1].get_flat_parameters().numpy())
+
+
+def test_learner_restart_resumes_from_checkpoint(ros, profile, tmp_path):
+    ckpt = tmp_path / "learner.pt"
+    learner = make_learner(ros, profile, ckpt)
+    agents = [make_agent(ros, profile, m) for m in range(N_UAVS)]
+    sim = make_sim(ros, profile, training_episodes=5, inference_episodes=0, move_timeout_s=0.5)
+    assert ros.spin_until(lambda: learner.learner.updates >= 2, timeout_s=30.0)
+    updates, version, buffered = learner.learner.updates, learner.version, len(learner.buffer)
+    theta = [a.get_flat_parameters().clone() for a in learner.learner.actors]
+    phi = learner.learner.critic.get_flat_parameters().clone()
+    stop(ros, learner)
+    assert ckpt.is_file()
+
+    resumed = make_learner(ros, profile, ckpt)
+    assert resumed.learner.updates == updates
+    assert len(resumed.buffer) == buffered
+    assert resumed.version == version + 1  # republished at start: versions keep increasing
+    for m, actor in enumerate(resumed.learner.actors):
+        assert actor.get_flat_parameters().equal(theta[m])
+    assert resumed.learner.critic.get_flat_parameters().equal(phi)
+    assert ros.spin_until(lambda: sim.finished, timeout_s=60.0)
+    assert ros.spin_until(lambda: all(a.version == resumed.version for a in agents), timeout_s=10.0)
+    assert resumed.learner.updates > updates
+    assert resumed.version > version + 1

@@ -1,0 +1,154 @@
+"""Malformed input reaching each node is dropped and counted, never a crash, never acted upon."""
+
+from __future__ import annotations
+
+import array
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
+pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
+
+from fleet_helpers import N_UAVS, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
+from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noqa: E402
+
+from qmacn_ros.configuration import ConfigError  # noqa: E402
+from qmacn_ros.fleet import lockstep, parameters  # noqa: E402
+from qmacn_ros.nodes import convert, qos  # noqa: E402
+
+OBS_DIM = 2 + N_UAVS + 1
+N_USERS = 8
+STATE_DIM = 2 * N_UAVS * N_USERS
+
+
+@pytest.fixture(scope="module")
+def profile(tmp_path_factory) -> Path:
+    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
+
+
+def test_sim_drops_bad_moves_and_waits_for_good_ones(ros, profile):
+    sim = make_sim(ros, profile, startup_timeout_s=0.0, move_timeout_s=60.0, training_episodes=1)
+    tap = ros.make_node("tap")
+    pubs = [tap.create_publisher(Move, qos.move_topic(m), qos.move_qos()) for m in range(N_UAVS)]
+    assert ros.spin_until(lambda: sim.lockstep.key == (0, 0), timeout_s=10.0)
+    assert ros.spin_until(lambda: all(sim.count_subscribers(qos.move_topic(m)) for m in range(N_UAVS)))
+
+    def move(uav_id=0, episode=0, step=0, action=1, probs=(), topic=0):
+        pubs[topic].publish(Move(uav_id=uav_id, episode=episode, step=step, action=action,
+                                 action_probabilities=array.array("f", probs)))
+
+    move(uav_id=9)
+    move(action=5)
+    move(step=1)
+    move(episode=1)
+    move(probs=[0.5, float("nan"), 0.5, 0.0, 0.0])
+    move(probs=[1.0, 0.0])
+    expected = {lockstep.UNKNOWN_UAV: 1, lockstep.ACTION_OUT_OF_RANGE: 1, lockstep.FUTURE_STEP: 2,
+                convert.NOT_FINITE: 1, convert.WRONG_SIZE: 1}
+    assert ros.spin_until(lambda: sim.drops.as_dict() == expected), sim.drops.as_dict()
+    assert sim.steps_done == 0 and sim.lockstep.missing() == (0, 1, 2)
+
+    for m in range(N_UAVS):
+        move(uav_id=m, topic=m, action=m + 1)
+    assert ros.spin_until(lambda: sim.steps_done == 1)
+    move(uav_id=0, step=0)  # the step is over: stale
+    move(uav_id=1, step=1, action=2)
+    move(uav_id=1, step=1, action=3)  # duplicate
+    assert ros.spin_until(lambda: sim.drops[lockstep.STALE_STEP] == 1 and sim.drops[lockstep.DUPLICATE] == 1)
+    assert sim.lockstep.missing() == (0, 2)
+    assert sim.current.info.step[0] == 1
+
+
+def test_agent_drops_bad_observations_and_parameters(ros, profile):
+    agent = make_agent(ros, profile, 1)
+    learner = make_learner(ros, profile)  # publishes v1 for every actor at start
+    assert ros.spin_until(lambda: agent.newest_version == 1)
+    tap = ros.make_node("tap")
+    obs_pub = tap.create_publisher(Observation, qos.observation_topic(1), qos.observation_qos())
+    par_pub = tap.create_publisher(ActorParameters, qos.ACTOR_PARAMETERS, qos.actor_parameters_qos(N_UAVS))
+    assert ros.spin_until(lambda: obs_pub.get_subscription_count() and par_pub.get_subscription_count())
+    good = np.array([1500.0, 1500.0, 0.0, -1.0, 300.0, 3e5])
+
+    def obs(values=good, uav_id=1, step=0, explore=True, epsilon=0.1):
+        obs_pub.publish(convert.observation_msg(tap.get_clock().now().to_msg(), 0, step, uav_id, values, True,
+                                                explore, epsilon))
+
+    obs(uav_id=2)
+    obs(values=good[:-1])
+    obs(values=np.where(np.arange(6) == 2, np.nan, good))
+    obs(epsilon=2.0)
+    expected = {convert.WRONG_UAV: 1, convert.WRONG_SIZE: 1, convert.NOT_FINITE: 1, convert.OUT_OF_RANGE: 1}
+    assert ros.spin_until(lambda: agent.drops.as_dict() == expected), agent.drops.as_dict()
+    assert agent.answered == 0
+    obs(step=5)
+    obs(step=3)  # older than the last answered
+    assert ros.spin_until(lambda: agent.drops["stale_step"] == 1)
+    assert agent.answered == 1
+
+    packet = parameters.pack(learner.learner.actors[1], uav_id=1, version=7)
+    msg = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
+    bad_length = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
+    bad_length.values = array.array("f", packet.values[:-1].tobytes())
+    bad_length.checksum = parameters.checksum(packet.values[:-1])
+    bad_checksum = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
+    bad_checksum.checksum ^= 1
+    bad_arch = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
+    bad_arch.architecture = "quantum-actor:qubits=9"
+    bad_ranks = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
+    bad_ranks.ranks = array.array("B", [1, 1])
+    nan_values = packet.values.copy()
+    nan_values[0] = np.nan
+    bad_nan = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
+    bad_nan.values = array.array("f", nan_values.tobytes())
+    bad_nan.checksum = parameters.checksum(nan_values)
+    reasons = [parameters.WRONG_LENGTH, parameters.WRONG_CHECKSUM, parameters.WRONG_ARCHITECTURE,
+               parameters.WRONG_SHAPE, parameters.NOT_FINITE]
+    for bad, reason in zip((bad_length, bad_checksum, bad_arch, bad_ranks, bad_nan), reasons, strict=True):
+        par_pub.publish(bad)  # one at a time: the topic keeps only the last M packets
+        assert ros.spin_until(lambda reason=reason: agent.drops[reason] == 1), (reason, agent.drops.as_dict())
+    obs(step=6)
+    assert ros.spin_until(lambda: agent.answered == 2)
+    assert agent.version == 1  # old parameters kept
+    par_pub.publish(msg)
+    assert ros.spin_until(lambda: agent.newest_version == 7)
+    assert agent.version == 1  # staged, swapped in before the next answer
+    obs(step=7)
+    assert ros.spin_until(lambda: agent.answered == 3)
+    assert agent.version == 7
+
+
+def test_learner_drops_bad_experiences(ros, profile):
+    learner = make_learner(ros, profile)
+    tap = ros.make_node("tap")
+    pub = tap.create_publisher(Experience, qos.EXPERIENCE, qos.experience_qos())
+    assert ros.spin_until(lambda: pub.get_subscription_count() > 0)
+    rng = np.random.default_rng(0)
+    state = rng.random(STATE_DIM)
+    observations = rng.random((N_UAVS, OBS_DIM)) * 100
+
+    def exp(step=0, state=state, observations=observations, actions=(0, 1, 2), reward=0.5):
+        pub.publish(convert.experience_msg(tap.get_clock().now().to_msg(), 0, step, state, observations,
+                                           np.asarray(actions), reward, state, observations, False, False))
+
+    exp(state=state[:-1])
+    exp(observations=observations[:2])
+    exp(actions=(0, 1))
+    exp(actions=(0, 9, 1))
+    exp(reward=float("nan"))
+    exp(state=np.where(np.arange(STATE_DIM) == 3, np.inf, state))
+    expected = {convert.WRONG_SIZE: 3, convert.OUT_OF_RANGE: 1, convert.NOT_FINITE: 2}
+    assert ros.spin_until(lambda: learner.drops.as_dict() == expected), learner.drops.as_dict()
+    assert len(learner.buffer) == 0
+    exp(step=2)
+    exp(step=1)  # stale
+    assert ros.spin_until(lambda: learner.drops["stale_step"] == 1)
+    assert len(learner.buffer) == 1
+
+
+def test_bad_parameter_value_is_a_clear_error(ros, profile):
+    with pytest.raises(ConfigError, match=r"agent\.uav_id: must be < the profile's 3 UAVs"):
+        make_agent(ros, profile, 3)
+    with pytest.raises(ConfigError, match=r"sim\.move_timeout_s: must be > 0"):
+        make_sim(ros, profile, move_timeout_s=-1.0)
