@@ -33,7 +33,7 @@ def apply_gate(state: Tensor, mat: Tensor, wires: tuple[int, ...], n: int) -> Te
 def apply_gate_dm(rho: Tensor, mat: Tensor, wires: tuple[int, ...], n: int) -> Tensor:
     """rho -> U rho U^dagger for a density matrix (*lead, 2**n, 2**n)."""
     left = apply_gate(rho.transpose(-1, -2), mat, wires, n).transpose(-1, -2)  # U rho
-    return apply_gate(left.conj(), mat, wires, n).conj()  # conj(conj(A) U^T) = A U^dagger
+    return apply_gate(left.conj(), mat, wires, n).conj().resolve_conj()  # conj(conj(A) U^T) = A U^dagger
 
 
 def apply_channel_dm(rho: Tensor, kraus: list[Tensor], wire: int, n: int) -> Tensor:

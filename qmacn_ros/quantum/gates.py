@@ -66,6 +66,21 @@ def cu3(theta: Tensor, phi: Tensor, lam: Tensor) -> Tensor:
     return controlled(u3(theta, phi, lam))
 
 
+def crx(theta: Tensor) -> Tensor:
+    """Controlled-RX: (..., 4, 4)."""
+    return controlled(rx(theta))
+
+
+def cry(theta: Tensor) -> Tensor:
+    """Controlled-RY: (..., 4, 4)."""
+    return controlled(ry(theta))
+
+
+def crz(theta: Tensor) -> Tensor:
+    """Controlled-RZ: (..., 4, 4)."""
+    return controlled(rz(theta))
+
+
 def cnot(dtype: torch.dtype = torch.complex64) -> Tensor:
     """CNOT (control first): (4, 4)."""
     m = torch.zeros(4, 4, dtype=dtype)
@@ -80,4 +95,4 @@ def cz(dtype: torch.dtype = torch.complex64) -> Tensor:
 
 HADAMARD = [[2**-0.5, 2**-0.5], [2**-0.5, -(2**-0.5)]]
 
-__all__ = ["HADAMARD", "cnot", "controlled", "cu3", "cz", "rx", "ry", "rz", "u3"]
+__all__ = ["HADAMARD", "cnot", "controlled", "crx", "cry", "crz", "cu3", "cz", "rx", "ry", "rz", "u3"]
