@@ -19,6 +19,13 @@ TOPIC_UAV = "/fleet/uav_states"
 TOPIC_USERS = "/fleet/users"
 TOPIC_EXP = "/fleet/experience"
 TOPIC_METRICS = "/fleet/episode_metrics"
+# offered QoS as the sim's publishers offer it (docs/architecture.md "Topics")
+QOS = {
+    "/fleet/uav_states": ("best_effort", "volatile", 50),
+    "/fleet/users": ("best_effort", "volatile", 10),
+    "/fleet/experience": ("reliable", "volatile", 1000),
+    "/fleet/episode_metrics": ("reliable", "transient_local", 100),
+}
 TYPES = {
     TOPIC_UAV: "qmacn_msgs/msg/UavState",
     TOPIC_USERS: "qmacn_msgs/msg/UserStates",
@@ -182,6 +189,6 @@ def write_run(path, run: list[Recorded], config=None) -> None:
 
     with BagWriter(path, config) as writer:
         for topic, msgtype in TYPES.items():
-            writer.add_topic(topic, msgtype, [qos_profile()])
+            writer.add_topic(topic, msgtype, [qos_profile(*QOS[topic])])
         for r in run:
             writer.write(r.topic, r.timestamp_ns, r.cdr())

@@ -113,7 +113,7 @@ class RecorderNode(FleetNode):
         self.counts: dict[str, int] = {}
         self.dropped: dict[str, str] = {}
         self.write_errors: dict[str, int] = {}
-        self._subscriptions: dict[str, object] = {}
+        self._recorded_subs: dict[str, object] = {}
         self._started = time.monotonic()
         wanted = s.topic_list()
         self._wanted = set(wanted) if wanted else None
@@ -123,7 +123,7 @@ class RecorderNode(FleetNode):
         self._discover()
         self.create_timer(s.discovery_period_s, self._discover)
         self.create_timer(min(s.flush_interval_s, 0.5), self._tick)
-        self.get_logger().info(f"recording {len(self._subscriptions)} topics to {path}")
+        self.get_logger().info(f"recording {len(self._recorded_subs)} topics to {path}")
 
     def _fleet_topics(self) -> dict[str, tuple[str, QoSProfile]]:
         n = self.settings.n_uavs
@@ -149,7 +149,7 @@ class RecorderNode(FleetNode):
             self.dropped[topic] = str(exc)
             return
         self.counts[topic] = 0
-        self._subscriptions[topic] = self.create_subscription(
+        self._recorded_subs[topic] = self.create_subscription(
             cls, topic, lambda data, t=topic: self._on_message(t, data), profile, raw=True
         )
 
@@ -166,7 +166,7 @@ class RecorderNode(FleetNode):
     def _discover(self) -> None:
         prefix = self.settings.namespace.rstrip("/") + "/"
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subscriptions or topic in self.dropped or not types:
+            if topic in self._recorded_subs or topic in self.dropped or not types:
                 continue
             if (self._wanted is not None and topic not in self._wanted) or (
                 self._wanted is None and not topic.startswith(prefix)

@@ -1,0 +1,216 @@
+"""The recorder and qmacn-play nodes over DDS: raw recording, record -> play -> record, SIGKILL/SIGTERM."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from bag_synthetic import synthetic_run, write_run
+
+from qmacn_ros.bag.analyze import main as analyze_main
+from qmacn_ros.bag.reader import read_bag
+from qmacn_ros.bag.salvage import salvage_mcap
+
+pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh (scripts/test.sh does)")
+pytest.importorskip("qmacn_msgs", reason="qmacn_msgs not built: run scripts/setup.sh")
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _recorder(ros, bag: Path, **params):
+    from rclpy.parameter import Parameter
+
+    from qmacn_ros.nodes.recorder_node import RecorderNode
+
+    overrides = [
+        Parameter("bag_path", value=str(bag)),
+        Parameter("n_uavs", value=2),
+        Parameter("flush_interval_s", value=0.1),
+        Parameter("discovery_period_s", value=0.1),
+    ]
+    overrides += [Parameter(k, value=v) for k, v in params.items()]
+    return ros.add_node(RecorderNode(context=ros.context, parameter_overrides=overrides))
+
+
+def _uav_state(step: int):
+    from qmacn_msgs.msg import UavState
+
+    msg = UavState(episode=1, step=step, uav_id=step % 2, residual_energy_j=1000.0 - step, alive=True)
+    msg.true_position.x = float(step)
+    return msg
+
+
+def test_recorder_writes_raw_cdr_of_fleet_and_discovered_topics(ros, tmp_path):
+    from qmacn_msgs.msg import EpisodeMetrics, Move, UavState
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import String
+
+    from qmacn_ros.nodes import qos
+
+    pub_node = ros.make_node("publisher")
+    metrics_pub = pub_node.create_publisher(EpisodeMetrics, qos.EPISODE_METRICS, qos.episode_metrics_qos())
+    late = EpisodeMetrics(episode=4, mode="training", steps=9, total_reward=1.5)
+    metrics_pub.publish(late)  # before the recorder exists: transient local delivers it anyway
+    recorder = _recorder(ros, tmp_path / "bag")
+    states = pub_node.create_publisher(type(_uav_state(0)), qos.UAV_STATES, qos.uav_states_qos())
+    moves = pub_node.create_publisher(Move, qos.move_topic(1), qos.move_qos())
+    extra = pub_node.create_publisher(String, "/fleet/extra", 10)
+    outside = pub_node.create_publisher(String, "/elsewhere", 10)
+    assert ros.spin_until(
+        lambda: (
+            "/fleet/extra" in recorder.counts
+            and states.get_subscription_count() > 0
+            and moves.get_subscription_count() > 0
+            and extra.get_subscription_count() > 0
+        )
+    )
+    sent = {"uav": [], "move": [], "extra": []}
+    for i in range(5):
+        sent["uav"].append(_uav_state(i))
+        states.publish(sent["uav"][-1])
+        sent["move"].append(Move(episode=1, step=i, uav_id=1, action=i % 5))
+        moves.publish(sent["move"][-1])
+        sent["extra"].append(String(data=f"hello {i}"))
+        extra.publish(sent["extra"][-1])
+        outside.publish(String(data="not recorded"))
+        ros.spin_until(lambda: False, timeout_s=0.02)
+    assert ros.spin_until(
+        lambda: (
+            recorder.counts[qos.UAV_STATES] == 5
+            and recorder.counts[qos.move_topic(1)] == 5
+            and recorder.counts["/fleet/extra"] == 5
+            and recorder.counts[qos.EPISODE_METRICS] == 1
+        )
+    )
+    recorder.close()
+    contents = read_bag(tmp_path / "bag")
+    assert contents.complete and "/elsewhere" not in contents.topics
+    by_topic = {}
+    for m in contents.messages:
+        by_topic.setdefault(m.topic, []).append(m.data)
+    # compared decoded: CDR padding bytes are not defined, so equal messages may differ in them
+    assert [deserialize_message(d, UavState) for d in by_topic[qos.UAV_STATES]] == sent["uav"]
+    assert [deserialize_message(d, Move) for d in by_topic[qos.move_topic(1)]] == sent["move"]
+    assert by_topic["/fleet/extra"] == [serialize_message(m) for m in sent["extra"]]  # no padding in String
+    assert [deserialize_message(d, EpisodeMetrics) for d in by_topic[qos.EPISODE_METRICS]] == [late]
+    assert contents.topics["/fleet/extra"].msgtype == "std_msgs/msg/String"
+    assert contents.topics[qos.UAV_STATES].offered_qos[0].reliability.name == "BEST_EFFORT"
+    assert contents.topics[qos.EPISODE_METRICS].offered_qos[0].durability.name == "TRANSIENT_LOCAL"
+    decoded = contents.decode([m for m in contents.messages if m.topic == qos.UAV_STATES][3])
+    assert decoded.step == 3 and decoded.true_position.x == 3.0
+
+
+def test_played_bag_recorded_again_is_the_same(ros, tmp_path):
+    from qmacn_ros.nodes.play import BagPlayer
+
+    run = synthetic_run(n_episodes=2, steps=3, dt_ns=25_000_000)
+    write_run(tmp_path / "original", run)
+    original = read_bag(tmp_path / "original")
+    recorder = _recorder(ros, tmp_path / "again")
+    player = BagPlayer(ros.make_node("player"), original, rate=1.0)
+
+    def spin(seconds: float) -> None:
+        ros.executor.spin_once(timeout_sec=max(seconds, 0.0))
+
+    assert player.wait_for_subscribers(spin, timeout_s=5.0)
+    stats = player.play(spin)
+    assert stats.published == len(run)
+    assert ros.spin_until(lambda: sum(recorder.counts.values()) == len(run))
+    recorder.close()
+    again = read_bag(tmp_path / "again")
+    assert [(m.topic, m.data) for m in again.messages] == [(m.topic, m.data) for m in original.messages]
+    t0, r0 = original.messages[0].timestamp_ns, again.messages[0].timestamp_ns
+    for o, a in zip(original.messages, again.messages, strict=True):
+        due, got = (o.timestamp_ns - t0) / 1e9, (a.timestamp_ns - r0) / 1e9
+        assert due - 0.05 <= got <= due + 1.0  # never early; late only by scheduling noise
+    span = (again.messages[-1].timestamp_ns - r0) / 1e9
+    assert span >= (original.messages[-1].timestamp_ns - t0) / 1e9 - 0.05
+    assert analyze_main([str(tmp_path / "again"), "--out", str(tmp_path / "out")]) == 0
+
+
+def _start_recorder_process(ros, bag: Path, *params: str) -> subprocess.Popen:
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(ros.domain_id),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+    )
+    args = ["-p", f"bag_path:={bag}", "-p", "n_uavs:=1", "-p", "flush_interval_s:=0.2", *params]
+    return subprocess.Popen(
+        [sys.executable, "-m", "qmacn_ros.nodes.recorder_node", "--ros-args", *args],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.kill()
+    proc.wait(timeout=30)
+    proc.stderr.close()
+
+
+def _publish_moves(ros, pub, first: int, n: int) -> list:
+    from qmacn_msgs.msg import Move
+
+    out = []
+    for i in range(first, first + n):
+        msg = Move(episode=0, step=i, uav_id=0, action=i % 5)
+        pub.publish(msg)
+        out.append(msg)
+        ros.spin_until(lambda: False, timeout_s=0.005)
+    return out
+
+
+def test_recorder_process_killed_keeps_all_it_flushed_and_sigterm_closes_the_bag(ros, tmp_path):
+    from qmacn_msgs.msg import Move
+
+    from qmacn_ros.nodes import qos
+
+    pub = ros.make_node("mover").create_publisher(Move, qos.move_topic(0), qos.move_qos())
+    killed = _start_recorder_process(ros, tmp_path / "killed")
+    termed = _start_recorder_process(ros, tmp_path / "termed")
+    try:
+        assert ros.spin_until(lambda: pub.get_subscription_count() == 2, timeout_s=30.0)
+        first = _publish_moves(ros, pub, 0, 30)
+        mcap = tmp_path / "killed" / "killed_0.mcap"
+        deadline = time.monotonic() + 15.0
+        while len(salvage_mcap(mcap).messages) < 30 and time.monotonic() < deadline:
+            time.sleep(0.1)  # the recorder's flush timer writes them within flush_interval_s
+        assert len(salvage_mcap(mcap).messages) == 30
+        more = _publish_moves(ros, pub, 30, 10)
+        killed.send_signal(signal.SIGKILL)
+        assert killed.wait(timeout=30) == -signal.SIGKILL
+        termed.send_signal(signal.SIGTERM)
+        assert termed.wait(timeout=30) == 0, termed.stderr.read()
+    finally:
+        _stop(killed)
+        _stop(termed)
+    from rclpy.serialization import deserialize_message
+
+    contents = read_bag(tmp_path / "killed")
+    got = [deserialize_message(m.data, Move) for m in contents.messages]
+    assert got == (first + more)[: len(got)] and len(got) >= 30
+    assert not contents.complete and any("no metadata.yaml" in p for p in contents.problems)
+    closed = read_bag(tmp_path / "termed")
+    assert closed.complete and closed.method == "rosbags"
+    assert [deserialize_message(m.data, Move) for m in closed.messages] == first + more
+
+
+def test_recorder_rejects_bad_parameters(ros, tmp_path):
+    from qmacn_ros.configuration import ConfigError
+
+    (tmp_path / "exists").mkdir()
+    with pytest.raises(ConfigError, match="bag_path"):
+        _recorder(ros, tmp_path / "exists")
+    with pytest.raises(ConfigError, match=r"recorder\.flush_interval_s"):
+        _recorder(ros, tmp_path / "b1", flush_interval_s=-1.0)
+    with pytest.raises(ConfigError, match="topics"):
+        _recorder(ros, tmp_path / "b2", topics="relative/name")
