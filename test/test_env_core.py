@@ -202,7 +202,7 @@ def test_action_validation_and_episode_end():
 
 # ---------------------------------------------------------------- an independent scalar link model
 def scalar_links(cfg, uav_xyz, user_xyz, request, klass):
-    ch, tr = cfg.channel, cfg.traffic
+    ch = cfg.channel
     M, N = len(uav_xyz), len(user_xyz)
 
     def loss(d):
@@ -249,7 +249,6 @@ def scalar_links(cfg, uav_xyz, user_xyz, request, klass):
         rate = min(rates[-1], request[n])
         q = 1 / (1 + math.exp(-0.01 * (rate - 1024))) if klass[n] == 0 else math.log(rate + 1)
         out.append((m, rate, q))
-    del tr
     return out, tau
 
 
@@ -289,3 +288,23 @@ def test_interference_limited_link_matches_the_scalar_model():
     snr_db = 43 + 3 - (32.5 + 20 * math.log10(60) + 20 * math.log10(math.hypot(30, 5))) + 65.6555
     assert link.sinr_db[0, 0] < snr_db - 3.0
     assert link.rate_mbps[0, 0] < 4620.0
+
+
+def test_elliptic_beam_code_reduces_to_the_circular_one():
+    from qmacn_ros.env.links import LinkModel
+
+    cfg = short(width_m=600.0, height_m=600.0, altitude_m=20.0)
+    env = MobileAccessEnv(cfg, 2, seed=4)
+    env.reset()
+    info = env.step(np.array([[1, 2, 3, 4], [0, 1, 2, 3]])).info
+    uav = np.concatenate([info.uav_xy, info.altitude_m[..., None]], axis=2)
+    users = np.concatenate([info.user_xy, np.zeros((2, 25, 1))], axis=2)
+    args = (uav, users, info.alive, info.requested_rate_mbps, info.traffic_class)
+    circular = LinkModel(cfg).evaluate(*args)
+    general = LinkModel(cfg)
+    general.elliptic = True   # force the Sigma_dag path with phi_3 = theta_3
+    elliptic = general.evaluate(*args)
+    np.testing.assert_allclose(elliptic.sinr_db, circular.sinr_db, rtol=1e-10)
+    assert np.any(circular.sinr_db[circular.serving_uav >= 0] < 40)
+    wide = replace(cfg, "env", channel=replace(cfg.channel, "env.channel", beamwidth_el_deg=40.0))
+    assert not np.allclose(LinkModel(wide).evaluate(*args).sinr_db, circular.sinr_db)

@@ -18,13 +18,16 @@ Rules (docs/environment.md):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass
 
 import numpy as np
 
 from qmacn_ros.env.channel import noise_floor_dbm
 from qmacn_ros.env.config import EnvConfig
 from qmacn_ros.env.qos import quality
+
+_DB_TO_LN = math.log(10.0) / 10.0   # 10^(x/10) = exp(x * _DB_TO_LN)
+_CHUNK = 128                        # episodes per evaluation chunk
 
 
 @dataclass(frozen=True)
@@ -61,44 +64,76 @@ class LinkModel:
         self.theta3 = math.radians(ch.beamwidth_el_deg)
         self.elliptic = ch.beamwidth_az_deg != ch.beamwidth_el_deg
         self.bw_hz = ch.bandwidth_hz
+        self.tx_dbm = ch.tx_power_dbm
 
     def evaluate(self, uav_xyz: np.ndarray, user_xyz: np.ndarray, alive: np.ndarray,
                  requested_mbps: np.ndarray, traffic_class: np.ndarray) -> LinkResult:
-        """Links for fleets ``uav_xyz`` (B, M, 3), users ``user_xyz`` (B, N, 3), ``alive`` (B, M)."""
+        """Links for fleets ``uav_xyz`` (B, M, 3), users ``user_xyz`` (B, N, 3), ``alive`` (B, M).
+
+        Large batches are evaluated in chunks of episodes (the same arithmetic; the (chunk, N, N)
+        temporaries then stay in cache, which is measurably faster than one pass over B).
+        """
+        B = uav_xyz.shape[0]
+        if B <= _CHUNK:
+            return self._evaluate(uav_xyz, user_xyz, alive, requested_mbps, traffic_class)
+        parts = [self._evaluate(uav_xyz[i:i + _CHUNK], user_xyz[i:i + _CHUNK], alive[i:i + _CHUNK],
+                                requested_mbps[i:i + _CHUNK], traffic_class[i:i + _CHUNK])
+                 for i in range(0, B, _CHUNK)]
+        columns = zip(*(astuple(p) for p in parts), strict=True)
+        return LinkResult(*(np.concatenate(c) for c in columns))
+
+    def _evaluate(self, uav_xyz: np.ndarray, user_xyz: np.ndarray, alive: np.ndarray,
+                  requested_mbps: np.ndarray, traffic_class: np.ndarray) -> LinkResult:
         M = uav_xyz.shape[1]
-        N = user_xyz.shape[1]
-        diff = user_xyz[:, None, :, :] - uav_xyz[:, :, None, :]                   # (B, M, N, 3)
-        dist = np.sqrt(np.einsum("bmnk,bmnk->bmn", diff, diff))
-        dist = np.maximum(dist, 1e-3)
-        unit = diff / dist[..., None]
-        loss_db = self.pl0_db + self.exp10 * np.log10(dist)                        # Eq. (Loss)
+        users_t = np.ascontiguousarray(user_xyz.transpose(0, 2, 1))                 # (B, 3, N)
+        user_sq = np.einsum("bnk,bnk->bn", user_xyz, user_xyz)[:, None, :]          # (B, 1, N)
+        # 3D distances UAV m -> user n from inner products: |u|^2 + |p|^2 - 2 p.u, (B, M, N).
+        d2 = uav_xyz @ users_t
+        d2 *= -2.0
+        d2 += user_sq
+        d2 += np.einsum("bmk,bmk->bm", uav_xyz, uav_xyz)[:, :, None]
+        loss_db = self.pl0_db + (0.5 * self.exp10) * np.log10(np.maximum(d2, 1e-6))  # Eq. (Loss)
         rx_dbm = self.signal_db - loss_db                                          # boresight Rx
         closes = (rx_dbm >= self.sens[0]) & alive[:, :, None]
         n_cand = closes.sum(axis=1)
         overlap = (n_cand >= 2).mean(axis=1)                                       # tau
-        masked = np.where(closes, rx_dbm, -np.inf)
-        best = masked.argmax(axis=1)                                               # (B, N)
+        best = np.where(closes, rx_dbm, -np.inf).argmax(axis=1)                    # (B, N)
         associated = n_cand > 0
         serving = np.where(associated, best, -1)
 
-        # Beam n' of UAV s(n') points at user n'; its gain toward every user n.
+        # Beam n' of UAV s(n') points at user n'; its geometry toward every user n, arrays (B, N', N),
+        # built from inner products so that nothing of size (B, N', N, 3) is materialised.
         s_idx = np.where(associated, best, 0)
-        unit_s = np.take_along_axis(unit, s_idx[:, :, None, None], axis=1)         # (B, N', N, 3)
-        ar = np.arange(N)
-        boresight = unit_s[:, ar, ar, :]                                           # (B, N', 3)
-        cos_off = np.einsum("bpnk,bpk->bpn", unit_s, boresight)
-        offset = np.arccos(np.clip(cos_off, -1.0, 1.0))                            # Sigma_ddag
-        delta = offset * self._inverse_width(unit_s, boresight) if self.elliptic else offset / self.phi3
-        gain_db = np.where(delta < 1.0, self.gmax - 12.0 * delta**2,               # Eq. (radiation)
-                           self.gmax - 12.0 - 15.0 * np.log(np.maximum(delta, 1.0)))
-        loss_s = np.take_along_axis(loss_db, s_idx[:, :, None], axis=1)            # (B, N', N)
+        src = np.take_along_axis(uav_xyz, s_idx[:, :, None], axis=1)               # (B, N', 3)
+        beam = user_xyz - src
+        beam /= np.maximum(np.linalg.norm(beam, axis=-1, keepdims=True), 1e-3)     # boresight unit vectors
+        ds2 = src @ users_t
+        ds2 *= -2.0
+        ds2 += user_sq
+        ds2 += np.einsum("bpk,bpk->bp", src, src)[:, :, None]
+        np.maximum(ds2, 1e-6, out=ds2)
+        dist_s = np.sqrt(ds2)
+        cos_off = beam @ users_t
+        cos_off -= np.einsum("bpk,bpk->bp", beam, src)[:, :, None]
+        cos_off /= dist_s
+        np.clip(cos_off, -1.0, 1.0, out=cos_off)
+        delta = np.arccos(cos_off)                                                 # Sigma_ddag
+        if self.elliptic:
+            delta *= self._inverse_width(beam, src, users_t, dist_s)
+        else:
+            delta *= 1.0 / self.phi3
+        # Eq. (radiation) in dB, then Eq. (interference): P_Tx + G(offset) - L(d) (+ G_Rx), in mW.
+        near = delta < 1.0
+        level_db = np.where(near, -12.0 * delta * delta, -12.0 - 15.0 * np.log(np.maximum(delta, 1.0)))
+        level_db += self.tx_dbm + self.interf_rx_db - self.pl0_db + self.gmax
+        level_db -= (0.5 * self.exp10) * np.log10(ds2)
+        level_db *= _DB_TO_LN
+        interf = np.exp(level_db)
+        interf *= s_idx[:, :, None] != s_idx[:, None, :]                           # beam n' not from n's UAV
         # Share of airtime of beam n' within its UAV: 1 / |S_m'|.
-        onehot = (s_idx[:, :, None] == np.arange(M)) & associated[:, :, None]      # (B, N, M)
-        counts = onehot.sum(axis=1).astype(float)                                  # |S_m|
-        share = np.where(associated, 1.0 / np.maximum(np.take_along_axis(counts, s_idx, axis=1), 1.0), 0.0)
-        other_uav = s_idx[:, :, None] != s_idx[:, None, :]                         # beam n' not from n's UAV
-        interf_mw = 10.0 ** ((self.config.channel.tx_power_dbm + gain_db - loss_s + self.interf_rx_db) / 10.0)
-        interf_mw = np.einsum("bp,bpn->bn", share, interf_mw * other_uav)           # Eq. (interference)
+        counts = ((s_idx[:, :, None] == np.arange(M)) & associated[:, :, None]).sum(axis=1)   # |S_m|
+        share = np.where(associated, 1.0 / np.maximum(np.take_along_axis(counts, s_idx, axis=1), 1), 0.0)
+        interf_mw = np.einsum("bp,bpn->bn", share, interf)
 
         sig_dbm = np.take_along_axis(rx_dbm, s_idx[:, None, :], axis=1)[:, 0, :]   # (B, N)
         sinr = 10.0 ** (sig_dbm / 10.0) / (self.noise_mw + interf_mw)
@@ -118,14 +153,16 @@ class LinkModel:
             overlap=overlap, n_candidates=n_cand,
         )
 
-    def _inverse_width(self, unit_s: np.ndarray, boresight: np.ndarray) -> np.ndarray:
-        """Sigma_dag = sqrt((cos psi / phi_3)^2 + (sin psi / theta_3)^2), psi the roll of the offset."""
+    def _inverse_width(self, beam: np.ndarray, src: np.ndarray, users_t: np.ndarray,
+                       dist_s: np.ndarray) -> np.ndarray:
+        """Sigma_dag = sqrt((cos psi / phi_3)^2 + (sin psi / theta_3)^2), psi the roll of the offset
+        around the boresight, measured from the beam's horizontal axis (azimuth plane)."""
         up = np.array([0.0, 0.0, 1.0])
-        h = np.cross(up, boresight)                                                # horizontal, _|_ beam
+        h = np.cross(up, beam)                                                     # horizontal, _|_ beam
         norm = np.linalg.norm(h, axis=-1, keepdims=True)
-        h = np.where(norm > 1e-9, h / np.maximum(norm, 1e-12), np.array([1.0, 0.0, 0.0]))
-        e = np.cross(boresight, h)
-        uh = np.einsum("bpnk,bpk->bpn", unit_s, h)
-        ue = np.einsum("bpnk,bpk->bpn", unit_s, e)
+        h = np.where(norm > 1e-9, h / np.maximum(norm, 1e-12), np.array([1.0, 0.0, 0.0]))  # nadir: x axis
+        e = np.cross(beam, h)                                                      # elevation axis
+        uh = (h @ users_t - (h * src).sum(-1)[:, :, None]) / dist_s
+        ue = (e @ users_t - (e * src).sum(-1)[:, :, None]) / dist_s
         psi = np.arctan2(ue, uh)
         return np.sqrt((np.cos(psi) / self.phi3) ** 2 + (np.sin(psi) / self.theta3) ** 2)
