@@ -92,5 +92,52 @@ critic:
   shots: 0
   depolarizing: 0.0
   amplitude_damping: 0.0
-training: {}
-experiment: {}
+training:
+  # CTDE training (qmacn_ros.learning, docs/training.md). Table "Experimental setup" values; the
+  # choices the paper leaves open are explicit here (see docs/training.md for each one).
+  buffer_capacity: 50000       # |D|
+  batch_size: 32               # |B|
+  gamma: 0.98
+  lr_actor: 0.001              # Adam
+  lr_critic: 0.00025           # Adam
+  epsilon_init: 0.275
+  epsilon_min: 0.01
+  epsilon_decay: 0.00005       # "annealing epsilon", per environment step (epsilon_decay_unit)
+  epsilon_decay_unit: step     # step (literal: floor reached after ~29 episodes of 180 steps) or episode
+  action_selection: argmax     # section 5-B: the action of largest probability (or: sample)
+  learning_starts: 1000        # "D is full enough": transitions before the first update
+  updates_per_episode: 1       # update rounds (Alg. 1 lines 13-17) after each episode
+  update_scheme: per_agent     # Alg. 1: for each UAV m a mini-batch, a critic step, an actor-m step (or: joint)
+  critic_loss_reduction: mean  # Eq. (l_critic) sums; the mean only rescales the step for Adam
+  target_network: false        # the paper has none: V(s') from the critic itself, held constant
+  target_update_period: 100
+  grad_clip_norm: 0.0          # 0 = no clipping (the paper mentions none)
+  bootstrap_on_truncation: true  # the 30-min limit is a truncation: bootstrap V(s') there
+  parallel_episodes: 8         # episodes simulated side by side (batched env)
+  checkpoint_every: 200        # episodes between resume checkpoints
+  classical_hidden: 0          # CMARL width; 0 = match the QNN parameter counts (section 6-A)
+  classical_hidden_layers: 1
+  torch_threads: 1
+experiment:
+  # qmacn-experiment (qmacn_ros.experiments, docs/training.md "Experiment").
+  episodes: 10000              # training epochs per run (one epoch = one episode)
+  seeds: 5
+  seed_base: 0
+  benchmarks: [qmacn, qmacn_state, qmacn_action, qmacn_dual, cmarl, random]
+  hidden_sweep: [1, 2, 4, 8, 16, 32, 64, 128]   # Fig. with_classical_NN (CMARL, ideal env)
+  learning_rates: [0.01, 0.0001]               # Fig. lr: actor rates besides training.lr_actor
+  inference_episodes: 100
+  inference_noise: dual
+  static_placement: true       # k-means reference (not in the paper)
+  final_fraction: 0.1          # last 10 % of the episodes give the "final" values of the tables
+  smoothing: 50
+  quick:                       # --quick: a smoke test of the whole pipeline, not a result
+    episodes: 6
+    seeds: 2
+    episode_s: 300.0
+    n_users: 25
+    hidden_sweep: [2, 64]
+    learning_rates: [0.01]
+    inference_episodes: 2
+    learning_starts: 32
+    parallel_episodes: 2

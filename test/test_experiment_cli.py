@@ -1,0 +1,87 @@
+"""qmacn-experiment --quick smoke test (files and sane values), the run plan, the verdicts."""
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from qmacn_ros.config import load_config
+from qmacn_ros.experiments import experiment_cli
+from qmacn_ros.experiments.aggregate import Summary, moving_average, summarize
+from qmacn_ros.experiments.plan import experiment_plan
+from qmacn_ros.experiments.report import relative, verdict
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = str(ROOT / "config" / "default.yaml")
+
+
+def test_quick_experiment_writes_everything_and_resumes(tmp_path):
+    out = tmp_path / "exp"
+    assert (
+        experiment_cli.main(
+            ["--config", CONFIG, "--out", str(out), "--quick", "--jobs", "1", "--no-progress"]
+        )
+        == 0
+    )
+    for fig in ("training", "hidden_sweep", "lr_study", "inference", "energy"):
+        assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
+    text = (out / "results.md").read_text()
+    for heading in ("Table training", "Table inference", "Energy", "claims", "static k-means"):
+        assert heading in text
+    assert "+21.27 %" in text and "+46.96 %" in text  # the paper's numbers beside ours
+    quick = load_config(CONFIG).experiment.quick
+    summaries = sorted(out.glob("runs/*/seed*/summary.json"))
+    assert len(summaries) == len(
+        experiment_plan(
+            experiment_cli.resolve(
+                experiment_cli.parser().parse_args(["--config", CONFIG, "--out", str(out), "--quick"])
+            )
+        )
+    )
+    for path in summaries:
+        with (path.parent / "metrics.csv").open() as fh:
+            rows = list(csv.DictReader(fh))
+        assert len(rows) == quick.episodes
+        support = np.array([float(r["support_rate"]) for r in rows])
+        assert np.all((support >= 0) & (support <= 1))
+        assert not (path.parent / "resume.pt").exists() and (path.parent / "final.pt").exists()
+    cmarl = json.loads((out / "runs" / "cmarl" / "seed0" / "summary.json").read_text())
+    qmacn = json.loads((out / "runs" / "qmacn" / "seed0" / "summary.json").read_text())
+    assert abs(cmarl["parameters"]["actor"] - qmacn["parameters"]["actor"]) <= 13  # matched: one hidden unit
+    before = {p: p.stat().st_mtime_ns for p in out.glob("runs/*/seed*/metrics.csv")}
+    assert (
+        experiment_cli.main(
+            ["--config", CONFIG, "--out", str(out), "--quick", "--jobs", "1", "--no-progress"]
+        )
+        == 0
+    )
+    assert before == {p: p.stat().st_mtime_ns for p in out.glob("runs/*/seed*/metrics.csv")}  # nothing re-run
+    # the same folder with another configuration is refused
+    assert experiment_cli.main(["--config", CONFIG, "--out", str(out), "--quick", "--seeds", "3"]) == 2
+
+
+def test_plan_counts_runs():
+    p = load_config(CONFIG)
+    plan = experiment_plan(p)
+    n = p.experiment.seeds
+    assert len(plan) == n * (6 + len(p.experiment.hidden_sweep) + 2)
+    assert plan[0].algo == "qmacn" and {s.name for s in plan} >= {"qmacn_dual", "cmarl_h64", "qmacn_lr0.01"}
+    assert len({(s.name, s.seed) for s in plan}) == len(plan)
+
+
+def test_verdicts_and_summaries():
+    hi, lo = summarize([10.0, 11.0, 10.5, 10.2]), summarize([5.0, 5.5, 5.2, 4.9])
+    assert verdict(hi, lo).startswith("holds (")
+    assert verdict(lo, hi).startswith("does not hold, reversed")
+    noisy = summarize([1.0, 9.0, 5.0])
+    assert "not significant" in verdict(summarize([1.5, 9.5, 5.5]), noisy)
+    assert verdict(Summary(1.0, float("nan"), 1, (1.0,)), Summary(0.0, float("nan"), 1, (0.0,))).endswith(
+        "no test)"
+    )
+    assert verdict(summarize([]), lo) == "not measured"
+    s = summarize([1.0, 2.0, 3.0])
+    assert s.mean == 2.0 and s.half_width == pytest.approx(4.302653 * 1.0 / np.sqrt(3), rel=1e-5)
+    assert relative(12.0, 10.0) == pytest.approx(20.0) and relative(8.0, -10.0) == pytest.approx(180.0)
+    np.testing.assert_allclose(moving_average(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1.0, 2.0, 4.0, 6.0])
