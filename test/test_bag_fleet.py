@@ -1,0 +1,63 @@
+"""End to end: the real sim, agents and learner in one process, recorded; qmacn-analyze must rebuild
+exactly the EpisodeMetrics the sim published live."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
+pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
+
+from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, params, write_small_profile
+
+from qmacn_ros.bag.analyze import main as analyze_main
+from qmacn_ros.bag.reader import read_bag
+from qmacn_ros.nodes.recorder_node import RecorderNode
+
+
+def test_recorded_fleet_run_analyzes_to_the_live_metrics(ros, tmp_path):
+    profile = write_small_profile(tmp_path / "small.yaml")
+    recorder = ros.add_node(
+        RecorderNode(
+            context=ros.context,
+            parameter_overrides=params(bag_path=str(tmp_path / "bag"), n_uavs=N_UAVS, flush_interval_s=0.2),
+        )
+    )
+    make_learner(ros, profile, tmp_path / "learner.pt")
+    for m in range(N_UAVS):
+        make_agent(ros, profile, m)
+    sim = make_sim(ros, profile, wait_for_recorder=True)
+    assert ros.spin_until(lambda: sim.finished, timeout_s=60.0), sim.statistics()
+    live = sim.summaries
+    assert len(live) == 3
+    expected = {
+        "/fleet/uav_states": 3 * (STEPS + 1) * N_UAVS,
+        "/fleet/users": 3 * (STEPS + 1),
+        "/fleet/experience": 2 * STEPS,
+        "/fleet/episode_metrics": 3,
+    }
+    assert ros.spin_until(
+        lambda: all(recorder.counts.get(t, 0) == n for t, n in expected.items()), timeout_s=10.0
+    ), recorder.counts
+    recorder.close()
+
+    contents = read_bag(tmp_path / "bag")
+    assert contents.complete
+    assert {t: contents.topics[t].count for t in expected} == expected
+    assert contents.topics["/fleet/markers"].count > 0
+    assert contents.topics["/fleet/actor_parameters"].count >= N_UAVS
+    assert all(contents.topics[f"/fleet/uav_{m}/move"].count == 3 * STEPS for m in range(N_UAVS))
+
+    assert analyze_main([str(tmp_path / "bag"), "--out", str(tmp_path / "out")]) == 0
+    rows = list(csv.DictReader((tmp_path / "out" / "episodes.csv").open()))
+    assert [r["matches_live"] for r in rows] == ["yes"] * 3
+    for row, summary in zip(rows, live, strict=True):
+        assert row["mode"] == summary.mode
+        assert float(row["mean_support_rate"]) == pytest.approx(summary.mean_support_rate, rel=1e-12)
+        assert float(row["mean_total_qos"]) == pytest.approx(summary.mean_total_qos, rel=1e-12)
+        for m in range(N_UAVS):
+            assert float(row[f"energy_consumed_j_uav{m}"]) == pytest.approx(summary.energy_consumed_j[m])
+        if summary.mode == "training":
+            assert float(row["total_reward"]) == pytest.approx(summary.total_reward, rel=1e-6, abs=1e-6)
