@@ -1,0 +1,81 @@
+"""OpenQASM 2.0 export (qelib1.inc gates) of a network with its parameters and one input bound.
+
+Gate mapping (docs/quantum.md): RX/RY/RZ -> rx/ry/rz, U3 -> u3 (same matrix convention), CNOT -> cx,
+CZ -> cz, the initial Hadamards of the rz encoding -> h. CU3 (controlled U3 *with* U3's phases) is
+written out as the standard exact decomposition
+
+    u1((l+p)/2) c;  u1((l-p)/2) t;  cx c,t;  u3(-t/2, 0, -(p+l)/2) t;  cx c,t;  u3(t/2, p, 0) t;
+
+because qelib1.inc's own ``cu3`` differs between versions by the control phase u1((l+p)/2).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import torch
+from torch import Tensor
+
+from qmacn_ros.quantum.circuit import reference_probabilities
+from qmacn_ros.quantum.networks import QuantumNetwork
+
+
+def _f(v: float) -> str:
+    return repr(float(v))
+
+
+def _cu3(c: int, t: int, th: float, ph: float, la: float) -> Iterator[str]:
+    yield f"u1({_f((la + ph) / 2)}) q[{c}];"
+    yield f"u1({_f((la - ph) / 2)}) q[{t}];"
+    yield f"cx q[{c}],q[{t}];"
+    yield f"u3({_f(-th / 2)},0,{_f(-(ph + la) / 2)}) q[{t}];"
+    yield f"cx q[{c}],q[{t}];"
+    yield f"u3({_f(th / 2)},{_f(ph)},0) q[{t}];"
+
+
+def to_qasm(net: QuantumNetwork, x: Tensor, measure: bool = True) -> str:
+    """The circuit of ``net`` for the single input ``x`` (input_dim,) as an OpenQASM 2.0 program."""
+    x, _ = net._check_input(torch.as_tensor(x, dtype=torch.float64).reshape(1, -1))
+    a = net.ansatz
+    n = a.qubits
+    angles = a.chunked_angles(x.double(), net.config.input_scale)[0].tolist()  # (C, q)
+    w = net.weights.detach().double().tolist()
+    lines = [
+        "OPENQASM 2.0;",
+        'include "qelib1.inc";',
+        f"// qmacn_ros {net.architecture()}",
+        f"// measured observables: {', '.join(net.observable_names())}; output = beta * <O> with beta = "
+        f"{_f(net.config.beta)}",
+    ]
+    if net.config.noisy or net.config.shots:
+        lines.append("// the ideal circuit: the configured shots/noise model is not part of the export")
+    lines += [f"qreg q[{n}];", f"creg c[{n}];"]
+    if a.encoding == "rz":
+        lines += [f"h q[{j}];" for j in range(n)]
+    for k in range(a.blocks):
+        lines.append(f"// block {k}: layer {k // a.chunks}, input chunk {k % a.chunks}")
+        chunk = angles[k % a.chunks]
+        lines += [f"{a.encoding}({_f(chunk[j])}) q[{j}];" for j in range(n)]
+        lines += [f"u3({_f(w[k][j][0])},{_f(w[k][j][1])},{_f(w[k][j][2])}) q[{j}];" for j in range(n)]
+        for i, (c, t) in enumerate(a.pairs):
+            if a.entangler == "cu3":
+                lines += list(_cu3(c, t, *w[k][n + i]))
+            else:
+                lines.append(f"{'cx' if a.entangler == 'cnot' else 'cz'} q[{c}],q[{t}];")
+    if measure:
+        lines.append("measure q -> c;")
+    return "\n".join(lines) + "\n"
+
+
+def exact_expectations(net: QuantumNetwork, x: Tensor) -> dict[str, float]:
+    """The ideal circuit's <O> for one input (complex128, gate by gate, no shots or noise), by name."""
+    x, _ = net._check_input(torch.as_tensor(x, dtype=torch.float64).reshape(1, -1))
+    a = net.ansatz
+    angles = a.chunked_angles(x.double(), net.config.input_scale)
+    with torch.no_grad():
+        probs = reference_probabilities(a, net.weights.detach().double(), angles, torch.complex128)
+        values = (probs @ net.table.double())[0].tolist()
+    return dict(zip(net.observable_names(), values, strict=True))
+
+
+__all__ = ["exact_expectations", "to_qasm"]
