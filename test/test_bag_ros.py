@@ -214,3 +214,55 @@ def test_recorder_rejects_bad_parameters(ros, tmp_path):
         _recorder(ros, tmp_path / "b1", flush_interval_s=-1.0)
     with pytest.raises(ConfigError, match="topics"):
         _recorder(ros, tmp_path / "b2", topics="relative/name")
+
+
+def test_play_cli_republishes_selected_topics_at_the_given_rate(ros, tmp_path):
+    run = synthetic_run(n_episodes=2, steps=3, dt_ns=40_000_000)
+    write_run(tmp_path / "original", run)
+    topics = ["/fleet/users", "/fleet/episode_metrics"]
+    recorder = _recorder(ros, tmp_path / "again")
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(ros.domain_id),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+    )
+    cmd = [
+        sys.executable,
+        "-m",
+        "qmacn_ros.nodes.play",
+        str(tmp_path / "original"),
+        "--rate",
+        "2",
+        "--topics",
+        *topics,
+        "--wait-for-subscribers",
+        "20",
+        "--delay",
+        "0.2",
+    ]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        assert ros.spin_until(lambda: proc.poll() is not None, timeout_s=60.0)
+        assert proc.returncode == 0, proc.stderr.read()
+    finally:
+        _stop(proc)
+    wanted = [r for r in run if r.topic in topics]
+    assert ros.spin_until(lambda: sum(recorder.counts.values()) == len(wanted))
+    recorder.close()
+    again = read_bag(tmp_path / "again").messages
+    assert [(m.topic, bytes(m.data)) for m in again] == [(r.topic, bytes(r.cdr())) for r in wanted]
+    for o, a in zip(wanted, again, strict=True):
+        due = (o.timestamp_ns - wanted[0].timestamp_ns) / 1e9 / 2.0
+        assert (a.timestamp_ns - again[0].timestamp_ns) / 1e9 >= due - 0.05
+
+
+def test_play_cli_rejects_bad_arguments(tmp_path, capsys):
+    from qmacn_ros.nodes.play import main as play_main
+
+    write_run(tmp_path / "bag", synthetic_run(n_episodes=1, steps=1))
+    assert play_main([str(tmp_path / "missing")]) == 1
+    assert play_main([str(tmp_path / "bag"), "--rate", "0"]) == 2
+    assert play_main([str(tmp_path / "bag"), "--topics", "/fleet/nope"]) == 2
+    err = capsys.readouterr().err
+    assert "no such bag" in err and "rate: must be" in err and "not in the bag: /fleet/nope" in err

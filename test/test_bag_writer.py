@@ -192,3 +192,17 @@ def test_size_projection_matches_the_closed_file(tmp_path):
         projected = f.size_if_closed()
         f.close()
         assert projected == f.path.stat().st_size
+
+
+def test_type_hashes_equal_the_rosidl_generated_ones():
+    """ros2 bag and rclpy check RIHS01 hashes: ours must be the ones rosidl computed for qmacn_msgs."""
+    import json
+
+    share = Path(__file__).resolve().parents[1] / "install" / "qmacn_msgs" / "share" / "qmacn_msgs" / "msg"
+    if not any(share.glob("*.json")):
+        pytest.skip("qmacn_msgs not built (scripts/setup.sh)")
+    store = fleet_typestore()
+    for path in sorted(share.glob("*.json")):
+        name = f"qmacn_msgs/msg/{path.stem}"
+        hashes = {h["type_name"]: h["hash_string"] for h in json.loads(path.read_text())["type_hashes"]}
+        assert store.hash_rihs01(name) == hashes[name], name
