@@ -12,7 +12,9 @@ sim:
     max_steps_per_episode: 0       # 0 = the profile's (180 steps of 10 s)
     move_timeout_s: 1.0            # a missing move hovers after this wait
     startup_timeout_s: 120.0       # wait this long for every agent and the learner before step 0
+    startup_settle_s: 1.0          # once every peer is seen, let the other endpoints match too
     wait_for_learner: true
+    wait_for_recorder: false       # fleet.sh sets it when it records
     episode_pause_s: 0.0
     step_period_s: 0.0             # 0 = lockstep as fast as the agents answer
     publish_markers: true

@@ -46,9 +46,8 @@ def test_agent_stopped_hovers_and_restarted_gets_latest_parameters(ros, profile,
     stats = sim.statistics()
     assert stats["episodes"] == 5 and stats["steps"] == 5 * STEPS
     assert stats["move_timeouts_per_uav"][1] >= 2
-    new_moves = moves[seen:]
-    assert len(new_moves) == restarted.answered
-    assert new_moves[-1].policy_version == learner.version
+    # the restarted agent's moves (its very first may precede the tap's discovery of its publisher)
+    assert ros.spin_until(lambda: len(moves) > seen and moves[-1].policy_version == learner.version)
     assert np.array_equal(restarted.actor.get_flat_parameters().numpy(),
                           learner.learner.actors[1].get_flat_parameters().numpy())
 

@@ -23,7 +23,9 @@ class SimSettings:
     max_steps_per_episode: int = bounded(0, ge=0, doc="cut episodes to this many steps; 0 = the profile's")
     move_timeout_s: float = bounded(1.0, gt=0.0, doc="wait for the moves of one step; missing ones hover")
     startup_timeout_s: float = bounded(60.0, ge=0.0, doc="wait for agents (and learner) before step 0")
+    startup_settle_s: float = bounded(0.0, ge=0.0, doc="then wait this long for the remaining matches")
     wait_for_learner: bool = True
+    wait_for_recorder: bool = False  # also wait for a subscriber of /fleet/uav_states before step 0
     episode_pause_s: float = bounded(0.0, ge=0.0, doc="pause between episodes (lets the learner train)")
     step_period_s: float = bounded(0.0, ge=0.0, doc="minimum wall time per step (0 = as fast as possible)")
     publish_markers: bool = True

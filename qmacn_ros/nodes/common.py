@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import sys
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any, TypeVar
 
 import rclpy
@@ -14,11 +13,11 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from qmacn_ros.configuration import ConfigError, build
+from qmacn_ros.fleet.profile import resolve_profile
+
+__all__ = ["FleetNode", "declare_settings", "main_for", "resolve_profile"]
 
 T = TypeVar("T")
-
-SOURCE_PROFILE = Path(__file__).resolve().parents[2] / "config" / "default.yaml"
-
 
 def declare_settings(node: Node, cls: type[T], section: str) -> T:
     """Declare one ROS parameter per field of ``cls`` and build ``cls`` from their values.
@@ -31,24 +30,6 @@ def declare_settings(node: Node, cls: type[T], section: str) -> T:
         descriptor = ParameterDescriptor(dynamic_typing=True, description=f.metadata.get("doc", ""))
         values[f.name] = node.declare_parameter(f.name, f.default, descriptor).value
     return build(cls, values, section)
-
-
-def resolve_profile(path: str) -> Path:
-    """The profile YAML: ``path`` if given, else the installed share/qmacn_ros/config/default.yaml."""
-    if path:
-        return Path(path).expanduser()
-    try:
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-
-        try:
-            installed = Path(get_package_share_directory("qmacn_ros")) / "config" / "default.yaml"
-            if installed.is_file():
-                return installed
-        except PackageNotFoundError:
-            pass
-    except ImportError:  # pragma: no cover - ament_index_python ships with the ROS wheels
-        pass
-    return SOURCE_PROFILE
 
 
 class FleetNode(Node):

@@ -72,6 +72,7 @@ class SimNode(FleetNode):
         self.step_index = 0
         self.current: StepOutput | None = None
         self._created = time.monotonic()
+        self._ready_since: float | None = None
         self._next_open_at = 0.0
         self._last_markers = -1.0
         self._run_started = 0.0
@@ -86,23 +87,36 @@ class SimNode(FleetNode):
 
     # ------------------------------------------------------------------ readiness
     def peers_ready(self) -> bool:
-        """Every observation has a subscriber and every move topic a publisher (and the learner is up)."""
-        agents = all(p.get_subscription_count() > 0 for p in self.obs_pubs) and all(
+        """Every agent, the learner and the recorder (as configured) are matched on every topic.
+
+        An agent: a subscriber of its observation topic and a publisher of its move topic. The learner:
+        the publisher of the actor parameters and a subscriber of the experiences (training only). The
+        recorder: one more subscriber of every topic the sim publishes.
+        """
+        rec = int(self.settings.wait_for_recorder)
+        learner = int(self.settings.wait_for_learner and self.settings.training_episodes > 0)
+        if learner and self.count_publishers(qos.ACTOR_PARAMETERS) == 0:
+            return False
+        wanted = [(p, 1 + rec) for p in self.obs_pubs] + [(self.exp_pub, learner + rec)]
+        wanted += [(p, rec) for p in (self.uav_pub, self.users_pub, self.metrics_pub, self.marker_pub) if p]
+        return all(pub.get_subscription_count() >= n for pub, n in wanted) and all(
             self.count_publishers(qos.move_topic(m)) > 0 for m in range(self.env.n_uavs))
-        learner = (not self.settings.wait_for_learner or self.settings.training_episodes == 0
-                   or self.exp_pub.get_subscription_count() > 0)
-        return agents and learner
 
     # ------------------------------------------------------------------ callbacks
     def _on_tick(self) -> None:
         now = time.monotonic()
         try:
             if self.phase == "waiting":
+                ready = self.peers_ready()
+                if ready and self._ready_since is None:
+                    self._ready_since = now
+                    self.get_logger().info(f"every peer is up after {now - self._created:.1f} s")
+                settled = ready and now - self._ready_since >= self.settings.startup_settle_s
                 if self.total_episodes == 0:
                     self._finish_run()
-                elif self.peers_ready() or now - self._created >= self.settings.startup_timeout_s:
-                    if not self.peers_ready():
-                        self.get_logger().warning("startup timeout: starting without every agent/learner")
+                elif settled or now - self._created >= self.settings.startup_timeout_s:
+                    if not ready:
+                        self.get_logger().warning("startup timeout: starting without every peer")
                     self.phase = "running"
                     self._run_started = now
                     self._start_episode(now)

@@ -1,0 +1,213 @@
+#!/usr/bin/env bash
+# The UAV fleet as separate ROS 2 processes: sim, one agent per UAV, learner and recorder, on a private
+# ROS_DOMAIN_ID with LOCALHOST discovery. Trains for N episodes, then runs M inference episodes, prints
+# per-episode progress and a final summary, writes the bag and its analysis (qmacn-analyze), and stops
+# every process it started on exit, Ctrl-C or the failure of any of them. See docs/fleet.md.
+#
+# Usage: scripts/fleet.sh [options]
+#   --training N        training episodes (default 3)
+#   --inference N       inference episodes afterwards (default 1)
+#   --max-steps N       cut every episode to N steps (default 0: the profile's, 180 steps)
+#   --profile PATH      profile YAML (default: the embedded config/default.yaml)
+#   --seed S            seed of the environment and the networks (default 0)
+#   --move-timeout S    seconds to wait for a move before it hovers (default: config/fleet.yaml)
+#   --out DIR           run folder (default runs/fleet-<UTC time>)
+#   --domain-id ID      ROS_DOMAIN_ID (default: a random one in 101..200)
+#   --timeout S         give up (exit 124) after S seconds of wall time (default 900)
+#   --no-record         do not start the recorder (and do not analyse)
+#   --no-analyze        record but do not run qmacn-analyze
+#   -h, --help          this text
+# Exit status: 0 done, 1 a process failed, 2 bad usage, 124 timeout, 130 interrupted.
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 MOVE_TIMEOUT="" OUT="" DOMAIN_ID=""
+TIMEOUT=900 RECORD=1 ANALYZE=1
+
+say() { printf '\033[1m[fleet]\033[0m %s\n' "$*"; }
+die() { printf '[fleet] error: %s\n' "$*" >&2; exit 2; }
+usage() { sed -n '2,/^# Exit status/s/^# \{0,1\}//p' "${BASH_SOURCE[0]}"; }
+is_uint() { [[ "$1" =~ ^[0-9]+$ ]]; }
+is_number() { [[ "$1" =~ ^[0-9]+([.][0-9]+)?$ ]]; }
+
+while (($#)); do
+    case "$1" in
+        --training) TRAINING="${2:-}"; shift 2 || die "--training needs a value";;
+        --inference) INFERENCE="${2:-}"; shift 2 || die "--inference needs a value";;
+        --max-steps) MAX_STEPS="${2:-}"; shift 2 || die "--max-steps needs a value";;
+        --profile) PROFILE="${2:-}"; shift 2 || die "--profile needs a value";;
+        --seed) SEED="${2:-}"; shift 2 || die "--seed needs a value";;
+        --move-timeout) MOVE_TIMEOUT="${2:-}"; shift 2 || die "--move-timeout needs a value";;
+        --out) OUT="${2:-}"; shift 2 || die "--out needs a value";;
+        --domain-id) DOMAIN_ID="${2:-}"; shift 2 || die "--domain-id needs a value";;
+        --timeout) TIMEOUT="${2:-}"; shift 2 || die "--timeout needs a value";;
+        --no-record) RECORD=0; shift;;
+        --no-analyze) ANALYZE=0; shift;;
+        -h|--help) usage; exit 0;;
+        *) usage >&2; die "unknown option: $1";;
+    esac
+done
+is_uint "$TRAINING" || die "--training must be a whole number, got '$TRAINING'"
+is_uint "$INFERENCE" || die "--inference must be a whole number, got '$INFERENCE'"
+((TRAINING + INFERENCE > 0)) || die "--training plus --inference must be at least 1"
+is_uint "$MAX_STEPS" || die "--max-steps must be a whole number, got '$MAX_STEPS'"
+is_uint "$SEED" || die "--seed must be a whole number, got '$SEED'"
+is_uint "$TIMEOUT" || die "--timeout must be a whole number of seconds, got '$TIMEOUT'"
+[[ -z "$MOVE_TIMEOUT" ]] || is_number "$MOVE_TIMEOUT" || die "--move-timeout must be a number, got '$MOVE_TIMEOUT'"
+if [[ -n "$DOMAIN_ID" ]]; then
+    is_uint "$DOMAIN_ID" && ((DOMAIN_ID <= 232)) || die "--domain-id must be in 0..232, got '$DOMAIN_ID'"
+else
+    DOMAIN_ID=$((101 + RANDOM % 100))
+fi
+if [[ -n "$PROFILE" ]]; then
+    [[ -f "$PROFILE" ]] || die "profile not found: $PROFILE"
+    PROFILE="$(cd "$(dirname "$PROFILE")" && pwd)/$(basename "$PROFILE")"
+fi
+
+# --- set up (idempotent) and enter the environment ----------------------------------------------
+EXE_DIR="$ROOT/install/qmacn_ros/lib/qmacn_ros"
+if [[ ! -x "$ROOT/.venv/bin/python" || ! -f "$ROOT/install/setup.bash" || ! -x "$EXE_DIR/sim" ]]; then
+    say "no set-up found: running scripts/setup.sh"
+    "$ROOT/scripts/setup.sh"
+fi
+# shellcheck disable=SC1091
+source "$ROOT/scripts/env.sh"
+export ROS_DOMAIN_ID="$DOMAIN_ID" ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST PYTHONUNBUFFERED=1
+unset ROS_LOCALHOST_ONLY
+
+OUT="${OUT:-$ROOT/runs/fleet-$(date -u +%Y%m%d-%H%M%S)}"
+mkdir -p "$OUT/logs"
+OUT="$(cd "$OUT" && pwd)"
+PARAMS="$ROOT/config/fleet.yaml"
+N_UAVS="$(python -c '
+import sys
+from qmacn_ros.env import load_env_config
+from qmacn_ros.fleet.profile import resolve_profile
+print(load_env_config(str(resolve_profile(sys.argv[1]))).world.n_uavs)' "$PROFILE")" || die "cannot read the profile"
+
+if command -v ros2 >/dev/null 2>&1; then
+    LAUNCH=(ros2 run qmacn_ros)  # a system ROS 2 install
+else
+    LAUNCH=()                    # pip-only: the installed executables, what ros2 run would resolve
+fi
+executable() { if ((${#LAUNCH[@]})); then echo "$1"; else echo "$EXE_DIR/$1"; fi; }
+# Children die with this script even if it is SIGKILLed (parent-death signal), where setpriv exists.
+PDEATH=()
+if setpriv --help 2>/dev/null | grep -q -- --pdeathsig; then PDEATH=(setpriv --pdeathsig TERM --); fi
+
+# --- process management --------------------------------------------------------------------------
+set -m  # every child gets its own process group: signals reach it and whatever it spawned
+NAMES=() PIDS=()
+start() {  # start NAME EXE ARGS...: run EXE in the background, output to logs/NAME.log
+    local name="$1" exe; exe="$(executable "$2")"; shift 2
+    "${PDEATH[@]}" "${LAUNCH[@]}" "$exe" "$@" > "$OUT/logs/$name.log" 2>&1 &
+    NAMES+=("$name") PIDS+=("$!")
+}
+alive() { kill -0 "$1" 2>/dev/null; }
+stop_all() {  # SIGINT (nodes close bags and checkpoints), then SIGTERM, then SIGKILL
+    local sig pid i waited
+    for sig in INT TERM KILL; do
+        local any=0
+        for pid in "${PIDS[@]}"; do
+            if alive "$pid"; then any=1; kill "-$sig" -- "-$pid" 2>/dev/null || kill "-$sig" "$pid" 2>/dev/null || true; fi
+        done
+        ((any)) || break
+        for ((waited = 0; waited < 100; waited++)); do  # up to 10 s per signal
+            any=0
+            for pid in "${PIDS[@]}"; do alive "$pid" && any=1; done
+            ((any)) || break
+            sleep 0.1
+        done
+    done
+    for i in "${!PIDS[@]}"; do wait "${PIDS[$i]}" 2>/dev/null || true; done
+}
+CLEANED=0
+cleanup() {
+    ((CLEANED)) && return
+    CLEANED=1
+    if ((${#PIDS[@]})); then stop_all; fi
+}
+trap cleanup EXIT
+trap 'say "interrupted: stopping every process"; cleanup; exit 130' INT TERM HUP
+
+# --- start the fleet -----------------------------------------------------------------------------
+say "run folder $OUT; ROS_DOMAIN_ID=$ROS_DOMAIN_ID; $N_UAVS UAVs; $TRAINING training + $INFERENCE inference episodes"
+say "executables: ${LAUNCH[*]:-$EXE_DIR}"
+COMMON=(-p "seed:=$SEED")
+[[ -n "$PROFILE" ]] && COMMON+=(-p "profile:=$PROFILE")  # else the nodes' embedded default
+start learner learner --ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "checkpoint_path:=$OUT/learner.pt"
+if ((RECORD)); then
+    if [[ -x "$EXE_DIR/recorder" ]]; then
+        start recorder recorder --ros-args -p "bag_path:=$OUT/bag" -p "n_uavs:=$N_UAVS"
+    else
+        say "no recorder executable: running without a bag"; RECORD=0
+    fi
+fi
+for ((m = 0; m < N_UAVS; m++)); do
+    start "agent_$m" agent --ros-args --params-file "$PARAMS" -r "__ns:=/fleet/uav_$m" "${COMMON[@]}" -p "uav_id:=$m"
+done
+SIM_ARGS=(--ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "training_episodes:=$TRAINING"
+          -p "inference_episodes:=$INFERENCE" -p "max_steps_per_episode:=$MAX_STEPS"
+          -p "summary_path:=$OUT/summary.json" -p "wait_for_recorder:=$([[ $RECORD == 1 ]] && echo true || echo false)")
+[[ -n "$MOVE_TIMEOUT" ]] && SIM_ARGS+=(-p "move_timeout_s:=$MOVE_TIMEOUT")
+start sim sim "${SIM_ARGS[@]}"
+SIM_PID="${PIDS[-1]}"
+say "started ${#PIDS[@]} processes (logs in $OUT/logs); waiting for the sim"
+
+# --- watch: progress, failures, timeout -------------------------------------------------------------
+printed=0 started=$SECONDS
+while alive "$SIM_PID"; do
+    lines="$(grep -E '\[sim\]: (episode [0-9]+ \[|done:|startup timeout)' "$OUT/logs/sim.log" 2>/dev/null || true)"
+    if [[ -n "$lines" ]]; then
+        total="$(printf '%s\n' "$lines" | wc -l)"
+        if ((total > printed)); then
+            printf '%s\n' "$lines" | tail -n "$((total - printed))" | sed -E 's/^.*\[sim\]: /[fleet]   /'
+            printed=$total
+        fi
+    fi
+    for i in "${!PIDS[@]}"; do
+        if [[ "${PIDS[$i]}" != "$SIM_PID" ]] && ! alive "${PIDS[$i]}"; then
+            rc=0; wait "${PIDS[$i]}" || rc=$?
+            say "FAILED: ${NAMES[$i]} exited (status $rc) before the run ended; last lines of its log:"
+            tail -n 15 "$OUT/logs/${NAMES[$i]}.log" >&2 || true
+            exit 1
+        fi
+    done
+    if ((SECONDS - started > TIMEOUT)); then say "FAILED: no result after $TIMEOUT s"; exit 124; fi
+    sleep 0.5
+done
+rc=0; wait "$SIM_PID" || rc=$?
+grep -E '\[sim\]: (episode [0-9]+ \[|done:)' "$OUT/logs/sim.log" | tail -n +"$((printed + 1))" \
+    | sed -E 's/^.*\[sim\]: /[fleet]   /' || true
+if ((rc != 0)) || [[ ! -f "$OUT/summary.json" ]]; then
+    say "FAILED: the sim exited with status $rc; last lines of its log:"
+    tail -n 15 "$OUT/logs/sim.log" >&2 || true
+    exit 1
+fi
+sleep 1  # let the recorder take the last messages
+cleanup  # SIGINT: the learner writes its checkpoint, the recorder closes the bag
+
+# --- summary and analysis ----------------------------------------------------------------------------
+python - "$OUT/summary.json" <<'EOF'
+import json, sys
+s = json.load(open(sys.argv[1]))
+print(f"[fleet] summary: {s['episodes']} episodes, {s['steps']} steps in {s['wall_s']:.1f} s "
+      f"({s['steps_per_s']:.1f} steps/s), step latency p50 {s['latency_p50_ms']:.2f} ms "
+      f"p99 {s['latency_p99_ms']:.2f} ms, {s['move_timeouts']} move timeouts, "
+      f"newest policy v{s['newest_policy_version']}")
+print(f"[fleet] {'episode':>7} {'mode':>9} {'reward':>9} {'support':>8} {'QoS':>8} {'energy kJ':>9} {'policy':>6}")
+for e in s["per_episode"]:
+    print(f"[fleet] {e['episode']:>7} {e['mode']:>9} {e['total_reward']:>9.4f} {e['mean_support_rate']:>8.3f} "
+          f"{e['mean_total_qos']:>8.3f} {sum(e['energy_consumed_j']) / 1e3:>9.1f} {'v' + str(e['policy_version']):>6}")
+EOF
+if ((RECORD)) && [[ -d "$OUT/bag" ]]; then
+    say "bag: $OUT/bag"
+    if ((ANALYZE)) && command -v qmacn-analyze >/dev/null 2>&1; then
+        if qmacn-analyze "$OUT/bag" --out "$OUT/analysis" > "$OUT/logs/analyze.log" 2>&1; then
+            say "analysis: $OUT/analysis"
+        else
+            say "qmacn-analyze failed (see $OUT/logs/analyze.log)"; exit 1
+        fi
+    fi
+fi
+say "done: $OUT"
