@@ -9,7 +9,7 @@ env:
     height_m: 3000.0
     n_uavs: 4
     n_users: 25
-    altitude_m: 100.0            # MCS0 footprint radius ~618 m; nadir Rx -62 dBm (MCS7)
+    altitude_m: 100.0            # MCS0 footprint radius ~618 m; nadir Rx -62.1 dBm (MCS6, 1540 Mbps)
     episode_s: 1800.0            # T = 30 min
     step_s: 10.0                 # 180 steps, a move is 200 m (1/3 of the footprint radius)
     observation_range_m: 1500.0  # D_th > 2 footprint radii: every UAV whose footprint can overlap
