@@ -308,3 +308,33 @@ def test_elliptic_beam_code_reduces_to_the_circular_one():
     assert np.any(circular.sinr_db[circular.serving_uav >= 0] < 40)
     wide = replace(cfg, "env", channel=replace(cfg.channel, "env.channel", beamwidth_el_deg=40.0))
     assert not np.allclose(LinkModel(wide).evaluate(*args).sinr_db, circular.sinr_db)
+
+
+def test_chunked_link_evaluation_equals_per_episode():
+    from qmacn_ros.env.links import LinkModel
+
+    cfg = short()
+    rng = np.random.default_rng(0)
+    B = 300                                   # > one chunk of 128 episodes, with a partial last chunk
+    uav = np.concatenate([rng.random((B, 4, 2)) * 3000, np.full((B, 4, 1), 100.0)], axis=2)
+    users = np.concatenate([rng.random((B, 25, 2)) * 3000, np.zeros((B, 25, 1))], axis=2)
+    alive = rng.random((B, 4)) < 0.8
+    req, cls = rng.random((B, 25)) * 1000, rng.integers(0, 3, (B, 25))
+    model = LinkModel(cfg)
+    full = model.evaluate(uav, users, alive, req, cls)
+    for b in (0, 127, 128, 299):
+        one = model.evaluate(uav[b:b + 1], users[b:b + 1], alive[b:b + 1], req[b:b + 1], cls[b:b + 1])
+        np.testing.assert_array_equal(full.serving_uav[b], one.serving_uav[0])
+        np.testing.assert_allclose(full.qos_mn[b], one.qos_mn[0], rtol=1e-12)
+        assert full.overlap[b] == one.overlap[0]
+
+
+def test_reset_with_seed_equals_a_fresh_env():
+    cfg = short()
+    env = MobileAccessEnv(cfg, 2, seed=0)
+    env.reset()
+    env.reset()
+    again = env.reset(seed=42)
+    fresh = MobileAccessEnv(cfg, 2, seed=42).reset()
+    np.testing.assert_array_equal(again.info.episode_seed, fresh.info.episode_seed)
+    np.testing.assert_array_equal(again.info.user_xy, fresh.info.user_xy)
