@@ -27,7 +27,7 @@ from qmacn_ros.env.config import EnvConfig
 from qmacn_ros.env.qos import quality
 
 _DB_TO_LN = math.log(10.0) / 10.0   # 10^(x/10) = exp(x * _DB_TO_LN)
-_CHUNK = 128                        # episodes per evaluation chunk
+_CHUNK_ELEMENTS = 128 * 25 * 25     # (episodes x N x N) per evaluation chunk: 128 episodes at N = 25
 
 
 @dataclass(frozen=True)
@@ -70,15 +70,16 @@ class LinkModel:
                  requested_mbps: np.ndarray, traffic_class: np.ndarray) -> LinkResult:
         """Links for fleets ``uav_xyz`` (B, M, 3), users ``user_xyz`` (B, N, 3), ``alive`` (B, M).
 
-        Large batches are evaluated in chunks of episodes (the same arithmetic; the (chunk, N, N)
-        temporaries then stay in cache, which is measurably faster than one pass over B).
+        Large batches are evaluated in chunks of episodes (128 at N = 25; the same arithmetic, but the
+        (chunk, N, N) temporaries then stay in cache, which is measurably faster than one pass over B).
         """
-        B = uav_xyz.shape[0]
-        if B <= _CHUNK:
+        n_batch, n_users = uav_xyz.shape[0], user_xyz.shape[1]
+        chunk = max(1, _CHUNK_ELEMENTS // (n_users * n_users))
+        if n_batch <= chunk:
             return self._evaluate(uav_xyz, user_xyz, alive, requested_mbps, traffic_class)
-        parts = [self._evaluate(uav_xyz[i:i + _CHUNK], user_xyz[i:i + _CHUNK], alive[i:i + _CHUNK],
-                                requested_mbps[i:i + _CHUNK], traffic_class[i:i + _CHUNK])
-                 for i in range(0, B, _CHUNK)]
+        parts = [self._evaluate(uav_xyz[i:i + chunk], user_xyz[i:i + chunk], alive[i:i + chunk],
+                                requested_mbps[i:i + chunk], traffic_class[i:i + chunk])
+                 for i in range(0, n_batch, chunk)]
         columns = zip(*(astuple(p) for p in parts), strict=True)
         return LinkResult(*(np.concatenate(c) for c in columns))
 
