@@ -12,8 +12,11 @@ pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/
 
 from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, params, write_small_profile
 
+from qmacn_ros.bag.analyze import coverage_radius_from_markers
 from qmacn_ros.bag.analyze import main as analyze_main
 from qmacn_ros.bag.reader import read_bag
+from qmacn_ros.env import load_env_config
+from qmacn_ros.nodes.markers import coverage_radius_m
 from qmacn_ros.nodes.recorder_node import RecorderNode
 
 
@@ -49,6 +52,9 @@ def test_recorded_fleet_run_analyzes_to_the_live_metrics(ros, tmp_path):
     assert contents.topics["/fleet/markers"].count > 0
     assert contents.topics["/fleet/actor_parameters"].count >= N_UAVS
     assert all(contents.topics[f"/fleet/uav_{m}/move"].count == 3 * STEPS for m in range(N_UAVS))
+
+    radius = coverage_radius_from_markers(contents)  # the map's discs: the sim's own coverage radius
+    assert radius == pytest.approx(coverage_radius_m(load_env_config(str(profile)))) and radius > 0
 
     assert analyze_main([str(tmp_path / "bag"), "--out", str(tmp_path / "out")]) == 0
     rows = list(csv.DictReader((tmp_path / "out" / "episodes.csv").open()))

@@ -31,6 +31,22 @@ from qmacn_ros.bag.metrics import (
 from qmacn_ros.bag.reader import BagContents, BagReadError, read_bag
 
 _TYPES = {UAV_STATE, USER_STATES, EXPERIENCE, EPISODE_METRICS}
+MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+
+
+def coverage_radius_from_markers(contents: BagContents) -> float | None:
+    """The sim's coverage disc radius (``coverage`` cylinder markers, scale.x = diameter), if recorded."""
+    for message in contents.messages:
+        if message.msgtype != MARKER_ARRAY:
+            continue
+        try:
+            markers = contents.decode(message).markers
+        except Exception:  # a corrupt marker message: try the next one
+            continue
+        discs = [m.scale.x / 2.0 for m in markers if m.ns == "coverage" and m.scale.x > 0]
+        if discs:
+            return float(max(discs))
+    return None
 
 
 def decode_fleet_messages(contents: BagContents) -> tuple[list[tuple[str, int, object]], list[str]]:
@@ -127,11 +143,12 @@ def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tupl
         map_episodes = sorted(
             {max(r.episode for r in rows if r.mode == mode) for mode in {r.mode for r in rows}}
         )
+    radius = coverage_radius_from_markers(contents)
     for episode in map_episodes:
         if episode not in traces:
             problems.append(f"--episode {episode}: no such episode in the bag")
             continue
-        plot_map(traces[episode], out / f"map_episode_{episode}.png")
+        plot_map(traces[episode], out / f"map_episode_{episode}.png", radius)
         written.append(f"map_episode_{episode}.png")
 
     mismatched = [r for r in rows if compare(r)]

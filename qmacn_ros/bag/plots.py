@@ -76,14 +76,16 @@ def observed_coverage_radius(trace: EpisodeTrace) -> float:
     return best
 
 
-def plot_map(trace: EpisodeTrace, path: Path) -> None:
-    """UAV trajectories over the users; users coloured by their serving UAV at the last step, the
-    coverage discs (observed radius) around the UAVs' final positions."""
+def plot_map(trace: EpisodeTrace, path: Path, coverage_m: float | None = None) -> None:
+    """UAV trajectories over the users; users coloured by their serving UAV at the last step; coverage
+    discs around the UAVs' final positions, of radius ``coverage_m`` (the sim's, from its markers) or,
+    when None, the largest served distance seen in the episode."""
     fig, ax = plt.subplots(figsize=(8, 8))
     colours = plt.get_cmap("tab10")
     n_uavs = trace.n_uavs()
     last_k = max(trace.users) if trace.users else None
-    radius = observed_coverage_radius(trace)
+    radius = observed_coverage_radius(trace) if coverage_m is None else coverage_m
+    source = "largest served distance seen" if coverage_m is None else "the sim's coverage markers"
     if last_k is not None:
         users = trace.users[last_k]
         served = users.serving >= 0
@@ -113,7 +115,7 @@ def plot_map(trace: EpisodeTrace, path: Path) -> None:
             ax.add_patch(plt.Circle(tuple(traj[-1]), radius, color=colour, alpha=0.12, zorder=1))
     title = f"episode {trace.episode}: trajectories (o start, ^ end), users by serving UAV at step {last_k}"
     if not math.isnan(radius):
-        title += f"\ncoverage discs: largest served distance seen, {radius:.0f} m"
+        title += f"\ncoverage discs: {source}, {radius:.0f} m"
     ax.set_title(title, fontsize=9)
     ax.set_xlabel("x (m, east)")
     ax.set_ylabel("y (m, north)")
