@@ -101,3 +101,10 @@ def test_pettingzoo_parallel_api():
     env.reset(seed=1)
     assert env.state().shape == (200,) and env.state().dtype == np.float32
     assert env.observation_space("uav_0").shape == (7,)
+
+
+def test_env_info_text_output_warns_for_the_paper_profile(capsys):
+    assert main(["--config", str(ROOT / "config" / "paper.yaml"), "--seeds", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "hover_power_w" in out and "WARNING: degenerate" in out
+    assert "gps_noise_rms_m" in out

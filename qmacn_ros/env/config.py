@@ -8,8 +8,8 @@ holds the paper's literal numbers.
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Literal
 
 from qmacn_ros.configuration import ConfigError, bounded, build, load_section, replace
@@ -186,7 +186,7 @@ class EnvConfig:
         return "dual" if s and a else "state" if s else "action" if a else "none"
 
 
-def load_env_config(path: str) -> EnvConfig:
+def load_env_config(path: str | Path) -> EnvConfig:
     """Load and validate the ``env`` section of the profile at ``path``."""
     return load_section(path, "env", EnvConfig)
 
@@ -204,13 +204,3 @@ def with_noise(config: EnvConfig, mode: NoiseMode) -> EnvConfig:
                     action_noise=mode in ("action", "dual"))
     return replace(config, "env", noise=noise)
 
-
-def gps_unit_note(config: EnvConfig) -> str:
-    """Human-readable RMS of the GPS error implied by the config (used by env-info)."""
-    n = config.noise
-    # Var z = sigma^2 v^{2/k} Gamma(v - 2/k) / Gamma(v), finite for k v > 2.
-    if n.gps_k * n.gps_v <= 2.0:
-        return "infinite variance (k v <= 2)"
-    log_var = math.log(n.gps_sigma2) + (2 / n.gps_k) * math.log(n.gps_v) + math.lgamma(
-        n.gps_v - 2 / n.gps_k) - math.lgamma(n.gps_v)
-    return f"{n.gps_unit_m * math.exp(0.5 * log_var):.3g} m RMS per axis"
