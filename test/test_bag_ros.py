@@ -14,7 +14,6 @@ from bag_synthetic import synthetic_run, write_run
 
 from qmacn_ros.bag.analyze import main as analyze_main
 from qmacn_ros.bag.reader import read_bag
-from qmacn_ros.bag.salvage import salvage_mcap
 
 pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh (scripts/test.sh does)")
 pytest.importorskip("qmacn_msgs", reason="qmacn_msgs not built: run scripts/setup.sh")
@@ -171,20 +170,33 @@ def _publish_moves(ros, pub, first: int, n: int) -> list:
 
 def test_recorder_process_killed_keeps_all_it_flushed_and_sigterm_closes_the_bag(ros, tmp_path):
     from qmacn_msgs.msg import Move
+    from rclpy.serialization import deserialize_message
 
     from qmacn_ros.nodes import qos
 
     pub = ros.make_node("mover").create_publisher(Move, qos.move_topic(0), qos.move_qos())
     killed = _start_recorder_process(ros, tmp_path / "killed")
-    termed = _start_recorder_process(ros, tmp_path / "termed")
+    termed = _start_recorder_process(ros, tmp_path / "termed", "-p", "max_file_bytes:=4096")
+
+    def recorded(bag: Path) -> list:
+        if not any(bag.glob("*.mcap")):
+            return []
+        return [deserialize_message(m.data, Move) for m in read_bag(bag).messages]
+
     try:
         assert ros.spin_until(lambda: pub.get_subscription_count() == 2, timeout_s=30.0)
+        # warm-up messages (step >= 1000) until both recorders have one on disk: discovery has settled
+        deadline, warm = time.monotonic() + 20.0, 1000
+        while not (recorded(tmp_path / "killed") and recorded(tmp_path / "termed")):
+            assert time.monotonic() < deadline, "the recorders never received a message"
+            _publish_moves(ros, pub, warm, 1)
+            warm += 1
+            ros.spin_until(lambda: False, timeout_s=0.3)
         first = _publish_moves(ros, pub, 0, 30)
-        mcap = tmp_path / "killed" / "killed_0.mcap"
         deadline = time.monotonic() + 15.0
-        while len(salvage_mcap(mcap).messages) < 30 and time.monotonic() < deadline:
+        while sum(m.step < 1000 for m in recorded(tmp_path / "killed")) < 30 and time.monotonic() < deadline:
             time.sleep(0.1)  # the recorder's flush timer writes them within flush_interval_s
-        assert len(salvage_mcap(mcap).messages) == 30
+        assert sum(m.step < 1000 for m in recorded(tmp_path / "killed")) == 30
         more = _publish_moves(ros, pub, 30, 10)
         killed.send_signal(signal.SIGKILL)
         assert killed.wait(timeout=30) == -signal.SIGKILL
@@ -193,15 +205,16 @@ def test_recorder_process_killed_keeps_all_it_flushed_and_sigterm_closes_the_bag
     finally:
         _stop(killed)
         _stop(termed)
-    from rclpy.serialization import deserialize_message
-
     contents = read_bag(tmp_path / "killed")
-    got = [deserialize_message(m.data, Move) for m in contents.messages]
+    got = [m for m in (deserialize_message(r.data, Move) for r in contents.messages) if m.step < 1000]
     assert got == (first + more)[: len(got)] and len(got) >= 30
     assert not contents.complete and any("no metadata.yaml" in p for p in contents.problems)
     closed = read_bag(tmp_path / "termed")
     assert closed.complete and closed.method == "rosbags"
-    assert [deserialize_message(m.data, Move) for m in closed.messages] == first + more
+    assert len(closed.files) >= 2  # split by size, read back as one bag
+    assert [
+        m for m in (deserialize_message(r.data, Move) for r in closed.messages) if m.step < 1000
+    ] == first + more
 
 
 def test_recorder_rejects_bad_parameters(ros, tmp_path):

@@ -154,6 +154,8 @@ class RecorderNode(FleetNode):
         )
 
     def _on_message(self, topic: str, data: bytes) -> None:
+        if self.writer.closed:  # a callback still queued while the node shuts down
+            return
         try:
             self.writer.write(topic, self.get_clock().now().nanoseconds, data)
         except OSError as exc:  # disk full, bag removed...: keep running, say so once per topic
