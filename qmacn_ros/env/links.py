@@ -85,7 +85,9 @@ class LinkModel:
 
     def _evaluate(self, uav_xyz: np.ndarray, user_xyz: np.ndarray, alive: np.ndarray,
                   requested_mbps: np.ndarray, traffic_class: np.ndarray) -> LinkResult:
-        M = uav_xyz.shape[1]
+        B, M, _ = uav_xyz.shape
+        N = user_xyz.shape[1]
+        b_idx = np.arange(B)[:, None]
         users_t = np.ascontiguousarray(user_xyz.transpose(0, 2, 1))                 # (B, 3, N)
         user_sq = np.einsum("bnk,bnk->bn", user_xyz, user_xyz)[:, None, :]          # (B, 1, N)
         # 3D distances UAV m -> user n from inner products: |u|^2 + |p|^2 - 2 p.u, (B, M, N).
@@ -105,9 +107,9 @@ class LinkModel:
         # Beam n' of UAV s(n') points at user n'; its geometry toward every user n, arrays (B, N', N),
         # built from inner products so that nothing of size (B, N', N, 3) is materialised.
         s_idx = np.where(associated, best, 0)
-        src = np.take_along_axis(uav_xyz, s_idx[:, :, None], axis=1)               # (B, N', 3)
+        src = uav_xyz[b_idx, s_idx]                                                # (B, N', 3)
         beam = user_xyz - src
-        beam /= np.maximum(np.linalg.norm(beam, axis=-1, keepdims=True), 1e-3)     # boresight unit vectors
+        beam /= np.maximum(np.sqrt((beam * beam).sum(-1, keepdims=True)), 1e-3)    # boresight unit vectors
         ds2 = src @ users_t
         ds2 *= -2.0
         ds2 += user_sq
@@ -117,7 +119,7 @@ class LinkModel:
         cos_off = beam @ users_t
         cos_off -= np.einsum("bpk,bpk->bp", beam, src)[:, :, None]
         cos_off /= dist_s
-        np.clip(cos_off, -1.0, 1.0, out=cos_off)
+        np.minimum(np.maximum(cos_off, -1.0, out=cos_off), 1.0, out=cos_off)
         delta = np.arccos(cos_off)                                                 # Sigma_ddag
         if self.elliptic:
             delta *= self._inverse_width(beam, src, users_t, dist_s)
@@ -133,10 +135,10 @@ class LinkModel:
         interf *= s_idx[:, :, None] != s_idx[:, None, :]                           # beam n' not from n's UAV
         # Share of airtime of beam n' within its UAV: 1 / |S_m'|.
         counts = ((s_idx[:, :, None] == np.arange(M)) & associated[:, :, None]).sum(axis=1)   # |S_m|
-        share = np.where(associated, 1.0 / np.maximum(np.take_along_axis(counts, s_idx, axis=1), 1), 0.0)
+        share = np.where(associated, 1.0 / np.maximum(counts[b_idx, s_idx], 1), 0.0)
         interf_mw = np.einsum("bp,bpn->bn", share, interf)
 
-        sig_dbm = np.take_along_axis(rx_dbm, s_idx[:, None, :], axis=1)[:, 0, :]   # (B, N)
+        sig_dbm = rx_dbm[b_idx, s_idx, np.arange(N)]                               # (B, N)
         sinr = 10.0 ** (sig_dbm / 10.0) / (self.noise_mw + interf_mw)
         sinr_db = 10.0 * np.log10(sinr)
         level = sinr_db + self.noise_dbm                                           # sensitivity-equivalent
