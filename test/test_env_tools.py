@@ -108,3 +108,16 @@ def test_env_info_text_output_warns_for_the_paper_profile(capsys):
     out = capsys.readouterr().out
     assert "hover_power_w" in out and "WARNING: degenerate" in out
     assert "gps_noise_rms_m" in out
+
+
+def test_pettingzoo_dead_uavs_are_terminated():
+    cfg = EnvConfig()
+    cfg = replace(cfg, "env", uav=replace(cfg.uav, "env.uav", initial_charge=(0.002, 0.002)))
+    env = MobileAccessParallelEnv(cfg, seed=0)
+    obs, _ = env.reset(seed=0)
+    assert set(obs) == {"uav_0", "uav_1", "uav_2", "uav_3"}
+    with pytest.raises(ValueError, match="agent"):
+        env.step({"uav_9": 0})
+    _, rewards, terminations, truncations, _ = env.step(dict.fromkeys(env.agents, 1))
+    assert all(terminations.values()) and not any(truncations.values())
+    assert set(rewards.values()) == {0.0} and env.agents == []
