@@ -82,7 +82,7 @@ def _tiny_episode() -> list[tuple[str, int, object]]:
 
 
 def test_rebuild_by_hand():
-    (row,) = [rebuild(t) for t in collect(_tiny_episode()).values()]
+    (row,) = [rebuild(t) for t in collect(_tiny_episode())]
     assert row.episode == 7 and row.steps == 2 and row.mode == "training"
     assert row.total_reward == 0.25
     assert row.mean_support_rate == pytest.approx((2 / 3 + 1 / 3) / 2)  # steps 1 and 2, not the reset state
@@ -120,7 +120,7 @@ def test_a_tampered_metric_is_caught():
     store = fleet_typestore()
     decoded = [(TYPES[r.topic], r.timestamp_ns, store.deserialize_cdr(r.cdr(), TYPES[r.topic])) for r in run]
     decoded[-1][2].mean_total_qos += 1e-6
-    (row,) = [rebuild(t) for t in collect(decoded).values()]
+    (row,) = [rebuild(t) for t in collect(decoded)]
     assert [d.split(":")[0] for d in compare(row)] == ["mean_total_qos"]
 
 
@@ -157,7 +157,7 @@ def test_truncated_bag_reports_and_analyzes_what_is_readable(tmp_path, capsys):
 
 
 def test_reward_tolerance_is_float32_scale():
-    rows = [rebuild(t) for t in collect(_tiny_episode()).values()]
+    rows = [rebuild(t) for t in collect(_tiny_episode())]
     row = rows[0]
     live = {
         "steps": 2,
@@ -172,5 +172,17 @@ def test_reward_tolerance_is_float32_scale():
     live["total_reward"] = 0.25 + 1e-5
     assert compare(type(row)(**{**row.__dict__, "live": live}))[0].startswith("total_reward")
     assert math.isnan(
-        rebuild(collect([m for m in _tiny_episode() if "Experience" not in m[0]])[7]).total_reward
+        rebuild(collect([m for m in _tiny_episode() if "Experience" not in m[0]])[0]).total_reward
     )
+
+
+def test_a_restarted_sim_counting_episodes_again_gives_separate_rows(tmp_path):
+    first = synthetic_run(n_episodes=2, steps=3, seed=1)
+    second = synthetic_run(n_episodes=2, steps=3, seed=2, t0_ns=first[-1].timestamp_ns + 10**9)
+    write_run(tmp_path / "bag", first + second)
+    assert main([str(tmp_path / "bag"), "--out", str(tmp_path / "out")]) == 3
+    rows = list(csv.DictReader((tmp_path / "out" / "episodes.csv").open()))
+    assert [int(r["episode"]) for r in rows] == [0, 1, 0, 1]
+    assert all(r["matches_live"] == "yes" for r in rows)
+    assert [r["problems"] for r in rows[:2]] == ["", ""]
+    assert all("recorded 2 times" in r["problems"] for r in rows[2:])

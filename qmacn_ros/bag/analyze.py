@@ -5,9 +5,9 @@ whether they agree), ``metrics.png`` (curves over episodes), ``map_episode_<n>.p
 over the users with coverage; the last episode of each mode, or ``--episode``) and ``report.txt``
 (how the bag was read, what was missing or unreadable).
 
-Exit status: 0 the bag is complete and every rebuilt metric equals the live one; 3 the bag was
-incomplete (truncated, corrupt, not closed) or metrics disagree, outputs hold what could be read;
-1 nothing could be read; 2 bad arguments.
+Exit status: 0 the bag is complete, nothing is missing and every rebuilt metric equals the live one;
+3 the bag was incomplete (truncated, corrupt, not closed), an episode lacks messages or its metrics
+disagree (the outputs hold what could be read); 1 nothing could be read; 2 bad arguments.
 """
 
 from __future__ import annotations
@@ -132,7 +132,8 @@ def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tupl
     contents = read_bag(bag)
     decoded, problems = decode_fleet_messages(contents)
     traces = collect(decoded)
-    rows = [rebuild(traces[e]) for e in sorted(traces)]
+    rows = [rebuild(t) for t in traces]
+    latest = {t.episode: t for t in traces}  # a map shows the latest trace of an episode number
     out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out / "episodes.csv")
     written = ["episodes.csv"]
@@ -145,10 +146,10 @@ def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tupl
         )
     radius = coverage_radius_from_markers(contents)
     for episode in map_episodes:
-        if episode not in traces:
+        if episode not in latest:
             problems.append(f"--episode {episode}: no such episode in the bag")
             continue
-        plot_map(traces[episode], out / f"map_episode_{episode}.png", radius)
+        plot_map(latest[episode], out / f"map_episode_{episode}.png", radius)
         written.append(f"map_episode_{episode}.png")
 
     mismatched = [r for r in rows if compare(r)]
@@ -163,7 +164,7 @@ def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tupl
     lines.append(f"wrote: {', '.join(str(out / w) for w in written)}")
     report = "\n".join(lines)
     (out / "report.txt").write_text(report + "\n")
-    ok = contents.complete and not problems and not mismatched
+    ok = contents.complete and not problems and not mismatched and not any(r.problems for r in rows)
     return (0 if ok else 3), report
 
 

@@ -20,7 +20,7 @@ the means are then over the steps present.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -50,6 +50,7 @@ class EpisodeTrace:
     rewards: dict[int, float] = field(default_factory=dict)  # Experience.step -> reward
     live: object | None = None  # the recorded EpisodeMetrics
     first_stamp_ns: int = 0
+    occurrence: int = 0  # > 0: this episode number was recorded before (the sim restarted)
 
     def n_uavs(self) -> int:
         return 1 + max((m for per in self.uav.values() for m in per), default=-1)
@@ -78,20 +79,32 @@ class EpisodeRow:
     reward_abs_sum: float = 0.0  # sum_k |r_k|, the scale of the float32 rounding of the reward
 
 
-def collect(messages: Iterable[tuple[str, int, object]]) -> dict[int, EpisodeTrace]:
-    """Group decoded ``(msgtype, timestamp_ns, message)`` by episode."""
-    traces: dict[int, EpisodeTrace] = {}
+def collect(messages: Iterable[tuple[str, int, object]]) -> list[EpisodeTrace]:
+    """Group decoded ``(msgtype, timestamp_ns, message)`` by episode, in order of first appearance.
 
-    def trace(episode: int, stamp: int) -> EpisodeTrace:
-        if episode not in traces:
-            traces[episode] = EpisodeTrace(int(episode), first_stamp_ns=stamp)
-        return traces[episode]
+    A message that repeats what an episode's trace already holds (same step, same UAV; a second
+    EpisodeMetrics) starts a new trace of that episode number: the sim was restarted and counted again.
+    """
+    current: dict[int, EpisodeTrace] = {}
+    ordered: list[EpisodeTrace] = []
+
+    def trace(episode: int, stamp: int, repeats: Callable[[EpisodeTrace], bool]) -> EpisodeTrace:
+        t = current.get(int(episode))
+        if t is None or repeats(t):
+            t = EpisodeTrace(
+                int(episode), first_stamp_ns=stamp, occurrence=0 if t is None else t.occurrence + 1
+            )
+            current[int(episode)] = t
+            ordered.append(t)
+        return t
 
     for msgtype, stamp, msg in messages:
+        k = int(getattr(msg, "step", 0))
         if msgtype == UAV_STATE:
-            t = trace(msg.episode, stamp)
+            m = int(msg.uav_id)
+            t = trace(msg.episode, stamp, lambda t, k=k, m=m: m in t.uav.get(k, {}))
             pos = msg.true_position
-            t.uav.setdefault(int(msg.step), {})[int(msg.uav_id)] = (
+            t.uav.setdefault(k, {})[m] = (
                 float(pos.x),
                 float(pos.y),
                 float(msg.residual_energy_j),
@@ -99,14 +112,15 @@ def collect(messages: Iterable[tuple[str, int, object]]) -> dict[int, EpisodeTra
             )
         elif msgtype == USER_STATES:
             xy = np.array([[p.x, p.y] for p in msg.positions], dtype=np.float64).reshape(-1, 2)
-            trace(msg.episode, stamp).users[int(msg.step)] = UsersSample(
+            t = trace(msg.episode, stamp, lambda t, k=k: k in t.users)
+            t.users[k] = UsersSample(
                 xy, np.asarray(msg.serving_uav, dtype=np.int64), np.asarray(msg.qos, dtype=np.float64)
             )
         elif msgtype == EXPERIENCE:
-            trace(msg.episode, stamp).rewards[int(msg.step)] = float(msg.reward)
+            trace(msg.episode, stamp, lambda t, k=k: k in t.rewards).rewards[k] = float(msg.reward)
         elif msgtype == EPISODE_METRICS:
-            trace(msg.episode, stamp).live = msg
-    return traces
+            trace(msg.episode, stamp, lambda t: t.live is not None).live = msg
+    return ordered
 
 
 def _live_dict(msg: object) -> dict[str, object]:
@@ -140,6 +154,8 @@ def rebuild(trace: EpisodeTrace) -> EpisodeRow:
     recorded_steps = max([*trace.users, *trace.uav], default=0)
     steps = int(live["steps"]) if live else recorded_steps
     problems: list[str] = []
+    if trace.occurrence:
+        problems.append(f"episode number recorded {trace.occurrence + 1} times (the sim restarted its count)")
     if live is None:
         problems.append("no EpisodeMetrics recorded (episode unfinished or message lost)")
     elif recorded_steps != steps:
