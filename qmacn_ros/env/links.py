@@ -18,7 +18,7 @@ Rules (docs/environment.md):
 from __future__ import annotations
 
 import math
-from dataclasses import astuple, dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -80,8 +80,8 @@ class LinkModel:
         parts = [self._evaluate(uav_xyz[i:i + chunk], user_xyz[i:i + chunk], alive[i:i + chunk],
                                 requested_mbps[i:i + chunk], traffic_class[i:i + chunk])
                  for i in range(0, n_batch, chunk)]
-        columns = zip(*(astuple(p) for p in parts), strict=True)
-        return LinkResult(*(np.concatenate(c) for c in columns))
+        return LinkResult(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
+                             for f in fields(LinkResult)})
 
     def _evaluate(self, uav_xyz: np.ndarray, user_xyz: np.ndarray, alive: np.ndarray,
                   requested_mbps: np.ndarray, traffic_class: np.ndarray) -> LinkResult:
