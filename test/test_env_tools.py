@@ -27,7 +27,7 @@ def test_env_info_json_default_profile(capsys):
     assert fig["noise_floor_dbm"] == pytest.approx(-65.66, abs=0.01)
     assert fig["mcs0_range_m"] == pytest.approx(626, abs=1)
     assert fig["nadir_rx_dbm"] > -78
-    assert not any("degenerate" in w for w in fig["warnings"])
+    assert fig["warnings"] == [] and fig["energy_binds"] is True
     # Non-degenerate: a random walk serves some users, the k-means placement far more.
     assert fig["random_walk_support_rate"] > 0.1
     assert fig["kmeans_support_rate"] > 1.5 * fig["random_walk_support_rate"]
@@ -39,6 +39,7 @@ def test_env_info_paper_profile_is_degenerate():
     assert fig["nadir_rx_dbm"] == pytest.approx(-90.0, abs=0.1)
     assert fig["kmeans_support_rate"] == 0.0 and fig["random_walk_support_rate"] == 0.0
     assert any("degenerate" in w for w in fig["warnings"])
+    assert fig["energy_binds"] is False                  # a full battery outlasts 30 min of flight
 
 
 def test_env_info_rejects_bad_config(tmp_path, capsys):

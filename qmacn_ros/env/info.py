@@ -22,6 +22,7 @@ def derived_figures(config: EnvConfig, n_seeds: int = 8, seed: int = 0) -> dict:
     """Physical figures, static-placement and random-walk service over ``n_seeds`` episodes, warnings."""
     w, ch = config.world, config.channel
     hover, travel, battery = hover_power(config.uav), travel_power(config.uav), battery_energy_j(config.uav)
+    low_charge = battery * config.uav.initial_charge[0]
     mcs0 = ch.mcs_sensitivity_dbm[0]
     mcs0_range = range_for_level_m(mcs0, ch)
     footprint = math.sqrt(mcs0_range**2 - w.altitude_m**2) if mcs0_range > w.altitude_m else 0.0
@@ -38,6 +39,8 @@ def derived_figures(config: EnvConfig, n_seeds: int = 8, seed: int = 0) -> dict:
         "battery_j": battery,
         "hover_endurance_s": battery / hover,
         "travel_endurance_s": battery / travel,
+        # True: a UAV starting at the lowest initial charge and moving every step runs dry before T.
+        "energy_binds": bool(low_charge / travel < w.episode_s),
         "noise_floor_dbm": noise_floor_dbm(ch),
         "nadir_rx_dbm": nadir,
         "mcs0_range_m": mcs0_range,
@@ -58,10 +61,8 @@ def derived_figures(config: EnvConfig, n_seeds: int = 8, seed: int = 0) -> dict:
                         f"{w.altitude_m:g} m > MCS0 range {mcs0_range:.0f} m): no user can be served")
     elif figures["kmeans_support_rate"] == 0.0:
         warnings.append("degenerate: even the k-means placement serves no user")
-    if battery / travel < w.episode_s and battery / hover >= w.episode_s:
-        warnings.append("a UAV moving all episode empties its battery before the end (energy binds)")
-    if battery / hover < w.episode_s:
-        warnings.append("a hovering UAV empties its battery before the end of the episode")
+    if low_charge / hover < w.episode_s:
+        warnings.append("a hovering UAV can empty its battery before the end of the episode")
     figures["warnings"] = warnings
     return figures
 
