@@ -141,3 +141,24 @@ def test_writer_killed_with_sigkill_keeps_everything_up_to_its_last_flush(tmp_pa
     assert len(got) % 25 == 0  # whole flushes only: nothing half-written is returned
     assert not contents.complete
     assert any("no metadata.yaml" in p for p in contents.problems)
+
+
+def test_repair_turns_a_killed_bag_into_a_closed_one(tmp_path):
+    from rosbags.highlevel import AnyReader
+
+    from qmacn_ros.bag.repair import main as repair_main
+
+    run, bag, mcap = _bag(tmp_path, flush_bytes=1500)
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    (bag / "metadata.yaml").unlink()
+    salvaged = [m.data for m in read_bag(bag).messages]
+    assert repair_main([str(bag), str(tmp_path / "fixed")]) == 0
+    assert repair_main([str(bag), str(tmp_path / "fixed")]) == 2  # never overwrites
+    with AnyReader([tmp_path / "fixed"]) as reader:
+        fixed = [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
+    assert [d for _, _, d in fixed] == salvaged and 0 < len(salvaged) < len(run)
+    assert [(t, s) for t, s, _ in fixed] == [(r.topic, r.timestamp_ns) for r in run[: len(fixed)]]
+    contents = read_bag(tmp_path / "fixed")
+    assert (
+        contents.complete and contents.topics["/fleet/users"].offered_qos[0].reliability.name == "BEST_EFFORT"
+    )
