@@ -13,8 +13,8 @@ import argparse
 import dataclasses
 import json
 import multiprocessing
+import signal
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from qmacn_ros.config import ProjectConfig, config_dict, load_config
@@ -42,6 +42,32 @@ def parser() -> argparse.ArgumentParser:
 def _job(project: ProjectConfig, spec: RunSpec, root: str, position: int | None) -> str:
     outcome = train(project, spec, spec.directory(Path(root)), progress_position=position)
     return str(outcome.directory)
+
+
+def _job_star(args: tuple) -> str:
+    return _job(*args)
+
+
+def _interrupt(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def _run_pool(project: ProjectConfig, specs: list[RunSpec], root: Path, jobs: int, progress: bool) -> None:
+    """Runs in ``jobs`` worker processes; SIGTERM or Ctrl-C stops the workers (runs resume next time)."""
+    ctx = multiprocessing.get_context("spawn")
+    work = [(project, spec, str(root), i % jobs if progress else None) for i, spec in enumerate(specs)]
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    pool = ctx.Pool(jobs)
+    try:
+        for _ in pool.imap_unordered(_job_star, work):
+            pass
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+        signal.signal(signal.SIGTERM, previous)
 
 
 def resolve(args: argparse.Namespace) -> ProjectConfig:
@@ -89,14 +115,7 @@ def main(argv: list[str] | None = None) -> int:
             for spec in specs:
                 _job(project, spec, str(root), None if args.no_progress else 0)
         else:
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-                futures = [
-                    pool.submit(_job, project, spec, str(root), None if args.no_progress else i % jobs)
-                    for i, spec in enumerate(specs)
-                ]
-                for future in as_completed(futures):
-                    future.result()
+            _run_pool(project, specs, root, jobs, not args.no_progress)
     path = write_report(project, specs, root)
     print(f"wrote {path}", file=sys.stderr)
     return 0

@@ -63,7 +63,8 @@ def experiment_plan(project: ProjectConfig) -> list[RunSpec]:
     """Every run: benchmarks x seeds, the CMARL hidden-size sweep and the learning-rate study (ideal env).
 
     The learning rate equal to ``training.lr_actor`` is the main QMACN run and is not repeated.
-    QMACN runs come first (the longest), so a pool of workers finishes sooner.
+    Ordered seed by seed (an interrupted experiment leaves whole seeds), the longest (QMACN) runs
+    first within a seed.
     """
     ex = project.experiment
     seeds = [ex.seed_base + k for k in range(ex.seeds)]
@@ -77,4 +78,4 @@ def experiment_plan(project: ProjectConfig) -> list[RunSpec]:
     for h in ex.hidden_sweep:
         specs += [RunSpec(hidden_name(h), "cmarl", "none", s, ex.episodes, classical_hidden=h) for s in seeds]
     cost = {"qmacn": 0, "cmarl": 1, "random": 2}
-    return sorted(specs, key=lambda s: cost[s.algo])
+    return sorted(specs, key=lambda s: (s.seed, cost[s.algo]))
