@@ -47,7 +47,15 @@ class FusedCircuit:
         else:
             v1 = torch.eye(2, dtype=dtype)
         self._v1 = v1  # V = v1^{(x)q}
-        self._vc = _kron_all(v1, n).conj().contiguous()  # psi_row @ conj(V) = (V^dagger psi)_row
+        vc = _kron_all(v1, n).conj()  # psi_row @ conj(V) = (V^dagger psi)_row
+        right = torch.stack([vc] * (ansatz.blocks - 1) + [torch.eye(self.dim, dtype=dtype)])
+        if ansatz.pairs and ansatz.entangler != "cu3":
+            # a constant ring: fold its matrix into the right factor, (Ring V)^T-form rows @ Ring^T
+            ring = torch.eye(self.dim, dtype=dtype)
+            for pair in ansatz.pairs:
+                ring = engine.apply_gate(ring, entangler_matrix(ansatz, None, dtype), pair, n)
+            right = ring @ right  # ring holds Ring^T (rows are images of basis states)
+        self._right = right.contiguous()  # (K, d, d): rows_after_U3 @ right = M_k^T
         self._signs = engine.z_signs(n, self.real_dtype)  # (q, 2^q)
         self.table = engine.z_product_table(n, list(ansatz.observables), self.real_dtype)
 
@@ -56,7 +64,8 @@ class FusedCircuit:
 
         Row b of (T V)^T is the state T V e_b: start from the Kronecker product of the U3 gates
         (with V's single-qubit factor folded in), apply the ring to those row states, and multiply
-        by conj(V) on the right for all blocks but the last (M_k^T = V^T T_k^T conj(V)).
+        by conj(V) on the right for all blocks but the last (M_k^T = V^T T_k^T conj(V)). A constant
+        ring (CNOT, CZ) is a precomputed factor of that right-hand matrix.
         """
         a, n = self.ansatz, self.ansatz.qubits
         w = weights.to(self.real_dtype)
@@ -67,16 +76,16 @@ class FusedCircuit:
             f = ut[..., j, :, :]
             size = rows.shape[-1] * 2
             rows = (rows[..., :, None, :, None] * f[..., None, :, None, :]).reshape(*f.shape[:-2], size, size)
-        for i, pair in enumerate(a.pairs):
-            ang = w[..., n + i, :] if a.entangler == "cu3" else None
-            rows = engine.apply_gate(rows, entangler_matrix(a, ang, self.dtype), pair, n)
-        inner = rows[..., :-1, :, :] @ self._vc
-        return torch.cat((inner, rows[..., -1:, :, :]), dim=-3)
+        if a.pairs and a.entangler == "cu3":
+            ring = entangler_matrix(a, w[..., n:, :], self.dtype)  # (*S, K, pairs, 4, 4)
+            for i, pair in enumerate(a.pairs):
+                rows = engine.apply_gate(rows, ring[..., i, :, :], pair, n)
+        return rows @ self._right
 
     def phases(self, angles: Tensor) -> Tensor:
         """Per-sample diagonals D (B, C, 2^q) = exp(-i/2 * sum_j a_j z_j(b))."""
         theta = -0.5 * (angles.to(self.real_dtype) @ self._signs)
-        return torch.polar(torch.ones_like(theta), theta)
+        return torch.complex(torch.cos(theta), torch.sin(theta))  # (torch.polar is ~10x slower)
 
     def amplitudes(self, matrices: Tensor, angles: Tensor) -> Tensor:
         """Final state (*S, B, 2^q) from block matrices (*S, K, d, d) and angles (B, C, q)."""

@@ -46,12 +46,11 @@ def rz(theta: Tensor) -> Tensor:
 def u3(theta: Tensor, phi: Tensor, lam: Tensor) -> Tensor:
     """U3(theta, phi, lambda) of qelib1.inc: (..., 2, 2)."""
     c, s = torch.cos(theta / 2), torch.sin(theta / 2)
-    return _mat(
-        _c(c, torch.zeros_like(c)),
-        _c(-torch.cos(lam) * s, -torch.sin(lam) * s),
-        _c(torch.cos(phi) * s, torch.sin(phi) * s),
-        _c(torch.cos(phi + lam) * c, torch.sin(phi + lam) * c),
-    )
+    cl, sl, cp, sp = torch.cos(lam), torch.sin(lam), torch.cos(phi), torch.sin(phi)
+    cpl, spl = torch.cos(phi + lam), torch.sin(phi + lam)
+    re = torch.stack((c, -cl * s, cp * s, cpl * c), -1)
+    im = torch.stack((torch.zeros_like(c), -sl * s, sp * s, spl * c), -1)
+    return torch.complex(re, im).reshape(*c.shape, 2, 2)
 
 
 def controlled(u: Tensor) -> Tensor:

@@ -1,0 +1,294 @@
+"""Throughput of the QNN simulator against PennyLane on the same circuits, side by side in one run.
+
+Circuits (shapes from the profile's actor/critic sections and env dims):
+  ref4x3  the issue's reference: 4 qubits, 3 layers of RX encoding, U3 per qubit, CNOT ring, <Z> each
+  actor   the QuantumActor (default: 4 qubits, 6 blocks with CU3 ring, 5 observables, input 7)
+  critic  the QuantumCritic (default: 4 qubits, 50 blocks with CU3 ring, <Z0>, input 200)
+Simulators, forward (fwd) and forward+backward of sum(outputs) w.r.t. the weights (f+b):
+  fused       this package's fused engine, autograd (the default)
+  fused-ps    this package's fused engine, parameter-shift gradient
+  gates       this package's gate-by-gate engine (circuit.reference_probabilities; "before" fusing)
+  pl-dq       PennyLane default.qubit, torch interface, backprop, parameter broadcasting
+  pl-dq-ps    PennyLane default.qubit, torch interface, parameter-shift, broadcasting
+  pl-lq-adj   PennyLane lightning.qubit, adjoint differentiation (tapes split per sample)
+              (for these two, CU3 is written as CP(phi) CRY(theta) CP(lambda): PennyLane has no
+              shift rule or generator for qml.ctrl(U3))
+  floor       FLOP count of a minimal statevector simulation / this machine's float32 GEMM rate
+B = 1, 32, 1024; one thread for every simulator (torch threads and OMP_NUM_THREADS = 1); times are the
+process CPU time per call (robust against other load on a shared machine), median of the repeats
+within a time budget. fused fwd is the inference path (no_grad, block matrices cached while the
+weights do not change); fused fwd1 is the first forward after a weight update (matrices rebuilt).
+Expensive PennyLane combinations are skipped where noted (recorded as null with a reason).
+Prints a table and writes bench/results/qnn_throughput.json (with versions).
+
+    python bench/qnn_throughput.py [--config config/default.yaml] [--budget 0.5] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np
+import torch
+
+from qmacn_ros.configuration import load_section
+from qmacn_ros.quantum import QNNConfig, QuantumActor, QuantumCritic
+from qmacn_ros.quantum.circuit import Ansatz, reference_probabilities
+from qmacn_ros.quantum.networks import QuantumNetwork
+
+BATCHES = (1, 32, 1024)
+
+
+def timed(fn: Callable[[], object], budget: float, max_reps: int = 200) -> tuple[float, int]:
+    """Median seconds of fn() over repeats filling ``budget`` seconds (>= 3 unless one run is slow)."""
+    fn()  # warm-up
+    times: list[float] = []
+    start = time.process_time()
+    while len(times) < max_reps:
+        t0 = time.process_time()
+        fn()
+        times.append(time.process_time() - t0)
+        if time.process_time() - start > budget and (len(times) >= 3 or times[0] > budget):
+            break
+    return statistics.median(times), len(times)
+
+
+# --- PennyLane: the same circuit ---------------------------------------------------------------------
+def pennylane_qnode(ansatz: Ansatz, device: str, diff_method: str):
+    import pennylane as qml
+
+    n = ansatz.qubits
+    enc = {"rx": qml.RX, "ry": qml.RY, "rz": qml.RZ}[ansatz.encoding]
+
+    @qml.qnode(qml.device(device, wires=n), interface="torch", diff_method=diff_method)
+    def circuit(w, angles):
+        if ansatz.encoding == "rz":
+            for j in range(n):
+                qml.Hadamard(j)
+        for k in range(ansatz.blocks):
+            for j in range(n):
+                enc(angles[..., k % ansatz.chunks, j], wires=j)
+            for j in range(n):
+                qml.U3(w[k, j, 0], w[k, j, 1], w[k, j, 2], wires=j)
+            for i, (c, t) in enumerate(ansatz.pairs):
+                if ansatz.entangler == "cu3" and diff_method == "backprop":
+                    qml.ctrl(qml.U3(w[k, n + i, 0], w[k, n + i, 1], w[k, n + i, 2], wires=t), control=c)
+                elif ansatz.entangler == "cu3":
+                    # C(U3) has no shift rule/generator in PennyLane: CU3 = CP(phi) CRY(theta) CP(lambda)
+                    qml.ControlledPhaseShift(w[k, n + i, 2], wires=[c, t])
+                    qml.CRY(w[k, n + i, 0], wires=[c, t])
+                    qml.ControlledPhaseShift(w[k, n + i, 1], wires=[c, t])
+                elif ansatz.entangler == "cnot":
+                    qml.CNOT([c, t])
+                else:
+                    qml.CZ([c, t])
+        return [qml.expval(qml.prod(*[qml.PauliZ(q) for q in obs])) for obs in ansatz.observables]
+
+    return circuit
+
+
+def pennylane_fn(net: QuantumNetwork, x: torch.Tensor, device: str, diff: str, backward: bool):
+    qnode = pennylane_qnode(net.ansatz, device, diff)
+    dtype = torch.float64
+    w = net.weights.detach().to(dtype).clone().requires_grad_(backward)
+    angles = net.ansatz.chunked_angles(x.to(dtype), net.config.input_scale)
+
+    def run() -> None:
+        out = qnode(w, angles)
+        total = sum(o.sum() for o in out) if isinstance(out, (list, tuple)) else out.sum()
+        if backward:
+            w.grad = None
+            total.backward()
+
+    return run
+
+
+# --- this package ------------------------------------------------------------------------------------
+def ours_fn(net: QuantumNetwork, x: torch.Tensor, backward: bool, rebuild: bool = False):
+    def run() -> None:
+        if rebuild:
+            with torch.no_grad():
+                net.weights.add_(0.0)  # a weight update: invalidates the cached block matrices
+                net(x)
+        elif backward:
+            net.zero_grad()
+            net(x).sum().backward()
+        else:
+            with torch.no_grad():
+                net(x)
+
+    return run
+
+
+def gates_fn(net: QuantumNetwork, x: torch.Tensor, backward: bool):
+    w = net.weights
+    angles = net.ansatz.chunked_angles(x, net.config.input_scale)
+
+    def run() -> None:
+        with torch.set_grad_enabled(backward):
+            out = reference_probabilities(net.ansatz, w, angles, net.complex_dtype) @ net.table
+            if backward:
+                w.grad = None
+                out.sum().backward()
+
+    return run
+
+
+# --- FLOP floor --------------------------------------------------------------------------------------
+def flops_forward(a: Ansatz, batch: int) -> int:
+    """Real FLOPs of a minimal complex statevector pass: 14 d per 1-qubit gate (d/2 complex 2x2
+    mat-vecs), 7 d per controlled gate (half the amplitudes), 0 for CNOT/CZ (permutation/sign),
+    3 d for |psi|^2 and 2 d per observable."""
+    d = 2**a.qubits
+    one_q = a.blocks * 2 * a.qubits + (a.qubits if a.encoding == "rz" else 0)
+    ctrl = a.blocks * len(a.pairs) if a.entangler == "cu3" else 0
+    return batch * (14 * d * one_q + 7 * d * ctrl + 3 * d + 2 * d * len(a.observables))
+
+
+def gemm_rate() -> float:
+    """float32 FLOP/s of a 512x512 matrix product on one thread (an optimistic peak)."""
+    a, b = torch.rand(512, 512), torch.rand(512, 512)
+    t, _ = timed(lambda: a @ b, 0.2)
+    return 2 * 512**3 / t
+
+
+# --- main --------------------------------------------------------------------------------------------
+def build_circuits(config_path: str) -> dict[str, tuple[Callable[[QNNConfig], QuantumNetwork], QNNConfig]]:
+    from qmacn_ros.env import EnvConfig, MobileAccessEnv
+
+    env = MobileAccessEnv(load_section(config_path, "env", EnvConfig))
+    actor = load_section(config_path, "actor", QNNConfig)
+    critic = load_section(config_path, "critic", QNNConfig)
+    ref = QNNConfig(qubits=4, layers=3, encoding="rx", entangler="cnot")
+    return {
+        "ref4x3": (lambda c: QuantumActor(c, 4, 4), ref),
+        "actor": (lambda c: QuantumActor(c, env.obs_dim, env.n_actions), actor),
+        "critic": (lambda c: QuantumCritic(c, env.state_dim), critic),
+    }
+
+
+SKIP = {
+    # (simulator, circuit, batch) -> reason
+    ("pl-dq-ps", "critic", 1): "1200 parameters x 2-4 shifted broadcast tapes: minutes",
+    ("pl-dq-ps", "critic", 32): "1200 parameters x 2-4 shifted broadcast tapes: minutes",
+    ("pl-dq-ps", "critic", 1024): "1200 parameters x 2-4 shifted broadcast tapes: minutes",
+    ("pl-dq-ps", "actor", 1024): "over the time budget of this bench",
+    ("pl-lq-adj", "critic", 1024): "1024 tapes of 600 gates: over the time budget",
+    ("pl-lq-adj", "actor", 1024): "1024 tapes: over the time budget",
+    ("fused-ps", "critic", 1024): "over the time budget of this bench",
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--config", default=str(Path(__file__).resolve().parents[1] / "config" / "default.yaml"))
+    p.add_argument("--budget", type=float, default=0.5, help="seconds per measurement")
+    p.add_argument("--quick", action="store_true", help="only fused, gates and pl-dq")
+    p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "qnn_throughput.json"))
+    args = p.parse_args(argv)
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    rate = gemm_rate()
+    import pennylane as qml
+
+    sims = ["fused", "fused-ps", "gates", "pl-dq", "pl-dq-ps", "pl-lq-adj"]
+    if args.quick:
+        sims = ["fused", "gates", "pl-dq"]
+    rows = []
+    for cname, (make, cfg) in build_circuits(args.config).items():
+        net = make(cfg)
+        net_ps = make(QNNConfig(**{**cfg.__dict__, "gradient": "parameter_shift"}))
+        net_ps.load_state_dict(net.state_dict())
+        for batch in BATCHES:
+            x = torch.rand(batch, net.input_dim) * 2 - 1
+            flops = flops_forward(net.ansatz, batch)
+            row = {"circuit": cname, "batch": batch, "architecture": net.architecture(),
+                   "parameters": net.num_parameters(), "floor_fwd_s": flops / rate,
+                   "floor_fb_s": 3 * flops / rate}
+            for sim in sims:
+                reason = SKIP.get((sim, cname, batch))
+                for mode, backward in (("fwd", False), ("fb", True)):
+                    key = f"{sim}_{mode}_s"
+                    if sim.endswith(("-ps", "-adj")) and not backward:
+                        continue  # forward is the same simulator as its backprop sibling
+                    if reason:
+                        row[key] = None
+                        row[f"{sim}_skipped"] = reason
+                        continue
+                    if sim == "fused":
+                        fn = ours_fn(net, x, backward)
+                        if not backward:
+                            row["fused_fwd1_s"], _ = timed(ours_fn(net, x, False, rebuild=True), args.budget)
+                    elif sim == "fused-ps":
+                        fn = ours_fn(net_ps, x, backward)
+                    elif sim == "gates":
+                        fn = gates_fn(net, x, backward)
+                    elif sim == "pl-dq":
+                        fn = pennylane_fn(net, x, "default.qubit", "backprop", backward)
+                    elif sim == "pl-dq-ps":
+                        fn = pennylane_fn(net, x, "default.qubit", "parameter-shift", backward)
+                    else:
+                        fn = pennylane_fn(net, x, "lightning.qubit", "adjoint", backward)
+                    row[key], row[f"{sim}_{mode}_reps"] = timed(fn, args.budget)
+            rows.append(row)
+            print_row(row, sims)
+            sys.stdout.flush()
+    from importlib.metadata import version
+
+    result = {
+        "bench": "qnn_throughput",
+        "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "machine": {"platform": platform.platform(), "processor": platform.processor(),
+                    "torch_threads": torch.get_num_threads(), "gemm_float32_flops": rate},
+        "versions": {"python": platform.python_version(), "torch": torch.__version__,
+                     "numpy": np.__version__, "pennylane": qml.__version__,
+                     "pennylane_lightning": version("pennylane_lightning")},
+        "notes": "process CPU seconds per call (median), one thread; 'speedup' = pl-dq / fused (fwd: "
+                 "pl-dq fwd / fused fwd1, i.e. both building the circuit); TorchQuantum not installed "
+                 "(its metadata would replace the pinned torch)",
+        "rows": rows,
+        "speedup": [{"circuit": r["circuit"], "batch": r["batch"],
+                     "fwd": r.get("pl-dq_fwd_s", 0) / r["fused_fwd1_s"],
+                     "fb": r.get("pl-dq_fb_s", 0) / r["fused_fb_s"]} for r in rows if r.get("pl-dq_fb_s")],
+    }
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
+    print(f"\nwrote {args.out}")
+    return 0
+
+
+_HEADER_DONE = False
+
+
+def _ms(v: float | None) -> str:
+    return "skip" if v is None else f"{v * 1e3:.3g}"
+
+
+def print_row(row: dict, sims: list[str]) -> None:
+    global _HEADER_DONE
+    cols = ["fused_fwd", "fused_fwd1", "fused_fb", "fused-ps_fb", "gates_fwd", "gates_fb", "pl-dq_fwd",
+            "pl-dq_fb", "pl-dq-ps_fb", "pl-lq-adj_fb", "floor_fwd", "floor_fb"]
+    cols = [c for c in cols if c.rsplit("_", 1)[0] in sims or c.startswith(("floor", "fused_fwd1"))]
+    if not _HEADER_DONE:
+        print(f"{'circuit':8} {'B':>5} {'params':>6} " + " ".join(f"{c:>12}" for c in cols)
+              + f" {'dq/fused fb':>12}")
+        print("(milliseconds per call)")
+        _HEADER_DONE = True
+    ratio = row.get("pl-dq_fb_s") and row["pl-dq_fb_s"] / row["fused_fb_s"]
+    print(f"{row['circuit']:8} {row['batch']:>5} {row['parameters']:>6} "
+          + " ".join(f"{_ms(row.get(c + '_s')):>12}" for c in cols)
+          + f" {f'{ratio:.1f}x' if ratio else '-':>12}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
