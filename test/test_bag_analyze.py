@@ -186,3 +186,19 @@ def test_a_restarted_sim_counting_episodes_again_gives_separate_rows(tmp_path):
     assert all(r["matches_live"] == "yes" for r in rows)
     assert [r["problems"] for r in rows[:2]] == ["", ""]
     assert all("recorded 2 times" in r["problems"] for r in rows[2:])
+
+
+def test_inconsistent_messages_are_ignored_and_reported_not_fatal(tmp_path):
+    run = synthetic_run(n_episodes=1, steps=4)
+    users = [r for r in run if r.topic == "/fleet/users"]
+    users[2].msg.qos = users[2].msg.qos[:-1]  # one value short
+    users[3].msg.qos = np.full_like(users[3].msg.qos, np.nan)
+    exp = [r for r in run if r.topic == "/fleet/experience"]
+    exp[0].msg.reward = np.float32(np.inf)
+    write_run(tmp_path / "bag", run)
+    assert main([str(tmp_path / "bag"), "--out", str(tmp_path / "out")]) == 3
+    report = (tmp_path / "out" / "report.txt").read_text()
+    assert "UserStates of episode 0 step 2 ignored: 5 positions but qos has 4 values" in report
+    assert "UserStates of episode 0 step 3 ignored: qos contains NaN" in report
+    assert "Experience of episode 0 step 0 ignored: reward is NaN or infinite" in report
+    assert "UserStates missing for 2 of 4 steps (2, 3)" in report

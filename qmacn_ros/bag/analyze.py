@@ -131,7 +131,7 @@ def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tupl
 
     contents = read_bag(bag)
     decoded, problems = decode_fleet_messages(contents)
-    traces = collect(decoded)
+    traces = collect(decoded, problems)
     rows = [rebuild(t) for t in traces]
     latest = {t.episode: t for t in traces}  # a map shows the latest trace of an episode number
     out.mkdir(parents=True, exist_ok=True)

@@ -79,12 +79,37 @@ class EpisodeRow:
     reward_abs_sum: float = 0.0  # sum_k |r_k|, the scale of the float32 rounding of the reward
 
 
-def collect(messages: Iterable[tuple[str, int, object]]) -> list[EpisodeTrace]:
+def _invalid(msgtype: str, msg: object) -> str | None:
+    """Why a recorded state message cannot be used (None if it can)."""
+    if msgtype == UAV_STATE:
+        values = (msg.true_position.x, msg.true_position.y, msg.residual_energy_j)
+        if not all(math.isfinite(v) for v in values):
+            return "position or residual energy is NaN or infinite"
+    elif msgtype == USER_STATES:
+        n = len(msg.positions)
+        sizes = {"serving_uav": len(msg.serving_uav), "qos": len(msg.qos)}
+        wrong = [f"{name} has {size}" for name, size in sizes.items() if size != n]
+        if wrong:
+            return f"{n} positions but {', '.join(wrong)} values"
+        if not np.all(np.isfinite(np.asarray(msg.qos, dtype=np.float64))):
+            return "qos contains NaN or infinity"
+        if n and int(np.min(msg.serving_uav)) < -1:
+            return f"serving_uav value {int(np.min(msg.serving_uav))} < -1"
+    elif msgtype == EXPERIENCE and not math.isfinite(msg.reward):
+        return "reward is NaN or infinite"
+    return None
+
+
+def collect(
+    messages: Iterable[tuple[str, int, object]], problems: list[str] | None = None
+) -> list[EpisodeTrace]:
     """Group decoded ``(msgtype, timestamp_ns, message)`` by episode, in order of first appearance.
 
     A message that repeats what an episode's trace already holds (same step, same UAV; a second
     EpisodeMetrics) starts a new trace of that episode number: the sim was restarted and counted again.
+    Inconsistent messages are left out and described in ``problems``; their step then counts as missing.
     """
+    problems = [] if problems is None else problems
     current: dict[int, EpisodeTrace] = {}
     ordered: list[EpisodeTrace] = []
 
@@ -100,6 +125,10 @@ def collect(messages: Iterable[tuple[str, int, object]]) -> list[EpisodeTrace]:
 
     for msgtype, stamp, msg in messages:
         k = int(getattr(msg, "step", 0))
+        reason = _invalid(msgtype, msg)
+        if reason is not None:
+            problems.append(f"{msgtype.split('/')[-1]} of episode {msg.episode} step {k} ignored: {reason}")
+            continue
         if msgtype == UAV_STATE:
             m = int(msg.uav_id)
             t = trace(msg.episode, stamp, lambda t, k=k, m=m: m in t.uav.get(k, {}))
