@@ -99,7 +99,7 @@ class LinkModel:
         rx_dbm = self.signal_db - loss_db                                          # boresight Rx
         closes = (rx_dbm >= self.sens[0]) & alive[:, :, None]
         n_cand = closes.sum(axis=1)
-        overlap = (n_cand >= 2).mean(axis=1)                                       # tau
+        overlap = (n_cand >= 2).sum(axis=1) / n_cand.shape[1]                      # tau
         best = np.where(closes, rx_dbm, -np.inf).argmax(axis=1)                    # (B, N)
         associated = n_cand > 0
         serving = np.where(associated, best, -1)

@@ -174,11 +174,12 @@ class MobileAccessEnv:
         uav_xyz = np.concatenate([self._xy, self._alt[..., None]], axis=2)
         link = self._links.evaluate(uav_xyz, self._user_xyz, alive, self._request, self._class)
         c = link.served
-        contrib = (c * link.qos_mn).sum(axis=2) * alive                     # sum_n c_mn q_mn 1(e_m)
-        total_qos = (c * link.qos_mn).sum(axis=(1, 2))
+        per_uav = link.qos_mn.sum(axis=2)                  # sum_n c_mn q_mn (q_mn is 0 where c_mn is 0)
+        total_qos = per_uav.sum(axis=1)
+        contrib = (per_uav * alive).sum(axis=1)                             # ... times 1(e_m), Eq. (reward)
         tau = link.overlap
         factor = 1.0 - tau if self.config.reward.overlap_form == "one_minus_tau" else tau
-        reward = np.zeros(B) if reward_zero else self.config.reward.weight * contrib.sum(axis=1) * factor
+        reward = np.zeros(B) if reward_zero else self.config.reward.weight * contrib * factor
         gps_xy = self._xy + self._gps[:, self._t]                           # s_real = s_ideal + n_s
         obs = np.empty((B, M, self.obs_dim))
         obs[:, :, 0:2] = gps_xy
@@ -188,7 +189,7 @@ class MobileAccessEnv:
         state = np.concatenate([c.reshape(B, M * N).astype(float), link.qos_mn.reshape(B, M * N)], axis=1)
         done = np.full(B, self._t >= self.steps_per_episode)
         info = StepInfo(
-            support_rate=c.any(axis=1).mean(axis=1), total_qos=total_qos, overlap=tau,
+            support_rate=(link.serving_uav >= 0).sum(axis=1) / N, total_qos=total_qos, overlap=tau,
             uav_xy=self._xy.copy(), gps_xy=gps_xy, altitude_m=self._alt.copy(), energy_j=self._energy.copy(),
             energy_used_j=used, alive=alive, user_xy=self._user_xy, traffic_class=self._class,
             requested_rate_mbps=self._request, serving_uav=link.serving_uav, rate_mbps=link.rate_mbps,
