@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from bag_synthetic import synthetic_run, write_run
 
@@ -279,3 +280,47 @@ def test_play_cli_rejects_bad_arguments(tmp_path, capsys):
     assert play_main([str(tmp_path / "bag"), "--topics", "/fleet/nope"]) == 2
     err = capsys.readouterr().err
     assert "no such bag" in err and "rate: must be" in err and "not in the bag: /fleet/nope" in err
+
+
+def test_player_skips_topics_whose_type_is_not_installed(ros, tmp_path):
+    from qmacn_ros.bag.typestore import fleet_typestore
+    from qmacn_ros.bag.writer import BagWriter, qos_profile
+    from qmacn_ros.nodes.play import BagPlayer
+
+    store = fleet_typestore()
+    t = store.types
+    try:
+        import nav_msgs.msg  # noqa: F401
+    except ImportError:
+        pass
+    else:
+        pytest.skip("nav_msgs is installed here: no uninstalled type to test with")
+    stamp = t["builtin_interfaces/msg/Time"](0, 0)
+    odom = t["nav_msgs/msg/Odometry"](
+        t["std_msgs/msg/Header"](stamp, "map"),
+        "base",
+        t["geometry_msgs/msg/PoseWithCovariance"](
+            t["geometry_msgs/msg/Pose"](
+                t["geometry_msgs/msg/Point"](1.0, 2.0, 3.0),
+                t["geometry_msgs/msg/Quaternion"](0.0, 0.0, 0.0, 1.0),
+            ),
+            np.zeros(36),
+        ),
+        t["geometry_msgs/msg/TwistWithCovariance"](
+            t["geometry_msgs/msg/Twist"](
+                t["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0), t["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0)
+            ),
+            np.zeros(36),
+        ),
+    )
+    run = synthetic_run(n_episodes=1, steps=1)
+    with BagWriter(tmp_path / "bag") as writer:
+        writer.add_topic("/fleet/odom", "nav_msgs/msg/Odometry", [qos_profile()])
+        writer.add_topic("/fleet/users", "qmacn_msgs/msg/UserStates", [qos_profile()])
+        writer.write("/fleet/odom", 1, store.serialize_cdr(odom, "nav_msgs/msg/Odometry"))
+        for r in run:
+            if r.topic == "/fleet/users":
+                writer.write(r.topic, r.timestamp_ns, r.cdr())
+    player = BagPlayer(ros.make_node("player"), read_bag(tmp_path / "bag"))
+    assert set(player.publishers) == {"/fleet/users"} and "/fleet/odom" in player.skipped
+    assert [m.topic for m in player.messages] == ["/fleet/users"] * 2

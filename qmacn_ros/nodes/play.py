@@ -47,14 +47,20 @@ class BagPlayer:
         self, node: Node, contents: BagContents, topics: Sequence[str] | None = None, rate: float = 1.0
     ) -> None:
         self.node = node
-        self.messages = select(contents.messages, topics)
+        messages = select(contents.messages, topics)
         self.rate = validate_rate(rate)
         self.publishers = {}
-        for topic in sorted({m.topic for m in self.messages}):
+        self.skipped: dict[str, str] = {}  # topic -> why it cannot be published here
+        for topic in sorted({m.topic for m in messages}):
             info = contents.topics[topic]
-            self.publishers[topic] = node.create_publisher(
-                message_class(info.msgtype), topic, publisher_qos(info.offered_qos)
-            )
+            try:
+                cls = message_class(info.msgtype)
+            except (ImportError, AttributeError, ValueError) as exc:
+                self.skipped[topic] = f"type {info.msgtype} not available: {exc}"
+                node.get_logger().warning(f"not playing {topic}: {self.skipped[topic]}")
+                continue
+            self.publishers[topic] = node.create_publisher(cls, topic, publisher_qos(info.offered_qos))
+        self.messages = [m for m in messages if m.topic in self.publishers]
 
     def wait_for_subscribers(self, spin: callable, timeout_s: float) -> bool:
         """Spin until every publisher has a subscriber or ``timeout_s`` passes."""
