@@ -338,3 +338,21 @@ def test_reset_with_seed_equals_a_fresh_env():
     fresh = MobileAccessEnv(cfg, 2, seed=42).reset()
     np.testing.assert_array_equal(again.info.episode_seed, fresh.info.episode_seed)
     np.testing.assert_array_equal(again.info.user_xy, fresh.info.user_xy)
+
+
+def test_literal_interference_without_receive_gain_is_3_db_weaker():
+    from qmacn_ros.env.links import LinkModel
+
+    cfg = short(altitude_m=5.0)
+    literal = replace(cfg, "env", channel=replace(cfg.channel, "env.channel", interference_rx_gain=False))
+    uav = np.array([[[0.0, 0.0, 5.0], [120.0, 0.0, 5.0]]])
+    users = np.array([[[30.0, 0.0, 0.0], [70.0, 0.0, 0.0]]])
+    args = (uav, users, np.ones((1, 2), bool), np.full((1, 2), 4000.0), np.full((1, 2), 2))
+    noise_mw = 10 ** (-65.65546 / 10)
+
+    def interference_mw(config):
+        link = LinkModel(config).evaluate(*args)
+        signal_mw = 10 ** ((46 - (32.5 + 20 * math.log10(60) + 20 * math.log10(math.hypot(30, 5)))) / 10)
+        return signal_mw / 10 ** (link.sinr_db[0, 0] / 10) - noise_mw
+
+    assert interference_mw(cfg) / interference_mw(literal) == pytest.approx(10 ** 0.3, rel=1e-4)
