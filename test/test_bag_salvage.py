@@ -162,3 +162,24 @@ def test_repair_turns_a_killed_bag_into_a_closed_one(tmp_path):
     assert (
         contents.complete and contents.topics["/fleet/users"].offered_qos[0].reliability.name == "BEST_EFFORT"
     )
+
+
+def test_bags_written_by_rosbags_own_writer_are_read_and_salvaged(tmp_path):
+    """A bag from another writer (rosbags: schemas inside 1 MiB chunks) reads, and salvages when cut."""
+    from bag_synthetic import TYPES
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from qmacn_ros.bag.typestore import fleet_typestore
+
+    run = synthetic_run(n_episodes=3, steps=5)
+    store = fleet_typestore()
+    with Writer(tmp_path / "other", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {t: writer.add_connection(t, ty, typestore=store) for t, ty in TYPES.items()}
+        for r in run:
+            writer.write(conns[r.topic], r.timestamp_ns, r.cdr())
+    assert analyze_main([str(tmp_path / "other"), "--out", str(tmp_path / "out")]) == 0
+    mcap = tmp_path / "other" / "other.mcap"
+    mcap.write_bytes(mcap.read_bytes()[:-100])  # summary cut: rosbags refuses, the data is all there
+    contents = read_bag(tmp_path / "other")
+    assert contents.method == "salvage"
+    assert [m.data for m in contents.messages] == [r.cdr() for r in run]
