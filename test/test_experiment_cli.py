@@ -85,3 +85,14 @@ def test_verdicts_and_summaries():
     assert s.mean == 2.0 and s.half_width == pytest.approx(4.302653 * 1.0 / np.sqrt(3), rel=1e-5)
     assert relative(12.0, 10.0) == pytest.approx(20.0) and relative(8.0, -10.0) == pytest.approx(180.0)
     np.testing.assert_allclose(moving_average(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1.0, 2.0, 4.0, 6.0])
+
+
+def test_experiment_cli_rejects_bad_input(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("experiment: {inference_noise: storm}\n")
+    assert experiment_cli.main(["--config", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "experiment.inference_noise" in capsys.readouterr().err
+    for argv in (["--jobs", "0"], ["--seeds", "x"], ["--episodes", "-3"]):
+        with pytest.raises(SystemExit) as exc:
+            experiment_cli.main(["--config", CONFIG, "--out", str(tmp_path / "o"), *argv])
+        assert exc.value.code == 2
