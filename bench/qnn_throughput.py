@@ -185,7 +185,6 @@ SKIP = {
     ("pl-dq-ps", "actor", 1024): "over the time budget of this bench",
     ("pl-lq-adj", "critic", 1024): "1024 tapes of 600 gates: over the time budget",
     ("pl-lq-adj", "actor", 1024): "1024 tapes: over the time budget",
-    ("fused-ps", "critic", 1024): "over the time budget of this bench",
 }
 
 

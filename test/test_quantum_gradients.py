@@ -51,6 +51,15 @@ def test_critic_parameter_shift_equals_autograd() -> None:
     torch.testing.assert_close(grads(shift, x, target), g, atol=1e-5, rtol=0)
 
 
+def test_noisy_parameter_shift_equals_autograd() -> None:
+    torch.manual_seed(11)
+    auto, shift = pair(lambda c: QuantumActor(c, 5, 3), qubits=2, layers=2, depolarizing=0.03,
+                       amplitude_damping=0.05)
+    x = torch.rand(3, 5)
+    target = torch.randn(3, 3)
+    torch.testing.assert_close(grads(shift, x, target), grads(auto, x, target), atol=1e-5, rtol=0)
+
+
 def test_autograd_matches_finite_differences() -> None:
     torch.manual_seed(9)
     net = QuantumActor(QNNConfig(qubits=3, layers=1, precision="complex128"), 4, 2)

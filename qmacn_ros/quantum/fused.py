@@ -59,8 +59,10 @@ class FusedCircuit:
         self._signs = engine.z_signs(n, self.real_dtype)  # (q, 2^q)
         self.table = engine.z_product_table(n, list(ansatz.observables), self.real_dtype)
 
-    def block_matrices(self, weights: Tensor) -> Tensor:
+    def block_matrices(self, weights: Tensor, blocks: slice = slice(None)) -> Tensor:
         """Row-form block matrices (*S, K, 2^q, 2^q) from weights (*S, K, rows, 3).
+
+        ``blocks`` says which of the circuit's blocks ``weights`` holds (default: all of them).
 
         Row b of (T V)^T is the state T V e_b: start from the Kronecker product of the U3 gates
         (with V's single-qubit factor folded in), apply the ring to those row states, and multiply
@@ -80,7 +82,7 @@ class FusedCircuit:
             ring = entangler_matrix(a, w[..., n:, :], self.dtype)  # (*S, K, pairs, 4, 4)
             for i, pair in enumerate(a.pairs):
                 rows = engine.apply_gate(rows, ring[..., i, :, :], pair, n)
-        return rows @ self._right
+        return rows @ self._right[blocks]
 
     def phases(self, angles: Tensor) -> Tensor:
         """Per-sample diagonals D (B, C, 2^q) = exp(-i/2 * sum_j a_j z_j(b))."""

@@ -12,9 +12,10 @@ from qmacn_ros.quantum import shots as shot_sampling
 from qmacn_ros.quantum.circuit import Ansatz, observable_name, reference_probabilities
 from qmacn_ros.quantum.config import QNNConfig
 from qmacn_ros.quantum.fused import FusedCircuit
-from qmacn_ros.quantum.param_shift import ParameterShift, ShiftPlan
+from qmacn_ros.quantum.fused_shift import fused_shift_grad
+from qmacn_ros.quantum.param_shift import ParameterShift, ShiftPlan, parameter_shift_grad
 
-#: Upper bound on simulated amplitudes per parameter-shift chunk (memory of one backward step).
+#: Upper bound on density-matrix entries per chunk of shifted circuits (noisy parameter shift).
 _SHIFT_CHUNK_ELEMENTS = 1 << 22
 
 
@@ -73,11 +74,15 @@ class QuantumNetwork(nn.Module):
     def _evaluate(self, weights: Tensor, angles: Tensor) -> Tensor:
         return self._measure(self._probabilities(weights, angles))
 
-    def _shift_chunk(self, batch: int) -> int:
-        per_set = max(1, self.ansatz.blocks * self.fused.dim**2 + batch * self.fused.dim)
-        if self.config.noisy:
-            per_set = batch * self.fused.dim**2 * 2
-        return max(1, _SHIFT_CHUNK_ELEMENTS // per_set)
+    def _shift_gradient(self, weights: Tensor, angles: Tensor, grad_out: Tensor) -> Tensor:
+        """Backward of the parameter-shift mode (Eq. param-shift; rules in param_shift.py)."""
+        if self._plan is None:
+            self._plan = ShiftPlan(self.ansatz)
+        if not self.config.noisy:
+            return fused_shift_grad(self.fused, self._plan, weights, angles, grad_out, self.config.shots)
+        per_set = angles.shape[0] * self.fused.dim**2 * 2  # density matrices of one shifted set
+        chunk = max(1, _SHIFT_CHUNK_ELEMENTS // per_set)
+        return parameter_shift_grad(weights, angles, grad_out, self._evaluate, self._plan, chunk)
 
     def expectations(self, x: Tensor) -> Tensor:
         """<O_i> (B, n_outputs) in [-1, 1] for inputs (B, input_dim) (or (input_dim,) -> (n_outputs,))."""
@@ -85,11 +90,7 @@ class QuantumNetwork(nn.Module):
         angles = self.ansatz.chunked_angles(x, self.config.input_scale).to(self.fused.real_dtype)
         training = torch.is_grad_enabled() and self.weights.requires_grad
         if self.config.gradient == "parameter_shift" and training:
-            if self._plan is None:
-                self._plan = ShiftPlan(self.ansatz)
-            values = ParameterShift.apply(
-                self.weights, angles, self._evaluate, self._plan, self._shift_chunk(x.shape[0])
-            )
+            values = ParameterShift.apply(self.weights, angles, self._evaluate, self._shift_gradient)
         else:
             values = self._evaluate(self.weights, angles)
         values = values.to(torch.float32)

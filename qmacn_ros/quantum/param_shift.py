@@ -28,6 +28,7 @@ _CM = (math.sqrt(2) - 1) / (4 * math.sqrt(2))
 FOUR_TERM = ((math.pi / 2, _CP), (-math.pi / 2, -_CP), (3 * math.pi / 2, -_CM), (-3 * math.pi / 2, _CM))
 
 Evaluate = Callable[[Tensor, Tensor], Tensor]
+Gradient = Callable[[Tensor, Tensor, Tensor], Tensor]
 
 
 def shift_rules(ansatz: Ansatz) -> list[tuple[tuple[float, float], ...]]:
@@ -42,7 +43,7 @@ def shift_rules(ansatz: Ansatz) -> list[tuple[tuple[float, float], ...]]:
 
 
 class ShiftPlan:
-    """All shifted parameter sets of one ansatz with their coefficients."""
+    """All shifted parameter sets of one ansatz with their coefficients, ordered by weight index."""
 
     def __init__(self, ansatz: Ansatz) -> None:
         rules = shift_rules(ansatz)
@@ -56,6 +57,12 @@ class ShiftPlan:
         self.index = torch.tensor(index)
         self.shift = torch.tensor(shift, dtype=torch.float64)
         self.coef = torch.tensor(coef, dtype=torch.float64)
+        blocks, rows, _ = ansatz.weight_shape
+        block_of = (self.index // (rows * 3)).tolist()
+        #: [start, stop) of the sets that shift block k
+        self.block_range = [
+            (block_of.index(k), len(block_of) - block_of[::-1].index(k)) for k in range(blocks)
+        ]
 
     def __len__(self) -> int:
         return len(self.index)
@@ -67,40 +74,46 @@ class ShiftPlan:
         flat[rows, self.index[start:stop]] += self.shift[start:stop].to(flat.dtype)
         return flat.reshape(stop - start, *weights.shape)
 
+    def accumulate(self, grad: Tensor, start: int, stop: int, contracted: Tensor) -> None:
+        """grad[i] += coef_s * contracted_s for the sets start..stop of parameter i."""
+        grad.index_add_(0, self.index[start:stop], contracted.to(torch.float64) * self.coef[start:stop])
+
 
 def parameter_shift_grad(
     weights: Tensor, angles: Tensor, grad_out: Tensor, evaluate: Evaluate, plan: ShiftPlan, chunk: int
 ) -> Tensor:
-    """sum_{b,o} grad_out[b,o] * d E[b,o] / d w, each derivative from shifted evaluations only."""
+    """sum_{b,o} grad_out[b,o] * d E[b,o] / d w from full evaluations of every shifted circuit.
+
+    ``evaluate(weights (S, *shape), angles) -> (S, B, O)``; used for the noisy (density-matrix)
+    networks, where no circuit structure is exploited.
+    """
     grad = torch.zeros(plan.n_params, dtype=torch.float64)
     g = grad_out.to(torch.float64)
     for start in range(0, len(plan), chunk):
         stop = min(start + chunk, len(plan))
         values = evaluate(plan.shifted(weights, start, stop), angles).to(torch.float64)  # (s, B, O)
-        r = (values * g).sum(dim=(-1, -2)) * plan.coef[start:stop]
-        grad.index_add_(0, plan.index[start:stop], r)
+        plan.accumulate(grad, start, stop, (values * g).sum(dim=(-1, -2)))
     return grad.to(weights.dtype).reshape(weights.shape)
 
 
 class ParameterShift(torch.autograd.Function):
-    """E = evaluate(weights, angles) forward; d/d weights by the shift rules in backward.
+    """E = forward(weights, angles); backward = gradient(weights, angles, grad_out) (shift rules).
 
-    ``angles`` get no gradient (they are data). ``chunk`` bounds how many shifted sets are
-    simulated together (memory).
+    ``angles`` get no gradient (they are data).
     """
 
     @staticmethod
-    def forward(ctx, weights: Tensor, angles: Tensor, evaluate: Evaluate, plan: ShiftPlan, chunk: int):  # type: ignore[override]
+    def forward(ctx, weights: Tensor, angles: Tensor, forward: Evaluate, gradient: Gradient):  # type: ignore[override]
         ctx.save_for_backward(weights, angles)
-        ctx.evaluate, ctx.plan, ctx.chunk = evaluate, plan, chunk
-        return evaluate(weights, angles)
+        ctx.gradient = gradient
+        return forward(weights, angles)
 
     @staticmethod
     def backward(ctx, grad_out: Tensor):  # type: ignore[override]
         weights, angles = ctx.saved_tensors
         with torch.no_grad():
-            grad = parameter_shift_grad(weights, angles, grad_out, ctx.evaluate, ctx.plan, ctx.chunk)
-        return grad, None, None, None, None
+            grad = ctx.gradient(weights, angles, grad_out)
+        return grad, None, None, None
 
 
 __all__ = ["FOUR_TERM", "TWO_TERM", "ParameterShift", "ShiftPlan", "parameter_shift_grad", "shift_rules"]
