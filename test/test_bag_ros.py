@@ -175,9 +175,15 @@ def test_recorder_process_killed_keeps_all_it_flushed_and_sigterm_closes_the_bag
 
     from qmacn_ros.nodes import qos
 
-    pub = ros.make_node("mover").create_publisher(Move, qos.move_topic(0), qos.move_qos())
+    # a deep publisher history: a reliable KEEP_LAST writer drops unacknowledged samples once its history
+    # is full, which a loaded machine would otherwise turn into losses that are not the recorder's
+    deep = qos.move_qos()
+    deep.depth = 1000
+    pub = ros.make_node("mover").create_publisher(Move, qos.move_topic(0), deep)
     killed = _start_recorder_process(ros, tmp_path / "killed")
-    termed = _start_recorder_process(ros, tmp_path / "termed", "-p", "max_file_bytes:=4096")
+    termed = _start_recorder_process(
+        ros, tmp_path / "termed", "-p", "max_file_bytes:=4096", "-p", f"topics:={qos.move_topic(0)}"
+    )
 
     def recorded(bag: Path) -> list:
         if not any(bag.glob("*.mcap")):
@@ -201,6 +207,9 @@ def test_recorder_process_killed_keeps_all_it_flushed_and_sigterm_closes_the_bag
         more = _publish_moves(ros, pub, 30, 10)
         killed.send_signal(signal.SIGKILL)
         assert killed.wait(timeout=30) == -signal.SIGKILL
+        deadline = time.monotonic() + 15.0  # SIGTERM only once the other one has them all on disk
+        while sum(m.step < 1000 for m in recorded(tmp_path / "termed")) < 40 and time.monotonic() < deadline:
+            time.sleep(0.1)
         termed.send_signal(signal.SIGTERM)
         assert termed.wait(timeout=30) == 0, termed.stderr.read()
     finally:

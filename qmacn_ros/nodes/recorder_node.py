@@ -88,7 +88,19 @@ def bag_qos(profile: QoSProfile) -> object:
     return qos_profile(reliability, durability, max(int(profile.depth), 1))
 
 
-def adapted_qos(offered: list[QoSProfile], depth: int = 100) -> QoSProfile:
+RECORDER_DEPTH = 1000  # reader history: a recorder busy for a moment must not overwrite what it received
+
+
+def reader_qos(profile: QoSProfile) -> QoSProfile:
+    """``profile``'s reliability and durability with a history of at least RECORDER_DEPTH."""
+    return QoSProfile(
+        depth=max(int(profile.depth), RECORDER_DEPTH),
+        reliability=profile.reliability,
+        durability=profile.durability,
+    )
+
+
+def adapted_qos(offered: list[QoSProfile], depth: int = RECORDER_DEPTH) -> QoSProfile:
     """A subscription QoS that matches every offered profile and keeps what they keep."""
     best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
     transient = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
@@ -119,7 +131,7 @@ class RecorderNode(FleetNode):
         self._wanted = set(wanted) if wanted else None
         for topic, (msgtype, profile) in self._fleet_topics().items():
             if self._wanted is None or topic in self._wanted:
-                self._subscribe(topic, msgtype, profile, bag_qos(profile))
+                self._subscribe(topic, msgtype, reader_qos(profile), bag_qos(profile))
         self._discover()
         self.create_timer(s.discovery_period_s, self._discover)
         self.create_timer(min(s.flush_interval_s, 0.5), self._tick)
