@@ -191,10 +191,15 @@ class RecorderNode(FleetNode):
                 continue
             profile = adapted_qos(offered)
             self._subscribe(topic, types[0], profile, bag_qos(offered[0]))
-            self.get_logger().info(f"recording discovered topic {topic} ({types[0]})")
+            if topic in self._recorded_subs:
+                self.get_logger().info(f"recording discovered topic {topic} ({types[0]})")
 
     def _tick(self) -> None:
-        self.writer.tick()
+        if not self.writer.closed:
+            try:
+                self.writer.tick()
+            except OSError as exc:  # the next flush retries; the node keeps running
+                self.get_logger().error(f"cannot flush the bag: {exc}", throttle_duration_sec=10.0)
         limit = self.settings.max_duration_s
         if limit and time.monotonic() - self._started >= limit:
             self.get_logger().info(f"max_duration_s={limit} reached")
