@@ -198,7 +198,7 @@ class RecorderNode(FleetNode):
         if not self.writer.closed:
             try:
                 self.writer.tick()
-            except OSError as exc:  # the next flush retries; the node keeps running
+            except OSError as exc:  # disk full...: logged, the node keeps running
                 self.get_logger().error(f"cannot flush the bag: {exc}", throttle_duration_sec=10.0)
         limit = self.settings.max_duration_s
         if limit and time.monotonic() - self._started >= limit:
