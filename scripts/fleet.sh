@@ -78,6 +78,7 @@ unset ROS_LOCALHOST_ONLY
 OUT="${OUT:-$ROOT/runs/fleet-$(date -u +%Y%m%d-%H%M%S)}"
 mkdir -p "$OUT/logs"
 OUT="$(cd "$OUT" && pwd)"
+: > "$OUT/pids"
 PARAMS="$ROOT/config/fleet.yaml"
 N_UAVS="$(python -c '
 import sys
@@ -102,16 +103,19 @@ start() {  # start NAME EXE ARGS...: run EXE in the background, output to logs/N
     local name="$1" exe; exe="$(executable "$2")"; shift 2
     "${PDEATH[@]}" "${LAUNCH[@]}" "$exe" "$@" > "$OUT/logs/$name.log" 2>&1 &
     NAMES+=("$name") PIDS+=("$!")
+    echo "$name $!" >> "$OUT/pids"  # for whoever needs to check on them (the tests)
 }
 alive() { kill -0 "$1" 2>/dev/null; }
 stop_all() {  # SIGINT (nodes close bags and checkpoints), then SIGTERM, then SIGKILL
-    local sig pid i waited
+    local sig pid i waited prev=INT
     for sig in INT TERM KILL; do
         local any=0
         for pid in "${PIDS[@]}"; do
             if alive "$pid"; then any=1; kill "-$sig" -- "-$pid" 2>/dev/null || kill "-$sig" "$pid" 2>/dev/null || true; fi
         done
         ((any)) || break
+        [[ $sig == INT ]] || say "still running after SIG$prev: sending SIG$sig"
+        prev=$sig
         for ((waited = 0; waited < 100; waited++)); do  # up to 10 s per signal
             any=0
             for pid in "${PIDS[@]}"; do alive "$pid" && any=1; done

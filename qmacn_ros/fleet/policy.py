@@ -28,7 +28,7 @@ def choose(actor: torch.nn.Module, x: np.ndarray, epsilon: float, rng: np.random
         raise ValueError(f"selection: must be 'argmax' or 'sample', got {selection!r}")
     explore_u = rng.random((1, 1))[0, 0]
     sample_u = rng.random((1, 1))[0, 0]
-    with torch.no_grad():
+    with torch.inference_mode():
         logits = actor(torch.as_tensor(np.asarray(x, dtype=np.float32)).reshape(1, -1))
         probs = torch.softmax(logits, dim=-1).double().numpy()[0]  # pi_theta_m = softmax(Q), section 5-B
     random_action = int(rng.integers(0, probs.size, size=(1, 1))[0, 0])

@@ -9,8 +9,9 @@ from typing import Any, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 
 from qmacn_ros.configuration import ConfigError, build
 from qmacn_ros.fleet.profile import resolve_profile
@@ -39,10 +40,13 @@ class FleetNode(Node):
         super().__init__(name, **kwargs)
         self.finished = False
         self.exit_code = 0
+        self.done = Future()
 
     def finish(self, exit_code: int = 0) -> None:
         self.finished = True
         self.exit_code = exit_code
+        if not self.done.done():
+            self.done.set_result(exit_code)
 
     def close(self) -> None:
         """Called once before the node is destroyed (flush, checkpoint...)."""
@@ -52,10 +56,13 @@ def main_for(factory: Callable[[], FleetNode], argv: list[str] | None) -> int:
     """Run ``factory()``'s node until it finishes, Ctrl-C or an external shutdown (Jazzy idiom)."""
     rclpy.init(args=sys.argv if argv is None else ["node", *argv])
     node: FleetNode | None = None
+    executor = SingleThreadedExecutor()
     try:
         node = factory()
-        while rclpy.ok() and not node.finished:
-            rclpy.spin_once(node, timeout_sec=0.2)
+        # Added once and spun without a timeout: rclpy.spin_once(node, timeout_sec=...) re-adds the node
+        # and creates a timeout timer on every call, which costs more than a lockstep step's work.
+        executor.add_node(node)
+        executor.spin_until_future_complete(node.done)
         return node.exit_code
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr)
@@ -65,5 +72,7 @@ def main_for(factory: Callable[[], FleetNode], argv: list[str] | None) -> int:
     finally:
         if node is not None:
             node.close()
+            executor.remove_node(node)
             node.destroy_node()
+        executor.shutdown()
         rclpy.try_shutdown()

@@ -77,7 +77,7 @@ class SimNode(FleetNode):
         self._last_markers = -1.0
         self._run_started = 0.0
         self._run_wall = 0.0
-        tick = min(0.01, self.settings.move_timeout_s / 4.0)
+        tick = min(0.05, self.settings.move_timeout_s / 4.0)  # timeout resolution; moves do not wait for it
         self.timer = self.create_timer(tick, self._on_tick)
         self.get_logger().info(
             f"profile {profile}: {env.n_uavs} UAVs, {env.n_users} users, {self.steps_per_episode} steps per "
@@ -182,16 +182,21 @@ class SimNode(FleetNode):
             self._advance(now)
 
     def _publish_views(self, stamp: Any, out: StepOutput, step: int) -> None:
+        """UAV states, users and markers; built only when someone subscribes (they are for viewing)."""
         info = out.info
-        for msg in convert.uav_state_msgs(stamp, self.episode, step, info.uav_xy[0], info.gps_xy[0],
-                                          info.altitude_m[0], info.energy_j[0], self.env.battery_j,
-                                          info.alive[0]):
-            self.uav_pub.publish(msg)
-        self.users_pub.publish(convert.users_msg(
-            stamp, self.episode, step, info.user_xy[0], info.traffic_class[0], info.requested_rate_mbps[0],
-            info.serving_uav[0], info.rate_mbps[0], info.shannon_mbps[0], info.sinr_db[0], info.qos[0]))
+        if self.uav_pub.get_subscription_count():
+            for msg in convert.uav_state_msgs(stamp, self.episode, step, info.uav_xy[0], info.gps_xy[0],
+                                              info.altitude_m[0], info.energy_j[0], self.env.battery_j,
+                                              info.alive[0]):
+                self.uav_pub.publish(msg)
+        if self.users_pub.get_subscription_count():
+            self.users_pub.publish(convert.users_msg(
+                stamp, self.episode, step, info.user_xy[0], info.traffic_class[0],
+                info.requested_rate_mbps[0], info.serving_uav[0], info.rate_mbps[0], info.shannon_mbps[0],
+                info.sinr_db[0], info.qos[0]))
         now = time.monotonic()
-        if self.marker_pub is not None and now - self._last_markers >= MARKER_PERIOD_S:
+        if (self.marker_pub is not None and now - self._last_markers >= MARKER_PERIOD_S
+                and self.marker_pub.get_subscription_count()):
             self._last_markers = now
             self.marker_pub.publish(fleet_markers(stamp, info.uav_xy[0], info.altitude_m[0], info.alive[0],
                                                   info.user_xy[0], info.serving_uav[0], self.coverage_m))
@@ -212,22 +217,22 @@ class SimNode(FleetNode):
         version = max(closed.policy_versions)
         self.newest_version = max(self.newest_version, version)
         last = bool(after.done[0]) or bool(after.terminal[0]) or self.step_index + 1 >= self.steps_per_episode
+        step, self.step_index = self.step_index, self.step_index + 1
+        if not last and self.settings.step_period_s == 0.0:
+            self._open_step(now)  # the agents' next observations first: they work while we publish the rest
         stamp = self.get_clock().now().to_msg()
         if self.mode == TRAINING:
             self.exp_pub.publish(convert.experience_msg(
-                stamp, self.episode, self.step_index, before.state[0], before.observations[0], closed.actions,
+                stamp, self.episode, step, before.state[0], before.observations[0], closed.actions,
                 float(after.reward[0]), after.state[0], after.observations[0], last, bool(after.terminal[0])))
         info = after.info
         self.accumulator.add(float(after.reward[0]), float(info.support_rate[0]), float(info.total_qos[0]),
                              float(info.overlap[0]), info.energy_used_j[0], info.energy_j[0],
                              len(closed.timed_out), max(version, 0))
-        self.step_index += 1
         if last:
             self._end_episode(stamp, now)
-        else:
+        elif self.settings.step_period_s > 0.0:
             self._next_open_at = now + max(self.settings.step_period_s - closed.latency_s, 0.0)
-            if self.settings.step_period_s == 0.0:
-                self._open_step(now)
 
     def _end_episode(self, stamp: Any, now: float) -> None:
         self._publish_views(stamp, self.current, self.step_index)  # the state after the last move

@@ -1,0 +1,227 @@
+"""Lockstep rate of the 4-agent fleet vs a bare rclpy echo of the same topology, in one run.
+
+Rows (each its own set of processes on its own ROS_DOMAIN_ID, LOCALHOST discovery):
+
+* ``bare echo``: one hub process publishes a ``qmacn_msgs/Observation`` to each of 4 responder
+  processes and waits for their 4 ``Move`` replies (same topics, types and QoS as the fleet; no
+  environment, no QNN), then the next step.
+* ``fleet inference``: the ``sim`` and 4 ``agent`` executables (QNN actors, greedy), no learner.
+* ``fleet training`` (unless ``--no-training``): the same plus the ``learner`` (epsilon-greedy,
+  experiences, training after each episode, parameter swaps).
+
+Steps/s = steps / wall time from the first observation to the last move; latency = from publishing a
+step's observations to receiving its last move. Prints a table, writes bench/results/fleet_rate.json.
+Usage: python bench/fleet_rate.py [--steps N] [--no-training]  (after ``source scripts/env.sh``)
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+EXE = ROOT / "install" / "qmacn_ros" / "lib" / "qmacn_ros"
+RESULTS = ROOT / "bench" / "results" / "fleet_rate.json"
+N_AGENTS = 4
+STEPS_PER_EPISODE = 180  # the default profile's episode length
+
+
+# ----------------------------------------------------------------------------- bare echo roles
+def _echo_responder(uav_id: int) -> None:
+    import rclpy
+    from qmacn_msgs.msg import Move, Observation
+
+    from qmacn_ros.nodes import qos
+
+    rclpy.init()
+    node = rclpy.create_node(f"echo_{uav_id}")
+    pub = node.create_publisher(Move, qos.move_topic(uav_id), qos.move_qos())
+
+    def answer(msg: Observation) -> None:
+        pub.publish(Move(episode=msg.episode, step=msg.step, uav_id=uav_id, action=0))
+
+    node.create_subscription(Observation, qos.observation_topic(uav_id), answer, qos.observation_qos())
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
+
+
+def _echo_hub(steps: int, warmup: int, out: str) -> None:
+    import rclpy
+    import rclpy.executors
+    from qmacn_msgs.msg import Move, Observation
+
+    from qmacn_ros.nodes import convert, qos
+
+    rclpy.init()
+    node = rclpy.create_node("echo_hub")
+    pubs = [node.create_publisher(Observation, qos.observation_topic(m), qos.observation_qos())
+            for m in range(N_AGENTS)]
+    got: set[int] = set()
+    state = {"step": 0}
+
+    def on_move(msg: Move) -> None:
+        if msg.step == state["step"]:
+            got.add(msg.uav_id)
+
+    for m in range(N_AGENTS):
+        node.create_subscription(Move, qos.move_topic(m), on_move, qos.move_qos())
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    while not all(p.get_subscription_count() and node.count_publishers(qos.move_topic(m))
+                  for m, p in enumerate(pubs)):
+        executor.spin_once(timeout_sec=0.05)
+    time.sleep(1.0)
+    values = np.zeros(2 + N_AGENTS + 1)
+    latencies, start = [], 0.0
+    for step in range(warmup + steps):
+        if step == warmup:
+            start = time.perf_counter()
+        state["step"] = step
+        got.clear()
+        t0 = time.perf_counter()
+        stamp = node.get_clock().now().to_msg()
+        for m, p in enumerate(pubs):
+            p.publish(convert.observation_msg(stamp, 0, step, m, values, True, False, 0.0))
+        while len(got) < N_AGENTS:
+            executor.spin_once(timeout_sec=1.0)
+        if step >= warmup:
+            latencies.append(time.perf_counter() - t0)
+    wall = time.perf_counter() - start
+    lat = np.asarray(latencies) * 1e3
+    Path(out).write_text(json.dumps({"steps": steps, "wall_s": wall, "steps_per_s": steps / wall,
+                                     "latency_p50_ms": float(np.percentile(lat, 50)),
+                                     "latency_p99_ms": float(np.percentile(lat, 99)), "move_timeouts": 0}))
+    rclpy.try_shutdown()
+
+
+# ----------------------------------------------------------------------------- runs
+def _die_with_parent() -> None:
+    """Child pre-exec: receive SIGTERM when the bench dies, however it dies (Linux prctl)."""
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
+def _spawn(cmd: list[str], env: dict[str, str]) -> subprocess.Popen:
+    return subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=_die_with_parent,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _env(domain: int) -> dict[str, str]:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONUNBUFFERED="1")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+def _stop(procs: list[subprocess.Popen]) -> None:
+    for sig in (signal.SIGINT, signal.SIGKILL):
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, sig)
+        deadline = time.monotonic() + 10.0
+        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
+            time.sleep(0.1)
+
+
+def run_echo(steps: int, domain: int, tmp: Path) -> dict:
+    env, out = _env(domain), tmp / "echo.json"
+    me = [sys.executable, str(Path(__file__).resolve())]
+    procs = [_spawn([*me, "--role", "responder", "--uav", str(m)], env) for m in range(N_AGENTS)]
+    try:
+        hub = subprocess.run([*me, "--role", "hub", "--steps", str(steps), "--out", str(out)], env=env,
+                             timeout=600, capture_output=True, text=True)
+        if hub.returncode != 0:
+            raise RuntimeError(f"echo hub failed: {hub.stderr[-2000:]}")
+    finally:
+        _stop(procs)
+    return json.loads(out.read_text())
+
+
+def run_fleet(steps: int, domain: int, tmp: Path, training: bool) -> dict:
+    """sim + 4 agents (+ learner): training episodes if ``training``, else inference episodes only."""
+    env, summary = _env(domain), tmp / f"fleet_{int(training)}.json"
+    episodes = max(1, round(steps / STEPS_PER_EPISODE))
+    max_steps = min(STEPS_PER_EPISODE, max(1, steps // episodes))
+    params = ["--ros-args", "--params-file", str(ROOT / "config" / "fleet.yaml")]
+    procs = [_spawn([str(EXE / "agent"), *params, "-r", f"__ns:=/fleet/uav_{m}", "-p", f"uav_id:={m}"], env)
+             for m in range(N_AGENTS)]
+    if training:
+        procs.append(_spawn([str(EXE / "learner"), *params, "-p", "learning_starts:=32"], env))
+    sim_args = ["-p", f"training_episodes:={episodes if training else 0}",
+                "-p", f"inference_episodes:={0 if training else episodes}",
+                "-p", f"max_steps_per_episode:={max_steps}",
+                "-p", f"summary_path:={summary}", "-p", f"wait_for_learner:={str(training).lower()}",
+                "-p", "publish_markers:=true"]
+    try:
+        sim = subprocess.run([str(EXE / "sim"), *params, *sim_args], env=env, timeout=600,
+                             preexec_fn=_die_with_parent, capture_output=True,
+                             text=True)
+        if sim.returncode != 0 or not summary.exists():
+            raise RuntimeError(f"sim failed: {sim.stderr[-2000:]}")
+    finally:
+        _stop(procs)
+    return json.loads(summary.read_text())
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--steps", type=int, default=540, help="lockstep steps per row (default 540)")
+    parser.add_argument("--no-training", action="store_true", help="skip the fleet-with-learner row")
+    parser.add_argument("--role", choices=["hub", "responder"], help=argparse.SUPPRESS)
+    parser.add_argument("--uav", type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument("--out", default="", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.role == "responder":
+        _echo_responder(args.uav)
+        return 0
+    if args.role == "hub":
+        _echo_hub(args.steps, 20, args.out)
+        return 0
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # run the finally blocks that stop the children
+    if args.steps < 10:
+        parser.error("--steps must be >= 10")
+    if not (EXE / "sim").exists():
+        parser.error("not set up: run scripts/setup.sh and source scripts/env.sh")
+    base = random.randint(101, 190)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        rows.append(("bare echo", run_echo(args.steps, base, Path(tmp))))
+        rows.append(("fleet inference", run_fleet(args.steps, base + 1, Path(tmp), training=False)))
+        if not args.no_training:
+            rows.append(("fleet training", run_fleet(args.steps, base + 2, Path(tmp), training=True)))
+    echo_rate = rows[0][1]["steps_per_s"]
+    header = ("row", "steps", "steps/s", "p50 ms", "p99 ms", "vs echo", "timeouts")
+    print("{:<16} {:>6} {:>8} {:>7} {:>7} {:>8} {:>8}".format(*header))
+    result = {"n_agents": N_AGENTS, "rows": []}
+    for name, r in rows:
+        ratio = r["steps_per_s"] / echo_rate
+        print(f"{name:<16} {r['steps']:>6} {r['steps_per_s']:>8.1f} {r['latency_p50_ms']:>7.2f} "
+              f"{r['latency_p99_ms']:>7.2f} {ratio:>7.0%} {r['move_timeouts']:>8}")
+        result["rows"].append({"name": name, "steps": r["steps"], "steps_per_s": r["steps_per_s"],
+                               "latency_p50_ms": r["latency_p50_ms"], "latency_p99_ms": r["latency_p99_ms"],
+                               "ratio_to_echo": ratio, "move_timeouts": r["move_timeouts"]})
+    fleet = result["rows"][1]["ratio_to_echo"]
+    verdict = "met" if fleet >= 0.8 else "NOT met"
+    print(f"goal: fleet inference >= 80% of the bare echo: {verdict} ({fleet:.0%})")
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps(result, indent=2))
+    print(f"wrote {RESULTS.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
