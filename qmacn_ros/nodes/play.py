@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import rclpy
@@ -62,7 +62,7 @@ class BagPlayer:
             self.publishers[topic] = node.create_publisher(cls, topic, publisher_qos(info.offered_qos))
         self.messages = [m for m in messages if m.topic in self.publishers]
 
-    def wait_for_subscribers(self, spin: callable, timeout_s: float) -> bool:
+    def wait_for_subscribers(self, spin: Callable[[float], None], timeout_s: float) -> bool:
         """Spin until every publisher has a subscriber or ``timeout_s`` passes."""
         deadline = time.monotonic() + timeout_s
         while any(p.get_subscription_count() == 0 for p in self.publishers.values()):
@@ -71,7 +71,9 @@ class BagPlayer:
             spin(0.05)
         return True
 
-    def play(self, spin: callable, should_stop: callable = lambda: False) -> PlaybackStats:
+    def play(
+        self, spin: Callable[[float], None], should_stop: Callable[[], bool] = lambda: False
+    ) -> PlaybackStats:
         """Publish every message when due, spinning ``spin(seconds)`` while waiting."""
 
         def emit(message: RawMessage) -> None:
