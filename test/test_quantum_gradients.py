@@ -51,6 +51,15 @@ def test_critic_parameter_shift_equals_autograd() -> None:
     torch.testing.assert_close(grads(shift, x, target), g, atol=1e-5, rtol=0)
 
 
+def test_gate_by_gate_parameter_shift_equals_autograd() -> None:
+    torch.manual_seed(12)
+    auto, shift = pair(lambda c: QuantumCritic(c, 9), qubits=9, layers=1)
+    assert shift.fused is None
+    x = torch.rand(2, 9)
+    target = torch.randn(2)
+    torch.testing.assert_close(grads(shift, x, target), grads(auto, x, target), atol=1e-5, rtol=0)
+
+
 def test_noisy_parameter_shift_equals_autograd() -> None:
     torch.manual_seed(11)
     auto, shift = pair(lambda c: QuantumActor(c, 5, 3), qubits=2, layers=2, depolarizing=0.03,

@@ -87,6 +87,15 @@ def test_critic_matches_default_qubit() -> None:
     np.testing.assert_allclose(ours, pennylane_expvals(net, x), atol=1e-6)
 
 
+def test_many_qubits_gate_by_gate_path_matches_default_qubit() -> None:
+    torch.manual_seed(4)
+    net = QuantumActor(QNNConfig(qubits=10, layers=1, precision="complex128"), 12, 12)
+    assert net.fused is None  # above FUSED_MAX_QUBITS: simulated gate by gate
+    x = torch.rand(3, 12)
+    ours = net.expectations(x).detach().double().numpy()
+    np.testing.assert_allclose(ours, pennylane_expvals(net, x), atol=1e-6)
+
+
 @pytest.mark.parametrize("noise", [(0.05, 0.0), (0.0, 0.1), (0.03, 0.07)])
 def test_noisy_network_matches_default_mixed(noise) -> None:
     torch.manual_seed(1)

@@ -126,6 +126,8 @@ def reference_probabilities(
     after the gate (depolarizing first).
     """
     n, b, d = ansatz.qubits, angles.shape[0], 2**ansatz.qubits
+    real = torch.float64 if dtype == torch.complex128 else torch.float32
+    weights, angles = weights.to(real), angles.to(real)
     sets = weights.shape[:-3]
     if len(sets) > 1:
         raise ValueError("weights may have at most one leading dimension")

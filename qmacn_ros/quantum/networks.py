@@ -8,6 +8,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from qmacn_ros.quantum import engine
 from qmacn_ros.quantum import shots as shot_sampling
 from qmacn_ros.quantum.circuit import Ansatz, observable_name, reference_probabilities
 from qmacn_ros.quantum.config import QNNConfig
@@ -15,7 +16,9 @@ from qmacn_ros.quantum.fused import FusedCircuit
 from qmacn_ros.quantum.fused_shift import fused_shift_grad
 from qmacn_ros.quantum.param_shift import ParameterShift, ShiftPlan, parameter_shift_grad
 
-#: Upper bound on density-matrix entries per chunk of shifted circuits (noisy parameter shift).
+#: Largest qubit count simulated with fused block matrices (their size grows as 4^q).
+FUSED_MAX_QUBITS = 8
+#: Upper bound on simulated entries per chunk of shifted circuits (gate-by-gate parameter shift).
 _SHIFT_CHUNK_ELEMENTS = 1 << 22
 
 
@@ -35,8 +38,12 @@ class QuantumNetwork(nn.Module):
         self.input_dim = input_dim
         self.ansatz = Ansatz.from_config(config, input_dim, n_outputs)
         self.complex_dtype = torch.complex128 if config.precision == "complex128" else torch.complex64
-        self.fused = FusedCircuit(self.ansatz, self.complex_dtype)
-        self.table = self.fused.table
+        self.real_dtype = torch.float64 if config.precision == "complex128" else torch.float32
+        self.dim = 2**config.qubits
+        self.table = engine.z_product_table(config.qubits, list(self.ansatz.observables), self.real_dtype)
+        #: fused blocks (2^q x 2^q matrices) up to FUSED_MAX_QUBITS, gate by gate (None) above
+        fused = config.qubits <= FUSED_MAX_QUBITS
+        self.fused = FusedCircuit(self.ansatz, self.complex_dtype) if fused else None
         init = torch.empty(self.ansatz.weight_shape).uniform_(-config.init_scale, config.init_scale)
         self.weights = nn.Parameter(init)
         self._plan: ShiftPlan | None = None
@@ -45,12 +52,9 @@ class QuantumNetwork(nn.Module):
 
     # --- simulation -------------------------------------------------------------------------------
     def _probabilities(self, weights: Tensor, angles: Tensor) -> Tensor:
-        real = self.fused.real_dtype
-        if self.config.noisy:
+        if self.config.noisy or self.fused is None:
             noise = (self.config.depolarizing, self.config.amplitude_damping)
-            return reference_probabilities(
-                self.ansatz, weights.to(real), angles.to(real), self.complex_dtype, noise
-            )
+            return reference_probabilities(self.ansatz, weights, angles, self.complex_dtype, noise)
         matrices = None
         if weights is self.weights and not (torch.is_grad_enabled() and weights.requires_grad):
             matrices = self._cached_matrices()
@@ -59,6 +63,7 @@ class QuantumNetwork(nn.Module):
     def _cached_matrices(self) -> Tensor:
         key = (self.weights._version, self.weights.data_ptr())
         if self._cache is None or self._cache_key != key:
+            assert self.fused is not None
             self._cache = self.fused.block_matrices(self.weights.detach())
             self._cache_key = key
         return self._cache
@@ -78,16 +83,17 @@ class QuantumNetwork(nn.Module):
         """Backward of the parameter-shift mode (Eq. param-shift; rules in param_shift.py)."""
         if self._plan is None:
             self._plan = ShiftPlan(self.ansatz)
-        if not self.config.noisy:
+        if self.fused is not None and not self.config.noisy:
             return fused_shift_grad(self.fused, self._plan, weights, angles, grad_out, self.config.shots)
-        per_set = angles.shape[0] * self.fused.dim**2 * 2  # density matrices of one shifted set
+        d = self.dim
+        per_set = angles.shape[0] * (d * d if self.config.noisy else d) * 4  # one shifted set's states
         chunk = max(1, _SHIFT_CHUNK_ELEMENTS // per_set)
         return parameter_shift_grad(weights, angles, grad_out, self._evaluate, self._plan, chunk)
 
     def expectations(self, x: Tensor) -> Tensor:
         """<O_i> (B, n_outputs) in [-1, 1] for inputs (B, input_dim) (or (input_dim,) -> (n_outputs,))."""
         x, single = self._check_input(x)
-        angles = self.ansatz.chunked_angles(x, self.config.input_scale).to(self.fused.real_dtype)
+        angles = self.ansatz.chunked_angles(x, self.config.input_scale).to(self.real_dtype)
         training = torch.is_grad_enabled() and self.weights.requires_grad
         if self.config.gradient == "parameter_shift" and training:
             values = ParameterShift.apply(self.weights, angles, self._evaluate, self._shift_gradient)
