@@ -63,6 +63,10 @@ def test_flat_parameters_roundtrip_and_cache_invalidation() -> None:
         cached = b(x)
     torch.testing.assert_close(cached, b(x).detach())
     assert not torch.allclose(cached, after)
+    # and so does load_state_dict
+    b.load_state_dict(a.state_dict())
+    with torch.no_grad():
+        torch.testing.assert_close(b(x), after)
 
 
 def test_bad_inputs_raise_clear_errors() -> None:
