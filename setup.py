@@ -35,6 +35,7 @@ setup(
             "qmacn-experiment = qmacn_ros.experiments.experiment_cli:main",
             "qmacn-analyze = qmacn_ros.bag.analyze:main",
             "qmacn-play = qmacn_ros.nodes.play:main",
+            "qmacn-bag-repair = qmacn_ros.bag.repair:main",
         ],
     },
 )

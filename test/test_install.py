@@ -9,7 +9,7 @@ import pytest
 
 ament_index_python = pytest.importorskip("ament_index_python", reason="needs ROS: run scripts/test.sh")
 
-EXECUTABLES = ["sim", "agent", "learner", "recorder", "qmacn-train", "qmacn-experiment",
+EXECUTABLES = ["sim", "agent", "learner", "recorder", "qmacn-train", "qmacn-experiment", "qmacn-bag-repair",
                "qmacn-analyze", "qmacn-play", "qmacn-env-info", "qmacn-qasm"]
 
 

@@ -28,7 +28,7 @@ def repair_bag(src: str | Path, dst: str | Path, config: BagWriterConfig | None 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m qmacn_ros.bag.repair", description=__doc__.split("\n\n")[0]
+        prog="qmacn-bag-repair", description=__doc__.split("\n\n")[0]
     )
     parser.add_argument("src", type=Path, help="damaged or unclosed bag (directory or .mcap file)")
     parser.add_argument("dst", type=Path, help="new bag directory (must not exist)")
