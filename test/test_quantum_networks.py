@@ -63,7 +63,15 @@ def test_flat_parameters_roundtrip_and_cache_invalidation() -> None:
         cached = b(x)
     torch.testing.assert_close(cached, b(x).detach())
     assert not torch.allclose(cached, after)
-    # and so does load_state_dict
+    # a differentiable forward leaves its matrices for no-grad calls with the same weights
+    y = torch.rand(3, 7)
+    b(x)
+    with torch.no_grad():
+        reused = b(y)
+    fresh = QuantumActor(QNNConfig(), 7, 5)
+    fresh.load_state_dict(b.state_dict())
+    torch.testing.assert_close(reused, fresh(y).detach())
+    # and load_state_dict invalidates the cache too
     b.load_state_dict(a.state_dict())
     with torch.no_grad():
         torch.testing.assert_close(b(x), after)

@@ -55,18 +55,19 @@ class QuantumNetwork(nn.Module):
         if self.config.noisy or self.fused is None:
             noise = (self.config.depolarizing, self.config.amplitude_damping)
             return reference_probabilities(self.ansatz, weights, angles, self.complex_dtype, noise)
-        matrices = None
-        if weights is self.weights and not (torch.is_grad_enabled() and weights.requires_grad):
-            matrices = self._cached_matrices()
-        return self.fused.probabilities(weights, angles, matrices)
-
-    def _cached_matrices(self) -> Tensor:
+        if weights is not self.weights:
+            return self.fused.probabilities(weights, angles)
         key = (self.weights._version, self.weights.data_ptr())
-        if self._cache is None or self._cache_key != key:
-            assert self.fused is not None
-            self._cache = self.fused.block_matrices(self.weights.detach())
-            self._cache_key = key
-        return self._cache
+        if torch.is_grad_enabled() and weights.requires_grad:
+            # differentiable build; its detached copy serves later no-grad calls with these weights
+            # (e.g. V(s') right after V(s) in a TD update)
+            matrices = self.fused.block_matrices(weights)
+            self._cache, self._cache_key = matrices.detach(), key
+        else:
+            if self._cache is None or self._cache_key != key:
+                self._cache, self._cache_key = self.fused.block_matrices(weights.detach()), key
+            matrices = self._cache
+        return self.fused.probabilities(weights, angles, matrices)
 
     def _measure(self, probs: Tensor) -> Tensor:
         """Exact expectations, or shot estimates when ``shots`` > 0 (straight-through gradient)."""
