@@ -10,8 +10,9 @@ Rows (each its own set of processes on its own ROS_DOMAIN_ID, LOCALHOST discover
   experiences, training after each episode, parameter swaps).
 
 Steps/s = steps / wall time from the first observation to the last move; latency = from publishing a
-step's observations to receiving its last move. Prints a table, writes bench/results/fleet_rate.json.
-Usage: python bench/fleet_rate.py [--steps N] [--no-training]  (after ``source scripts/env.sh``)
+step's observations to receiving its last move. The rows are repeated ``--repeat`` times, interleaved,
+and the medians reported. Prints a table, writes bench/results/fleet_rate.json.
+Usage: python bench/fleet_rate.py [--steps N] [--repeat R] [--no-training]  (after ``source scripts/env.sh``)
 """
 
 from __future__ import annotations
@@ -177,10 +178,20 @@ def run_fleet(steps: int, domain: int, tmp: Path, training: bool) -> dict:
     return json.loads(summary.read_text())
 
 
+def _median(results: list[dict]) -> dict:
+    """Per-field medians of repeated runs (timeouts summed)."""
+    keys = ("steps_per_s", "latency_p50_ms", "latency_p99_ms")
+    out = {k: float(np.median([r[k] for r in results])) for k in keys}
+    out.update(steps=results[0]["steps"], move_timeouts=sum(r["move_timeouts"] for r in results),
+               all_steps_per_s=[r["steps_per_s"] for r in results])
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=540, help="lockstep steps per row (default 540)")
     parser.add_argument("--no-training", action="store_true", help="skip the fleet-with-learner row")
+    parser.add_argument("--repeat", type=int, default=3, help="interleaved repetitions; medians reported")
     parser.add_argument("--role", choices=["hub", "responder"], help=argparse.SUPPRESS)
     parser.add_argument("--uav", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--out", default="", help=argparse.SUPPRESS)
@@ -196,24 +207,30 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--steps must be >= 10")
     if not (EXE / "sim").exists():
         parser.error("not set up: run scripts/setup.sh and source scripts/env.sh")
-    base = random.randint(101, 190)
-    rows = []
+    base = random.randint(101, 180)
+    runs: dict[str, list[dict]] = {"bare echo": [], "fleet inference": [], "fleet training": []}
+    if args.no_training:
+        del runs["fleet training"]
     with tempfile.TemporaryDirectory() as tmp:
-        rows.append(("bare echo", run_echo(args.steps, base, Path(tmp))))
-        rows.append(("fleet inference", run_fleet(args.steps, base + 1, Path(tmp), training=False)))
-        if not args.no_training:
-            rows.append(("fleet training", run_fleet(args.steps, base + 2, Path(tmp), training=True)))
+        for rep in range(args.repeat):  # interleaved: a load change on the machine hits every row alike
+            domain = base + 3 * (rep % 4)
+            runs["bare echo"].append(run_echo(args.steps, domain, Path(tmp)))
+            runs["fleet inference"].append(run_fleet(args.steps, domain + 1, Path(tmp), training=False))
+            if not args.no_training:
+                runs["fleet training"].append(run_fleet(args.steps, domain + 2, Path(tmp), training=True))
+    rows = [(name, _median(rs)) for name, rs in runs.items()]
     echo_rate = rows[0][1]["steps_per_s"]
     header = ("row", "steps", "steps/s", "p50 ms", "p99 ms", "vs echo", "timeouts")
     print("{:<16} {:>6} {:>8} {:>7} {:>7} {:>8} {:>8}".format(*header))
-    result = {"n_agents": N_AGENTS, "rows": []}
+    result = {"n_agents": N_AGENTS, "repeat": args.repeat, "rows": []}
     for name, r in rows:
         ratio = r["steps_per_s"] / echo_rate
         print(f"{name:<16} {r['steps']:>6} {r['steps_per_s']:>8.1f} {r['latency_p50_ms']:>7.2f} "
               f"{r['latency_p99_ms']:>7.2f} {ratio:>7.0%} {r['move_timeouts']:>8}")
         result["rows"].append({"name": name, "steps": r["steps"], "steps_per_s": r["steps_per_s"],
                                "latency_p50_ms": r["latency_p50_ms"], "latency_p99_ms": r["latency_p99_ms"],
-                               "ratio_to_echo": ratio, "move_timeouts": r["move_timeouts"]})
+                               "ratio_to_echo": ratio, "move_timeouts": r["move_timeouts"],
+                               "steps_per_s_each_repeat": r["all_steps_per_s"]})
     fleet = result["rows"][1]["ratio_to_echo"]
     verdict = "met" if fleet >= 0.8 else "NOT met"
     print(f"goal: fleet inference >= 80% of the bare echo: {verdict} ({fleet:.0%})")
