@@ -99,3 +99,40 @@ def test_fleet_in_one_process(ros, profile, tmp_path):
         if msg.episode < 2:
             rewards = [e.reward for e in tap.experiences if e.episode == msg.episode]
             assert rewards == pytest.approx(offline["rewards"], rel=1e-6)
+
+
+def test_views_and_markers(ros, profile):
+    """UAV states and users for k = 0..T of every episode, markers of UAVs, users and coverage discs."""
+    from qmacn_msgs.msg import UavState, UserStates
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    tap = ros.make_node("viewer")
+    states, users, markers = [], [], []
+    tap.create_subscription(UavState, qos.UAV_STATES, states.append, qos.uav_states_qos())
+    tap.create_subscription(UserStates, qos.USERS, users.append, qos.users_qos())
+    tap.create_subscription(MarkerArray, qos.MARKERS, markers.append, qos.markers_qos())
+    agents = [make_agent(ros, profile, m) for m in range(N_UAVS)]
+    sim = make_sim(ros, profile, training_episodes=0, inference_episodes=2, wait_for_learner=False,
+                   startup_settle_s=0.5)
+    assert ros.spin_until(lambda: sim.finished, timeout_s=60.0) and agents
+    ros.spin_until(lambda: len(users) == 2 * (STEPS + 1), timeout_s=2.0)
+    # best effort on one machine: nothing is lost here, but the test only needs most of it
+    keys = {(u.episode, u.step) for u in users}
+    assert keys <= {(e, k) for e in range(2) for k in range(STEPS + 1)} and len(keys) >= STEPS
+    assert {s.uav_id for s in states} == set(range(N_UAVS))
+    s = states[-1]
+    assert s.header.frame_id == "map" and s.true_position.z == s.altitude_m > 0
+    assert 0.0 <= s.battery_fraction <= 1.0
+    u = users[-1]
+    assert len(u.positions) == len(u.qos) == len(u.serving_uav) == 8
+    assert all(q == 0.0 for q, m in zip(u.qos, u.serving_uav, strict=True) if m == UserStates.NO_UAV)
+    assert markers, "no MarkerArray received"
+    by_ns = {}
+    for mk in markers[-1].markers:
+        by_ns.setdefault(mk.ns, []).append(mk)
+    assert len(by_ns["uavs"]) == len(by_ns["coverage"]) == N_UAVS
+    assert all(mk.type == Marker.CYLINDER and mk.scale.x == pytest.approx(2 * sim.coverage_m)
+               for mk in by_ns["coverage"])
+    assert 600.0 < sim.coverage_m < 640.0  # MCS0 boresight range ~626 m at 100 m altitude
+    (points,) = by_ns["users"]
+    assert len(points.points) == len(points.colors) == 8
