@@ -69,6 +69,27 @@ def test_noisy_parameter_shift_equals_autograd() -> None:
     torch.testing.assert_close(grads(shift, x, target), grads(auto, x, target), atol=1e-5, rtol=0)
 
 
+@pytest.mark.parametrize("encoding", ["rx", "rz"])
+def test_fused_gradients_match_gate_by_gate_autograd(encoding: str) -> None:
+    # autograd through the fused simulator (phases and block matrices), w.r.t. weights and inputs
+    from qmacn_ros.quantum.circuit import reference_probabilities
+
+    torch.manual_seed(13)
+    net = QuantumActor(QNNConfig(qubits=3, layers=2, encoding=encoding, precision="complex128"), 7, 4)
+    x = (torch.rand(5, 7, dtype=torch.float64) * 2 - 1).requires_grad_()
+    upstream = torch.randn(5, 4)
+    (net.expectations(x) * upstream).sum().backward()
+    gw, gx = net.weights.grad.clone(), x.grad.clone()
+    net.zero_grad()
+    x.grad = None
+    angles = net.ansatz.chunked_angles(x, net.config.input_scale)
+    ref = reference_probabilities(net.ansatz, net.weights, angles, torch.complex128) @ net.table
+    (ref.float() * upstream).sum().backward()
+    torch.testing.assert_close(gw, net.weights.grad, atol=1e-6, rtol=0)
+    torch.testing.assert_close(gx, x.grad, atol=1e-6, rtol=0)
+    assert gx.abs().max() > 1e-2
+
+
 def test_autograd_matches_finite_differences() -> None:
     torch.manual_seed(9)
     net = QuantumActor(QNNConfig(qubits=3, layers=1, precision="complex128"), 4, 2)
