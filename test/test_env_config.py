@@ -32,6 +32,18 @@ ROOT = Path(__file__).resolve().parents[1]
     ({"noise": {"gps_k": -0.2}}, "env.noise.gps_k"),
     ({"traffic": {"class_probabilities": [0.0, 0.0, 0.0]}}, "env.traffic.class_probabilities"),
     ({"reward": {"overlap_form": "overlap"}}, "env.reward.overlap_form"),
+    ({"channel": {"tx_power_dbm": "24 dBm"}}, "env.channel.tx_power_dbm"),      # wrong type
+    ({"channel": {"tx_power_dbm": -math.inf}}, "env.channel.tx_power_dbm"),     # zero power
+    ({"channel": {"bandwidth_hz": -2.16e9}}, "env.channel.bandwidth_hz"),
+    ({"channel": {"beamwidth_el_deg": 0.0}}, "env.channel.beamwidth_el_deg"),
+    ({"channel": {"mcs_sensitivity_dbm": [-78.0, math.nan]}}, "env.channel.mcs_sensitivity_dbm[1]"),
+    ({"channel": {"mcs_rate_mbps": [27.5, -385.0] + [1.0] * 10}}, "env.channel.mcs_rate_mbps"),
+    ({"noise": {"state_noise": "yes"}}, "env.noise.state_noise"),
+    ({"uav": {"rotor_solidity": 1.5}}, "env.uav.rotor_solidity"),
+    ({"uav": {"battery_mah": -5870.0}}, "env.uav.battery_mah"),
+    ({"world": {"altitude_m": 0.0}}, "env.world.altitude_m"),
+    ({"world": {"altitude_m": 500.0}, "uav": {"service_ceiling_m": 400.0}}, "env.world.altitude_m"),
+    ({"traffic": {"video_rate_mbps": [500.0, math.nan]}}, "env.traffic.video_rate_mbps[1]"),
 ])
 def test_bad_values_are_rejected_with_the_key(data, key):
     with pytest.raises(ConfigError) as err:

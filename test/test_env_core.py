@@ -7,6 +7,8 @@ import pytest
 
 from qmacn_ros.configuration import replace
 from qmacn_ros.env import EnvConfig, MobileAccessEnv, with_noise
+from qmacn_ros.env.channel import antenna_gain_db
+from qmacn_ros.env.config import ChannelConfig
 from qmacn_ros.env.energy import hover_power, travel_power
 
 
@@ -356,3 +358,107 @@ def test_literal_interference_without_receive_gain_is_3_db_weaker():
         return signal_mw / 10 ** (link.sinr_db[0, 0] / 10) - noise_mw
 
     assert interference_mw(cfg) / interference_mw(literal) == pytest.approx(10 ** 0.3, rel=1e-4)
+
+
+def _paper_delta(phi, theta, phi3_deg, theta3_deg):
+    """Delta = |Sigma_ddag * Sigma_dag| typed literally from Eq. (radiation) (atan, not atan2)."""
+    sig_dd = math.acos(math.cos(phi) * math.cos(theta))
+    psi = math.atan(math.tan(theta) / math.sin(phi)) if math.sin(phi) != 0 else math.pi / 2
+    sig_d = math.sqrt((math.cos(psi) / math.radians(phi3_deg)) ** 2
+                      + (math.sin(psi) / math.radians(theta3_deg)) ** 2)
+    return abs(sig_dd * sig_d)
+
+
+@pytest.mark.parametrize(("phi_deg", "theta_deg"),
+                         [(6.0, 4.0), (-6.0, 4.0), (3.0, -9.0), (25.0, 1.0), (0.5, 30.0)])
+def test_elliptic_pattern_equals_the_literal_equation(phi_deg, theta_deg):
+    ch = replace(ChannelConfig(), "env.channel", beamwidth_az_deg=40.0, beamwidth_el_deg=20.0)
+    phi, theta = math.radians(phi_deg), math.radians(theta_deg)
+    delta = _paper_delta(phi, theta, 40.0, 20.0)
+    expected = 19 - 12 * delta**2 if delta < 1 else 19 - 12 - 15 * math.log(delta)
+    assert float(antenna_gain_db(phi, theta, ch)) == pytest.approx(expected, abs=1e-9)
+
+
+def test_interference_with_unequal_beamwidths_by_hand():
+    """UAV A (0, 0, 50) beams at user a (30, 0, 0); victims v served by UAV B see A's beam off boresight
+    purely in azimuth, purely in elevation, or both. phi_3 = 40 deg, theta_3 = 20 deg, so a swap of the
+    widths or of the planes changes the interference by several dB."""
+    from qmacn_ros.env.links import LinkModel
+
+    cfg = short()
+    cfg = replace(cfg, "env", channel=replace(cfg.channel, "env.channel", beamwidth_az_deg=40.0,
+                                              beamwidth_el_deg=20.0))
+    A, a = (0.0, 0.0, 50.0), (30.0, 0.0, 0.0)
+    cases = [((30.0, 20.0, 0.0), (30.0, 70.0, 20.0)),    # victim v, UAV B: azimuth offset 18.93 deg
+             ((45.0, 0.0, 0.0), (85.0, 0.0, 30.0)),      # elevation offset atan(45/50) - atan(30/50)
+             ((40.0, 14.0, 0.0), (40.0, 64.0, 20.0))]    # both
+    uav = np.array([[A, B] for _, B in cases])
+    users = np.array([[a, v] for v, _ in cases])
+    alive = np.ones((3, 2), bool)
+    args = (np.full((3, 2), 4000.0), np.full((3, 2), 2))
+    link = LinkModel(cfg).evaluate(uav, users, alive, *args)
+    assert link.serving_uav.tolist() == [[0, 1]] * 3
+
+    def loss(d):
+        return 32.5 + 20 * math.log10(60) + 20 * math.log10(d)
+
+    noise_mw = 10 ** ((-174 + 10 * math.log10(2.16e9) + 15) / 10)
+    # Boresight frame of A's beam: b toward a, h horizontal _|_ b (here +y), e = b x h.
+    L = math.hypot(30.0, 50.0)
+    b, h, e = (30 / L, 0.0, -50 / L), (0.0, 1.0, 0.0), (50 / L, 0.0, 30 / L)
+    expected_delta = [math.radians(18.931823) / math.radians(40),
+                      (math.atan(45 / 50) - math.atan(30 / 50)) / math.radians(20), None]
+    for i, (v, B) in enumerate(cases):
+        u = [v[k] - A[k] for k in range(3)]
+        dist = math.sqrt(sum(x * x for x in u))
+        ub, uh, ue = (sum(u[k] * w[k] for k in range(3)) / dist for w in (b, h, e))
+        phi, theta = math.atan2(uh, ub), math.asin(ue)                   # azimuth, elevation off boresight
+        delta = _paper_delta(phi, theta, 40.0, 20.0)
+        if expected_delta[i] is not None:
+            assert delta == pytest.approx(expected_delta[i], rel=1e-6)
+        gain = 19 - 12 * delta**2 if delta < 1 else 7 - 15 * math.log(delta)
+        interf = 10 ** ((24 + gain - loss(dist) + 3) / 10)               # Eq. (interference) + G_Rx
+        sinr_db = 46 - loss(math.dist(B, v)) - 10 * math.log10(noise_mw + interf)
+        assert link.sinr_db[i, 1] == pytest.approx(sinr_db, abs=1e-9)
+        assert link.sinr_db[i, 1] < 46 - loss(math.dist(B, v)) + 65.6555 - 4.0   # interference-limited
+    swapped = replace(cfg, "env", channel=replace(cfg.channel, "env.channel", beamwidth_az_deg=20.0,
+                                                  beamwidth_el_deg=40.0))
+    other = LinkModel(swapped).evaluate(uav, users, alive, *args)
+    assert abs(other.sinr_db[0, 1] - link.sinr_db[0, 1]) > 1.0
+    assert abs(other.sinr_db[1, 1] - link.sinr_db[1, 1]) > 1.0
+    # A dead interferer neither serves nor interferes: the victim's SINR is its SNR.
+    dead = LinkModel(cfg).evaluate(uav, users, np.array([[False, True]] * 3), *args)
+    for i, (v, B) in enumerate(cases):
+        assert dead.sinr_db[i, 1] == pytest.approx(46 - loss(math.dist(B, v)) + 65.65546, abs=1e-4)
+        assert dead.serving_uav[i, 0] == 1                             # user a falls to B (in range)
+
+
+def test_env_gps_error_follows_the_generalized_cauchy_in_its_unit():
+    from scipy import stats
+
+    from qmacn_ros.env.noise import gps_cdf
+
+    cfg = with_noise(short(episode_s=600.0), "state")
+    nz = cfg.noise
+    env = MobileAccessEnv(cfg, 8, seed=5)
+    errors = [env.reset().info]
+    errors += [env.step(a).info for a in random_actions(env, seed=1)]
+    z = np.concatenate([(i.gps_xy - i.uav_xy).ravel() for i in errors]) / 5.0   # gps_unit_m = 5 m
+    law = {"k": nz.gps_k, "v": nz.gps_v, "sigma2": nz.gps_sigma2}
+    assert stats.kstest(z, lambda x: gps_cdf(x, **law)).pvalue > 1e-3
+    assert stats.kstest(z * 5.0, lambda x: gps_cdf(x, **law)).pvalue < 1e-6   # the unit matters
+
+
+def test_env_wind_follows_weibull_speed_and_rose():
+    from scipy import stats
+
+    cfg = with_noise(EnvConfig(), "action")
+    env = MobileAccessEnv(cfg, 16, seed=2)
+    env.reset()
+    winds = np.concatenate([env.step(np.zeros((16, 4), dtype=int)).info.wind_xy_mps for _ in range(180)])
+    speed = np.hypot(winds[:, 0], winds[:, 1])
+    assert stats.kstest(speed, stats.weibull_min(c=2.29, scale=10.97).cdf).pvalue > 1e-3
+    came_from = np.mod(np.arctan2(-winds[:, 0], -winds[:, 1]), 2 * math.pi)     # clockwise from north
+    sector = np.mod(np.floor(came_from / (math.pi / 6) + 0.5).astype(int), 12)
+    rose = np.asarray(cfg.noise.wind_rose) / sum(cfg.noise.wind_rose)
+    assert stats.chisquare(np.bincount(sector, minlength=12), rose * len(sector)).pvalue > 1e-3

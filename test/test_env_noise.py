@@ -101,3 +101,23 @@ def test_wind_direction_follows_the_rose():
 def test_wind_blows_from_its_direction():
     drift = wind_drift(np.array([5.0, 5.0]), np.array([0.0, math.pi / 2]))   # from north, from east
     np.testing.assert_allclose(drift, [[0.0, -5.0], [-5.0, 0.0]], atol=1e-12)
+
+
+@pytest.mark.parametrize("z", [1e-3, 0.05, 0.5, 3.0, -3.0])
+def test_gps_density_is_the_printed_equation(z):
+    """Eq. (state_noise) typed literally with math.gamma (normalisation alone would not catch a wrong X)."""
+    k, v, s2 = 0.2, 40.0, 0.22
+    x = math.sqrt(s2 * math.gamma(1 / k) / math.gamma(3 / k))
+    y = k * v ** (-1 / k) * math.gamma(v + 1 / k) / (2 * x * math.gamma(v) * math.gamma(1 / k))
+    expected = y / (1 + (abs(z) / x) ** k / v) ** (v + 1 / k)
+    assert float(gps_density(z, **PAPER)) == pytest.approx(expected, rel=1e-10)
+
+
+def test_gps_quantiles_from_the_beta_prime_law():
+    """|z| = X (v T)^(1/k), T ~ BetaPrime(1/k, v) (scipy's), gives the documented median 0.018, 99 % 2.6."""
+    k, v = 0.2, 40.0
+    x = math.sqrt(0.22 * math.gamma(1 / k) / math.gamma(3 / k))
+    for q, documented in ((0.5, 0.018), (0.99, 2.6)):
+        a = x * (v * stats.betaprime(1 / k, v).ppf(q)) ** (1 / k)
+        assert a == pytest.approx(documented, rel=0.03)
+        assert float(gps_cdf(a, **PAPER) - gps_cdf(-a, **PAPER)) == pytest.approx(q, abs=1e-9)

@@ -30,7 +30,7 @@ def _check_gps(k: float, v: float, sigma2: float) -> None:
 
 def gps_noise(n: int | tuple[int, ...], rng: np.random.Generator, *, k: float, v: float,
               sigma2: float) -> np.ndarray:
-    """Draw generalized-Cauchy samples of shape ``n`` (in the units of sigma, i.e. sqrt(sigma2))."""
+    """Draw samples z of shape ``n`` from p_cy (Eq. state_noise), in the unit of z (that of sqrt(sigma2))."""
     _check_gps(k, v, sigma2)
     shape = (n,) if isinstance(n, int) else tuple(n)
     log_t = np.log(rng.standard_gamma(1.0 / k, size=shape)) - np.log(rng.standard_gamma(v, size=shape))
