@@ -389,7 +389,7 @@ def test_interference_with_unequal_beamwidths_by_hand():
     cfg = replace(cfg, "env", channel=replace(cfg.channel, "env.channel", beamwidth_az_deg=40.0,
                                               beamwidth_el_deg=20.0))
     A, a = (0.0, 0.0, 50.0), (30.0, 0.0, 0.0)
-    cases = [((30.0, 20.0, 0.0), (30.0, 70.0, 20.0)),    # victim v, UAV B: azimuth offset 18.93 deg
+    cases = [((30.0, 20.0, 0.0), (30.0, 70.0, 20.0)),    # victim v, UAV B: azimuth offset 18.9 deg
              ((45.0, 0.0, 0.0), (85.0, 0.0, 30.0)),      # elevation offset atan(45/50) - atan(30/50)
              ((40.0, 14.0, 0.0), (40.0, 64.0, 20.0))]    # both
     uav = np.array([[A, B] for _, B in cases])
@@ -406,7 +406,7 @@ def test_interference_with_unequal_beamwidths_by_hand():
     # Boresight frame of A's beam: b toward a, h horizontal _|_ b (here +y), e = b x h.
     L = math.hypot(30.0, 50.0)
     b, h, e = (30 / L, 0.0, -50 / L), (0.0, 1.0, 0.0), (50 / L, 0.0, 30 / L)
-    expected_delta = [math.radians(18.931823) / math.radians(40),
+    expected_delta = [math.acos(L / math.hypot(L, 20.0)) / math.radians(40),
                       (math.atan(45 / 50) - math.atan(30 / 50)) / math.radians(20), None]
     for i, (v, B) in enumerate(cases):
         u = [v[k] - A[k] for k in range(3)]
