@@ -80,7 +80,3 @@ def shannon_mbps(sinr_linear: np.ndarray | float, ch: ChannelConfig) -> np.ndarr
     """C = BW log2(1 + SINR) [Mbps], Eq. (Shannon)."""
     return ch.bandwidth_hz * np.log2(1.0 + np.asarray(sinr_linear, dtype=float)) / 1e6
 
-
-def dbm_to_mw(dbm: np.ndarray | float) -> np.ndarray:
-    """f_dBm-mW(x) = 10^(x/10)."""
-    return 10.0 ** (np.asarray(dbm, dtype=float) / 10.0)
