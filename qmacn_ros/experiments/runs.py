@@ -34,4 +34,4 @@ def derive_seed(*key: int) -> int:
 
 
 # Tags of the independent random streams of a run (derive_seed(seed, tag, index)).
-TRAIN_EPISODE, ACTION, UPDATE, EVAL_EPISODE, EVAL_ACTION, INIT = 1, 2, 3, 4, 5, 6
+TRAIN_EPISODE, ACTION, UPDATE, EVAL_EPISODE, EVAL_ACTION = 1, 2, 3, 4, 5
