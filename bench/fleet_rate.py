@@ -8,6 +8,8 @@ Rows (each its own set of processes on its own ROS_DOMAIN_ID, LOCALHOST discover
 * ``fleet inference``: the ``sim`` and 4 ``agent`` executables (QNN actors, greedy), no learner.
 * ``fleet training`` (unless ``--no-training``): the same plus the ``learner`` (epsilon-greedy,
   experiences, training after each episode, parameter swaps).
+* ``sim + echo agents``: the ``sim`` answered by the bare echo's responders (no QNN): separates the
+  simulator's cost from the agents'.
 
 Steps/s = steps / wall time from the first observation to the last move; latency = from publishing a
 step's observations to receiving its last move. The rows are repeated ``--repeat`` times, interleaved,
@@ -152,13 +154,18 @@ def run_echo(steps: int, domain: int, tmp: Path) -> dict:
     return json.loads(out.read_text())
 
 
-def run_fleet(steps: int, domain: int, tmp: Path, training: bool) -> dict:
-    """sim + 4 agents (+ learner): training episodes if ``training``, else inference episodes only."""
-    env, summary = _env(domain), tmp / f"fleet_{int(training)}.json"
+def run_fleet(steps: int, domain: int, tmp: Path, training: bool, echo_agents: bool = False) -> dict:
+    """sim + 4 agents (+ learner): training episodes if ``training``, else inference episodes only.
+
+    ``echo_agents``: the bare echo's responders answer the sim instead of the agents (no QNN).
+    """
+    env, summary = _env(domain), tmp / f"fleet_{int(training)}_{int(echo_agents)}.json"
     episodes = max(1, round(steps / STEPS_PER_EPISODE))
     max_steps = min(STEPS_PER_EPISODE, max(1, steps // episodes))
     params = ["--ros-args", "--params-file", str(ROOT / "config" / "fleet.yaml")]
-    procs = [_spawn([str(EXE / "agent"), *params, "-r", f"__ns:=/fleet/uav_{m}", "-p", f"uav_id:={m}"], env)
+    me = [sys.executable, str(Path(__file__).resolve())]
+    procs = [_spawn([*me, "--role", "responder", "--uav", str(m)] if echo_agents else
+                    [str(EXE / "agent"), *params, "-r", f"__ns:=/fleet/uav_{m}", "-p", f"uav_id:={m}"], env)
              for m in range(N_AGENTS)]
     if training:
         procs.append(_spawn([str(EXE / "learner"), *params, "-p", "learning_starts:=32"], env))
@@ -207,17 +214,20 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--steps must be >= 10")
     if not (EXE / "sim").exists():
         parser.error("not set up: run scripts/setup.sh and source scripts/env.sh")
-    base = random.randint(101, 180)
-    runs: dict[str, list[dict]] = {"bare echo": [], "fleet inference": [], "fleet training": []}
+    base = random.randint(101, 180)  # .. base + 39: below Fast DDS's limit of 232
+    runs: dict[str, list[dict]] = {"bare echo": [], "fleet inference": [], "fleet training": [],
+                                   "sim + echo agents": []}
     if args.no_training:
         del runs["fleet training"]
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(args.repeat):  # interleaved: a load change on the machine hits every row alike
-            domain = base + 3 * (rep % 4)
+            domain = base + 4 * (rep % 10)
             runs["bare echo"].append(run_echo(args.steps, domain, Path(tmp)))
             runs["fleet inference"].append(run_fleet(args.steps, domain + 1, Path(tmp), training=False))
             if not args.no_training:
                 runs["fleet training"].append(run_fleet(args.steps, domain + 2, Path(tmp), training=True))
+            runs["sim + echo agents"].append(run_fleet(args.steps, domain + 3, Path(tmp), training=False,
+                                                       echo_agents=True))
     rows = [(name, _median(rs)) for name, rs in runs.items()]
     echo_rate = rows[0][1]["steps_per_s"]
     header = ("row", "steps", "steps/s", "p50 ms", "p99 ms", "vs echo", "timeouts")
