@@ -152,3 +152,10 @@ def test_bad_parameter_value_is_a_clear_error(ros, profile):
         make_agent(ros, profile, 3)
     with pytest.raises(ConfigError, match=r"sim\.move_timeout_s: must be > 0"):
         make_sim(ros, profile, move_timeout_s=-1.0)
+
+
+def test_unusable_checkpoint_is_a_clear_error(ros, profile, tmp_path):
+    bad = tmp_path / "learner.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(ConfigError, match=r"learner\.checkpoint_path: cannot resume from .*learner\.pt"):
+        make_learner(ros, profile, bad)

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from qmacn_msgs.msg import ActorParameters, Experience
 
-from qmacn_ros.configuration import load_section, load_yaml, replace
+from qmacn_ros.configuration import ConfigError, load_section, load_yaml, replace
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.env.normalize import normalize_observations, normalize_state
@@ -86,10 +86,14 @@ class LearnerNode(FleetNode):
 
     # ------------------------------------------------------------------ checkpoints
     def _resume(self, path: Path) -> None:
-        ckpt = load_checkpoint(path)
-        self.learner.load_state_dict(ckpt)
-        if "buffer" in ckpt:
-            self.buffer.load_state_dict(ckpt["buffer"])
+        """Load networks, optimizers, buffer, RNG and progress; a bad or foreign file is a ConfigError."""
+        try:
+            ckpt = load_checkpoint(path)
+            self.learner.load_state_dict(ckpt)
+            if "buffer" in ckpt:
+                self.buffer.load_state_dict(ckpt["buffer"])
+        except (ValueError, KeyError, RuntimeError) as exc:  # torch raises RuntimeError on shape mismatch
+            raise ConfigError("learner.checkpoint_path", f"cannot resume from {path}: {exc}") from exc
         progress = ckpt["progress"]
         self.version = int(progress.get("version", 0))
         self.experiences = int(progress.get("experiences", 0))
