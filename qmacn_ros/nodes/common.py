@@ -51,6 +51,13 @@ class FleetNode(Node):
     def close(self) -> None:
         """Called once before the node is destroyed (flush, checkpoint...)."""
 
+    def log_late(self, message: str, error: bool = False) -> None:
+        """Log from :meth:`close`: after Ctrl-C the context is already shut down and /rosout is gone."""
+        if self.context.ok():
+            (self.get_logger().error if error else self.get_logger().info)(message)
+        else:
+            print(f"[{'ERROR' if error else 'INFO'}] [{self.get_name()}]: {message}", file=sys.stderr)
+
 
 def main_for(factory: Callable[[], FleetNode], argv: list[str] | None) -> int:
     """Run ``factory()``'s node until it finishes, Ctrl-C or an external shutdown (Jazzy idiom)."""

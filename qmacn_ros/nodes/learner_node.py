@@ -119,14 +119,15 @@ class LearnerNode(FleetNode):
         if self._dirty:
             try:
                 self.save()
-                self.get_logger().info(f"checkpoint written to {self.checkpoint_path}")
+                self.log_late(f"checkpoint written to {self.checkpoint_path}")
             except Exception as exc:  # never lose the shutdown over a full disk; say so
-                self.get_logger().error(f"could not write the checkpoint: {exc!r}")
+                self.log_late(f"could not write the checkpoint: {exc!r}", error=True)
 
     # ------------------------------------------------------------------ parameters
     def publish_parameters(self) -> None:
-        """Publish every actor's parameters with the next version."""
+        """Publish every actor's parameters with the next version (saved with the next checkpoint)."""
         self.version += 1
+        self._dirty = True
         stamp = self.get_clock().now().to_msg()
         for m, actor in enumerate(self.learner.actors):
             self.param_pub.publish(convert.parameters_msg(stamp, parameters.pack(actor, m, self.version)))
