@@ -148,9 +148,12 @@ class LearnerNode(FleetNode):
             self._drop(STALE_STEP, f"experience {key} (last {self.last_key})")
             return
         cfg = self.env_config
+        # as the offline rollout: no bootstrap from s' at a terminal state, nor at the time limit
+        # unless training.bootstrap_on_truncation
+        no_bootstrap = t.terminal or (t.done and not self.training.bootstrap_on_truncation)
         self.buffer.add(normalize_state(t.state, cfg), normalize_observations(t.observations, cfg), t.actions,
                         np.float32(t.reward), normalize_state(t.next_state, cfg),
-                        normalize_observations(t.next_observations, cfg), t.terminal)
+                        normalize_observations(t.next_observations, cfg), no_bootstrap)
         self.last_key = key
         self.experiences += 1
         self._dirty = True
