@@ -38,8 +38,10 @@ def alive(pid: int) -> bool:
         return False
 
 
-def launch(out: Path, *args: str) -> subprocess.Popen:
+def launch(out: Path, *args: str, path_prefix: Path | None = None) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if not k.startswith("ROS_")}
+    if path_prefix is not None:
+        env["PATH"] = f"{path_prefix}:{env['PATH']}"
     return subprocess.Popen(["bash", str(SCRIPT), "--out", str(out), "--timeout", "150", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
                             start_new_session=True)
@@ -65,12 +67,30 @@ def reaper():
             proc.wait()
 
 
+def fake_ros2(bin_dir: Path, calls: Path) -> Path:
+    """A ``ros2`` command whose ``ros2 run qmacn_ros EXE`` runs the installed EXE (as a system ROS would)."""
+    bin_dir.mkdir()
+    script = bin_dir / "ros2"
+    script.write_text(f"""#!/usr/bin/env bash
+[[ "$1" == run && "$2" == qmacn_ros ]] || exit 64
+echo "$3" >> {calls}
+exe="$3"; shift 3
+exec {EXE.parent}/"$exe" "$@"
+""")
+    script.chmod(0o755)
+    return bin_dir
+
+
 def test_short_fleet_run(tmp_path, reaper):
-    out = tmp_path / "run"
-    proc = launch(out, "--training", "1", "--inference", "1", "--max-steps", "6", "--move-timeout", "5")
+    """Also the `ros2 run` path: a ros2 command on PATH is used for every process."""
+    out, calls = tmp_path / "run", tmp_path / "ros2_calls.txt"
+    proc = launch(out, "--training", "1", "--inference", "1", "--max-steps", "6", "--move-timeout", "5",
+                  path_prefix=fake_ros2(tmp_path / "bin", calls))
     reaper.append(proc)
     log, _ = proc.communicate(timeout=170)
     assert proc.returncode == 0, log
+    assert "executables: ros2 run qmacn_ros" in log
+    assert sorted(calls.read_text().split()) == ["agent"] * 4 + ["learner", "recorder", "sim"]
     pids = children(out)
     assert sorted(pids) == ["agent_0", "agent_1", "agent_2", "agent_3", "learner", "recorder", "sim"]
     assert not [name for name, pid in pids.items() if alive(pid)]
@@ -86,6 +106,7 @@ def test_short_fleet_run(tmp_path, reaper):
 
 
 def test_a_dying_agent_stops_the_fleet(tmp_path, reaper):
+    """Without a ros2 command: the installed executables."""
     out = tmp_path / "run"
     proc = launch(out, "--no-record", "--training", "1", "--inference", "0")
     reaper.append(proc)
@@ -93,7 +114,7 @@ def test_a_dying_agent_stops_the_fleet(tmp_path, reaper):
     os.kill(pids["agent_2"], signal.SIGKILL)
     log, _ = proc.communicate(timeout=60)
     assert proc.returncode == 1, log
-    assert "FAILED: agent_2 exited" in log
+    assert "executables: /" in log and "FAILED: agent_2 exited" in log
     assert not [name for name, pid in pids.items() if alive(pid)]
 
 
