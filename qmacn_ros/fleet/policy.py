@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from qmacn_ros.quantum import QuantumActor
+
 
 @dataclass(frozen=True)
 class Choice:
@@ -26,12 +28,16 @@ def choose(actor: torch.nn.Module, x: np.ndarray, epsilon: float, rng: np.random
     """Epsilon-greedy action of ``actor`` for one normalised observation ``x`` (obs_dim,)."""
     if selection not in ("argmax", "sample"):
         raise ValueError(f"selection: must be 'argmax' or 'sample', got {selection!r}")
-    explore_u = rng.random((1, 1))[0, 0]
-    sample_u = rng.random((1, 1))[0, 0]
-    with torch.inference_mode():
-        logits = actor(torch.as_tensor(np.asarray(x, dtype=np.float32)).reshape(1, -1))
-        probs = torch.softmax(logits, dim=-1).double().numpy()[0]  # pi_theta_m = softmax(Q), section 5-B
-    random_action = int(rng.integers(0, probs.size, size=(1, 1))[0, 0])
+    # scalar draws: the same stream as act's (B, M) = (1, 1) arrays (tested), without the array overhead
+    explore_u = rng.random()
+    sample_u = rng.random()
+    if isinstance(actor, QuantumActor):
+        probs = actor.action_probabilities(x)  # numpy fast path where it applies (docs/fleet.md)
+    else:
+        with torch.inference_mode():
+            logits = actor(torch.as_tensor(np.asarray(x, dtype=np.float32)).reshape(1, -1))
+            probs = torch.softmax(logits, dim=-1).double().numpy()[0]  # pi_theta_m = softmax(Q), section 5-B
+    random_action = int(rng.integers(0, probs.size))
     if selection == "argmax":
         chosen = int(probs.argmax())  # "the action with the most significant probability"
     else:

@@ -59,6 +59,7 @@ class AgentNode(FleetNode):
         self.drops = DropCounter()
         self.answered = 0
         self.last_key: tuple[int, int] | None = None
+        self._move = Move()  # reused for every answer (convert.move_msg overwrites all its fields)
 
         self.move_pub = self.create_publisher(Move, qos.move_topic(self.uav_id), qos.move_qos())
         self.create_subscription(Observation, qos.observation_topic(self.uav_id), self._on_observation,
@@ -118,7 +119,7 @@ class AgentNode(FleetNode):
         choice = choose(self.actor, x, epsilon, self.rng, self.selection)
         self.move_pub.publish(convert.move_msg(self.get_clock().now().to_msg(), msg.episode, msg.step,
                                                self.uav_id, choice.action, self.version, choice.probabilities,
-                                               choice.explored))
+                                               choice.explored, reuse=self._move))
         self.last_key = key
         self.answered += 1
 

@@ -65,12 +65,25 @@ def header(stamp: Time) -> Header:
 
 def observation_msg(
     stamp: Time, episode: int, step: int, uav_id: int, values: np.ndarray, alive: bool, explore: bool,
-    epsilon: float,
+    epsilon: float, reuse: Observation | None = None,
 ) -> Observation:
-    return Observation(
-        header=header(stamp), episode=episode, step=step, uav_id=uav_id, values=f32(values),
-        alive=bool(alive), explore=bool(explore), epsilon=float(epsilon),
-    )
+    """An Observation; with ``reuse``, every field of that message is overwritten (see :func:`move_msg`)."""
+    if reuse is None:
+        return Observation(
+            header=header(stamp), episode=episode, step=step, uav_id=uav_id, values=f32(values),
+            alive=bool(alive), explore=bool(explore), epsilon=float(epsilon),
+        )
+    msg = reuse
+    msg.header.stamp = stamp
+    msg.header.frame_id = FRAME_ID
+    msg.episode = episode
+    msg.step = step
+    msg.uav_id = uav_id
+    msg.values = f32(values)
+    msg.alive = bool(alive)
+    msg.explore = bool(explore)
+    msg.epsilon = float(epsilon)
+    return msg
 
 
 def uav_state_msgs(
@@ -140,12 +153,27 @@ def metrics_msg(stamp: Time, summary: EpisodeSummary) -> EpisodeMetrics:
 
 def move_msg(
     stamp: Time, episode: int, step: int, uav_id: int, action: int, policy_version: int,
-    probabilities: np.ndarray, explored: bool,
+    probabilities: np.ndarray, explored: bool, reuse: Move | None = None,
 ) -> Move:
-    return Move(
-        header=header(stamp), episode=episode, step=step, uav_id=uav_id, action=int(action),
-        policy_version=int(policy_version), action_probabilities=f32(probabilities), explored=bool(explored),
-    )
+    """A Move; with ``reuse``, every field of that message is overwritten instead (no allocation per
+    step: rclpy serializes a message when it is published, so a publisher may reuse one)."""
+    if reuse is None:
+        return Move(
+            header=header(stamp), episode=episode, step=step, uav_id=uav_id, action=int(action),
+            policy_version=int(policy_version), action_probabilities=f32(probabilities),
+            explored=bool(explored),
+        )
+    msg = reuse
+    msg.header.stamp = stamp
+    msg.header.frame_id = FRAME_ID
+    msg.episode = episode
+    msg.step = step
+    msg.uav_id = uav_id
+    msg.action = int(action)
+    msg.policy_version = int(policy_version)
+    msg.action_probabilities = f32(probabilities)
+    msg.explored = bool(explored)
+    return msg
 
 
 @dataclass(frozen=True)

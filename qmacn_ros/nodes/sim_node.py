@@ -57,6 +57,7 @@ class SimNode(FleetNode):
 
         self.obs_pubs = [self.create_publisher(Observation, qos.observation_topic(m), qos.observation_qos())
                          for m in range(env.n_uavs)]
+        self._obs_msgs = [Observation() for _ in range(env.n_uavs)]  # reused every step (observation_msg)
         self.move_subs = [self.create_subscription(Move, qos.move_topic(m), self._on_move, qos.move_qos())
                           for m in range(env.n_uavs)]
         self.uav_pub = self.create_publisher(UavState, qos.UAV_STATES, qos.uav_states_qos())
@@ -176,7 +177,8 @@ class SimNode(FleetNode):
         explore, eps = self.mode == TRAINING, self.epsilon()
         for m, pub in enumerate(self.obs_pubs):
             pub.publish(convert.observation_msg(stamp, self.episode, self.step_index, m,
-                                                out.observations[0, m], alive[m], explore, eps))
+                                                out.observations[0, m], alive[m], explore, eps,
+                                                reuse=self._obs_msgs[m]))
         self._publish_views(stamp, out, self.step_index)
         if not alive.any():  # nobody to wait for
             self._advance(now)

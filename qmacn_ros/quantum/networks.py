@@ -12,6 +12,7 @@ from qmacn_ros.quantum import engine
 from qmacn_ros.quantum import shots as shot_sampling
 from qmacn_ros.quantum.circuit import Ansatz, observable_name, reference_probabilities
 from qmacn_ros.quantum.config import QNNConfig
+from qmacn_ros.quantum.fast import FastForward, softmax
 from qmacn_ros.quantum.fused import FusedCircuit
 from qmacn_ros.quantum.fused_shift import fused_shift_grad
 from qmacn_ros.quantum.param_shift import ParameterShift, ShiftPlan, parameter_shift_grad
@@ -49,6 +50,8 @@ class QuantumNetwork(nn.Module):
         self._plan: ShiftPlan | None = None
         self._cache_key: tuple[int, int] | None = None
         self._cache: Tensor | None = None
+        self._fast_key: tuple[int, int] | None = None
+        self._fast: FastForward | None = None
 
     # --- simulation -------------------------------------------------------------------------------
     def _probabilities(self, weights: Tensor, angles: Tensor) -> Tensor:
@@ -64,10 +67,19 @@ class QuantumNetwork(nn.Module):
             matrices = self.fused.block_matrices(weights)
             self._cache, self._cache_key = matrices.detach(), key
         else:
-            if self._cache is None or self._cache_key != key:
-                self._cache, self._cache_key = self.fused.block_matrices(weights.detach()), key
-            matrices = self._cache
+            matrices = self._inference_matrices()
         return self.fused.probabilities(weights, angles, matrices)
+
+    def _weights_key(self) -> tuple[int, int]:
+        """Changes whenever the weights do (in-place updates bump ``_version``)."""
+        return (self.weights._version, self.weights.data_ptr())
+
+    def _inference_matrices(self) -> Tensor:
+        """The fused block matrices of the current weights, without autograd (cached while they hold)."""
+        key = self._weights_key()
+        if self._cache is None or self._cache_key != key:
+            self._cache, self._cache_key = self.fused.block_matrices(self.weights.detach()), key
+        return self._cache
 
     def _measure(self, probs: Tensor) -> Tensor:
         """Exact expectations, or shot estimates when ``shots`` > 0 (straight-through gradient)."""
@@ -102,6 +114,35 @@ class QuantumNetwork(nn.Module):
             values = self._evaluate(self.weights, angles)
         values = values.to(torch.float32)
         return values[0] if single else values
+
+    @property
+    def fast_inference(self) -> bool:
+        """Whether :meth:`expectations_numpy` runs in numpy (noise-free, exact, fused circuits)."""
+        return self.fused is not None and not self.config.noisy and self.config.shots == 0
+
+    def expectations_numpy(self, x: np.ndarray | Sequence[float]) -> np.ndarray:
+        """<O_i> (n_outputs,) for one input (input_dim,), without autograd (inference only).
+
+        With :attr:`fast_inference`, computed in numpy over the cached block matrices
+        (``qmacn_ros.quantum.fast``; equal to :meth:`expectations` up to float rounding); otherwise by
+        :meth:`expectations` (noise, shots and unfused circuits). float32, like :meth:`expectations`.
+        """
+        x = np.asarray(x, dtype=np.float32)
+        if x.shape != (self.input_dim,):
+            raise ValueError(f"{self.kind} expects one input of shape ({self.input_dim},), got {x.shape}")
+        if not self.fast_inference:
+            with torch.inference_mode():
+                return self.expectations(torch.from_numpy(x)).numpy()
+        if not np.isfinite(x).all():
+            raise ValueError(f"{self.kind} input contains NaN or infinite values")
+        key = self._weights_key()
+        if self._fast is None or self._fast_key != key:
+            with torch.no_grad():
+                matrices = self._inference_matrices()
+            signs = engine.z_signs(self.config.qubits)
+            self._fast = FastForward(self.ansatz, self.config.input_scale, signs, self.table, matrices)
+            self._fast_key = key
+        return self._fast.expectations(x).astype(np.float32, copy=False)
 
     def _check_input(self, x: Tensor) -> tuple[Tensor, bool]:
         if not isinstance(x, Tensor):
@@ -170,6 +211,20 @@ class QuantumActor(QuantumNetwork):
     def forward(self, x: Tensor) -> Tensor:
         """Logits (B, n_actions) for observations (B, input_dim)."""
         return self.config.beta * self.expectations(x)
+
+    def action_probabilities(self, x: np.ndarray | Sequence[float]) -> np.ndarray:
+        """pi_theta(. | o) = softmax(logits) (n_actions,) float64 for one observation (inference only).
+
+        The fast numpy path of :meth:`expectations_numpy` where it applies; otherwise exactly the torch
+        forward and softmax (float32, as ``torch.softmax(actor(x))``).
+        """
+        if self.fast_inference:
+            return softmax(self.config.beta * self.expectations_numpy(x))  # pi_theta_m = softmax, section 5-B
+        x = np.asarray(x, dtype=np.float32)
+        if x.shape != (self.input_dim,):
+            raise ValueError(f"{self.kind} expects one input of shape ({self.input_dim},), got {x.shape}")
+        with torch.inference_mode():
+            return torch.softmax(self(torch.from_numpy(x).reshape(1, -1)), dim=-1).double().numpy()[0]
 
 
 class QuantumCritic(QuantumNetwork):
