@@ -52,7 +52,9 @@ critic:
   qubits: 4
   layers: 1
   encoding: rx
-  input_scale: 3.141592653589793
+  # 0.1 rad per unit input (not pi): with pi every binary c_mn flips a qubit fully and V is a scrambled
+  # function of the state that does not fit V (docs/quantum.md, "Critic trainability").
+  input_scale: 0.1
   beta: 10.0           # beta_c of Eq. (obs:critic): values in [-10, 10]
   entangler: cu3
   gradient: autograd
