@@ -6,6 +6,8 @@ Circuits (shapes from the profile's actor/critic sections and env dims):
   critic  the QuantumCritic (default: 4 qubits, 50 blocks with CU3 ring, <Z0>, input 200)
 Simulators, forward (fwd) and forward+backward of sum(outputs) w.r.t. the weights (f+b):
   fused       this package's fused engine, autograd (the default)
+  numpy1      (B = 1 forward only) the numpy single-input path over the same cached block matrices
+              (``expectations_numpy``, the fleet agents' inference; qmacn_ros/quantum/fast.py)
   fused-ps    this package's fused engine, parameter-shift gradient
   gates       this package's gate-by-gate engine (circuit.reference_probabilities; "before" fusing)
   pl-dq       PennyLane default.qubit, torch interface, backprop, parameter broadcasting
@@ -130,6 +132,16 @@ def ours_fn(net: QuantumNetwork, x: torch.Tensor, backward: bool, rebuild: bool 
     return run
 
 
+def numpy_fn(net: QuantumNetwork, x: torch.Tensor):
+    """The numpy single-input path (``expectations_numpy``, what the fleet's agents call), B = 1."""
+    one = x[0].numpy()
+
+    def run() -> None:
+        net.expectations_numpy(one)
+
+    return run
+
+
 def gates_fn(net: QuantumNetwork, x: torch.Tensor, backward: bool):
     w = net.weights
     angles = net.ansatz.chunked_angles(x, net.config.input_scale)
@@ -228,6 +240,8 @@ def main(argv: list[str] | None = None) -> int:
                         fn = ours_fn(net, x, backward)
                         if not backward:
                             row["fused_fwd1_s"], _ = timed(ours_fn(net, x, False, rebuild=True), args.budget)
+                        if not backward and batch == 1:
+                            row["numpy1_fwd_s"], _ = timed(numpy_fn(net, x), args.budget, max_reps=2000)
                     elif sim == "fused-ps":
                         fn = ours_fn(net_ps, x, backward)
                     elif sim == "gates":
@@ -275,9 +289,9 @@ def _ms(v: float | None) -> str:
 
 def print_row(row: dict, sims: list[str]) -> None:
     global _HEADER_DONE
-    cols = ["fused_fwd", "fused_fwd1", "fused_fb", "fused-ps_fb", "gates_fwd", "gates_fb", "pl-dq_fwd",
-            "pl-dq_fb", "pl-dq-ps_fb", "pl-lq-adj_fb", "floor_fwd", "floor_fb"]
-    cols = [c for c in cols if c.rsplit("_", 1)[0] in sims or c.startswith(("floor", "fused_fwd1"))]
+    cols = ["fused_fwd", "numpy1_fwd", "fused_fwd1", "fused_fb", "fused-ps_fb", "gates_fwd", "gates_fb",
+            "pl-dq_fwd", "pl-dq_fb", "pl-dq-ps_fb", "pl-lq-adj_fb", "floor_fwd", "floor_fb"]
+    cols = [c for c in cols if c.rsplit("_", 1)[0] in sims or c.startswith(("floor", "fused_fwd1", "numpy1"))]
     if not _HEADER_DONE:
         print(f"{'circuit':8} {'B':>5} {'params':>6} " + " ".join(f"{c:>12}" for c in cols)
               + f" {'dq/fused fb':>12}")
