@@ -132,7 +132,7 @@ class QuantumNetwork(nn.Module):
             raise ValueError(f"{self.kind} expects one input of shape ({self.input_dim},), got {x.shape}")
         if not self.fast_inference:
             with torch.inference_mode():
-                return self.expectations(torch.from_numpy(x)).numpy()
+                return self.expectations(torch.tensor(x)).numpy()
         if not np.isfinite(x).all():
             raise ValueError(f"{self.kind} input contains NaN or infinite values")
         key = self._weights_key()
@@ -224,7 +224,7 @@ class QuantumActor(QuantumNetwork):
         if x.shape != (self.input_dim,):
             raise ValueError(f"{self.kind} expects one input of shape ({self.input_dim},), got {x.shape}")
         with torch.inference_mode():
-            return torch.softmax(self(torch.from_numpy(x).reshape(1, -1)), dim=-1).double().numpy()[0]
+            return torch.softmax(self(torch.tensor(x).reshape(1, -1)), dim=-1).double().numpy()[0]
 
 
 class QuantumCritic(QuantumNetwork):
