@@ -14,12 +14,13 @@ R^2 on train and held-out states, V's mean, the standard deviation of V(s_{t+1})
 held-out episodes ("jump"; the returns' own jump is printed as reference), and the std of <Z0>
 over states at initialisation (output concentration).
 
-Configurations are the profile's critic section with overrides; ``readout=zmean`` measures the mean of
+Configurations are the profile's critic section with overrides ("old": input_scale pi, the
+section of experiments 1-2; "profile": unchanged); ``readout=zmean`` measures the mean of
 <Z_i> over all qubits (computed here from the engine's per-qubit expectations; the QuantumCritic
 itself reads Z0 only), ``bias`` adds a trainable output offset (the engine has none). The matched
 classical MLP critic of CMARL is the reference. Prints a table, writes bench/results/critic_fit.json.
 
-    python scripts/diagnose_critic.py [--config config/default.yaml] [--episodes 12] [--steps 300]
+    python scripts/diagnose_critic.py [--config config/default.yaml] [--episodes 12] [--steps 400]
         [--only NAME ...] [--modes mc td]
 """
 
@@ -28,6 +29,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import os
 import sys
 import time
@@ -47,22 +49,25 @@ from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.quantum import QNNConfig
 from qmacn_ros.quantum.networks import QuantumNetwork
 
-#: name -> (critic-section overrides, readout, trainable bias, Adam lr)
+#: The critic section of experiments 1-2 (docs/results.md) differed from today's profiles only here.
+OLD = {"input_scale": math.pi}
+#: name -> (critic-section overrides, readout, trainable bias, Adam lr); "profile" is the section as is
 CANDIDATES: dict[str, tuple[dict, str, bool, float]] = {
-    "default": ({}, "z0", False, 0.01),
-    "beta30": ({"beta": 30.0}, "z0", False, 0.01),
+    "old": (OLD, "z0", False, 0.01),
+    "profile": ({}, "z0", False, 0.01),
+    "beta30": ({**OLD, "beta": 30.0}, "z0", False, 0.01),
     "scale0.5": ({"input_scale": 0.5}, "z0", False, 0.01),
     "scale0.1": ({"input_scale": 0.1}, "z0", False, 0.01),
     "scale0.1_b20": ({"input_scale": 0.1, "beta": 20.0}, "z0", False, 0.01),
     "scale0.05": ({"input_scale": 0.05}, "z0", False, 0.01),
-    "init0.1": ({"init_scale": 0.1}, "z0", False, 0.01),
+    "init0.1": ({**OLD, "init_scale": 0.1}, "z0", False, 0.01),
     "s0.1_i0.1": ({"input_scale": 0.1, "init_scale": 0.1}, "z0", False, 0.01),
     "s0.3_i0.1": ({"input_scale": 0.3, "init_scale": 0.1}, "z0", False, 0.01),
     "s0.3_i0.1_b20": ({"input_scale": 0.3, "init_scale": 0.1, "beta": 20.0}, "z0", False, 0.01),
     "ry_s0.3_i0.1": ({"encoding": "ry", "input_scale": 0.3, "init_scale": 0.1}, "z0", False, 0.01),
     "q8_s0.3_i0.1": ({"qubits": 8, "input_scale": 0.3, "init_scale": 0.1}, "z0", False, 0.01),
-    "zmean": ({}, "zmean", False, 0.01),
-    "bias": ({}, "z0", True, 0.01),
+    "zmean": (OLD, "zmean", False, 0.01),
+    "bias": (OLD, "z0", True, 0.01),
     "s0.3_i0.1_bias": ({"input_scale": 0.3, "init_scale": 0.1}, "z0", True, 0.01),
 }
 
@@ -155,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--config", default="config/default.yaml")
     p.add_argument("--episodes", type=int, default=12, help="random-walk episodes (a quarter held out)")
-    p.add_argument("--steps", type=int, default=300, help="Adam steps per fit")
+    p.add_argument("--steps", type=int, default=400, help="Adam steps per fit")
     p.add_argument("--batch", type=int, default=32)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--modes", nargs="+", default=["mc", "td"], choices=["mc", "td"])
@@ -197,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
                     z = model.z(torch.from_numpy(data["states"][test][:, :-1].reshape(-1, dim)))
                 z_std = float(z.std())
             n_params = sum(x.numel() for x in model.parameters())
-            if name == "default":
+            if name in ("old", "profile"):
                 q_params = n_params
             sec = fb_seconds(model, dim)
             t0 = time.process_time()
