@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import importlib
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -40,8 +40,8 @@ FLEET_TYPES = {
 
 
 @dataclass(frozen=True)
-class RecorderSettings:
-    """ROS parameters of the recorder node."""
+class RecorderSettings(BagWriterConfig):
+    """ROS parameters of the recorder node: the bag writer's (split and flush) plus these."""
 
     bag_path: str = ""  # new bag directory; "" = bags/fleet_<UTC time>
     namespace: str = fleet_qos.NAMESPACE
@@ -49,13 +49,9 @@ class RecorderSettings:
     n_uavs: int = bounded(4, ge=1, le=255, doc="number of UAVs (per-UAV observation/move topics)")
     discovery_period_s: float = bounded(0.5, gt=0.0, doc="period of the search for new topics, s")
     max_duration_s: float = bounded(0.0, ge=0.0, doc="stop and close the bag after this long, s; 0 = never")
-    max_file_bytes: int = bounded(0, ge=0, doc="split when a file would exceed this size, bytes; 0 = never")
-    max_file_duration_s: float = bounded(0.0, ge=0.0, doc="split when a file would span longer, s; 0 = never")
-    flush_interval_s: float = bounded(1.0, gt=0.0, le=3600.0, doc="longest time between flushes, s")
-    flush_bytes: int = bounded(1 << 20, gt=0, doc="flush once this many message bytes are pending")
-    fsync: bool = False
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if not self.namespace.startswith("/"):
             raise ConfigError("namespace", f"must start with '/', got {self.namespace!r}")
         for name in self.topic_list():
@@ -66,13 +62,7 @@ class RecorderSettings:
         return [t.strip() for t in self.topics.split(",") if t.strip()]
 
     def writer_config(self) -> BagWriterConfig:
-        return BagWriterConfig(
-            max_file_bytes=self.max_file_bytes,
-            max_file_duration_s=self.max_file_duration_s,
-            flush_interval_s=self.flush_interval_s,
-            flush_bytes=self.flush_bytes,
-            fsync=self.fsync,
-        )
+        return BagWriterConfig(**{f.name: getattr(self, f.name) for f in fields(BagWriterConfig)})
 
 
 def message_class(type_name: str) -> type:
