@@ -68,12 +68,7 @@ def observation_msg(
     epsilon: float, reuse: Observation | None = None,
 ) -> Observation:
     """An Observation; with ``reuse``, every field of that message is overwritten (see :func:`move_msg`)."""
-    if reuse is None:
-        return Observation(
-            header=header(stamp), episode=episode, step=step, uav_id=uav_id, values=f32(values),
-            alive=bool(alive), explore=bool(explore), epsilon=float(epsilon),
-        )
-    msg = reuse
+    msg = Observation() if reuse is None else reuse
     msg.header.stamp = stamp
     msg.header.frame_id = FRAME_ID
     msg.episode = episode
@@ -157,13 +152,7 @@ def move_msg(
 ) -> Move:
     """A Move; with ``reuse``, every field of that message is overwritten instead (no allocation per
     step: rclpy serializes a message when it is published, so a publisher may reuse one)."""
-    if reuse is None:
-        return Move(
-            header=header(stamp), episode=episode, step=step, uav_id=uav_id, action=int(action),
-            policy_version=int(policy_version), action_probabilities=f32(probabilities),
-            explored=bool(explored),
-        )
-    msg = reuse
+    msg = Move() if reuse is None else reuse
     msg.header.stamp = stamp
     msg.header.frame_id = FRAME_ID
     msg.episode = episode
