@@ -19,10 +19,10 @@ from pathlib import Path
 
 from qmacn_ros.config import ProjectConfig, config_dict, load_config
 from qmacn_ros.configuration import ConfigError, replace
+from qmacn_ros.experiments.arguments import positive_int
 from qmacn_ros.experiments.plan import experiment_plan, quick_profile
 from qmacn_ros.experiments.report import write_report
 from qmacn_ros.experiments.runs import RunSpec
-from qmacn_ros.experiments.train_cli import _positive
 from qmacn_ros.experiments.trainer import train
 
 
@@ -31,9 +31,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--config", required=True, help="profile YAML (e.g. config/default.yaml)")
     p.add_argument("--out", required=True, help="experiment folder (resumed when it exists)")
     p.add_argument("--quick", action="store_true", help="tiny version of everything (experiment.quick)")
-    p.add_argument("--seeds", type=_positive, default=None, help="default: experiment.seeds")
-    p.add_argument("--episodes", type=_positive, default=None, help="default: experiment.episodes")
-    p.add_argument("--jobs", type=_positive, default=None, help="parallel runs (default: CPU count)")
+    p.add_argument("--seeds", type=positive_int, default=None, help="default: experiment.seeds")
+    p.add_argument("--episodes", type=positive_int, default=None, help="default: experiment.episodes")
+    p.add_argument("--jobs", type=positive_int, default=None, help="parallel runs (default: CPU count)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--report-only", action="store_true", help="only redo figures and results.md")
     return p

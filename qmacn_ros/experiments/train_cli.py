@@ -11,38 +11,9 @@ import sys
 
 from qmacn_ros.config import load_config
 from qmacn_ros.configuration import ConfigError
+from qmacn_ros.experiments.arguments import non_negative_int, positive_float, positive_int
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import train
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
-def _non_negative(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
 
 
 def parser() -> argparse.ArgumentParser:
@@ -55,14 +26,14 @@ def parser() -> argparse.ArgumentParser:
         choices=("none", "state", "action", "dual"),
         help="noise of the training environment",
     )
-    p.add_argument("--episodes", type=_positive, default=None, help="default: experiment.episodes")
-    p.add_argument("--seed", type=_non_negative, default=0)
+    p.add_argument("--episodes", type=positive_int, default=None, help="default: experiment.episodes")
+    p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--out", required=True, help="run folder (resumed if it holds an unfinished run)")
-    p.add_argument("--lr-actor", type=_positive_float, default=None, help="override training.lr_actor")
-    p.add_argument("--hidden", type=_positive, default=None, help="CMARL hidden width (default: matched)")
+    p.add_argument("--lr-actor", type=positive_float, default=None, help="override training.lr_actor")
+    p.add_argument("--hidden", type=positive_int, default=None, help="CMARL hidden width (default: matched)")
     p.add_argument(
         "--stop-after",
-        type=_positive,
+        type=positive_int,
         default=None,
         help="checkpoint and exit once this many episodes are done (resume later)",
     )
