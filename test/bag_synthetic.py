@@ -3,16 +3,19 @@
 :func:`synthetic_run` plays a tiny made-up world (random-walk UAVs, nearest-UAV association within a
 radius, random QoS, linear energy use) and returns the messages the sim would publish, built with
 rosbags' typestore, plus the live EpisodeMetrics computed independently of qmacn_ros.bag with the
-sim's own accumulator (qmacn_ros.fleet.metrics).
+sim's own accumulator (qmacn_ros.fleet.metrics). :func:`legacy_store` and :func:`as_legacy` give the
+same run as a bag recorded before ``UserStates`` had ``reward`` and ``overlap``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from functools import lru_cache
 
 import numpy as np
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from qmacn_ros.bag.typestore import fleet_typestore
+from qmacn_ros.bag.typestore import SOURCE_MSG_DIR, custom_types, fleet_typestore
 from qmacn_ros.fleet.metrics import EpisodeAccumulator
 
 TOPIC_UAV = "/fleet/uav_states"
@@ -34,14 +37,41 @@ TYPES = {
 }
 
 
+NEW_USER_FIELDS = ("reward", "overlap")  # the UserStates fields a legacy bag lacks
+
+
 @dataclass
 class Recorded:
     topic: str
     timestamp_ns: int
     msg: object
+    legacy: bool = False  # serialize with legacy_store()
 
     def cdr(self) -> bytes:
-        return fleet_typestore().serialize_cdr(self.msg, TYPES[self.topic])
+        store = legacy_store() if self.legacy else fleet_typestore()
+        return store.serialize_cdr(self.msg, TYPES[self.topic])
+
+
+@lru_cache(maxsize=1)
+def legacy_store():
+    """The typestore of bags recorded before UserStates had ``reward`` and ``overlap``."""
+    text = (SOURCE_MSG_DIR / "UserStates.msg").read_text().splitlines()
+    old = "\n".join(l for l in text if not any(l.startswith(f"float64 {f} ") for f in NEW_USER_FIELDS))
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register({**custom_types(), **get_types_from_msg(old, TYPES[TOPIC_USERS])})
+    return store
+
+
+def as_legacy(run: list[Recorded]) -> list[Recorded]:
+    """``run`` as an older sim published it: UserStates without ``reward`` and ``overlap``."""
+    old_type = legacy_store().types[TYPES[TOPIC_USERS]]
+    out = []
+    for r in run:
+        if r.topic == TOPIC_USERS:
+            values = {f.name: getattr(r.msg, f.name) for f in fields(r.msg) if f.name not in NEW_USER_FIELDS}
+            r = Recorded(r.topic, r.timestamp_ns, old_type(**values), legacy=True)
+        out.append(r)
+    return out
 
 
 def _types():
@@ -88,7 +118,7 @@ def synthetic_run(
         users = rng.uniform(0, 100, size=(n_users, 2))
         acc = EpisodeAccumulator(n_uavs)
 
-        def publish_state(k: int, uav=uav, users=users, energy=energy, episode=episode):
+        def publish_state(k: int, reward: float, uav=uav, users=users, energy=energy, episode=episode):
             for m in range(n_uavs):
                 p = Point(float(uav[m, 0]), float(uav[m, 1]), 50.0)
                 emit(
@@ -109,6 +139,7 @@ def synthetic_run(
             d = np.linalg.norm(users[:, None, :] - uav[None, :, :], axis=2)
             nearest = d.argmin(axis=1)
             serving = np.where(d.min(axis=1) < 40.0, nearest, -1).astype(np.int16)
+            overlap = float(((d < 40.0).sum(axis=1) >= 2).mean())  # tau: users within reach of >= 2 UAVs
             served = serving >= 0
             qos = np.where(served, rng.uniform(0.1, 1.0, size=n_users), 0.0)
             rate = np.where(served, 385.0, 0.0)
@@ -118,6 +149,8 @@ def synthetic_run(
                     header(),
                     episode,
                     k,
+                    reward,
+                    overlap,
                     [Point(float(x), float(y), 0.0) for x, y in users],
                     np.zeros(n_users, dtype=np.uint8),
                     np.full(n_users, 100.0),
@@ -128,9 +161,9 @@ def synthetic_run(
                     qos,
                 ),
             )
-            return float(served.mean()), float(qos[served].sum())
+            return float(served.mean()), float(qos[served].sum()), overlap
 
-        publish_state(0)
+        publish_state(0, 0.0)
         for t in range(steps):
             actions = rng.integers(0, 5, size=n_uavs)
             moves = np.array([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]], dtype=float)[actions] * 5.0
@@ -157,9 +190,8 @@ def synthetic_run(
                         False,
                     ),
                 )
-                reward = float(np.float32(reward))
-            support, qos_sum = publish_state(t + 1)
-            acc.add(reward, support, qos_sum, 0.25, used, energy.copy())
+            support, qos_sum, overlap = publish_state(t + 1, reward)
+            acc.add(reward, support, qos_sum, overlap, used, energy.copy())
         s = acc.summary(episode, mode, 0.1 if mode == "training" else 0.0)
         emit(
             TOPIC_METRICS,
@@ -187,7 +219,8 @@ def write_run(path, run: list[Recorded], config=None) -> None:
     """Record ``run`` into a new bag at ``path`` with BagWriter."""
     from qmacn_ros.bag.writer import BagWriter, qos_profile
 
-    with BagWriter(path, config) as writer:
+    store = legacy_store() if any(r.legacy for r in run) else None
+    with BagWriter(path, config, typestore=store) as writer:
         for topic, msgtype in TYPES.items():
             writer.add_topic(topic, msgtype, [qos_profile(*QOS[topic])])
         for r in run:

@@ -59,11 +59,14 @@ def test_recorded_fleet_run_analyzes_to_the_live_metrics(ros, tmp_path):
     assert analyze_main([str(tmp_path / "bag"), "--out", str(tmp_path / "out")]) == 0
     rows = list(csv.DictReader((tmp_path / "out" / "episodes.csv").open()))
     assert [r["matches_live"] for r in rows] == ["yes"] * 3
+    assert [r["mode"] for r in rows] == ["training", "training", "inference"]
     for row, summary in zip(rows, live, strict=True):
         assert row["mode"] == summary.mode
         assert float(row["mean_support_rate"]) == pytest.approx(summary.mean_support_rate, rel=1e-12)
         assert float(row["mean_total_qos"]) == pytest.approx(summary.mean_total_qos, rel=1e-12)
         for m in range(N_UAVS):
             assert float(row[f"energy_consumed_j_uav{m}"]) == pytest.approx(summary.energy_consumed_j[m])
-        if summary.mode == "training":
-            assert float(row["total_reward"]) == pytest.approx(summary.total_reward, rel=1e-6, abs=1e-6)
+        # r and tau travel in float64 on UserStates and are summed in the sim's order: equal, both modes
+        assert row["reward_source"] == "UserStates" and row["notes"] == ""
+        assert float(row["total_reward"]) == summary.total_reward
+        assert float(row["mean_overlap"]) == summary.mean_overlap

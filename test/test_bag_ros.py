@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import os
 import signal
 import subprocess
@@ -108,7 +109,7 @@ def test_recorder_writes_raw_cdr_of_fleet_and_discovered_topics(ros, tmp_path):
 def test_played_bag_recorded_again_is_the_same(ros, tmp_path):
     from qmacn_ros.nodes.play import BagPlayer
 
-    run = synthetic_run(n_episodes=2, steps=3, dt_ns=25_000_000)
+    run = synthetic_run(n_episodes=2, steps=3, dt_ns=25_000_000, inference_from=1)
     write_run(tmp_path / "original", run)
     original = read_bag(tmp_path / "original")
     recorder = _recorder(ros, tmp_path / "again")
@@ -131,6 +132,12 @@ def test_played_bag_recorded_again_is_the_same(ros, tmp_path):
     span = (again.messages[-1].timestamp_ns - r0) / 1e9
     assert span >= (original.messages[-1].timestamp_ns - t0) / 1e9 - 0.05
     assert analyze_main([str(tmp_path / "again"), "--out", str(tmp_path / "out")]) == 0
+    rows = list(csv.DictReader((tmp_path / "out" / "episodes.csv").open()))
+    live = [r.msg for r in run if r.topic == "/fleet/episode_metrics"]
+    assert [r["mode"] for r in rows] == ["training", "inference"]
+    for row, msg in zip(rows, live, strict=True):  # the inference episode's reward too
+        assert float(row["total_reward"]) == msg.total_reward
+        assert float(row["mean_overlap"]) == msg.mean_overlap
 
 
 def _start_recorder_process(ros, bag: Path, *params: str) -> subprocess.Popen:

@@ -113,3 +113,19 @@ def test_message_constants_match_the_environment_contract():
             qmacn_msgs.Move.NORTH, qmacn_msgs.Move.SOUTH) == (0, 1, 2, 3, 4)
     assert qmacn_msgs.UserStates.NO_UAV == -1
     assert not math.isnan(qmacn_msgs.EpisodeMetrics().total_reward)
+
+
+def test_users_msg_carries_the_step_reward_and_overlap():
+    """The sim's UserStates builder: r and tau of the step in float64 (qmacn-analyze sums them)."""
+    import numpy as np
+    from builtin_interfaces.msg import Time
+
+    from qmacn_ros.nodes.convert import SINR_NOT_SERVED_DB, users_msg
+
+    reward = 0.1 + 0.2  # not representable in float32: must survive unrounded
+    msg = users_msg(Time(), 3, 2, np.float64(reward), np.float64(0.5), np.array([[1.0, 2.0], [3.0, 4.0]]),
+                    np.array([0, 2]), np.array([10.0, 20.0]), np.array([1, -1]), np.array([385.0, 0.0]),
+                    np.array([400.0, 0.0]), np.array([12.5, -np.inf]), np.array([0.9, 0.0]))
+    assert (msg.episode, msg.step, msg.reward, msg.overlap) == (3, 2, reward, 0.5)
+    assert type(msg.reward) is float and type(msg.overlap) is float
+    assert list(msg.serving_uav) == [1, -1] and list(msg.sinr_db) == [12.5, SINR_NOT_SERVED_DB]

@@ -9,6 +9,8 @@ int16 NO_UAV = -1                 # serving_uav value of a user nobody serves
 std_msgs/Header header            # frame_id: "map"
 uint32 episode
 uint32 step
+float64 reward                    # team reward r of the move that led here, Eq. (reward); 0 at step 0 (reset)
+float64 overlap                   # overlap rate tau of this state: share of users with >= 2 closing links
 
 geometry_msgs/Point[] positions   # metres, z = 0 (ground)
 uint8[] traffic_class             # TRAFFIC_* constants

@@ -91,12 +91,15 @@ def write_csv(rows: list[EpisodeRow], path: Path) -> None:
         "total_reward",
         "mean_support_rate",
         "mean_total_qos",
+        "mean_overlap",
         "energy_consumed_j",
         "mean_residual_j",
         *uav_cols,
+        "reward_source",
         *live_cols,
         "matches_live",
         "problems",
+        "notes",
     ]
     with path.open("w", newline="") as fh:
         out = csv.writer(fh)
@@ -115,12 +118,15 @@ def write_csv(rows: list[EpisodeRow], path: Path) -> None:
                     _fmt(r.total_reward),
                     _fmt(r.mean_support_rate),
                     _fmt(r.mean_total_qos),
+                    _fmt(r.mean_overlap),
                     _fmt(sum(r.energy_consumed_j)) if r.energy_consumed_j else "",
                     _fmt(r.mean_residual_j),
                     *per_uav,
+                    r.reward_source,
                     *[live.get(c[5:], "") for c in live_cols],
                     "" if r.live is None else ("yes" if not diffs else "no"),
                     "; ".join([*r.problems, *diffs]),
+                    "; ".join(r.notes),
                 ]
             )
 
@@ -158,9 +164,11 @@ def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tupl
         state = "no live metrics" if r.live is None else ("matches live" if not compare(r) else "DIFFERS")
         lines.append(
             f"  episode {r.episode} [{r.mode}] steps={r.steps} reward={r.total_reward:.6g} "
-            f"support={r.mean_support_rate:.4f} qos={r.mean_total_qos:.4f}: {state}"
+            f"support={r.mean_support_rate:.4f} qos={r.mean_total_qos:.4f} "
+            f"overlap={r.mean_overlap:.4f}: {state}"
         )
         lines += [f"    {p}" for p in (*r.problems, *compare(r))]
+        lines += [f"    note: {n}" for n in r.notes]
     lines.append(f"wrote: {', '.join(str(out / w) for w in written)}")
     report = "\n".join(lines)
     (out / "report.txt").write_text(report + "\n")

@@ -5,16 +5,19 @@ Recording contract (docs/architecture.md "Recording"): ``UavState`` and ``UserSt
 move); episode numbers are unique over a run.  With them, over the steps ``k = 1..T``
 (as :mod:`qmacn_ros.fleet.metrics` defines the live ``EpisodeMetrics``):
 
-* ``total_reward``      sum of ``Experience.reward`` of the episode (float32 on the wire; inference
-  episodes carry no experiences, so their reward is NaN here)
+* ``total_reward``      sum_k of ``UserStates.reward`` (r of the move that led to step k, float64), in
+  training and inference alike
 * ``mean_support_rate`` mean_k of the share of users with ``serving_uav != NO_UAV``
 * ``mean_total_qos``    mean_k of sum_n ``qos[n]`` over served users (= sum_mn c_mn q_mn)
+* ``mean_overlap``      mean_k of ``UserStates.overlap`` (tau)
 * ``energy_consumed_j`` per UAV, residual at ``k = 0`` minus residual at ``k = T``
 * ``final_residual_j``  per UAV, residual at ``k = T``
 * ``mean_residual_j``   mean over UAVs and ``k = 1..T`` of the residual
 
-Steps missing from the recording (best-effort topics may drop messages) are reported per episode;
-the means are then over the steps present.
+Bags recorded before ``UserStates`` had ``reward`` and ``overlap`` are still read: the reward is then
+the sum of ``Experience.reward`` (float32 on the wire, training only; NaN without experiences), the overlap
+is NaN, and the row's ``notes`` say so.  Steps missing from the recording (best-effort topics may drop
+messages) are reported per episode; the sums and means are then over the steps present.
 """
 
 from __future__ import annotations
@@ -29,6 +32,8 @@ UAV_STATE = "qmacn_msgs/msg/UavState"
 USER_STATES = "qmacn_msgs/msg/UserStates"
 EXPERIENCE = "qmacn_msgs/msg/Experience"
 EPISODE_METRICS = "qmacn_msgs/msg/EpisodeMetrics"
+REWARD_FROM_USERS = "UserStates"  # EpisodeRow.reward_source values
+REWARD_FROM_EXPERIENCE = "Experience"
 
 
 @dataclass
@@ -36,6 +41,8 @@ class UsersSample:
     xy: np.ndarray  # (N, 2)
     serving: np.ndarray  # (N,) int, -1 = none
     qos: np.ndarray  # (N,)
+    reward: float | None = None  # r of the move that led here; None: a bag from before the field
+    overlap: float | None = None  # tau; None as for reward
 
 
 @dataclass
@@ -71,12 +78,15 @@ class EpisodeRow:
     total_reward: float
     mean_support_rate: float
     mean_total_qos: float
+    mean_overlap: float
     energy_consumed_j: tuple[float, ...]
     final_residual_j: tuple[float, ...]
     mean_residual_j: float
     live: dict[str, object] | None
     problems: tuple[str, ...]
-    reward_abs_sum: float = 0.0  # sum_k |r_k|, the scale of the float32 rounding of the reward
+    reward_source: str  # where total_reward comes from: REWARD_FROM_USERS, REWARD_FROM_EXPERIENCE or ""
+    reward_abs_sum: float = 0.0  # sum_k |r_k|, the scale of the float32 rounding of Experience rewards
+    notes: tuple[str, ...] = ()  # how an older bag was read (not problems: the exit status ignores them)
 
 
 def _invalid(msgtype: str, msg: object) -> str | None:
@@ -95,6 +105,8 @@ def _invalid(msgtype: str, msg: object) -> str | None:
             return "qos contains NaN or infinity"
         if n and int(np.min(msg.serving_uav)) < -1:
             return f"serving_uav value {int(np.min(msg.serving_uav))} < -1"
+        if not all(math.isfinite(getattr(msg, name, 0.0)) for name in ("reward", "overlap")):
+            return "reward or overlap is NaN or infinite"
     elif msgtype == EXPERIENCE and not math.isfinite(msg.reward):
         return "reward is NaN or infinite"
     return None
@@ -143,13 +155,23 @@ def collect(
             xy = np.array([[p.x, p.y] for p in msg.positions], dtype=np.float64).reshape(-1, 2)
             t = trace(msg.episode, stamp, lambda t, k=k: k in t.users)
             t.users[k] = UsersSample(
-                xy, np.asarray(msg.serving_uav, dtype=np.int64), np.asarray(msg.qos, dtype=np.float64)
+                xy,
+                np.asarray(msg.serving_uav, dtype=np.int64),
+                np.asarray(msg.qos, dtype=np.float64),
+                _optional_float(msg, "reward"),
+                _optional_float(msg, "overlap"),
             )
         elif msgtype == EXPERIENCE:
             trace(msg.episode, stamp, lambda t, k=k: k in t.rewards).rewards[k] = float(msg.reward)
         elif msgtype == EPISODE_METRICS:
             trace(msg.episode, stamp, lambda t: t.live is not None).live = msg
     return ordered
+
+
+def _optional_float(msg: object, name: str) -> float | None:
+    """``msg.name`` as a float, None when the bag's definition of the message has no such field."""
+    value = getattr(msg, name, None)
+    return None if value is None else float(value)
 
 
 def _live_dict(msg: object) -> dict[str, object]:
@@ -204,16 +226,11 @@ def rebuild(trace: EpisodeTrace) -> EpisodeRow:
             qos.append(float(sample.qos[served].sum()))
 
     mode = str(live["mode"]) if live else ("training" if trace.rewards else "unknown")
-    if trace.rewards:
-        reward = 0.0
-        for k in sorted(trace.rewards):
-            reward += trace.rewards[k]
-        if mode == "training":
-            problems += _missing("Experience", trace.rewards, range(0, steps))
-    else:
-        reward = math.nan
-        if mode == "training":
-            problems.append("no Experience recorded: reward unknown")
+    reward, source, overlap, notes = _reward_and_overlap(trace, played)
+    if mode == "training" and trace.rewards:
+        problems += _missing("Experience", trace.rewards, range(0, steps))
+    elif mode == "training" and source != REWARD_FROM_USERS:
+        problems.append("no Experience recorded: reward unknown")
 
     residual = {k: np.array([trace.uav[k][m][2] for m in range(n_uavs)]) for k in uav_steps}
     first = residual.get(0)
@@ -229,37 +246,72 @@ def rebuild(trace: EpisodeTrace) -> EpisodeRow:
         total_reward=reward,
         mean_support_rate=_mean(support),
         mean_total_qos=_mean(qos),
+        mean_overlap=overlap,
         energy_consumed_j=consumed,
         final_residual_j=final,
         mean_residual_j=_mean(residual_means),
         live=live,
         problems=tuple(problems),
+        reward_source=source,
         reward_abs_sum=float(sum(abs(r) for r in trace.rewards.values())),
+        notes=tuple(notes),
     )
 
 
-def _mean(values: list[float]) -> float:
+def _reward_and_overlap(trace: EpisodeTrace, played: range) -> tuple[float, str, float, list[str]]:
+    """(total reward, where it came from, mean overlap, notes) over the steps ``played``.
+
+    From ``UserStates.reward``/``overlap`` when the bag's UserStates have them; otherwise (a bag from
+    before those fields) the reward is summed from the float32 ``Experience.reward`` and tau is unknown.
+    """
+    if any(s.reward is not None for s in trace.users.values()):
+        samples = [trace.users[k] for k in played if k in trace.users]
+        rewards = [s.reward for s in samples if s.reward is not None]
+        overlaps = [s.overlap for s in samples if s.overlap is not None]
+        return (_total(rewards) if rewards else math.nan), REWARD_FROM_USERS, _mean(overlaps), []
+    old = "UserStates without reward and overlap (recorded before they were added)"
+    if trace.rewards:
+        reward = _total([trace.rewards[k] for k in sorted(trace.rewards)])
+        notes = [f"{old}: reward from Experience (float32), overlap not rebuilt"] if trace.users else []
+        return reward, REWARD_FROM_EXPERIENCE, math.nan, notes
+    notes = [f"{old}: reward and overlap not rebuilt"] if trace.users else []
+    return math.nan, "", math.nan, notes
+
+
+def _total(values: list[float]) -> float:
+    """Sum in step order, as the sim's accumulator adds them."""
     total = 0.0
     for v in values:
         total += v
-    return total / len(values) if values else math.nan
+    return total
+
+
+def _mean(values: list[float]) -> float:
+    return _total(values) / len(values) if values else math.nan
 
 
 def compare(row: EpisodeRow, rel_tol: float = 1e-9) -> list[str]:
     """Differences between the rebuilt and the live metrics of ``row`` (empty when they agree).
 
-    The reward is compared to float32 precision (Experience carries each r_k as float32, a relative
-    rounding of at most 2**-24): ``|rebuilt - live| <= 1e-6 * sum_k |r_k|``.
+    Every value is compared to ``rel_tol``, except a reward summed from ``Experience`` (older bags):
+    those carry each r_k as float32, a relative rounding of at most 2**-24, so it is compared with
+    ``|rebuilt - live| <= 1e-6 * sum_k |r_k|``.  A reward or overlap the bag cannot give (NaN) is not
+    compared.
     """
     if row.live is None:
         return []
     diffs = []
     live = row.live
-    for name in ("mean_support_rate", "mean_total_qos", "mean_residual_j"):
+    names = ["mean_support_rate", "mean_total_qos", "mean_overlap", "mean_residual_j"]
+    if row.reward_source == REWARD_FROM_USERS:
+        names.insert(0, "total_reward")
+    for name in names:
         a, b = getattr(row, name), float(live[name])
+        if math.isnan(a) and name in ("total_reward", "mean_overlap"):
+            continue  # not in the bag (an older bag or all UserStates lost: the notes or problems say so)
         if not math.isclose(a, b, rel_tol=rel_tol, abs_tol=rel_tol):
             diffs.append(f"{name}: rebuilt {a!r} != live {b!r}")
-    if not math.isnan(row.total_reward):
+    if row.reward_source == REWARD_FROM_EXPERIENCE:
         a, b = row.total_reward, float(live["total_reward"])
         if abs(a - b) > 1e-6 * row.reward_abs_sum + 1e-12:
             diffs.append(f"total_reward: rebuilt {a!r} != live {b!r}")

@@ -101,14 +101,15 @@ def uav_state_msgs(
 
 
 def users_msg(
-    stamp: Time, episode: int, step: int, user_xy: np.ndarray, traffic_class: np.ndarray,
-    requested_rate_mbps: np.ndarray, serving_uav: np.ndarray, rate_mbps: np.ndarray,
-    shannon_mbps: np.ndarray, sinr_db: np.ndarray, qos: np.ndarray,
+    stamp: Time, episode: int, step: int, reward: float, overlap: float, user_xy: np.ndarray,
+    traffic_class: np.ndarray, requested_rate_mbps: np.ndarray, serving_uav: np.ndarray,
+    rate_mbps: np.ndarray, shannon_mbps: np.ndarray, sinr_db: np.ndarray, qos: np.ndarray,
 ) -> UserStates:
+    """The users after ``step`` moves, with the step's reward r (0 at reset) and overlap rate tau."""
     served = np.asarray(serving_uav) >= 0
     sinr = np.where(served & np.isfinite(sinr_db), sinr_db, SINR_NOT_SERVED_DB)
     return UserStates(
-        header=header(stamp), episode=episode, step=step,
+        header=header(stamp), episode=episode, step=step, reward=float(reward), overlap=float(overlap),
         positions=[Point(x=float(x), y=float(y), z=0.0) for x, y in np.asarray(user_xy)],
         traffic_class=array.array("B", np.asarray(traffic_class, dtype=np.uint8).tobytes()),
         requested_rate_mbps=f64(requested_rate_mbps),

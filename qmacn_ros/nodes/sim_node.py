@@ -193,9 +193,9 @@ class SimNode(FleetNode):
                 self.uav_pub.publish(msg)
         if self.users_pub.get_subscription_count():
             self.users_pub.publish(convert.users_msg(
-                stamp, self.episode, step, info.user_xy[0], info.traffic_class[0],
-                info.requested_rate_mbps[0], info.serving_uav[0], info.rate_mbps[0], info.shannon_mbps[0],
-                info.sinr_db[0], info.qos[0]))
+                stamp, self.episode, step, out.reward[0], info.overlap[0], info.user_xy[0],
+                info.traffic_class[0], info.requested_rate_mbps[0], info.serving_uav[0], info.rate_mbps[0],
+                info.shannon_mbps[0], info.sinr_db[0], info.qos[0]))
         now = time.monotonic()
         if (self.marker_pub is not None and now - self._last_markers >= MARKER_PERIOD_S
                 and self.marker_pub.get_subscription_count()):
