@@ -12,7 +12,7 @@ import torch
 from qmacn_ros.configuration import ConfigError, build
 from qmacn_ros.fleet import lockstep as ls
 from qmacn_ros.fleet import parameters as pp
-from qmacn_ros.fleet.drops import DropCounter
+from qmacn_ros.fleet.drops import DropCounter, MalformedError
 from qmacn_ros.fleet.metrics import EpisodeAccumulator
 from qmacn_ros.fleet.policy import choose
 from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings
@@ -147,15 +147,15 @@ def test_validate_rejects_each_kind_of_bad_packet(actor):
         pp.NOT_FINITE: _tamper(packet, values=nan, checksum=pp.checksum(nan)),
     }
     for reason, bad in cases.items():
-        with pytest.raises(pp.ParameterError) as info:
+        with pytest.raises(MalformedError) as info:
             pp.validate(bad, 0, arch, layout)
         assert info.value.reason == reason
 
 
 def test_layout_from_inconsistent_fields():
-    with pytest.raises(pp.ParameterError, match="ranks"):
+    with pytest.raises(MalformedError, match="ranks"):
         pp.layout_from_fields(["a", "b"], [1], [3])
-    with pytest.raises(pp.ParameterError, match="shape_dims"):
+    with pytest.raises(MalformedError, match="shape_dims"):
         pp.layout_from_fields(["a"], [2], [3])
 
 

@@ -1,8 +1,16 @@
-"""Counting of dropped (malformed, stale, unexpected) inputs by reason."""
+"""Dropped (malformed, stale, unexpected) inputs: the exception naming why, and counts by reason."""
 
 from __future__ import annotations
 
 from collections import Counter
+
+
+class MalformedError(ValueError):
+    """A received message or parameter packet cannot be used; ``reason`` names the drop-counter key."""
+
+    def __init__(self, reason: str, message: str) -> None:
+        self.reason = reason
+        super().__init__(f"{reason}: {message}")
 
 
 class DropCounter:

@@ -3,7 +3,8 @@
 A packet carries one actor's flat float32 parameter vector, the tensor names and shapes it is made
 of, the network's architecture string and a CRC-32 (zlib) of the values as little-endian float32
 bytes. An agent applies a packet only when all of these match its own network; otherwise the packet
-is dropped with one of the reasons below and the agent keeps its current parameters.
+is dropped (:class:`qmacn_ros.fleet.drops.MalformedError` with one of the reasons below) and the agent
+keeps its current parameters.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from qmacn_ros.fleet.drops import MalformedError
+
 # Reasons a packet is rejected (also the keys of the agent's drop counter).
 WRONG_UAV = "param_wrong_uav"
 WRONG_ARCHITECTURE = "param_architecture"
@@ -23,14 +26,6 @@ WRONG_LENGTH = "param_length"
 WRONG_CHECKSUM = "param_checksum"
 NOT_FINITE = "param_not_finite"
 OLD_VERSION = "param_old_version"
-
-
-class ParameterError(ValueError):
-    """A parameter packet was rejected; ``reason`` is one of this module's reason constants."""
-
-    def __init__(self, reason: str, message: str) -> None:
-        self.reason = reason
-        super().__init__(f"{reason}: {message}")
 
 
 @dataclass(frozen=True)
@@ -98,9 +93,9 @@ def layout_from_fields(names: Sequence[str], ranks: Sequence[int], shape_dims: S
     ranks = [int(r) for r in ranks]
     dims = [int(d) for d in shape_dims]
     if len(names) != len(ranks):
-        raise ParameterError(WRONG_SHAPE, f"{len(names)} names but {len(ranks)} ranks")
+        raise MalformedError(WRONG_SHAPE, f"{len(names)} names but {len(ranks)} ranks")
     if sum(ranks) != len(dims):
-        raise ParameterError(WRONG_SHAPE, f"ranks sum to {sum(ranks)} but {len(dims)} shape_dims given")
+        raise MalformedError(WRONG_SHAPE, f"ranks sum to {sum(ranks)} but {len(dims)} shape_dims given")
     shapes, i = [], 0
     for r in ranks:
         shapes.append(tuple(dims[i : i + r]))
@@ -109,24 +104,24 @@ def layout_from_fields(names: Sequence[str], ranks: Sequence[int], shape_dims: S
 
 
 def validate(packet: ParameterPacket, uav_id: int, architecture: str, layout: Layout) -> np.ndarray:
-    """Check ``packet`` against the receiving actor; returns its values or raises ParameterError."""
+    """Check ``packet`` against the receiving actor; returns its values or raises MalformedError."""
     if packet.uav_id != uav_id:
-        raise ParameterError(WRONG_UAV, f"packet is for UAV {packet.uav_id}, this actor is {uav_id}")
+        raise MalformedError(WRONG_UAV, f"packet is for UAV {packet.uav_id}, this actor is {uav_id}")
     if packet.architecture != architecture:
-        raise ParameterError(
+        raise MalformedError(
             WRONG_ARCHITECTURE, f"packet architecture {packet.architecture!r} != {architecture!r}"
         )
     if packet.layout != layout:
-        raise ParameterError(WRONG_SHAPE, f"tensor layout {packet.layout} != {layout}")
+        raise MalformedError(WRONG_SHAPE, f"tensor layout {packet.layout} != {layout}")
     values = np.asarray(packet.values, dtype=np.float32).reshape(-1)
     if values.size != layout.size:
-        raise ParameterError(WRONG_LENGTH, f"{values.size} values, the network has {layout.size}")
+        raise MalformedError(WRONG_LENGTH, f"{values.size} values, the network has {layout.size}")
     if checksum(values) != packet.checksum:
-        raise ParameterError(
+        raise MalformedError(
             WRONG_CHECKSUM, f"CRC-32 {checksum(values):#010x} != announced {packet.checksum:#010x}"
         )
     if not np.all(np.isfinite(values)):
-        raise ParameterError(NOT_FINITE, "values contain NaN or infinity")
+        raise MalformedError(NOT_FINITE, "values contain NaN or infinity")
     return values
 
 

@@ -84,7 +84,7 @@ class AgentNode(FleetNode):
         try:
             packet = convert.parse_parameters(msg)
             values = parameters.validate(packet, self.uav_id, self.architecture, self.layout)
-        except parameters.ParameterError as exc:
+        except convert.MalformedError as exc:
             self._drop(exc.reason, f"parameters v{msg.version}")
             return
         newest = self.newest_version

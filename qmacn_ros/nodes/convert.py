@@ -1,8 +1,9 @@
 """Conversions between ``qmacn_msgs`` messages and numpy, with validation of incoming messages.
 
 Builders (``*_msg``) turn core values into messages; parsers (``parse_*``) turn received messages into
-numpy values and raise :class:`MalformedError` (with a short ``reason``, the key of the receiving node's
-drop counter) for anything a node must not act on: wrong sizes, NaN or infinity, an index out of range.
+numpy values and raise :class:`qmacn_ros.fleet.drops.MalformedError` (with a short ``reason``, the key
+of the receiving node's drop counter; parameter packets raise the same) for anything a node must not act
+on: wrong sizes, NaN or infinity, an index out of range.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from qmacn_msgs.msg import (
 )
 from std_msgs.msg import Header
 
+from qmacn_ros.fleet.drops import MalformedError
 from qmacn_ros.fleet.metrics import EpisodeSummary
 from qmacn_ros.fleet.parameters import ParameterPacket, layout_from_fields
 
@@ -36,14 +38,6 @@ WRONG_UAV = "wrong_uav"
 WRONG_SIZE = "wrong_size"
 NOT_FINITE = "not_finite"
 OUT_OF_RANGE = "out_of_range"
-
-
-class MalformedError(ValueError):
-    """A received message cannot be used; ``reason`` names the drop-counter key."""
-
-    def __init__(self, reason: str, message: str) -> None:
-        self.reason = reason
-        super().__init__(f"{reason}: {message}")
 
 
 def f32(values: np.ndarray) -> array.array:
@@ -217,7 +211,7 @@ def parameters_msg(stamp: Time, packet: ParameterPacket) -> ActorParameters:
 
 
 def parse_parameters(msg: ActorParameters) -> ParameterPacket:
-    """The packet of an ActorParameters message; inconsistent shape fields raise ParameterError."""
+    """The packet of an ActorParameters message; inconsistent shape fields raise MalformedError."""
     layout = layout_from_fields(msg.names, msg.ranks, msg.shape_dims)
     return ParameterPacket(
         version=int(msg.version), uav_id=int(msg.uav_id), architecture=str(msg.architecture),
