@@ -112,6 +112,13 @@ def make_figures(
     figdir = root / "figures"
     figdir.mkdir(parents=True, exist_ok=True)
     written = []
+
+    def save(fig: plt.Figure, name: str) -> None:
+        fig.tight_layout()
+        fig.savefig(figdir / name, dpi=110)
+        plt.close(fig)
+        written.append(f"figures/{name}")
+
     bench = [b for b in ex.benchmarks if b in results.metrics]
     if bench:
         fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
@@ -124,10 +131,7 @@ def make_figures(
         fig.suptitle(
             f"Training (Fig. overall_result), moving average over {w} episodes, 95 % band over seeds"
         )
-        fig.tight_layout()
-        fig.savefig(figdir / "training.png", dpi=110)
-        plt.close(fig)
-        written.append("figures/training.png")
+        save(fig, "training.png")
     sweep = [hidden_name(h) for h in ex.hidden_sweep if hidden_name(h) in results.metrics]
     if sweep:
         fig, ax = plt.subplots(figsize=(7, 4.2))
@@ -136,10 +140,7 @@ def make_figures(
         ax.set_title("Hidden-size sweep, ideal env (Fig. with_classical_NN)")
         ax.set_ylabel("total reward")
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(figdir / "hidden_sweep.png", dpi=110)
-        plt.close(fig)
-        written.append("figures/hidden_sweep.png")
+        save(fig, "hidden_sweep.png")
     lrs = [lr_name(x) for x in ex.learning_rates if lr_name(x) in results.metrics]
     if lrs:
         fig, ax = plt.subplots(figsize=(7, 4.2))
@@ -149,10 +150,7 @@ def make_figures(
         ax.set_title("Actor learning rate, QMACN ideal (Fig. lr)")
         ax.set_ylabel("total reward")
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(figdir / "lr_study.png", dpi=110)
-        plt.close(fig)
-        written.append("figures/lr_study.png")
+        save(fig, "lr_study.png")
     variants = [v for v in (*QMACN_VARIANTS, "cmarl", "random") if results.evals.get(v, {}).get("noisy")]
     if variants:
         fig, axes = plt.subplots(2, 2, figsize=(11, 8))
@@ -180,10 +178,7 @@ def make_figures(
             ax.set_title(f"Average {title.lower()} ({ex.inference_episodes} episodes per seed)")
         axes[0, 0].legend(fontsize=7)
         fig.suptitle("Inference in the noisy environment (Fig. inference)")
-        fig.tight_layout()
-        fig.savefig(figdir / "inference.png", dpi=110)
-        plt.close(fig)
-        written.append("figures/inference.png")
+        save(fig, "inference.png")
     ev = results.evals.get("qmacn", {})
     if ev.get("trained") and ev.get("untrained"):
         fig, axes = plt.subplots(1, 3, figsize=(14, 4))
@@ -209,10 +204,7 @@ def make_figures(
             ax.set_xticks([0, 1], ["untrained", "trained"])
             ax.set_title(title)
         fig.suptitle("QMACN fleet energy before/after training, ideal env (Fig. energy)")
-        fig.tight_layout()
-        fig.savefig(figdir / "energy.png", dpi=110)
-        plt.close(fig)
-        written.append("figures/energy.png")
+        save(fig, "energy.png")
     return written
 
 
