@@ -1,15 +1,22 @@
 """Lockstep rate of the 4-agent fleet vs a bare rclpy echo of the same topology, in one run.
 
-Rows (each its own set of processes on its own ROS_DOMAIN_ID, LOCALHOST discovery):
+Rows (each its own set of processes on its own ROS_DOMAIN_ID, LOCALHOST discovery), each run with
+one of the two rclpy executors the nodes offer (``executor`` parameter, docs/fleet.md "Executors"):
+``single_threaded`` (rclpy's Python executor, what ``rclpy.spin`` uses) or ``events``
+(``rclpy.experimental.EventsExecutor``, the fleet's default):
 
 * ``bare echo``: one hub process publishes a ``qmacn_msgs/Observation`` to each of 4 responder
   processes and waits for their 4 ``Move`` replies (same topics, types and QoS as the fleet; no
-  environment, no QNN), then the next step.
+  environment, no QNN), then the next step. With ``single_threaded`` this is the issue's baseline
+  (a bare rclpy echo); with ``events`` it is the same echo on the fleet's executor.
 * ``fleet inference``: the ``sim`` and 4 ``agent`` executables (QNN actors, greedy), no learner.
 * ``fleet training`` (unless ``--no-training``): the same plus the ``learner`` (epsilon-greedy,
   experiences, training after each episode, parameter swaps).
 * ``sim + echo agents``: the ``sim`` answered by the bare echo's responders (no QNN): separates the
   simulator's cost from the agents'.
+
+Every row is reported against both echoes: ``vs echo`` (the single_threaded bare echo, the goal's
+baseline) and ``vs same`` (the echo on the row's own executor).
 
 Steps/s = steps / wall time from the first observation to the last move; latency = from publishing a
 step's observations to receiving its last move. The rows are repeated ``--repeat`` times, interleaved,
@@ -41,11 +48,18 @@ STEPS_PER_EPISODE = 180  # the default profile's episode length
 
 
 # ----------------------------------------------------------------------------- bare echo roles
-def _echo_responder(uav_id: int) -> None:
+def _executor(kind: str):  # rclpy is imported in the roles only
+    from qmacn_ros.nodes.common import make_executor
+
+    return make_executor(kind)
+
+
+def _echo_responder(uav_id: int, kind: str) -> None:
     import rclpy
     from qmacn_msgs.msg import Move, Observation
 
     from qmacn_ros.nodes import qos
+    from qmacn_ros.nodes.common import EVENTS_POLL_S
 
     rclpy.init()
     node = rclpy.create_node(f"echo_{uav_id}")
@@ -55,15 +69,18 @@ def _echo_responder(uav_id: int) -> None:
         pub.publish(Move(episode=msg.episode, step=msg.step, uav_id=uav_id, action=0))
 
     node.create_subscription(Observation, qos.observation_topic(uav_id), answer, qos.observation_qos())
+    executor = _executor(kind)
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while rclpy.ok():  # as nodes/common.spin_until_done: EventsExecutor.spin() busy-loops
+            executor.spin_once(timeout_sec=EVENTS_POLL_S)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
         rclpy.try_shutdown()
 
 
-def _echo_hub(steps: int, warmup: int, out: str) -> None:
+def _echo_hub(steps: int, warmup: int, out: str, kind: str) -> None:
     import rclpy
     import rclpy.executors
     from qmacn_msgs.msg import Move, Observation
@@ -83,7 +100,7 @@ def _echo_hub(steps: int, warmup: int, out: str) -> None:
 
     for m in range(N_AGENTS):
         node.create_subscription(Move, qos.move_topic(m), on_move, qos.move_qos())
-    executor = rclpy.executors.SingleThreadedExecutor()
+    executor = _executor(kind)
     executor.add_node(node)
     while not all(p.get_subscription_count() and node.count_publishers(qos.move_topic(m))
                   for m, p in enumerate(pubs)):
@@ -140,12 +157,17 @@ def _stop(procs: list[subprocess.Popen]) -> None:
             time.sleep(0.1)
 
 
-def run_echo(steps: int, domain: int, tmp: Path) -> dict:
+def _responder_cmd(uav_id: int, kind: str) -> list[str]:
+    return [sys.executable, str(Path(__file__).resolve()), "--role", "responder", "--uav", str(uav_id),
+            "--executor", kind]
+
+
+def run_echo(steps: int, domain: int, tmp: Path, kind: str) -> dict:
     env, out = _env(domain), tmp / "echo.json"
-    me = [sys.executable, str(Path(__file__).resolve())]
-    procs = [_spawn([*me, "--role", "responder", "--uav", str(m)], env) for m in range(N_AGENTS)]
+    procs = [_spawn(_responder_cmd(m, kind), env) for m in range(N_AGENTS)]
     try:
-        hub = subprocess.run([*me, "--role", "hub", "--steps", str(steps), "--out", str(out)], env=env,
+        hub = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--role", "hub", "--steps",
+                              str(steps), "--out", str(out), "--executor", kind], env=env,
                              timeout=600, capture_output=True, text=True)
         if hub.returncode != 0:
             raise RuntimeError(f"echo hub failed: {hub.stderr[-2000:]}")
@@ -154,17 +176,17 @@ def run_echo(steps: int, domain: int, tmp: Path) -> dict:
     return json.loads(out.read_text())
 
 
-def run_fleet(steps: int, domain: int, tmp: Path, training: bool, echo_agents: bool = False) -> dict:
-    """sim + 4 agents (+ learner): training episodes if ``training``, else inference episodes only.
+def run_fleet(steps: int, domain: int, tmp: Path, kind: str, training: bool,
+              echo_agents: bool = False) -> dict:
+    """sim + 4 agents (+ learner) on executor ``kind``: training episodes if ``training``, else inference.
 
     ``echo_agents``: the bare echo's responders answer the sim instead of the agents (no QNN).
     """
     env, summary = _env(domain), tmp / f"fleet_{int(training)}_{int(echo_agents)}.json"
     episodes = max(1, round(steps / STEPS_PER_EPISODE))
     max_steps = min(STEPS_PER_EPISODE, max(1, steps // episodes))
-    params = ["--ros-args", "--params-file", str(ROOT / "config" / "fleet.yaml")]
-    me = [sys.executable, str(Path(__file__).resolve())]
-    procs = [_spawn([*me, "--role", "responder", "--uav", str(m)] if echo_agents else
+    params = ["--ros-args", "--params-file", str(ROOT / "config" / "fleet.yaml"), "-p", f"executor:={kind}"]
+    procs = [_spawn(_responder_cmd(m, kind) if echo_agents else
                     [str(EXE / "agent"), *params, "-r", f"__ns:=/fleet/uav_{m}", "-p", f"uav_id:={m}"], env)
              for m in range(N_AGENTS)]
     if training:
@@ -194,6 +216,23 @@ def _median(results: list[dict]) -> dict:
     return out
 
 
+ROWS = (  # (name, runner, executor); "echo" rows are the baselines
+    ("bare echo", "echo", "single_threaded"),
+    ("bare echo", "echo", "events"),
+    ("fleet inference", "inference", "events"),
+    ("fleet inference", "inference", "single_threaded"),
+    ("fleet training", "training", "events"),
+    ("sim + echo agents", "sim_echo", "events"),
+)
+
+
+def _run_row(runner: str, kind: str, steps: int, domain: int, tmp: Path) -> dict:
+    if runner == "echo":
+        return run_echo(steps, domain, tmp, kind)
+    return run_fleet(steps, domain, tmp, kind, training=runner == "training",
+                     echo_agents=runner == "sim_echo")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=540, help="lockstep steps per row (default 540)")
@@ -202,48 +241,49 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--role", choices=["hub", "responder"], help=argparse.SUPPRESS)
     parser.add_argument("--uav", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--out", default="", help=argparse.SUPPRESS)
+    parser.add_argument("--executor", default="single_threaded", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.role == "responder":
-        _echo_responder(args.uav)
+        _echo_responder(args.uav, args.executor)
         return 0
     if args.role == "hub":
-        _echo_hub(args.steps, 20, args.out)
+        _echo_hub(args.steps, 20, args.out, args.executor)
         return 0
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # run the finally blocks that stop the children
     if args.steps < 10:
         parser.error("--steps must be >= 10")
     if not (EXE / "sim").exists():
         parser.error("not set up: run scripts/setup.sh and source scripts/env.sh")
-    base = random.randint(101, 180)  # .. base + 39: below Fast DDS's limit of 232
-    runs: dict[str, list[dict]] = {"bare echo": [], "fleet inference": [], "fleet training": [],
-                                   "sim + echo agents": []}
-    if args.no_training:
-        del runs["fleet training"]
+    rows = [r for r in ROWS if not (args.no_training and r[1] == "training")]
+    base = random.randint(101, 230 - len(rows) * min(args.repeat, 10))  # Fast DDS allows domains < 232
+    runs: dict[tuple[str, str], list[dict]] = {(name, kind): [] for name, _, kind in rows}
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(args.repeat):  # interleaved: a load change on the machine hits every row alike
-            domain = base + 4 * (rep % 10)
-            runs["bare echo"].append(run_echo(args.steps, domain, Path(tmp)))
-            runs["fleet inference"].append(run_fleet(args.steps, domain + 1, Path(tmp), training=False))
-            if not args.no_training:
-                runs["fleet training"].append(run_fleet(args.steps, domain + 2, Path(tmp), training=True))
-            runs["sim + echo agents"].append(run_fleet(args.steps, domain + 3, Path(tmp), training=False,
-                                                       echo_agents=True))
-    rows = [(name, _median(rs)) for name, rs in runs.items()]
-    echo_rate = rows[0][1]["steps_per_s"]
-    header = ("row", "steps", "steps/s", "p50 ms", "p99 ms", "vs echo", "timeouts")
-    print("{:<16} {:>6} {:>8} {:>7} {:>7} {:>8} {:>8}".format(*header))
-    result = {"n_agents": N_AGENTS, "repeat": args.repeat, "rows": []}
-    for name, r in rows:
-        ratio = r["steps_per_s"] / echo_rate
-        print(f"{name:<16} {r['steps']:>6} {r['steps_per_s']:>8.1f} {r['latency_p50_ms']:>7.2f} "
-              f"{r['latency_p99_ms']:>7.2f} {ratio:>7.0%} {r['move_timeouts']:>8}")
-        result["rows"].append({"name": name, "steps": r["steps"], "steps_per_s": r["steps_per_s"],
-                               "latency_p50_ms": r["latency_p50_ms"], "latency_p99_ms": r["latency_p99_ms"],
-                               "ratio_to_echo": ratio, "move_timeouts": r["move_timeouts"],
+            for i, (name, runner, kind) in enumerate(rows):
+                domain = base + len(rows) * (rep % 10) + i
+                runs[(name, kind)].append(_run_row(runner, kind, args.steps, domain, Path(tmp)))
+    medians = {key: _median(rs) for key, rs in runs.items()}
+    baseline = medians[("bare echo", "single_threaded")]["steps_per_s"]
+    header = ("row", "executor", "steps", "steps/s", "p50 ms", "p99 ms", "vs echo", "vs same", "timeouts")
+    print("{:<18} {:<16} {:>6} {:>8} {:>7} {:>7} {:>8} {:>8} {:>8}".format(*header))
+    result = {"n_agents": N_AGENTS, "repeat": args.repeat, "baseline": "bare echo, single_threaded",
+              "rows": []}
+    for (name, kind), r in medians.items():
+        ratio = r["steps_per_s"] / baseline
+        same = r["steps_per_s"] / medians[("bare echo", kind)]["steps_per_s"]
+        print(f"{name:<18} {kind:<16} {r['steps']:>6} {r['steps_per_s']:>8.1f} {r['latency_p50_ms']:>7.2f} "
+              f"{r['latency_p99_ms']:>7.2f} {ratio:>7.0%} {same:>8.0%} {r['move_timeouts']:>8}")
+        result["rows"].append({"name": name, "executor": kind, "steps": r["steps"],
+                               "steps_per_s": r["steps_per_s"], "latency_p50_ms": r["latency_p50_ms"],
+                               "latency_p99_ms": r["latency_p99_ms"], "ratio_to_echo": ratio,
+                               "ratio_to_same_executor_echo": same, "move_timeouts": r["move_timeouts"],
                                "steps_per_s_each_repeat": r["all_steps_per_s"]})
-    fleet = result["rows"][1]["ratio_to_echo"]
-    verdict = "met" if fleet >= 0.8 else "NOT met"
-    print(f"goal: fleet inference >= 80% of the bare echo: {verdict} ({fleet:.0%})")
+    fleet = medians[("fleet inference", "events")]["steps_per_s"]
+    same_echo = medians[("bare echo", "events")]["steps_per_s"]
+    for label, echo in (("the bare rclpy echo (single_threaded)", baseline),
+                        ("the echo on the same executor (events)", same_echo)):
+        verdict = "met" if fleet >= 0.8 * echo else "NOT met"
+        print(f"goal: fleet inference (events) >= 80% of {label}: {verdict} ({fleet / echo:.0%})")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(result, indent=2))
     print(f"wrote {RESULTS.relative_to(ROOT)}")

@@ -5,6 +5,7 @@
 # given per agent on the command line (-p uav_id:=<m>).
 sim:
   ros__parameters:
+    executor: events               # events (C++ EventsExecutor) | single_threaded (docs/fleet.md)
     profile: ""
     seed: 0
     training_episodes: 3
@@ -22,11 +23,13 @@ sim:
     shutdown_when_done: true
 /**/agent:
   ros__parameters:
+    executor: events               # events (C++ EventsExecutor) | single_threaded (docs/fleet.md)
     profile: ""
     seed: 0                        # same seed as the learner: identical initial actors (version 0)
     torch_threads: 1
 learner:
   ros__parameters:
+    executor: events               # events (C++ EventsExecutor) | single_threaded (docs/fleet.md)
     profile: ""
     seed: 0
     checkpoint_path: ""            # fleet.sh sets runs/<run>/learner.pt

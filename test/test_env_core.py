@@ -254,6 +254,32 @@ def scalar_links(cfg, uav_xyz, user_xyz, request, klass):
     return out, tau
 
 
+def test_move_then_outcome_is_step_and_observations_come_first():
+    """The sim's two halves (move, outcome) give exactly env.step's output; the order is enforced."""
+    config = with_noise(short(), "dual")
+    whole, split = MobileAccessEnv(config, seed=3), MobileAccessEnv(config, seed=3)
+    actions = random_actions(whole, seed=4)
+    whole.reset(episode_seeds=[11])
+    split.reset(episode_seeds=[11])
+    with pytest.raises(RuntimeError, match="needs a move"):
+        split.outcome()
+    for a in actions:
+        expected = whole.step(a)
+        observed = split.move(a)
+        with pytest.raises(RuntimeError, match="call outcome"):
+            split.move(a)
+        np.testing.assert_array_equal(observed.observations, expected.observations)
+        np.testing.assert_array_equal(observed.alive, expected.info.alive)
+        np.testing.assert_array_equal(observed.gps_xy, expected.info.gps_xy)
+        assert observed.done[0] == expected.done[0] and observed.terminal[0] == expected.terminal[0]
+        got = split.outcome()
+        for name in ("observations", "state", "reward", "done", "terminal"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(expected, name), err_msg=name)
+        for name in expected.info.__dataclass_fields__:
+            np.testing.assert_array_equal(getattr(got.info, name), getattr(expected.info, name), err_msg=name)
+    assert expected.done[0]
+
+
 def test_links_against_an_independent_scalar_model():
     cfg = short(width_m=1200.0, height_m=1200.0, altitude_m=60.0)
     env = MobileAccessEnv(cfg, 3, seed=21)

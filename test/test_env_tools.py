@@ -11,7 +11,7 @@ from qmacn_ros.configuration import replace
 from qmacn_ros.env import EnvConfig, MobileAccessEnv, with_noise
 from qmacn_ros.env.config import load_env_config
 from qmacn_ros.env.info import derived_figures, main
-from qmacn_ros.env.normalize import normalize_observations, normalize_state
+from qmacn_ros.env.normalize import ObservationNormalizer, normalize_observations, normalize_state
 from qmacn_ros.env.pettingzoo_env import MobileAccessParallelEnv
 from qmacn_ros.env.placement import evaluate_placement, kmeans_placement, placement_reference
 
@@ -66,6 +66,11 @@ def test_normalisation_ranges():
         d = obs[..., 2:6]
         assert np.all((d == -1) | ((d >= 0) & (d <= 1)))
         np.testing.assert_array_equal(d == -1, out.observations[..., 2:6] == -1)
+        normalizer = ObservationNormalizer(cfg)  # the agents' per-observation path: the same numbers
+        for b, m in ((0, 0), (3, 2)):
+            np.testing.assert_array_equal(normalizer(out.observations[b, m]), obs[b, m])
+        np.testing.assert_allclose(obs[0, 0, :2] * normalizer.scale[:2], out.observations[0, 0, :2],
+                                   rtol=1e-6)
         assert np.all((obs[..., 6] >= 0) & (obs[..., 6] <= 1))
         assert np.all((st >= 0) & (st <= 1))
     assert np.any(st[:, 100:] > 0.3)

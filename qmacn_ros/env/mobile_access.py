@@ -1,6 +1,9 @@
 """The batched mobile-access Dec-POMDP (sections 4, 5-A): B independent episodes stepped with array code.
 
-B = 1 (the ROS simulator node) and large B (offline training) run the same code. Each episode b
+B = 1 (the ROS simulator node) and large B (offline training) run the same code. ``step`` is
+``move`` (apply the joint action; the next observations, which need no link model) followed by
+``outcome`` (links, reward, state, metrics); the simulator node calls the two halves itself so that
+it can publish the observations before it evaluates the links. Each episode b
 draws everything random (users, traffic, initial charge, the whole episode's GPS and wind noise)
 at reset from its own ``episode_seed``, so an episode replays identically alone or inside any batch
 (``reset(episode_seeds=[...])``) and independently of the actions taken. No auto-reset: every
@@ -51,6 +54,17 @@ class StepInfo:
 
 
 @dataclass(frozen=True)
+class Observed:
+    """What ``move`` returns: the part of a step's output that needs no link evaluation."""
+
+    observations: np.ndarray  # (B, M, obs_dim) raw o_m = [x, y, d_m0 .. d_m(M-1), e_m]
+    gps_xy: np.ndarray        # (B, M, 2) GPS-reported positions (the observations' first two entries)
+    alive: np.ndarray         # (B, M) bool, 1(e_m)
+    done: np.ndarray          # (B,) bool: time limit reached
+    terminal: np.ndarray      # (B,) bool: every battery empty
+
+
+@dataclass(frozen=True)
 class StepOutput:
     """What ``reset`` and ``step`` return (numpy, leading batch dimension B)."""
 
@@ -86,6 +100,7 @@ class MobileAccessEnv:
         self._upper = np.array([w.width_m, w.height_m])
         self._master = np.random.default_rng(seed)
         self._t = -1  # no episode yet
+        self._pending: tuple[Observed, np.ndarray, np.ndarray] | None = None  # moved, outcome not taken
 
     # ---------------------------------------------------------------- episodes
     def reset(self, seed: int | None = None, *, episode_seeds: np.ndarray | list[int] | None = None
@@ -132,13 +147,23 @@ class MobileAccessEnv:
         self._alt = np.full((B, M), w.altitude_m)
         self._energy = charge * self.battery_j
         self._t = 0
-        zeros = np.zeros((B, M))
-        return self._output(zeros, np.zeros((B, 2)), reward_zero=True)
+        self._pending = None
+        return self._output(self._observe(), np.zeros((B, M)), np.zeros((B, 2)), reward_zero=True)
 
     def step(self, actions: np.ndarray) -> StepOutput:
-        """Apply one joint action per episode, ``actions`` (B, M) ints in [0, 5)."""
+        """Apply one joint action per episode, ``actions`` (B, M) ints in [0, 5): ``move`` + ``outcome``."""
+        self.move(actions)
+        return self.outcome()
+
+    def move(self, actions: np.ndarray) -> Observed:
+        """First half of :meth:`step`: apply the joint action, return the next observations.
+
+        :meth:`outcome` must follow before the next ``move``.
+        """
         if self._t < 0:
             raise RuntimeError("call reset() before step()")
+        if self._pending is not None:
+            raise RuntimeError("call outcome() after move() before the next move")
         if self._t >= self.steps_per_episode:
             raise RuntimeError("the episode is over (done); call reset()")
         a = self._check_actions(actions)
@@ -152,7 +177,17 @@ class MobileAccessEnv:
         move = self._moves[a] + drift[:, None, :]
         self._xy = np.where(alive[..., None], np.clip(self._xy + move, 0.0, self._upper), self._xy)
         self._t += 1
-        return self._output(used, wind_xy, reward_zero=False)
+        observed = self._observe()
+        self._pending = (observed, used, wind_xy)
+        return observed
+
+    def outcome(self) -> StepOutput:
+        """Second half of :meth:`step`: links, reward, state and metrics of the state ``move`` reached."""
+        if self._pending is None:
+            raise RuntimeError("outcome() needs a move() first")
+        observed, used, wind_xy = self._pending
+        self._pending = None
+        return self._output(observed, used, wind_xy, reward_zero=False)
 
     # ---------------------------------------------------------------- internals
     def _check_actions(self, actions: np.ndarray) -> np.ndarray:
@@ -168,9 +203,23 @@ class MobileAccessEnv:
             raise ValueError(f"actions must be in [0, {N_ACTIONS}), got values {np.unique(a).tolist()}")
         return a
 
-    def _output(self, used: np.ndarray, wind_xy: np.ndarray, *, reward_zero: bool) -> StepOutput:
-        B, M, N = self.batch_size, self.n_uavs, self.n_users
+    def _observe(self) -> Observed:
+        """o_m of every UAV for the current positions and energies (section 5-A Observations)."""
+        B, M = self.batch_size, self.n_uavs
         alive = self._energy > 0.0
+        gps_xy = self._xy + self._gps[:, self._t]                           # s_real = s_ideal + n_s
+        obs = np.empty((B, M, self.obs_dim))
+        obs[:, :, 0:2] = gps_xy
+        d = np.sqrt(((gps_xy[:, :, None, :] - gps_xy[:, None, :, :]) ** 2).sum(axis=-1))
+        obs[:, :, 2:2 + M] = np.where(d <= self.config.world.observation_range_m, d, -1.0)
+        obs[:, :, 2 + M] = self._energy
+        return Observed(observations=obs, gps_xy=gps_xy, alive=alive,
+                        done=np.full(B, self._t >= self.steps_per_episode), terminal=~alive.any(axis=1))
+
+    def _output(self, observed: Observed, used: np.ndarray, wind_xy: np.ndarray, *, reward_zero: bool
+                ) -> StepOutput:
+        B, M, N = self.batch_size, self.n_uavs, self.n_users
+        alive = observed.alive
         uav_xyz = np.concatenate([self._xy, self._alt[..., None]], axis=2)
         link = self._links.evaluate(uav_xyz, self._user_xyz, alive, self._request, self._class)
         c = link.served
@@ -180,21 +229,15 @@ class MobileAccessEnv:
         tau = link.overlap
         factor = 1.0 - tau if self.config.reward.overlap_form == "one_minus_tau" else tau
         reward = np.zeros(B) if reward_zero else self.config.reward.weight * contrib * factor
-        gps_xy = self._xy + self._gps[:, self._t]                           # s_real = s_ideal + n_s
-        obs = np.empty((B, M, self.obs_dim))
-        obs[:, :, 0:2] = gps_xy
-        d = np.sqrt(((gps_xy[:, :, None, :] - gps_xy[:, None, :, :]) ** 2).sum(axis=-1))
-        obs[:, :, 2:2 + M] = np.where(d <= self.config.world.observation_range_m, d, -1.0)
-        obs[:, :, 2 + M] = self._energy
         state = np.concatenate([c.reshape(B, M * N).astype(float), link.qos_mn.reshape(B, M * N)], axis=1)
-        done = np.full(B, self._t >= self.steps_per_episode)
         info = StepInfo(
             support_rate=(link.serving_uav >= 0).sum(axis=1) / N, total_qos=total_qos, overlap=tau,
-            uav_xy=self._xy.copy(), gps_xy=gps_xy, altitude_m=self._alt.copy(), energy_j=self._energy.copy(),
+            uav_xy=self._xy.copy(), gps_xy=observed.gps_xy, altitude_m=self._alt.copy(),
+            energy_j=self._energy.copy(),
             energy_used_j=used, alive=alive, user_xy=self._user_xy, traffic_class=self._class,
             requested_rate_mbps=self._request, serving_uav=link.serving_uav, rate_mbps=link.rate_mbps,
             shannon_mbps=link.shannon_mbps, sinr_db=link.sinr_db, qos=link.qos, served=c,
             wind_xy_mps=wind_xy, step=np.full(B, self._t), episode_seed=self._seeds.copy(),
         )
-        return StepOutput(observations=obs, state=state, reward=reward, done=done,
-                          terminal=~alive.any(axis=1), info=info)
+        return StepOutput(observations=observed.observations, state=state, reward=reward,
+                          done=observed.done, terminal=observed.terminal, info=info)

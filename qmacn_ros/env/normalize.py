@@ -25,17 +25,27 @@ def observation_scale(config: EnvConfig) -> np.ndarray:
     return np.array([w.width_m, w.height_m] + [w.observation_range_m] * w.n_uavs + [battery])
 
 
+class ObservationNormalizer:
+    """:func:`normalize_observations` with the divisors computed once (an agent's per-step path)."""
+
+    def __init__(self, config: EnvConfig) -> None:
+        self.scale = observation_scale(config)
+        self._distances = slice(2, 2 + config.world.n_uavs)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """Scale raw observations (..., obs_dim) to the documented ranges, float32, same shape."""
+        obs = np.asarray(obs, dtype=float)
+        if obs.shape[-1] != self.scale.size:
+            raise ValueError(f"observations must end with obs_dim = {self.scale.size}, got shape {obs.shape}")
+        out = obs / self.scale
+        dist = obs[..., self._distances]
+        out[..., self._distances] = np.where(dist < 0.0, -1.0, out[..., self._distances])
+        return out.astype(np.float32)
+
+
 def normalize_observations(obs: np.ndarray, config: EnvConfig) -> np.ndarray:
     """Scale raw observations (..., obs_dim) to the documented ranges, float32, same shape."""
-    obs = np.asarray(obs, dtype=float)
-    scale = observation_scale(config)
-    if obs.shape[-1] != scale.size:
-        raise ValueError(f"observations must end with obs_dim = {scale.size}, got shape {obs.shape}")
-    out = obs / scale
-    m = config.world.n_uavs
-    dist = obs[..., 2:2 + m]
-    out[..., 2:2 + m] = np.where(dist < 0.0, -1.0, out[..., 2:2 + m])
-    return out.astype(np.float32)
+    return ObservationNormalizer(config)(obs)
 
 
 def state_scale(config: EnvConfig) -> float:

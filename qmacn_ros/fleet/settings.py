@@ -8,12 +8,25 @@ An empty ``profile`` means the embedded default profile (``share/qmacn_ros/confi
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 from qmacn_ros.configuration import bounded
 
+EVENTS = "events"
+SINGLE_THREADED = "single_threaded"
+
 
 @dataclass(frozen=True)
-class SimSettings:
+class NodeSettings:
+    """What every lockstep node (sim, agent, learner) shares."""
+
+    executor: Literal["events", "single_threaded"] = bounded(
+        EVENTS, doc="rclpy executor: 'events' (rclpy.experimental.EventsExecutor, C++ event queue) or "
+                    "'single_threaded' (rclpy's Python wait-set executor)")
+
+
+@dataclass(frozen=True)
+class SimSettings(NodeSettings):
     """Parameters of the ``sim`` node."""
 
     profile: str = ""
@@ -34,7 +47,7 @@ class SimSettings:
 
 
 @dataclass(frozen=True)
-class AgentSettings:
+class AgentSettings(NodeSettings):
     """Parameters of one ``agent`` node."""
 
     uav_id: int = bounded(-1, ge=0, doc="which UAV m this agent flies (required)")
@@ -44,7 +57,7 @@ class AgentSettings:
 
 
 @dataclass(frozen=True)
-class LearnerSettings:
+class LearnerSettings(NodeSettings):
     """Parameters of the ``learner`` node."""
 
     profile: str = ""

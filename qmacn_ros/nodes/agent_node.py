@@ -17,7 +17,7 @@ from qmacn_msgs.msg import ActorParameters, Move, Observation
 from qmacn_ros.configuration import ConfigError, load_section
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS
-from qmacn_ros.env.normalize import normalize_observations
+from qmacn_ros.env.normalize import ObservationNormalizer
 from qmacn_ros.fleet import parameters
 from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.networks import build_actor
@@ -38,6 +38,7 @@ class AgentNode(FleetNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("agent", **kwargs)
         self.settings = declare_settings(self, AgentSettings, "agent")
+        self.executor_kind = self.settings.executor
         profile = resolve_profile(self.settings.profile)
         self.env_config = load_env_config(str(profile))
         n_uavs = self.env_config.world.n_uavs
@@ -47,6 +48,7 @@ class AgentNode(FleetNode):
         torch.set_num_threads(self.settings.torch_threads)
         self.selection = load_section(profile, "training", TrainingConfig).action_selection
         self.obs_dim = 2 + n_uavs + 1
+        self.normalize = ObservationNormalizer(self.env_config)
         # The learner builds its actors with the same seed: version 0 is identical on both sides.
         self.actor = build_actor(load_section(profile, "actor", QNNConfig), self.obs_dim, N_ACTIONS,
                                  self.settings.seed, self.uav_id)
@@ -114,7 +116,7 @@ class AgentNode(FleetNode):
             self.last_key = key
             return  # a dead UAV does not move
         self._swap()
-        x = normalize_observations(raw[None, None, :], self.env_config)[0, 0]
+        x = self.normalize(raw)
         epsilon = float(msg.epsilon) if msg.explore else 0.0
         choice = choose(self.actor, x, epsilon, self.rng, self.selection)
         self.move_pub.publish(convert.move_msg(self.get_clock().now().to_msg(), msg.episode, msg.step,

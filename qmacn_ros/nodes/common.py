@@ -9,14 +9,20 @@ from typing import Any, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
 from qmacn_ros.configuration import ConfigError, build
 from qmacn_ros.fleet.profile import resolve_profile
+from qmacn_ros.fleet.settings import EVENTS, SINGLE_THREADED
 
-__all__ = ["FleetNode", "declare_settings", "main_for", "resolve_profile"]
+__all__ = ["FleetNode", "declare_settings", "main_for", "resolve_profile", "spin_until_done"]
+
+# EventsExecutor.spin_once returns at the latest after this; then the loop checks the node's ``done``
+# and Python runs pending signal handlers (SIGTERM, SIGINT).
+EVENTS_POLL_S = 0.5
 
 T = TypeVar("T")
 
@@ -38,6 +44,7 @@ class FleetNode(Node):
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
+        self.executor_kind = SINGLE_THREADED  # nodes with NodeSettings take settings.executor
         self.finished = False
         self.exit_code = 0
         self.done = Future()
@@ -59,17 +66,36 @@ class FleetNode(Node):
             print(f"[{'ERROR' if error else 'INFO'}] [{self.get_name()}]: {message}", file=sys.stderr)
 
 
+def make_executor(kind: str) -> Executor:
+    """The executor named by a node's ``executor`` parameter (docs/fleet.md "Executors")."""
+    return EventsExecutor() if kind == EVENTS else SingleThreadedExecutor()
+
+
+def spin_until_done(executor: Executor, node: FleetNode, kind: str) -> None:
+    """Spin ``executor`` (holding ``node``) until the node finishes or the context shuts down.
+
+    The node is added once and never re-added: ``rclpy.spin_once(node, timeout_sec=...)`` re-adds it and
+    creates a timeout timer on every call, which costs more than a lockstep step's work. The
+    EventsExecutor is driven by ``spin_once`` with a timeout because its ``spin()`` and
+    ``spin_until_future_complete()`` busy-loop at 100 % CPU in this rclpy (7.1.6), ignoring SIGTERM.
+    """
+    if kind == EVENTS:
+        while node.context.ok() and not node.done.done():
+            executor.spin_once(timeout_sec=EVENTS_POLL_S)
+    else:
+        executor.spin_until_future_complete(node.done)
+
+
 def main_for(factory: Callable[[], FleetNode], argv: list[str] | None) -> int:
     """Run ``factory()``'s node until it finishes, Ctrl-C or an external shutdown (Jazzy idiom)."""
     rclpy.init(args=sys.argv if argv is None else ["node", *argv])
     node: FleetNode | None = None
-    executor = SingleThreadedExecutor()
+    executor: Executor | None = None
     try:
         node = factory()
-        # Added once and spun without a timeout: rclpy.spin_once(node, timeout_sec=...) re-adds the node
-        # and creates a timeout timer on every call, which costs more than a lockstep step's work.
+        executor = make_executor(node.executor_kind)
         executor.add_node(node)
-        executor.spin_until_future_complete(node.done)
+        spin_until_done(executor, node, node.executor_kind)
         return node.exit_code
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr)
@@ -79,7 +105,9 @@ def main_for(factory: Callable[[], FleetNode], argv: list[str] | None) -> int:
     finally:
         if node is not None:
             node.close()
-            executor.remove_node(node)
+            if executor is not None:
+                executor.remove_node(node)
             node.destroy_node()
-        executor.shutdown()
+        if executor is not None:
+            executor.shutdown()
         rclpy.try_shutdown()

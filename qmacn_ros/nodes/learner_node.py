@@ -43,6 +43,7 @@ class LearnerNode(FleetNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("learner", **kwargs)
         s = self.settings = declare_settings(self, LearnerSettings, "learner")
+        self.executor_kind = s.executor
         profile = resolve_profile(s.profile)
         self.profile_dict = load_yaml(profile)
         self.env_config = load_env_config(str(profile))

@@ -38,6 +38,7 @@ class SimNode(FleetNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("sim", **kwargs)
         self.settings = declare_settings(self, SimSettings, "sim")
+        self.executor_kind = self.settings.executor
         profile = resolve_profile(self.settings.profile)
         self.env_config = load_env_config(str(profile))
         self.training = load_section(profile, "training", TrainingConfig)
@@ -170,18 +171,22 @@ class SimNode(FleetNode):
         self._open_step(now)
 
     def _open_step(self, now: float) -> None:
+        """Open the next step from the current full output (after a reset or a pause)."""
         out = self.current
-        alive = out.info.alive[0]
+        stamp = self._publish_observations(now, out.observations[0], out.info.alive[0])
+        self._publish_views(stamp, out, self.step_index)
+        if not out.info.alive[0].any():  # nobody to wait for
+            self._advance(now)
+
+    def _publish_observations(self, now: float, observations: np.ndarray, alive: np.ndarray) -> Any:
+        """Open ``(episode, step_index)`` in the lockstep and publish every UAV's observation; the stamp."""
         self.lockstep.open(self.episode, self.step_index, alive, now)
         stamp = self.get_clock().now().to_msg()
         explore, eps = self.mode == TRAINING, self.epsilon()
         for m, pub in enumerate(self.obs_pubs):
-            pub.publish(convert.observation_msg(stamp, self.episode, self.step_index, m,
-                                                out.observations[0, m], alive[m], explore, eps,
-                                                reuse=self._obs_msgs[m]))
-        self._publish_views(stamp, out, self.step_index)
-        if not alive.any():  # nobody to wait for
-            self._advance(now)
+            pub.publish(convert.observation_msg(stamp, self.episode, self.step_index, m, observations[m],
+                                                alive[m], explore, eps, reuse=self._obs_msgs[m]))
+        return stamp
 
     def _publish_views(self, stamp: Any, out: StepOutput, step: int) -> None:
         """UAV states, users and markers; built only when someone subscribes (they are for viewing)."""
@@ -213,15 +218,20 @@ class SimNode(FleetNode):
                 f"within {self.settings.move_timeout_s} s, playing hover ({self.lockstep.total_timeouts} "
                 f"timeouts so far)", throttle_duration_sec=1.0)
         before = self.current
-        after = self.env.step(closed.actions[None, :])
-        self.current = after
+        observed = self.env.move(closed.actions[None, :])  # env.step in two halves (MobileAccessEnv.move)
         self.steps_done += 1
         version = max(closed.policy_versions)
         self.newest_version = max(self.newest_version, version)
-        last = bool(after.done[0]) or bool(after.terminal[0]) or self.step_index + 1 >= self.steps_per_episode
+        last = (bool(observed.done[0]) or bool(observed.terminal[0])
+                or self.step_index + 1 >= self.steps_per_episode)
         step, self.step_index = self.step_index, self.step_index + 1
-        if not last and self.settings.step_period_s == 0.0:
-            self._open_step(now)  # the agents' next observations first: they work while we publish the rest
+        early = not last and self.settings.step_period_s == 0.0
+        if early:  # the agents' next observations first: they choose while the links are evaluated
+            open_stamp = self._publish_observations(now, observed.observations[0], observed.alive[0])
+        after = self.env.outcome()
+        self.current = after
+        if early:
+            self._publish_views(open_stamp, after, self.step_index)
         stamp = self.get_clock().now().to_msg()
         if self.mode == TRAINING:
             self.exp_pub.publish(convert.experience_msg(
