@@ -1,0 +1,82 @@
+"""The nodes' executor choice (``executor`` parameter): both executors idle quietly and stop on signals.
+
+The EventsExecutor's own ``spin()`` busy-loops at 100 % CPU in this rclpy and ignores SIGTERM
+(docs/fleet.md "Executors"); ``nodes.common.spin_until_done`` drives it with ``spin_once`` instead.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from qmacn_ros.configuration import ConfigError, build
+from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings
+
+ROOT = Path(__file__).resolve().parents[1]
+EXE = ROOT / "install" / "qmacn_ros" / "lib" / "qmacn_ros"
+needs_install = pytest.mark.skipif(not (EXE / "agent").exists(), reason="not set up: run scripts/setup.sh")
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far."""
+    with open(f"/proc/{pid}/stat") as fh:
+        fields = fh.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def start_agent(executor: str) -> subprocess.Popen:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(190, 230)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    params = ["--ros-args", "--params-file", str(ROOT / "config" / "fleet.yaml")]
+    return subprocess.Popen([str(EXE / "agent"), *params, "-p", "uav_id:=0", "-p", f"executor:={executor}"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def wait_until_up(proc: subprocess.Popen) -> None:
+    """Read the agent's output until its start-up line (it then spins, waiting for observations)."""
+    for line in proc.stdout:
+        if "agent of UAV 0" in line:
+            return
+    pytest.fail(f"the agent exited before it was up (code {proc.wait()})")
+
+
+def test_executor_parameter_is_validated_with_its_name():
+    for cls, section in ((SimSettings, "sim"), (AgentSettings, "agent"), (LearnerSettings, "learner")):
+        assert build(cls, {"uav_id": 0} if cls is AgentSettings else {}, section).executor == "events"
+        message = rf"{section}\.executor: must be one of \['events', 'single_threaded'\]"
+        with pytest.raises(ConfigError, match=message):
+            build(cls, {"executor": "multi"}, section)
+
+
+@needs_install
+@pytest.mark.parametrize("executor", ["events", "single_threaded"])
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT])
+def test_an_idle_node_does_not_spin_the_cpu_and_stops_on_a_signal(executor, stop):
+    proc = start_agent(executor)
+    try:
+        wait_until_up(proc)
+        before, t0 = cpu_seconds(proc.pid), time.monotonic()
+        time.sleep(2.0)
+        busy = (cpu_seconds(proc.pid) - before) / (time.monotonic() - t0)
+        assert busy < 0.5, f"an idle agent used {busy:.0%} of a core"  # a busy loop uses ~100 %
+        proc.send_signal(stop)
+        code = proc.wait(timeout=10.0)
+        assert code == 0, proc.stdout.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+@needs_install
+def test_a_bad_executor_value_is_a_configuration_error():
+    proc = start_agent("multi")
+    out, _ = proc.communicate(timeout=60.0)
+    assert proc.returncode == 2
+    assert "agent.executor: must be one of ['events', 'single_threaded']" in out
