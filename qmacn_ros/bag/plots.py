@@ -10,6 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from qmacn_ros.bag.metrics import EpisodeRow, EpisodeTrace
 
@@ -17,19 +18,21 @@ _MODES = {"training": ("tab:blue", "o"), "inference": ("tab:orange", "s")}
 
 
 def plot_metric_curves(rows: list[EpisodeRow], path: Path) -> None:
-    """Reward, support rate, total QoS and consumed energy per episode; live values as crosses."""
+    """Reward, support rate, total QoS, overlap and consumed energy per episode; live values as crosses."""
     panels = [
         ("total_reward", "total reward", lambda r: r.total_reward),
         ("mean_support_rate", "mean support rate", lambda r: r.mean_support_rate),
         ("mean_total_qos", "mean total QoS", lambda r: r.mean_total_qos),
+        ("mean_overlap", "mean overlap rate tau", lambda r: r.mean_overlap),
         (
             "energy_consumed_j",
             "energy consumed (all UAVs), J",
             lambda r: sum(r.energy_consumed_j) if r.energy_consumed_j else math.nan,
         ),
     ]
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
-    for ax, (key, label, value) in zip(axes.flat, panels, strict=True):
+    fig, axes = plt.subplots(3, 2, figsize=(11, 9.5), sharex=True)
+    axes.flat[-1].set_visible(False)
+    for ax, (key, label, value) in zip(axes.flat, panels, strict=False):
         for mode in sorted({r.mode for r in rows}):
             sel = [r for r in rows if r.mode == mode]
             colour, marker = _MODES.get(mode, ("tab:gray", "^"))
@@ -54,8 +57,10 @@ def plot_metric_curves(rows: list[EpisodeRow], path: Path) -> None:
                 )
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    for ax in axes[1]:
+    for ax in (axes[2, 0], axes[1, 1]):  # the lowest visible panel of each column
         ax.set_xlabel("episode")
+        ax.xaxis.set_tick_params(labelbottom=True)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("per-episode metrics rebuilt from the bag")
     fig.tight_layout()
