@@ -37,6 +37,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -48,7 +49,7 @@ STEPS_PER_EPISODE = 180  # the default profile's episode length
 
 
 # ----------------------------------------------------------------------------- bare echo roles
-def _executor(kind: str):  # rclpy is imported in the roles only
+def _executor(kind: str) -> Any:  # rclpy is imported in the roles only
     from qmacn_ros.nodes.common import make_executor
 
     return make_executor(kind)
@@ -72,8 +73,11 @@ def _echo_responder(uav_id: int, kind: str) -> None:
     executor = _executor(kind)
     executor.add_node(node)
     try:
-        while rclpy.ok():  # as nodes/common.spin_until_done: EventsExecutor.spin() busy-loops
-            executor.spin_once(timeout_sec=EVENTS_POLL_S)
+        if kind == "events":  # as nodes/common.spin_until_done: EventsExecutor.spin() busy-loops
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=EVENTS_POLL_S)
+        else:
+            executor.spin()  # what rclpy.spin(node) does
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:

@@ -38,11 +38,11 @@ def start_agent(executor: str) -> subprocess.Popen:
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def wait_until_up(proc: subprocess.Popen) -> None:
-    """Read the agent's output until its start-up line (it then spins, waiting for observations)."""
+def wait_until_spinning(proc: subprocess.Popen) -> str:
+    """Read the agent's output until it says which executor it spins on (then it waits for observations)."""
     for line in proc.stdout:
-        if "agent of UAV 0" in line:
-            return
+        if "spinning on the" in line:
+            return line
     pytest.fail(f"the agent exited before it was up (code {proc.wait()})")
 
 
@@ -54,13 +54,32 @@ def test_executor_parameter_is_validated_with_its_name():
             build(cls, {"executor": "multi"}, section)
 
 
+def test_make_executor_builds_the_named_executor():
+    rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
+    from rclpy.executors import SingleThreadedExecutor
+
+    from qmacn_ros.nodes.common import make_executor
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=random.randint(190, 230))
+    try:
+        events = make_executor("events", context)
+        assert type(events).__name__ == "EventsExecutor"
+        threaded = make_executor("single_threaded", context)
+        assert isinstance(threaded, SingleThreadedExecutor)
+        threaded.shutdown()
+        events.shutdown()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 @needs_install
 @pytest.mark.parametrize("executor", ["events", "single_threaded"])
 @pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT])
 def test_an_idle_node_does_not_spin_the_cpu_and_stops_on_a_signal(executor, stop):
     proc = start_agent(executor)
     try:
-        wait_until_up(proc)
+        assert f"spinning on the {executor} executor" in wait_until_spinning(proc)
         before, t0 = cpu_seconds(proc.pid), time.monotonic()
         time.sleep(2.0)
         busy = (cpu_seconds(proc.pid) - before) / (time.monotonic() - t0)

@@ -136,3 +136,32 @@ def test_views_and_markers(ros, profile):
     assert 600.0 < sim.coverage_m < 640.0  # MCS0 boresight range ~626 m at 100 m altitude
     (points,) = by_ns["users"]
     assert len(points.points) == len(points.colors) == 8
+
+
+def test_paced_steps_and_episode_pauses_replay_offline(ros, profile):
+    """step_period_s and episode_pause_s (the sim's other opening path): same metrics and per-step views."""
+    from qmacn_msgs.msg import UserStates
+
+    tap = Tap(ros)
+    users = []
+    tap.node.create_subscription(UserStates, qos.USERS, users.append, qos.users_qos())
+    agents = [make_agent(ros, profile, m) for m in range(N_UAVS)]
+    sim = make_sim(ros, profile, training_episodes=0, inference_episodes=2, wait_for_learner=False,
+                   startup_settle_s=0.5, step_period_s=0.02, episode_pause_s=0.1)
+    assert ros.spin_until(lambda: sim.finished, timeout_s=60.0) and agents
+    ros.spin_until(lambda: len(tap.metrics) == 2 and len(users) == 2 * (STEPS + 1), timeout_s=5.0)
+    stats = sim.statistics()
+    assert stats["episodes"] == 2 and stats["steps"] == 2 * STEPS and stats["move_timeouts"] == 0
+    assert stats["wall_s"] >= 2 * (STEPS - 1) * 0.02 + 0.1  # the pacing was applied
+    moves = {(mv.episode, mv.step, mv.uav_id): mv.action for mv in tap.moves}
+    views = {(u.episode, u.step): u for u in users}
+    assert len(views) >= STEPS  # best effort: most of them arrive
+    for msg in tap.metrics:
+        actions = [np.array([moves[(msg.episode, s, m)] for m in range(N_UAVS)]) for s in range(STEPS)]
+        offline = replay_offline(profile, 3, msg.episode, actions)
+        assert msg.total_reward == pytest.approx(offline["summary"].total_reward, rel=1e-12, abs=1e-12)
+        assert msg.mean_overlap == pytest.approx(offline["summary"].mean_overlap)
+        for k in range(STEPS + 1):  # the view of step k carries the reward of the move that led there
+            if (msg.episode, k) in views:
+                expected = 0.0 if k == 0 else offline["rewards"][k - 1]
+                assert views[(msg.episode, k)].reward == pytest.approx(expected, rel=1e-12, abs=1e-12)

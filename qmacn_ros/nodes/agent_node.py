@@ -19,7 +19,7 @@ from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.env.normalize import ObservationNormalizer
 from qmacn_ros.fleet import parameters
-from qmacn_ros.fleet.drops import DropCounter
+from qmacn_ros.fleet.drops import DropCounter, MalformedError
 from qmacn_ros.fleet.networks import build_actor
 from qmacn_ros.fleet.policy import choose
 from qmacn_ros.fleet.settings import AgentSettings
@@ -86,7 +86,7 @@ class AgentNode(FleetNode):
         try:
             packet = convert.parse_parameters(msg)
             values = parameters.validate(packet, self.uav_id, self.architecture, self.layout)
-        except convert.MalformedError as exc:
+        except MalformedError as exc:
             self._drop(exc.reason, f"parameters v{msg.version}")
             return
         newest = self.newest_version
@@ -105,7 +105,7 @@ class AgentNode(FleetNode):
     def _on_observation(self, msg: Observation) -> None:
         try:
             raw = convert.parse_observation(msg, self.uav_id, self.obs_dim)
-        except convert.MalformedError as exc:
+        except MalformedError as exc:
             self._drop(exc.reason, f"observation ({msg.episode}, {msg.step})")
             return
         key = (int(msg.episode), int(msg.step))

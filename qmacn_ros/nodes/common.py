@@ -18,7 +18,8 @@ from qmacn_ros.configuration import ConfigError, build
 from qmacn_ros.fleet.profile import resolve_profile
 from qmacn_ros.fleet.settings import EVENTS, SINGLE_THREADED
 
-__all__ = ["FleetNode", "declare_settings", "main_for", "resolve_profile", "spin_until_done"]
+__all__ = ["EVENTS_POLL_S", "FleetNode", "declare_settings", "main_for", "make_executor", "resolve_profile",
+           "spin_until_done"]
 
 # EventsExecutor.spin_once returns at the latest after this; then the loop checks the node's ``done``
 # and Python runs pending signal handlers (SIGTERM, SIGINT).
@@ -66,9 +67,9 @@ class FleetNode(Node):
             print(f"[{'ERROR' if error else 'INFO'}] [{self.get_name()}]: {message}", file=sys.stderr)
 
 
-def make_executor(kind: str) -> Executor:
+def make_executor(kind: str, context: rclpy.Context | None = None) -> Executor:
     """The executor named by a node's ``executor`` parameter (docs/fleet.md "Executors")."""
-    return EventsExecutor() if kind == EVENTS else SingleThreadedExecutor()
+    return EventsExecutor(context=context) if kind == EVENTS else SingleThreadedExecutor(context=context)
 
 
 def spin_until_done(executor: Executor, node: FleetNode, kind: str) -> None:
@@ -95,6 +96,7 @@ def main_for(factory: Callable[[], FleetNode], argv: list[str] | None) -> int:
         node = factory()
         executor = make_executor(node.executor_kind)
         executor.add_node(node)
+        node.get_logger().info(f"spinning on the {node.executor_kind} executor")
         spin_until_done(executor, node, node.executor_kind)
         return node.exit_code
     except ConfigError as exc:

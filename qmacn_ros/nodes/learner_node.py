@@ -21,7 +21,7 @@ from qmacn_msgs.msg import ActorParameters, Experience
 from qmacn_ros.configuration import ConfigError, load_section, load_yaml, replace
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS
-from qmacn_ros.env.normalize import normalize_observations, normalize_state
+from qmacn_ros.env.normalize import ObservationNormalizer, normalize_state
 from qmacn_ros.fleet import parameters
 from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.networks import build_actor, build_critic
@@ -47,6 +47,7 @@ class LearnerNode(FleetNode):
         profile = resolve_profile(s.profile)
         self.profile_dict = load_yaml(profile)
         self.env_config = load_env_config(str(profile))
+        self.normalize_observations = ObservationNormalizer(self.env_config)
         training = load_section(profile, "training", TrainingConfig)
         overrides = {k: getattr(s, k) for k in ("learning_starts", "updates_per_episode") if getattr(s, k)}
         if "learning_starts" in overrides:
@@ -152,9 +153,9 @@ class LearnerNode(FleetNode):
         # as the offline rollout: no bootstrap from s' at a terminal state, nor at the time limit
         # unless training.bootstrap_on_truncation
         no_bootstrap = t.terminal or (t.done and not self.training.bootstrap_on_truncation)
-        self.buffer.add(normalize_state(t.state, cfg), normalize_observations(t.observations, cfg), t.actions,
-                        np.float32(t.reward), normalize_state(t.next_state, cfg),
-                        normalize_observations(t.next_observations, cfg), no_bootstrap)
+        self.buffer.add(normalize_state(t.state, cfg), self.normalize_observations(t.observations),
+                        t.actions, np.float32(t.reward), normalize_state(t.next_state, cfg),
+                        self.normalize_observations(t.next_observations), no_bootstrap)
         self.last_key = key
         self.experiences += 1
         self._dirty = True

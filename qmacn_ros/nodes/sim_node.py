@@ -19,7 +19,7 @@ from visualization_msgs.msg import MarkerArray
 
 from qmacn_ros.configuration import load_section
 from qmacn_ros.env import MobileAccessEnv, StepOutput, load_env_config
-from qmacn_ros.fleet.drops import DropCounter
+from qmacn_ros.fleet.drops import DropCounter, MalformedError
 from qmacn_ros.fleet.lockstep import Lockstep
 from qmacn_ros.fleet.metrics import EpisodeAccumulator, EpisodeSummary
 from qmacn_ros.fleet.schedule import INFERENCE, TRAINING, episode_seed, mode_of
@@ -135,7 +135,7 @@ class SimNode(FleetNode):
     def _on_move(self, msg: Move) -> None:
         try:
             move = convert.parse_move(msg, self.env.n_actions)
-        except convert.MalformedError as exc:
+        except MalformedError as exc:
             self._drop(exc.reason, str(exc))
             return
         reason = self.lockstep.offer(move.uav_id, move.episode, move.step, move.action, move.policy_version)
@@ -225,12 +225,12 @@ class SimNode(FleetNode):
         last = (bool(observed.done[0]) or bool(observed.terminal[0])
                 or self.step_index + 1 >= self.steps_per_episode)
         step, self.step_index = self.step_index, self.step_index + 1
-        early = not last and self.settings.step_period_s == 0.0
-        if early:  # the agents' next observations first: they choose while the links are evaluated
-            open_stamp = self._publish_observations(now, observed.observations[0], observed.alive[0])
+        # the next observations first (unless paced or last): the agents choose while the links are evaluated
+        open_stamp = (self._publish_observations(now, observed.observations[0], observed.alive[0])
+                      if not last and self.settings.step_period_s == 0.0 else None)
         after = self.env.outcome()
         self.current = after
-        if early:
+        if open_stamp is not None:
             self._publish_views(open_stamp, after, self.step_index)
         stamp = self.get_clock().now().to_msg()
         if self.mode == TRAINING:
