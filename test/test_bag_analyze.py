@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 
 import numpy as np
@@ -204,6 +205,19 @@ def test_reward_tolerance_is_tight_from_userstates_and_float32_scale_from_experi
     assert math.isnan(old.mean_overlap) and "overlap not rebuilt" in old.notes[0]
     assert compare(_with_live(old, 0.25 + 1e-8)) == []  # float32 rounding: within 1e-6 * sum |r_k|
     assert compare(_with_live(old, 0.25 + 1e-5))[0].startswith("total_reward")
+
+
+def test_an_experience_reward_that_disagrees_with_userstates_is_reported():
+    (row,) = [rebuild(t) for t in collect(_tiny_episode())]
+    assert not any("Experience reward" in p for p in row.problems)
+    messages = []
+    for topic, k, msg in _tiny_episode():
+        if "Experience" in topic and k == 1:
+            msg = dataclasses.replace(msg, reward=np.float32(-0.5))  # UserStates of step 2 say -0.25
+        messages.append((topic, k, msg))
+    (row,) = [rebuild(t) for t in collect(messages)]
+    assert "Experience reward differs from UserStates reward at 1 step(s), first step 1" in row.problems
+    assert row.total_reward == 0.25  # the float64 UserStates rewards still give the total
 
 
 def test_reward_without_experiences_comes_from_userstates():

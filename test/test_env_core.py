@@ -278,6 +278,11 @@ def test_move_then_outcome_is_step_and_observations_come_first():
         for name in expected.info.__dataclass_fields__:
             np.testing.assert_array_equal(getattr(got.info, name), getattr(expected.info, name), err_msg=name)
     assert expected.done[0]
+    split.reset(episode_seeds=[11])  # a reset drops a pending move: the next move is allowed
+    split.move(actions[0])
+    split.reset(episode_seeds=[11])
+    whole.reset(episode_seeds=[11])
+    np.testing.assert_array_equal(split.move(actions[0]).observations, whole.step(actions[0]).observations)
 
 
 def test_links_against_an_independent_scalar_model():

@@ -69,8 +69,6 @@ def test_normalisation_ranges():
         normalizer = ObservationNormalizer(cfg)  # the agents' per-observation path: the same numbers
         for b, m in ((0, 0), (3, 2)):
             np.testing.assert_array_equal(normalizer(out.observations[b, m]), obs[b, m])
-        np.testing.assert_allclose(obs[0, 0, :2] * normalizer.scale[:2], out.observations[0, 0, :2],
-                                   rtol=1e-6)
         assert np.all((obs[..., 6] >= 0) & (obs[..., 6] <= 1))
         assert np.all((st >= 0) & (st <= 1))
     assert np.any(st[:, 100:] > 0.3)
@@ -78,6 +76,20 @@ def test_normalisation_ranges():
         normalize_observations(np.zeros((2, 6)), cfg)
     with pytest.raises(ValueError, match="state_dim"):
         normalize_state(np.zeros((2, 10)), cfg)
+
+
+def test_observation_normalisation_by_hand():
+    """o_m = [x, y, d_m0 .. d_m3, e_m] on the default 3 km map, D_th 1500 m, battery 5870 mAh x 15.2 V."""
+    cfg = EnvConfig()
+    battery = 5.870 * 3600.0 * 15.2  # J
+    raw = np.array([1500.0, 750.0, 0.0, 600.0, -1.0, 1500.0, battery / 4.0])
+    expected = np.array([0.5, 0.25, 0.0, 0.4, -1.0, 1.0, 0.25], dtype=np.float32)
+    np.testing.assert_allclose(ObservationNormalizer(cfg)(raw), expected, rtol=1e-6)
+    assert ObservationNormalizer(cfg)(raw).dtype == np.float32
+    np.testing.assert_array_equal(normalize_observations(raw[None, None], cfg)[0, 0],
+                                  ObservationNormalizer(cfg)(raw))
+    with pytest.raises(ValueError, match="obs_dim = 7"):
+        ObservationNormalizer(cfg)(raw[:6])
 
 
 def test_kmeans_finds_separated_clusters():

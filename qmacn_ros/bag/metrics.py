@@ -229,6 +229,8 @@ def rebuild(trace: EpisodeTrace) -> EpisodeRow:
     reward, source, overlap, notes = _reward_and_overlap(trace, played)
     if mode == "training" and trace.rewards:
         problems += _missing("Experience", trace.rewards, range(0, steps))
+        if source == REWARD_FROM_USERS:
+            problems += _experience_disagreements(trace)
     elif mode == "training" and source != REWARD_FROM_USERS:
         problems.append("no Experience recorded: reward unknown")
 
@@ -276,6 +278,18 @@ def _reward_and_overlap(trace: EpisodeTrace, played: range) -> tuple[float, str,
         return reward, REWARD_FROM_EXPERIENCE, math.nan, notes
     notes = [f"{old}: reward and overlap not rebuilt"] if trace.users else []
     return math.nan, "", math.nan, notes
+
+
+def _experience_disagreements(trace: EpisodeTrace) -> list[str]:
+    """Steps whose float32 ``Experience.reward`` (move k) is not ``UserStates.reward`` of step k + 1."""
+    bad = []
+    for k, r in sorted(trace.rewards.items()):
+        after = trace.users.get(k + 1)
+        if after is not None and after.reward is not None and abs(after.reward - r) > 2**-23 * abs(r) + 1e-12:
+            bad.append(k)
+    if not bad:
+        return []
+    return [f"Experience reward differs from UserStates reward at {len(bad)} step(s), first step {bad[0]}"]
 
 
 def _total(values: list[float]) -> float:
