@@ -20,7 +20,8 @@ from scipy import stats
 def seed_means(run_dir: Path, which: str, metric: str) -> list[float]:
     """Per-seed mean of ``episode_<metric>`` over the greedy evaluation episodes ``which``."""
     values = []
-    for seed_dir in sorted(run_dir.glob("seed*"), key=lambda p: int(p.name[4:])):
+    seed_dirs = [p for p in run_dir.glob("seed*") if p.name[4:].isdigit()]
+    for seed_dir in sorted(seed_dirs, key=lambda p: int(p.name[4:])):
         path = seed_dir / f"eval_{which}.npz"
         if path.exists():
             with np.load(path) as data:
@@ -45,11 +46,13 @@ def main(argv: list[str] | None = None) -> int:
         trained = seed_means(run, "trained", "total_reward")
         support = seed_means(run, "trained", "support_rate")
         if not trained or len(trained) != len(untrained):
+            print(f"skipped {run.name}: {len(untrained)} untrained and {len(trained)} trained evaluations",
+                  file=sys.stderr)
             continue
         differs = len(trained) > 1 and not np.allclose(trained, untrained)
         p = float(stats.ttest_rel(trained, untrained).pvalue) if differs else float("nan")
-        table[run.name] = {"untrained": untrained, "trained": trained, "paired_p": p,
-                           "support_trained": support}
+        table[run.name] = {"untrained": untrained, "trained": trained,
+                           "paired_p": None if np.isnan(p) else p, "support_trained": support}
         print(f"| {run.name} | {np.mean(untrained):.1f} ({', '.join(f'{v:.1f}' for v in untrained)}) "
               f"| {np.mean(trained):.1f} ({', '.join(f'{v:.1f}' for v in trained)}) "
               f"| {'–' if np.isnan(p) else f'{p:.3f}'} | {np.mean(support):.3f} |")
