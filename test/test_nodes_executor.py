@@ -73,6 +73,17 @@ def test_make_executor_builds_the_named_executor():
         rclpy.try_shutdown(context=context)
 
 
+def test_events_without_rclpy_experimental_is_a_clear_config_error(monkeypatch):
+    pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
+    import sys
+
+    from qmacn_ros.nodes.common import make_executor
+
+    monkeypatch.setitem(sys.modules, "rclpy.experimental", None)  # as an rclpy without it
+    with pytest.raises(ConfigError, match=r"executor: 'events' needs rclpy.experimental.EventsExecutor"):
+        make_executor("events")
+
+
 @needs_install
 @pytest.mark.parametrize("executor", ["events", "single_threaded"])
 @pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT])

@@ -10,7 +10,6 @@ from typing import Any, TypeVar
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
@@ -69,7 +68,14 @@ class FleetNode(Node):
 
 def make_executor(kind: str, context: rclpy.Context | None = None) -> Executor:
     """The executor named by a node's ``executor`` parameter (docs/fleet.md "Executors")."""
-    return EventsExecutor(context=context) if kind == EVENTS else SingleThreadedExecutor(context=context)
+    if kind != EVENTS:
+        return SingleThreadedExecutor(context=context)
+    try:  # imported here: an older rclpy (a system ROS) may lack it, and single_threaded still works
+        from rclpy.experimental import EventsExecutor
+    except ImportError as exc:
+        raise ConfigError("executor", "'events' needs rclpy.experimental.EventsExecutor, which this rclpy "
+                                      "lacks; use -p executor:=single_threaded") from exc
+    return EventsExecutor(context=context)
 
 
 def spin_until_done(executor: Executor, node: FleetNode, kind: str) -> None:
