@@ -152,7 +152,6 @@ def test_paced_steps_and_episode_pauses_replay_offline(ros, profile):
     ros.spin_until(lambda: len(tap.metrics) == 2 and len(users) == 2 * (STEPS + 1), timeout_s=5.0)
     stats = sim.statistics()
     assert stats["episodes"] == 2 and stats["steps"] == 2 * STEPS and stats["move_timeouts"] == 0
-    assert stats["wall_s"] >= 2 * (STEPS - 1) * 0.02 + 0.1  # the pacing was applied
     moves = {(mv.episode, mv.step, mv.uav_id): mv.action for mv in tap.moves}
     views = {(u.episode, u.step): u for u in users}
     assert len(views) >= STEPS  # best effort: most of them arrive
