@@ -64,8 +64,8 @@ def test_normalisation_ranges():
         assert st.dtype == np.float32 and st.shape == out.state.shape
         assert np.all((obs[..., :2] >= 0) & (obs[..., :2] <= 1))
         d = obs[..., 2:6]
-        assert np.all((d == -1) | ((d >= 0) & (d <= 1)))
-        np.testing.assert_array_equal(d == -1, out.observations[..., 2:6] == -1)
+        assert np.all((d == -0.5) | ((d >= 0) & (d <= 1)))
+        np.testing.assert_array_equal(d == -0.5, out.observations[..., 2:6] == -1)
         normalizer = ObservationNormalizer(cfg)  # the agents' per-observation path: the same numbers
         for b, m in ((0, 0), (3, 2)):
             np.testing.assert_array_equal(normalizer(out.observations[b, m]), obs[b, m])
@@ -83,7 +83,7 @@ def test_observation_normalisation_by_hand():
     cfg = EnvConfig()
     battery = 5.870 * 3600.0 * 15.2  # J
     raw = np.array([1500.0, 750.0, 0.0, 600.0, -1.0, 1500.0, battery / 4.0])
-    expected = np.array([0.5, 0.25, 0.0, 0.4, -1.0, 1.0, 0.25], dtype=np.float32)
+    expected = np.array([0.5, 0.25, 0.0, 0.4, -0.5, 1.0, 0.25], dtype=np.float32)   # -1: OUT_OF_RANGE
     np.testing.assert_allclose(ObservationNormalizer(cfg)(raw), expected, rtol=1e-6)
     assert ObservationNormalizer(cfg)(raw).dtype == np.float32
     np.testing.assert_array_equal(normalize_observations(raw[None, None], cfg)[0, 0],

@@ -2,7 +2,7 @@
 
 Observations o_m = [x, y, d_m0 .. d_m(M-1), e_m]:
   x / width, y / height      in [0, 1] (GPS-reported positions may stray slightly outside)
-  d_mm' / D_th               in [0, 1]; the "beyond D_th" marker -1 stays -1
+  d_mm' / D_th               in [0, 1]; the "beyond D_th" marker -1 becomes OUT_OF_RANGE = -0.5
   e_m / battery capacity     in [0, 1]
 State s = [c_mn, q_mn]:
   c_mn                       in {0, 1}
@@ -16,6 +16,14 @@ import numpy as np
 from qmacn_ros.env.config import EnvConfig
 from qmacn_ros.env.energy import battery_energy_j
 from qmacn_ros.env.qos import max_quality
+
+# The normalised "beyond D_th" marker (the raw observation says -1). The quantum actor encodes an input
+# x as RX(input_scale * x) (docs/quantum.md); with input_scale = pi the in-range distances [0, 1] take
+# the angles [0, pi], and -1 would take -pi, which is RX(pi) up to a global phase: "unseen" would be
+# the same state as "at D_th". -0.5 takes -pi/2 = 3 pi/2, the middle of the unused arc (pi, 2 pi): the
+# gate fidelity |tr(RX(a)^dag RX(b))/2|^2 = cos^2((a - b)/2) to every in-range angle is then <= 1/2,
+# the largest separation any single value can have (docs/environment.md, "Normalisation").
+OUT_OF_RANGE = -0.5
 
 
 def observation_scale(config: EnvConfig) -> np.ndarray:
@@ -39,7 +47,7 @@ class ObservationNormalizer:
             raise ValueError(f"observations must end with obs_dim = {self.scale.size}, got shape {obs.shape}")
         out = obs / self.scale
         dist = obs[..., self._distances]
-        out[..., self._distances] = np.where(dist < 0.0, -1.0, out[..., self._distances])
+        out[..., self._distances] = np.where(dist < 0.0, OUT_OF_RANGE, out[..., self._distances])
         return out.astype(np.float32)
 
 
