@@ -1,0 +1,368 @@
+"""qmacn_ros.fleet.auth without ROS: signatures checked against independent computations.
+
+Ed25519 signatures are checked with PyNaCl (libsodium), HMACs with ``cryptography``'s HMAC, and the
+signed byte strings against encodings written out here field by field with ``struct``.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import os
+import stat
+import struct
+import zlib
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from cryptography.hazmat.primitives import hashes, serialization
+from cryptography.hazmat.primitives import hmac as crypto_hmac
+
+from qmacn_ros.configuration import ConfigError
+from qmacn_ros.fleet import auth
+from qmacn_ros.fleet.drops import DropCounter
+
+nacl_signing = pytest.importorskip("nacl.signing")
+
+N_UAVS = 3
+
+
+@pytest.fixture(scope="module")
+def keys(tmp_path_factory):
+    d = tmp_path_factory.mktemp("keys") / "fleet"
+    auth.make_keys(d, N_UAVS)
+    return d
+
+
+def _params(version=3, uav_id=1, seed=0):
+    values = np.random.default_rng(seed).normal(size=12).astype(np.float32)
+    return SimpleNamespace(version=version, uav_id=uav_id, architecture="quantum-actor:qubits=3,layers=1",
+                           values=values, names=["w", "b"], ranks=bytes([2, 1]), shape_dims=[2, 4, 4],
+                           checksum=zlib.crc32(values.astype("<f4").tobytes()), signature=b"")
+
+
+def _move(uav_id=1, episode=2, step=7):
+    return SimpleNamespace(episode=episode, step=step, uav_id=uav_id, action=3, policy_version=4,
+                           action_probabilities=np.array([0.1, 0.2, 0.3, 0.25, 0.15], np.float32),
+                           explored=False, signature=b"")
+
+
+def _observation(uav_id=1):
+    return SimpleNamespace(episode=2, step=7, uav_id=uav_id, values=np.arange(6, dtype=np.float32) * 10.5,
+                           alive=True, explore=True, epsilon=0.25, signature=b"")
+
+
+def _experience(seed=0):
+    rng = np.random.default_rng(seed)
+    return SimpleNamespace(episode=1, step=5, num_uavs=N_UAVS, obs_dim=6,
+                           state=rng.random(12, dtype=np.float32),
+                           observations=rng.random(18, dtype=np.float32),
+                           actions=bytes([0, 4, 2]), reward=1.5, next_state=rng.random(12, dtype=np.float32),
+                           next_observations=rng.random(18, dtype=np.float32), done=False, terminal=False,
+                           signature=b"")
+
+
+def _raw_private(path):
+    key = serialization.load_pem_private_key(path.read_bytes(), password=None)
+    return key.private_bytes(serialization.Encoding.Raw, serialization.PrivateFormat.Raw,
+                             serialization.NoEncryption())
+
+
+def _raw_public(path):
+    key = serialization.load_pem_public_key(path.read_bytes())
+    return key.public_bytes(serialization.Encoding.Raw, serialization.PublicFormat.Raw)
+
+
+def _crypto_hmac(key, data):
+    h = crypto_hmac.HMAC(key, hashes.SHA256())
+    h.update(data)
+    return h.finalize()
+
+
+def _guards(keys):
+    drops = {"agent": DropCounter(), "sim": DropCounter(), "learner": DropCounter()}
+    agent = auth.agent_auth(True, str(keys), 1, drops=drops["agent"])
+    sim = auth.sim_auth(True, str(keys), N_UAVS, drops=drops["sim"])
+    learner = auth.learner_auth(True, str(keys), drops=drops["learner"])
+    return agent, sim, learner, drops
+
+
+# ---------------------------------------------------------------------------- canonical bytes
+
+
+def test_move_bytes_field_by_field():
+    m = _move()
+    expected = (b"qmacn/move/1\0" + struct.pack("<IIBBQ", 2, 7, 1, 3, 4) + struct.pack("<I", 5)
+                + np.array([0.1, 0.2, 0.3, 0.25, 0.15], "<f4").tobytes() + b"\x00")
+    assert auth.move_bytes(m) == expected
+
+
+def test_observation_bytes_field_by_field():
+    o = _observation()
+    expected = (b"qmacn/observation/1\0" + struct.pack("<IIB", 2, 7, 1) + struct.pack("<I", 6)
+                + (np.arange(6, dtype="<f4") * 10.5).tobytes() + b"\x01\x01" + struct.pack("<f", 0.25))
+    assert auth.observation_bytes(o) == expected
+
+
+def test_parameters_bytes_field_by_field():
+    p = _params()
+    def s(x):
+        return struct.pack("<I", len(x.encode())) + x.encode()
+    expected = (b"qmacn/actor-parameters/1\0" + struct.pack("<QB", 3, 1) + s(p.architecture)
+                + struct.pack("<I", 12) + p.values.astype("<f4").tobytes()
+                + struct.pack("<I", 2) + s("w") + s("b")
+                + struct.pack("<I", 2) + bytes([2, 1]) + struct.pack("<I", 3) + struct.pack("<3I", 2, 4, 4)
+                + struct.pack("<I", p.checksum))
+    assert auth.parameters_bytes(p) == expected
+
+
+def test_array_types_give_the_same_bytes():
+    """array.array / list / numpy field values (what rclpy and the tests hand in) encode alike."""
+    import array
+    e1, e2 = _experience(), _experience()
+    e2.state = array.array("f", e1.state.tobytes())
+    e2.actions = array.array("B", e1.actions)
+    e2.observations = [float(x) for x in e1.observations]
+    assert auth.experience_bytes(e1) == auth.experience_bytes(e2)
+    p1, p2 = _params(), _params()
+    p2.ranks, p2.shape_dims = [2, 1], array.array("I", [2, 4, 4])
+    assert auth.parameters_bytes(p1) == auth.parameters_bytes(p2)
+
+
+# ---------------------------------------------------------------------------- signatures, independently
+
+
+def test_parameter_signature_is_ed25519_checked_by_pynacl(keys):
+    _, _, learner, _ = _guards(keys)
+    p = learner.sign_parameters(_params())
+    assert len(p.signature) == 64
+    nacl_signing.VerifyKey(_raw_public(keys / "learner.pub")).verify(auth.parameters_bytes(p), p.signature)
+    # Ed25519 is deterministic: libsodium with the same seed makes the same signature
+    ref = nacl_signing.SigningKey(_raw_private(keys / "learner.key")).sign(auth.parameters_bytes(p)).signature
+    assert ref == p.signature
+
+
+def test_pynacl_signed_packet_accepted_by_agent(keys):
+    agent, _, _, _ = _guards(keys)
+    p = _params()
+    p.signature = nacl_signing.SigningKey(_raw_private(keys / "learner.key")).sign(
+        auth.parameters_bytes(p)).signature
+    assert agent.accept_parameters(p)
+    assert agent.counts() == {}
+
+
+def test_experience_signature_checked_by_pynacl(keys):
+    _, sim, learner, _ = _guards(keys)
+    e = sim.sign_experience(_experience())
+    nacl_signing.VerifyKey(_raw_public(keys / "sim.pub")).verify(auth.experience_bytes(e), e.signature)
+    assert learner.accept_experience(e)
+
+
+def test_move_and_observation_hmac_checked_by_cryptography(keys):
+    agent, sim, _, _ = _guards(keys)
+    key = bytes.fromhex((keys / "uav_1.key").read_text().strip())
+    m = agent.sign_move(_move())
+    assert m.signature == _crypto_hmac(key, auth.move_bytes(m))
+    assert sim.accept_move(m)
+    o = sim.sign_observation(_observation())
+    assert o.signature == _crypto_hmac(key, auth.observation_bytes(o))
+    assert agent.accept_observation(o)
+
+
+# ---------------------------------------------------------------------------- rejections
+
+
+def test_rogue_parameter_packet_rejected(keys):
+    """Altered values, re-checksummed, higher version: what a rogue can make without the learner's key."""
+    agent, _, learner, drops = _guards(keys)
+    genuine = learner.sign_parameters(_params(version=3))
+    rogue = copy.deepcopy(genuine)
+    rogue.values = genuine.values + np.float32(0.5)
+    rogue.checksum = zlib.crc32(rogue.values.astype("<f4").tobytes())
+    rogue.version = 99
+    assert not agent.accept_parameters(rogue)
+    relabelled = copy.deepcopy(genuine)
+    relabelled.version = 4  # a genuine packet replayed as a newer version
+    assert not agent.accept_parameters(relabelled)
+    other_uav = copy.deepcopy(genuine)
+    other_uav.uav_id = 2
+    assert not agent.accept_parameters(other_uav)
+    unsigned = copy.deepcopy(rogue)
+    unsigned.signature = b""
+    assert not agent.accept_parameters(unsigned)
+    own_key = copy.deepcopy(rogue)  # signed with a key of the rogue's own
+    from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
+    own_key.signature = Ed25519PrivateKey.generate().sign(auth.parameters_bytes(own_key))
+    assert not agent.accept_parameters(own_key)
+    assert agent.accept_parameters(genuine)
+    assert agent.counts() == {"auth_bad_signature": 4, "auth_missing_signature": 1}
+    assert drops["agent"].as_dict() == agent.counts()
+
+
+@pytest.mark.parametrize("field,value", [("episode", 3), ("step", 8), ("uav_id", 2), ("action", 0),
+                                         ("policy_version", 5), ("explored", True),
+                                         ("action_probabilities", np.full(5, 0.2, np.float32))])
+def test_every_move_field_is_covered(keys, field, value):
+    agent, sim, _, _ = _guards(keys)
+    m = agent.sign_move(_move())
+    setattr(m, field, value)
+    assert not sim.accept_move(m)
+
+
+def test_move_accepted_only_under_its_own_uavs_key(keys):
+    _, sim, _, _ = _guards(keys)
+    agent0 = auth.agent_auth(True, str(keys), 0)
+    m = agent0.sign_move(_move(uav_id=1))  # agent 0 speaking for UAV 1
+    assert not sim.accept_move(m)
+    m = agent0.sign_move(_move(uav_id=0))
+    assert sim.accept_move(m)
+    far = agent0.sign_move(_move(uav_id=7))  # no such UAV
+    assert not sim.accept_move(far)
+    assert sim.counts() == {"auth_bad_signature": 1, "auth_unknown_signer": 1}
+
+
+def test_tampered_bytes_of_signatures_rejected(keys):
+    agent, sim, learner, _ = _guards(keys)
+    m = agent.sign_move(_move())
+    e = sim.sign_experience(_experience())
+    p = learner.sign_parameters(_params())
+    for i in range(0, 64, 7):
+        for msg, accept in ((e, learner.accept_experience), (p, agent.accept_parameters)):
+            bad = copy.deepcopy(msg)
+            sig = bytearray(msg.signature)
+            sig[i] ^= 0x01
+            bad.signature = bytes(sig)
+            assert not accept(bad)
+    for i in range(32):
+        bad = copy.deepcopy(m)
+        sig = bytearray(m.signature)
+        sig[i] ^= 0x80
+        bad.signature = bytes(sig)
+        assert not sim.accept_move(bad)
+
+
+def test_tampered_experience_and_observation_rejected(keys):
+    agent, sim, learner, _ = _guards(keys)
+    e = sim.sign_experience(_experience())
+    for field, value in (("reward", 9.0), ("step", 6), ("done", True), ("actions", bytes([1, 4, 2]))):
+        bad = copy.deepcopy(e)
+        setattr(bad, field, value)
+        assert not learner.accept_experience(bad), field
+    bad = copy.deepcopy(e)
+    bad.next_state = e.next_state.copy()
+    bad.next_state[3] += 1.0
+    assert not learner.accept_experience(bad)
+    o = sim.sign_observation(_observation())
+    for field, value in (("epsilon", 0.5), ("alive", False), ("step", 99)):
+        bad = copy.deepcopy(o)
+        setattr(bad, field, value)
+        assert not agent.accept_observation(bad), field
+    assert not agent.accept_observation(sim.sign_observation(_observation(uav_id=2)))  # another UAV's
+
+
+def test_signature_of_one_type_does_not_verify_as_another(keys):
+    """Domain tags: an agent's signed Move bytes can never pass for an Observation of the same UAV."""
+    agent, _, _, _ = _guards(keys)
+    key = bytes.fromhex((keys / "uav_1.key").read_text().strip())
+    o = _observation()
+    o.signature = auth.hmac_tag(key, auth.move_bytes(_move()))
+    assert not agent.accept_observation(o)
+
+
+def test_disabled_guards_accept_everything_and_sign_nothing():
+    agent = auth.agent_auth(False, "", 1)
+    sim = auth.sim_auth(False, "", N_UAVS)
+    learner = auth.learner_auth(False, "")
+    assert agent.accept_parameters(_params()) and agent.accept_observation(_observation())
+    assert sim.accept_move(_move()) and learner.accept_experience(_experience())
+    assert agent.sign_move(_move()).signature == b""
+    assert learner.sign_parameters(_params()).signature == b""
+    assert sim.sign_experience(_experience()).signature == b""
+
+
+def test_enabled_without_keys_is_a_config_error(tmp_path):
+    with pytest.raises(ConfigError, match=r"agent.key_dir.*authenticate:=false"):
+        auth.agent_auth(True, "", 0)
+    with pytest.raises(ConfigError, match=r"sim.key_dir.*not found"):
+        auth.sim_auth(True, str(tmp_path), 2)
+    auth.make_keys(tmp_path / "k", 2)
+    with pytest.raises(ConfigError, match=r"sim.key_dir.*uav_2.key"):
+        auth.sim_auth(True, str(tmp_path / "k"), 3)
+
+
+# ---------------------------------------------------------------------------- key files
+
+
+def test_key_files_modes_and_manifest(keys):
+    assert stat.S_IMODE(os.stat(keys).st_mode) == 0o700
+    private = ["learner.key", "sim.key"] + [f"uav_{m}.key" for m in range(N_UAVS)]
+    for name in private:
+        assert stat.S_IMODE(os.stat(keys / name).st_mode) == 0o600, name
+    for name in ("learner.pub", "sim.pub"):
+        assert stat.S_IMODE(os.stat(keys / name).st_mode) == 0o644
+    manifest = json.loads((keys / "fleet.json").read_text())
+    assert manifest["n_uavs"] == N_UAVS
+    for role in ("learner", "sim"):
+        assert manifest["public_keys"][role]["sha256"] == hashlib.sha256(
+            _raw_public(keys / f"{role}.pub")).hexdigest()
+    hmac_keys = {(keys / f"uav_{m}.key").read_text() for m in range(N_UAVS)}
+    assert len(hmac_keys) == N_UAVS  # one key per UAV
+    assert _raw_public(keys / "learner.pub") != _raw_public(keys / "sim.pub")
+
+
+def test_loose_private_key_refused(tmp_path):
+    auth.make_keys(tmp_path, 1)
+    os.chmod(tmp_path / "learner.key", 0o644)
+    with pytest.raises(ConfigError, match=r"learner.key_dir.*chmod 600"):
+        auth.learner_auth(True, str(tmp_path))
+    os.chmod(tmp_path / "learner.key", 0o600)
+    (tmp_path / "uav_0.key").write_text("not hex\n")
+    with pytest.raises(ConfigError, match="32-byte hex"):
+        auth.agent_auth(True, str(tmp_path), 0)
+
+
+def test_qmacn_keys_cli(tmp_path, capsys):
+    d = tmp_path / "run" / "keys"
+    assert auth.main([str(d), "--uavs", "2"]) == 0
+    assert sorted(p.name for p in d.iterdir()) == ["fleet.json", "learner.key", "learner.pub", "sim.key",
+                                                   "sim.pub", "uav_0.key", "uav_1.key"]
+    before = (d / "learner.key").read_bytes()
+    assert auth.main([str(d), "--uavs", "2"]) == 1  # never overwrites silently
+    assert "--force" in capsys.readouterr().out
+    assert (d / "learner.key").read_bytes() == before
+    assert auth.main([str(d), "--uavs", "2", "--force"]) == 0
+    assert (d / "learner.key").read_bytes() != before
+    assert stat.S_IMODE(os.stat(d / "learner.key").st_mode) == 0o600
+    assert auth.main([str(tmp_path / "default")]) == 0  # the default profile's UAV count
+    assert json.loads((tmp_path / "default" / "fleet.json").read_text())["n_uavs"] >= 1
+
+
+# ---------------------------------------------------------------------------- counting and logging
+
+
+def test_rate_limited_log_with_a_fake_clock():
+    now = [0.0]
+    lines = []
+    log = auth.RateLimitedLog(lines.append, interval_s=1.0, clock=lambda: now[0])
+    assert log("a")
+    now[0] = 0.5
+    assert not log("b")
+    assert not log("c")
+    now[0] = 1.2
+    assert log("d")
+    assert lines == ["a", "d (+2 more rejections not logged)"]
+
+
+def test_guard_counts_every_rejection_but_logs_at_a_rate(keys):
+    now = [0.0]
+    lines = []
+    drops = DropCounter()
+    sim = auth.sim_auth(True, str(keys), N_UAVS, drops=drops, log=lines.append, interval_s=1.0,
+                        clock=lambda: now[0])
+    for _ in range(50):
+        sim.accept_move(_move())  # unsigned
+    assert sim.counts() == {"auth_missing_signature": 50}
+    assert drops["auth_missing_signature"] == 50
+    assert len(lines) == 1 and "move of UAV 1 for (2, 7)" in lines[0]
