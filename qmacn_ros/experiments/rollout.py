@@ -29,6 +29,23 @@ def network_inputs(out: StepOutput, config: EnvConfig) -> tuple[np.ndarray, np.n
     return normalize_observations(out.observations, config), normalize_state(out.state, config)
 
 
+@dataclass(frozen=True)
+class StepMetrics:
+    """What the episode metrics need of one step (leading batch dim)."""
+
+    reward: np.ndarray          # (B,)
+    support_rate: np.ndarray    # (B,)
+    total_qos: np.ndarray       # (B,)
+    overlap: np.ndarray         # (B,)
+    energy_used_j: np.ndarray   # (B, M)
+    energy_j: np.ndarray        # (B, M)
+
+    @staticmethod
+    def of(out: StepOutput) -> StepMetrics:
+        i = out.info
+        return StepMetrics(out.reward, i.support_rate, i.total_qos, i.overlap, i.energy_used_j, i.energy_j)
+
+
 @dataclass
 class EpisodeAccumulator:
     """Sums the per-step metrics of B episodes into the per-episode metrics (EPISODE_METRICS)."""
@@ -43,17 +60,16 @@ class EpisodeAccumulator:
         self.steps = np.zeros(self.batch)
         self.energy_final_j = np.zeros(self.batch)
 
-    def add(self, out: StepOutput, active: np.ndarray) -> None:
+    def add(self, step: StepMetrics, active: np.ndarray) -> None:
         w = active.astype(float)
-        info = out.info
-        self.sums["total_reward"] += w * out.reward
-        self.sums["support_rate"] += w * info.support_rate
-        self.sums["total_qos"] += w * info.total_qos
-        self.sums["overlap"] += w * info.overlap
-        self.sums["energy_used_j"] += w * info.energy_used_j.sum(axis=1)
-        self.sums["energy_avg_j"] += w * info.energy_j.mean(axis=1)
+        self.sums["total_reward"] += w * step.reward
+        self.sums["support_rate"] += w * step.support_rate
+        self.sums["total_qos"] += w * step.total_qos
+        self.sums["overlap"] += w * step.overlap
+        self.sums["energy_used_j"] += w * step.energy_used_j.sum(axis=1)
+        self.sums["energy_avg_j"] += w * step.energy_j.mean(axis=1)
         self.steps += w
-        self.energy_final_j = np.where(active, info.energy_j.mean(axis=1), self.energy_final_j)
+        self.energy_final_j = np.where(active, step.energy_j.mean(axis=1), self.energy_final_j)
 
     def result(self) -> dict[str, np.ndarray]:
         """total_reward and energy_used_j are sums over the episode; the others per-step means."""
@@ -69,48 +85,129 @@ class EpisodeAccumulator:
         }
 
 
-Transition = Callable[
-    [np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None
-]
+@dataclass(frozen=True)
+class WorldStep:
+    """One step of R runs x n episodes: network inputs with a run axis, and the step's metrics."""
+
+    observations: np.ndarray  # (R, n, M, obs_dim) normalised float32
+    state: np.ndarray         # (R, n, state_dim) normalised float32
+    reward: np.ndarray        # (R, n)
+    done: np.ndarray          # (R, n) bool
+    terminal: np.ndarray      # (R, n) bool
+    metrics: StepMetrics      # flattened (R * n, ...), run-major
 
 
-def run_episodes(
-    env: MobileAccessEnv,
-    episode_seeds: Sequence[int],
+class RunWorlds:
+    """The worlds of R runs, n episodes each, stepped as few batched environments as possible.
+
+    Runs whose environments have the same configuration share one MobileAccessEnv (of batch
+    runs x n); runs that differ (e.g. the training noise) are grouped by configuration. Every episode
+    is a pure function of its episode seed, so grouping does not change any episode.
+    """
+
+    def __init__(self, configs: Sequence[EnvConfig], n: int) -> None:
+        self.runs, self.n = len(configs), n
+        groups: dict[EnvConfig, list[int]] = {}
+        for r, cfg in enumerate(configs):
+            groups.setdefault(cfg, []).append(r)
+        self._groups = []
+        for cfg, runs in groups.items():
+            rows = (np.asarray(runs)[:, None] * n + np.arange(n)).reshape(-1)
+            self._groups.append((cfg, np.asarray(runs), rows, MobileAccessEnv(cfg, batch_size=len(runs) * n)))
+        env = self._groups[0][3]
+        self.n_uavs, self.obs_dim, self.state_dim = env.n_uavs, env.obs_dim, env.state_dim
+        self.steps_per_episode = env.steps_per_episode
+
+    def _gather(self, outs: list[StepOutput]) -> WorldStep:
+        r, n = self.runs, self.n
+        if len(outs) == 1:
+            out, cfg = outs[0], self._groups[0][0]
+            obs, state = network_inputs(out, cfg)
+            metrics = StepMetrics.of(out)
+            shaped = (obs, state, out.reward, out.done, out.terminal)
+        else:
+            parts = [(network_inputs(out, g[0]), out) for out, g in zip(outs, self._groups, strict=True)]
+
+            def merge(get) -> np.ndarray:
+                first = get(parts[0])
+                merged = np.empty((r * n, *first.shape[1:]), dtype=first.dtype)
+                for part, g in zip(parts, self._groups, strict=True):
+                    merged[g[2]] = get(part)
+                return merged
+
+            metrics = StepMetrics(*(merge(lambda p, f=f: getattr(StepMetrics.of(p[1]), f))
+                                    for f in StepMetrics.__dataclass_fields__))
+            shaped = (merge(lambda p: p[0][0]), merge(lambda p: p[0][1]), merge(lambda p: p[1].reward),
+                      merge(lambda p: p[1].done), merge(lambda p: p[1].terminal))
+        obs, state, reward, done, terminal = (a.reshape(r, n, *a.shape[1:]) for a in shaped)
+        return WorldStep(obs, state, reward, done, terminal, metrics)
+
+    def reset(self, episode_seeds: np.ndarray) -> WorldStep:
+        """Start the episodes ``episode_seeds`` (R, n)."""
+        seeds = np.asarray(episode_seeds, dtype=np.int64).reshape(self.runs, self.n)
+        return self._gather([env.reset(episode_seeds=seeds[runs].reshape(-1))
+                             for _c, runs, _rows, env in self._groups])
+
+    def step(self, actions: np.ndarray) -> WorldStep:
+        """Apply joint actions (R, n, M)."""
+        return self._gather([env.step(actions[runs].reshape(-1, self.n_uavs))
+                             for _c, runs, _rows, env in self._groups])
+
+
+Transition = Callable[[WorldStep, np.ndarray, WorldStep, np.ndarray, np.ndarray], None]
+
+
+def run_batch_episodes(
+    worlds: RunWorlds,
+    episode_seeds: np.ndarray,
     policy: Callable[[np.ndarray, int], np.ndarray],
     on_transition: Transition | None = None,
     bootstrap_on_truncation: bool = True,
     curves: dict[str, list] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Play ``len(episode_seeds)`` (= env.batch_size) episodes to the end; returns the episode metrics.
+    """Play the episodes ``episode_seeds`` (R, n) to the end; returns the episode metrics (R, n).
 
-    ``policy(observations_normalised, t) -> actions (B, M)``. ``on_transition(s, o, a, r, s2, o2,
-    terminal, active)`` receives each step's normalised transition; rows whose episode already ended
-    (every battery empty) are inactive. ``curves`` collects per-step batch means when given.
+    ``policy(observations (R, n, M, obs_dim) normalised, t) -> actions (R, n, M)``.
+    ``on_transition(before, actions, after, no_bootstrap, active)`` receives each step (arrays
+    (R, n, ...)); rows whose episode already ended (every battery empty) are inactive.
+    ``curves`` collects per-step means over all episodes when given.
     """
-    cfg = env.config
-    out = env.reset(episode_seeds=np.asarray(episode_seeds, dtype=np.int64))
-    obs, state = network_inputs(out, cfg)
-    acc = EpisodeAccumulator(env.batch_size)
-    active = np.ones(env.batch_size, dtype=bool)
-    for t in range(env.steps_per_episode):
-        actions = policy(obs, t)
-        out = env.step(actions)
-        next_obs, next_state = network_inputs(out, cfg)
-        acc.add(out, active)
+    now = worlds.reset(episode_seeds)
+    r, n = worlds.runs, worlds.n
+    acc = EpisodeAccumulator(r * n)
+    active = np.ones((r, n), dtype=bool)
+    for t in range(worlds.steps_per_episode):
+        actions = policy(now.observations, t)
+        nxt = worlds.step(actions)
+        acc.add(nxt.metrics, active.reshape(-1))
         if on_transition is not None:
-            no_bootstrap = out.terminal | (out.done & (not bootstrap_on_truncation))
-            on_transition(state, obs, actions, out.reward, next_state, next_obs, no_bootstrap, active)
+            no_bootstrap = nxt.terminal | (nxt.done & (not bootstrap_on_truncation))
+            on_transition(now, actions, nxt, no_bootstrap, active)
         if curves is not None:
-            curves.setdefault("support_rate", []).append(float(out.info.support_rate.mean()))
-            curves.setdefault("total_qos", []).append(float(out.info.total_qos.mean()))
-            curves.setdefault("reward", []).append(float(out.reward.mean()))
-            curves.setdefault("energy_total_j", []).append(float(out.info.energy_j.sum(axis=1).mean()))
-        active = active & ~out.terminal
-        obs, state = next_obs, next_state
-        if bool(out.done.all()):
+            m = nxt.metrics
+            curves.setdefault("support_rate", []).append(float(m.support_rate.mean()))
+            curves.setdefault("total_qos", []).append(float(m.total_qos.mean()))
+            curves.setdefault("reward", []).append(float(m.reward.mean()))
+            curves.setdefault("energy_total_j", []).append(float(m.energy_j.sum(axis=1).mean()))
+        active = active & ~nxt.terminal
+        now = nxt
+        if bool(nxt.done.all()):
             break
-    return acc.result()
+    return {k: v.reshape(r, n) for k, v in acc.result().items()}
+
+
+def run_episodes(
+    env_config: EnvConfig,
+    episode_seeds: Sequence[int],
+    policy: Callable[[np.ndarray, int], np.ndarray],
+    curves: dict[str, list] | None = None,
+) -> dict[str, np.ndarray]:
+    """Play ``len(episode_seeds)`` episodes of one fleet side by side (metrics (B,)); ``policy(obs
+    (B, M, obs_dim), t) -> (B, M)``. The one-run case of :func:`run_batch_episodes`."""
+    worlds = RunWorlds([env_config], len(episode_seeds))
+    metrics = run_batch_episodes(worlds, np.asarray(episode_seeds)[None],
+                                 lambda obs, t: policy(obs[0], t)[None], curves=curves)
+    return {k: v[0] for k, v in metrics.items()}
 
 
 def greedy_policy(
@@ -156,9 +253,8 @@ def evaluate(
     seeds = list(episode_seeds)
     for first in range(0, len(seeds), batch):
         chunk = seeds[first : first + batch]
-        env = MobileAccessEnv(config, batch_size=len(chunk))
         curves: dict[str, list] = {}
-        metrics = run_episodes(env, chunk, greedy_policy(actors, rng), curves=curves)
+        metrics = run_episodes(config, chunk, greedy_policy(actors, rng), curves=curves)
         for k, v in metrics.items():
             per_episode.setdefault(k, []).append(v)
         for k, v in curves.items():

@@ -1,17 +1,27 @@
-"""One offline training run (Algorithm 1 lines 1-19) with exact resume, then its evaluations.
+"""Offline training runs (Algorithm 1 lines 1-19) with exact resume, then their evaluations.
 
 Episodes are simulated ``training.parallel_episodes`` at a time (one batched env); after each such
 chunk of n episodes the learner does ``n * training.updates_per_episode`` update rounds once D
 holds ``training.learning_starts`` transitions. Every random draw comes from a stream derived from
 (seed, chunk) so a run resumed from a checkpoint continues exactly as an uninterrupted one.
+
+:func:`train_batch` trains R compatible runs (:func:`batch_key`) as one batch: their worlds are
+stepped together (:class:`RunWorlds`), their actors decide in one stacked forward, their replay
+buffers are one array with a run axis (:class:`RunReplay`), and one :class:`BatchedLearner` updates
+them all. Each run keeps its own seed-derived streams, networks, optimizers, CSV and checkpoints, so a
+run inside a batch is the same run as alone (to float rounding; docs/training.md "Batched runs").
+:func:`train` is a batch of one.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
+import os
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,7 +32,7 @@ import torch
 from qmacn_ros.config import ProjectConfig, config_dict
 from qmacn_ros.configuration import replace
 from qmacn_ros.env import MobileAccessEnv, with_noise
-from qmacn_ros.experiments.rollout import EPISODE_METRICS, evaluate, run_episodes
+from qmacn_ros.experiments.rollout import EPISODE_METRICS, RunWorlds, evaluate, run_batch_episodes
 from qmacn_ros.experiments.runs import (
     ACTION,
     EVAL_ACTION,
@@ -33,16 +43,18 @@ from qmacn_ros.experiments.runs import (
     derive_seed,
 )
 from qmacn_ros.learning import (
+    BatchedLearner,
     CTDELearner,
     NetworkSizes,
-    ReplayBuffer,
-    act,
+    RunReplay,
     build_networks,
     checkpoint_dict,
     load_checkpoint,
     parameter_counts,
     save_checkpoint,
+    select_actions,
 )
+from qmacn_ros.learning.stacked import network_stack
 
 CSV_COLUMNS = ("episode", *EPISODE_METRICS, "epsilon", "critic_loss", "actor_loss", "updates")
 
@@ -71,7 +83,7 @@ def run_config(project: ProjectConfig, spec: RunSpec) -> ProjectConfig:
 
 
 class _Run:
-    """State of one run in progress (networks, buffer, CSV)."""
+    """State of one run in progress (networks, learner; the buffer lives in the batch's RunReplay)."""
 
     def __init__(self, project: ProjectConfig, spec: RunSpec, directory: Path) -> None:
         self.cfg = run_config(project, spec)
@@ -81,26 +93,17 @@ class _Run:
         self.steps = probe.steps_per_episode
         self.sizes = NetworkSizes(probe.n_uavs, probe.obs_dim, probe.state_dim, probe.n_actions)
         self.learner: CTDELearner | None = None
-        self.buffer: ReplayBuffer | None = None
         if spec.algo != "random":
             actors, critic = build_networks(
                 spec.algo, self.cfg.actor, self.cfg.critic, tc, self.sizes, spec.seed
             )
             self.learner = CTDELearner(actors, critic, tc)
-            self.buffer = ReplayBuffer(
-                tc.buffer_capacity,
-                self.sizes.state_dim,
-                self.sizes.n_uavs,
-                self.sizes.obs_dim,
-                seed=spec.seed,
-                n_actions=self.sizes.n_actions,
-            )
 
     @property
     def actors(self) -> list | None:
         return None if self.learner is None else self.learner.actors
 
-    def checkpoint(self, episodes_done: int, with_buffer: bool) -> dict[str, Any]:
+    def checkpoint(self, episodes_done: int, buffer: dict[str, Any] | None = None) -> dict[str, Any]:
         progress = {
             "episodes_done": episodes_done,
             "episodes": self.spec.episodes,
@@ -109,63 +112,123 @@ class _Run:
             "seed": self.spec.seed,
         }
         rng = {"scheme": "derive_seed(seed, tag, chunk first episode)", "torch": torch.get_rng_state()}
-        return checkpoint_dict(
-            self.spec.algo,
-            self.learner,
-            config_dict(self.cfg),
-            progress,
-            rng,
-            self.buffer if with_buffer else None,
-        )
+        body = checkpoint_dict(self.spec.algo, self.learner, config_dict(self.cfg), progress, rng)
+        if buffer is not None:
+            body["buffer"] = buffer
+        return body
 
     def restore(self, data: dict[str, Any]) -> int:
         if data["algo"] != self.spec.algo or data["progress"].get("seed") != self.spec.seed:
             raise ValueError(f"{self.dir}: resume checkpoint belongs to another run")
         if self.learner is not None:
             self.learner.load_state_dict(data)
-            assert self.buffer is not None
-            self.buffer.load_state_dict(data["buffer"])
         torch.set_rng_state(data["rng"]["torch"])
         return int(data["progress"]["episodes_done"])
 
-    def train_chunk(self, first: int, n: int) -> list[dict[str, float]]:
-        """Episodes first .. first+n-1 side by side, then their update rounds; returns the CSV rows."""
-        tc, seed = self.cfg.training, self.spec.seed
-        env = MobileAccessEnv(self.cfg.env, batch_size=n)
-        episode_seeds = [derive_seed(seed, TRAIN_EPISODE, first + b) for b in range(n)]
-        action_rng = np.random.default_rng(derive_seed(seed, ACTION, first))
-        update_rng = np.random.default_rng(derive_seed(seed, UPDATE, first))
+
+def batch_key(project: ProjectConfig, spec: RunSpec) -> tuple:
+    """Runs with equal keys can train as one batch: same algorithm, network shapes, length and
+    training config up to the actor learning rate (the training noise may differ)."""
+    cfg = run_config(project, spec)
+    tc = dataclasses.replace(cfg.training, lr_actor=project.training.lr_actor)
+    env = {k: v for k, v in config_dict(cfg)["env"].items() if k != "noise"}
+    return (spec.algo, spec.episodes, cfg.actor, cfg.critic, tc, json.dumps(env, sort_keys=True))
+
+
+class RunBatch:
+    """R runs trained side by side (module docstring)."""
+
+    def __init__(self, project: ProjectConfig, specs: Sequence[RunSpec], directories: Sequence[Path]) -> None:
+        keys = {batch_key(project, s) for s in specs}
+        if len(keys) != 1:
+            raise ValueError("runs of one batch must share algorithm, shapes, length and training config")
+        self.runs = [_Run(project, spec, d) for spec, d in zip(specs, directories, strict=True)]
+        first = self.runs[0]
+        self.tc, self.sizes, self.steps = first.cfg.training, first.sizes, first.steps
+        self.algo = first.spec.algo
+        self.replay: RunReplay | None = None
+        self.learner: BatchedLearner | None = None
+        self.actor_stack = None
+        if self.algo != "random":
+            sz = self.sizes
+            self.replay = RunReplay(len(self.runs), self.tc.buffer_capacity, sz.state_dim, sz.n_uavs,
+                                    sz.obs_dim, [r.spec.seed for r in self.runs], sz.n_actions)
+            self.learner = BatchedLearner([r.learner for r in self.runs])
+            # every actor of every run, run-major (r * M + m), for the decentralized decisions
+            self.actor_stack = network_stack([a for r in self.runs for a in r.actors])
+
+    def probabilities(self, obs: np.ndarray) -> np.ndarray:
+        """pi_theta_m(.|o_m) (R, n, M, A) of every run's actors; actor m of run r sees obs[r, :, m]."""
+        r, n, m, d = obs.shape
+        x = torch.from_numpy(np.ascontiguousarray(obs.transpose(0, 2, 1, 3).reshape(r * m, n, d)))
+        with torch.no_grad():
+            probs = torch.softmax(self.actor_stack(x), dim=-1).double().numpy()
+        return probs.reshape(r, m, n, -1).transpose(0, 2, 1, 3)
+
+    def train_chunk(self, first: int, n: int) -> list[list[dict[str, float]]]:
+        """Episodes first .. first+n-1 of every run side by side, then their update rounds; each run's
+        CSV rows."""
+        tc, runs = self.tc, self.runs
+        seeds = [r.spec.seed for r in runs]
+        worlds = RunWorlds([r.cfg.env for r in runs], n)
+        episode_seeds = np.array([[derive_seed(s, TRAIN_EPISODE, first + b) for b in range(n)]
+                                  for s in seeds])
+        action_rngs = [np.random.default_rng(derive_seed(s, ACTION, first)) for s in seeds]
+        update_rngs = [np.random.default_rng(derive_seed(s, UPDATE, first)) for s in seeds]
         episodes = np.arange(first, first + n)
+        m_count = self.sizes.n_uavs
 
         def policy(obs: np.ndarray, t: int) -> np.ndarray:
             eps = np.array([tc.epsilon(int(e), t, self.steps) for e in episodes])
-            return act(self.actors, obs, eps, action_rng, tc.action_selection, self.sizes.n_actions)
+            probs = None if self.actor_stack is None else self.probabilities(obs)
+            return np.stack([
+                select_actions(None if probs is None else probs[i], (n, m_count), eps, rng,
+                               tc.action_selection, self.sizes.n_actions)
+                for i, rng in enumerate(action_rngs)
+            ])
 
-        def store(s, o, a, r, s2, o2, terminal, active) -> None:
-            if self.buffer is not None:
-                rows = np.flatnonzero(active)
-                self.buffer.add(s[rows], o[rows], a[rows], r[rows], s2[rows], o2[rows], terminal[rows])
+        def store(now, actions, nxt, no_bootstrap, active) -> None:
+            if self.replay is not None:
+                self.replay.add(active, state=now.state, observations=now.observations, actions=actions,
+                                reward=nxt.reward, next_state=nxt.state,
+                                next_observations=nxt.observations, terminal=no_bootstrap)
 
-        metrics = run_episodes(env, episode_seeds, policy, store, tc.bootstrap_on_truncation)
-        losses: list[dict[str, float]] = []
-        if self.learner is not None and self.buffer is not None and len(self.buffer) >= tc.learning_starts:
-            losses = [
-                self.learner.update_from(self.buffer, update_rng) for _ in range(n * tc.updates_per_episode)
-            ]
-        critic_loss = float(np.mean([x["critic_loss"] for x in losses])) if losses else math.nan
-        actor_loss = float(np.mean([x["actor_loss"] for x in losses])) if losses else math.nan
-        updates = self.learner.updates if self.learner is not None else 0
-        return [
-            {
-                "episode": int(e),
-                **{k: float(metrics[k][b]) for k in EPISODE_METRICS},
-                "epsilon": tc.epsilon(int(e), 0, self.steps),
-                "critic_loss": critic_loss,
-                "actor_loss": actor_loss,
-                "updates": updates,
-            }
-            for b, e in enumerate(episodes)
-        ]
+        metrics = run_batch_episodes(worlds, episode_seeds, policy, store, tc.bootstrap_on_truncation)
+        losses = self._update(n * tc.updates_per_episode, update_rngs)
+        rows = []
+        for i, run in enumerate(runs):
+            critic_loss = float(np.mean([x["critic_loss"] for x in losses[i]])) if losses[i] else math.nan
+            actor_loss = float(np.mean([x["actor_loss"] for x in losses[i]])) if losses[i] else math.nan
+            updates = run.learner.updates if run.learner is not None else 0
+            rows.append([
+                {
+                    "episode": int(e),
+                    **{k: float(metrics[k][i, b]) for k in EPISODE_METRICS},
+                    "epsilon": tc.epsilon(int(e), 0, self.steps),
+                    "critic_loss": critic_loss,
+                    "actor_loss": actor_loss,
+                    "updates": updates,
+                }
+                for b, e in enumerate(episodes)
+            ])
+        return rows
+
+    def _update(self, rounds: int, rngs: list[np.random.Generator]) -> list[list[dict[str, float]]]:
+        """``rounds`` update rounds for every run whose buffer holds ``learning_starts`` transitions."""
+        out: list[list[dict[str, float]]] = [[] for _ in self.runs]
+        if self.replay is None or self.learner is None:
+            return out
+        ready = [i for i in range(len(self.runs)) if self.replay.size[i] >= self.tc.learning_starts]
+        if not ready:
+            return out
+        learner = self.learner if len(ready) == len(self.runs) else BatchedLearner(
+            [self.runs[i].learner for i in ready])
+        for _ in range(rounds):
+            batches = [self.replay.sample(self.tc.batch_size, [rngs[i] for i in ready], runs=ready)
+                       for _ in range(learner.batches_per_update)]
+            for i, loss in zip(ready, learner.update(batches), strict=True):
+                out[i].append(loss)
+        return out
 
 
 def _truncate_csv(path: Path, rows: int) -> None:
@@ -174,6 +237,45 @@ def _truncate_csv(path: Path, rows: int) -> None:
         return
     lines = path.read_text().splitlines(keepends=True)
     path.write_text("".join(lines[: 1 + rows]))
+
+
+# Resume files of a run folder. A batch writes every run's RESUME_NEXT, then every run's COMMIT
+# marker, then renames RESUME_NEXT over RESUME: a SIGKILL at any point leaves either every run at the
+# old checkpoint (no marker anywhere: the RESUME_NEXT files are dropped) or every new checkpoint
+# complete (a marker somewhere: the renames are finished on restart).
+RESUME, RESUME_NEXT, COMMIT = "resume.pt", "resume.next.pt", "resume.commit"
+
+
+def _recover_checkpoints(directories: Sequence[Path]) -> None:
+    """Finish or roll back a batch checkpoint that a kill interrupted (see RESUME_NEXT)."""
+    committed = any((d / COMMIT).exists() for d in directories)
+    for d in directories:
+        if (d / RESUME_NEXT).exists():
+            if committed:
+                os.replace(d / RESUME_NEXT, d / RESUME)
+            else:
+                (d / RESUME_NEXT).unlink()
+        (d / COMMIT).unlink(missing_ok=True)
+
+
+def _save_batch_checkpoint(batch: RunBatch, done: int) -> None:
+    for i, run in enumerate(batch.runs):
+        buffer = None if batch.replay is None else batch.replay.run_state_dict(i)
+        save_checkpoint(run.dir / RESUME_NEXT, run.checkpoint(done, buffer))
+    for run in batch.runs:
+        (run.dir / COMMIT).write_text(f"{done}\n")
+    _recover_checkpoints([r.dir for r in batch.runs])
+
+
+def _progress_bar(specs: Sequence[RunSpec], start: int, position: int | None):
+    if position is None:
+        return None
+    from tqdm import tqdm
+
+    first = specs[0]
+    desc = f"{first.name} s{first.seed}" if len(specs) == 1 else f"{len(specs)} {first.algo} runs"
+    return tqdm(total=len(specs) * first.episodes, initial=len(specs) * start, position=position,
+                leave=False, desc=desc, unit="run-ep", dynamic_ncols=True)
 
 
 def train(
@@ -185,65 +287,105 @@ def train(
     stop_after_episodes: int | None = None,
     evaluate_after: bool = True,
 ) -> RunOutcome:
-    """Train (or resume, or skip when finished) the run ``spec`` into ``directory``.
+    """Train (or resume, or skip when finished) the run ``spec`` into ``directory`` (a batch of one).
 
     Files: metrics.csv (one row per episode), init.pt (untrained networks), resume.pt (while
     running: networks, optimizers, replay buffer), final.pt (trained), eval_*.npz, summary.json.
     """
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    summary_path = directory / "summary.json"
-    if summary_path.exists():
-        return RunOutcome(directory, True, spec.episodes)
-    torch.set_num_threads(project.training.torch_threads)
-    run = _Run(project, spec, directory)
-    csv_path, resume_path = directory / "metrics.csv", directory / "resume.pt"
-    if not (directory / "init.pt").exists():
-        save_checkpoint(directory / "init.pt", run.checkpoint(0, with_buffer=False))
-    start = run.restore(load_checkpoint(resume_path)) if resume_path.exists() else 0
-    if start == 0:
-        csv_path.unlink(missing_ok=True)
-    _truncate_csv(csv_path, start)
-    tc = run.cfg.training
-    bar = None
-    if progress_position is not None:
-        from tqdm import tqdm
+    return train_batch(project, [spec], [Path(directory)], progress_position=progress_position,
+                       stop_after_episodes=stop_after_episodes, evaluate_after=evaluate_after)[0]
 
-        bar = tqdm(
-            total=spec.episodes,
-            initial=start,
-            position=progress_position,
-            leave=False,
-            desc=f"{spec.name} s{spec.seed}",
-            dynamic_ncols=True,
-        )
-    began = time.perf_counter()
-    done = start
-    with csv_path.open("a", newline="") as fh:
+
+def train_batch(
+    project: ProjectConfig,
+    specs: Sequence[RunSpec],
+    directories: Sequence[str | Path],
+    *,
+    progress_position: int | None = None,
+    stop_after_episodes: int | None = None,
+    evaluate_after: bool = True,
+) -> list[RunOutcome]:
+    """Train (or resume, or skip when finished) the compatible runs ``specs`` as one batch.
+
+    Each run writes the files of :func:`train` into its own directory. Finished runs (summary.json)
+    are skipped; the others resume from their common last checkpoint.
+    """
+    dirs = [Path(d) for d in directories]
+    for d in dirs:
+        d.mkdir(parents=True, exist_ok=True)
+    todo = [i for i, d in enumerate(dirs) if not (d / "summary.json").exists()]
+    outcomes = {i: RunOutcome(dirs[i], True, specs[i].episodes) for i in range(len(specs)) if i not in todo}
+    if not todo:
+        return [outcomes[i] for i in range(len(specs))]
+    torch.set_num_threads(project.training.torch_threads)
+    specs_todo, dirs_todo = [specs[i] for i in todo], [dirs[i] for i in todo]
+    _recover_checkpoints(dirs_todo)
+    batch = RunBatch(project, specs_todo, dirs_todo)
+    starts = []
+    for i, run in enumerate(batch.runs):
+        if not (run.dir / "init.pt").exists():
+            save_checkpoint(run.dir / "init.pt", run.checkpoint(0))
+        start = 0
+        if (run.dir / RESUME).exists():
+            data = load_checkpoint(run.dir / RESUME)
+            start = run.restore(data)
+            if batch.replay is not None:
+                batch.replay.load_run_state_dict(i, data["buffer"])
+        starts.append(start)
+    if len(set(starts)) != 1:
+        raise ValueError(f"runs of a batch are at different episodes {starts}; resume them with their batch")
+    done = starts[0]
+    episodes, tc = specs_todo[0].episodes, batch.tc
+    handles = []
+    for run in batch.runs:
+        csv_path = run.dir / "metrics.csv"
+        if done == 0:
+            csv_path.unlink(missing_ok=True)
+        _truncate_csv(csv_path, done)
+        fh = csv_path.open("a", newline="")
         writer = csv.DictWriter(fh, fieldnames=CSV_COLUMNS, lineterminator="\n")
-        if start == 0:
+        if done == 0:
             writer.writeheader()
-        while done < spec.episodes:
-            n = min(tc.parallel_episodes, spec.episodes - done)
-            rows = run.train_chunk(done, n)
-            writer.writerows({k: repr(v) if isinstance(v, float) else v for k, v in r.items()} for r in rows)
-            fh.flush()
+        handles.append((fh, writer))
+    bar = _progress_bar(specs_todo, done, progress_position)
+    began = time.perf_counter()
+    try:
+        while done < episodes:
+            n = min(tc.parallel_episodes, episodes - done)
+            rows = batch.train_chunk(done, n)
+            for (fh, writer), run_rows in zip(handles, rows, strict=True):
+                writer.writerows({k: repr(v) if isinstance(v, float) else v for k, v in r.items()}
+                                 for r in run_rows)
+                fh.flush()
             before, done = done, done + n
             if bar is not None:
-                bar.update(n)
-            stop = stop_after_episodes is not None and done >= stop_after_episodes and done < spec.episodes
-            if stop or (done // tc.checkpoint_every > before // tc.checkpoint_every and done < spec.episodes):
-                save_checkpoint(resume_path, run.checkpoint(done, with_buffer=True))
+                bar.update(n * len(batch.runs))
+            stop = stop_after_episodes is not None and done >= stop_after_episodes and done < episodes
+            if stop or (done // tc.checkpoint_every > before // tc.checkpoint_every and done < episodes):
+                _save_batch_checkpoint(batch, done)
             if stop:
-                if bar is not None:
-                    bar.close()
-                return RunOutcome(directory, False, done)
-    if bar is not None:
-        bar.close()
-    save_checkpoint(directory / "final.pt", run.checkpoint(done, with_buffer=False))
+                for i in todo:
+                    outcomes[i] = RunOutcome(dirs[i], False, done)
+                return [outcomes[i] for i in range(len(specs))]
+    finally:
+        for fh, _w in handles:
+            fh.close()
+        if bar is not None:
+            bar.close()
     train_s = time.perf_counter() - began
+    for i, run in zip(todo, batch.runs, strict=True):
+        _finish_run(project, run, done, train_s / len(batch.runs), len(batch.runs), evaluate_after)
+        outcomes[i] = RunOutcome(run.dir, True, done)
+    return [outcomes[i] for i in range(len(specs))]
+
+
+def _finish_run(project: ProjectConfig, run: _Run, done: int, train_s: float, batch_runs: int,
+                evaluate_after: bool) -> None:
+    """final.pt, the evaluations and summary.json of a finished run; removes its resume checkpoint."""
+    spec = run.spec
+    save_checkpoint(run.dir / "final.pt", run.checkpoint(done))
     if evaluate_after:
-        evaluate_run(project, spec, directory, run)
+        evaluate_run(project, spec, run.dir, run)
     counts = parameter_counts(run.actors, run.learner.critic) if run.learner is not None else {}
     summary = {
         "name": spec.name,
@@ -253,13 +395,13 @@ def train(
         "episodes": spec.episodes,
         "parameters": counts,
         "train_wall_s_this_session": train_s,
+        "batch_runs": batch_runs,
         "architecture": []
         if run.learner is None
         else [run.learner.actor_architecture(0), run.learner.critic.architecture()],
     }
-    summary_path.write_text(json.dumps(summary, indent=2))
-    resume_path.unlink(missing_ok=True)
-    return RunOutcome(directory, True, done)
+    (run.dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    (run.dir / RESUME).unlink(missing_ok=True)
 
 
 def evaluate_run(project: ProjectConfig, spec: RunSpec, directory: Path, run: _Run) -> None:

@@ -1,19 +1,23 @@
 """CTDE training (torch): replay buffer, classical MLPs, the actor-critic update, checkpoints."""
 
+from qmacn_ros.learning.actions import act, select_actions
+from qmacn_ros.learning.batched import BatchedLearner
 from qmacn_ros.learning.checkpoint import checkpoint_dict, load_checkpoint, save_checkpoint
 from qmacn_ros.learning.classical import ClassicalActor, ClassicalCritic, matched_hidden, mlp_parameter_count
 from qmacn_ros.learning.config import TrainingConfig
-from qmacn_ros.learning.ctde import CTDELearner, act
+from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.networks import NetworkSizes, build_networks, parameter_counts
-from qmacn_ros.learning.replay import Batch, ReplayBuffer
+from qmacn_ros.learning.replay import Batch, ReplayBuffer, RunReplay
 
 __all__ = [
     "Batch",
+    "BatchedLearner",
     "CTDELearner",
     "ClassicalActor",
     "ClassicalCritic",
     "NetworkSizes",
     "ReplayBuffer",
+    "RunReplay",
     "TrainingConfig",
     "act",
     "build_networks",
@@ -23,4 +27,5 @@ __all__ = [
     "mlp_parameter_count",
     "parameter_counts",
     "save_checkpoint",
+    "select_actions",
 ]

@@ -84,3 +84,38 @@ class ClassicalCritic(_MLP):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x).squeeze(-1)
+
+
+class MLPStack:
+    """S same-shape MLPs evaluated as one batch: inputs (S, B, in), network s reading x[s].
+
+    Each layer is one batched product with the networks' stacked weights (S, out, in); autograd flows
+    back into every network's own parameters, so each keeps its own optimizer. Returns what the
+    networks' forward returns, stacked: logits (S, B, A) or values (S, B).
+    """
+
+    def __init__(self, nets: list[_MLP]) -> None:
+        if not nets:
+            raise ValueError("MLPStack needs at least one network")
+        if len({(type(n), n.architecture()) for n in nets}) != 1:
+            raise ValueError("networks of a stack must share type and architecture")
+        self.nets = list(nets)
+        self.first = nets[0]
+        self._linears = [[m for m in n.net if isinstance(m, nn.Linear)] for n in self.nets]
+
+    def __len__(self) -> int:
+        return len(self.nets)
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        h = torch.as_tensor(x, dtype=torch.float32)
+        if h.dim() != 3 or h.shape[0] != len(self.nets) or h.shape[2] != self.first.input_dim:
+            raise ValueError(f"{self.first.kind} stack expects inputs of shape ({len(self.nets)}, B, "
+                             f"{self.first.input_dim}), got {tuple(h.shape)}")
+        depth = len(self._linears[0])
+        for i in range(depth):
+            weight = torch.stack([layers[i].weight for layers in self._linears])  # (S, out, in)
+            bias = torch.stack([layers[i].bias for layers in self._linears])      # (S, out)
+            h = torch.baddbmm(bias.unsqueeze(1), h, weight.transpose(1, 2))
+            if i < depth - 1:
+                h = torch.relu(h)
+        return h.squeeze(-1) if isinstance(self.first, ClassicalCritic) else h

@@ -18,6 +18,7 @@ class TrainingConfig:
     buffer_capacity: int = bounded(50_000, ge=1, doc="|D|, replay buffer size (transitions)")
     batch_size: int = bounded(32, ge=1, doc="|B|, mini-batch size")
     gamma: float = bounded(0.98, ge=0.0, lt=1.0, doc="discount factor")
+    reward_scale: float = bounded(1.0, gt=0.0, doc="the critic learns V of reward_scale * r (TD target)")
     lr_actor: float = bounded(1e-3, gt=0.0, doc="Adam learning rate of every actor")
     lr_critic: float = bounded(2.5e-4, gt=0.0, doc="Adam learning rate of the centralized critic")
     epsilon_init: float = bounded(0.275, ge=0.0, le=1.0)

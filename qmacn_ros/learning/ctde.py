@@ -18,6 +18,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from qmacn_ros.learning.actions import act
+from qmacn_ros.learning.batched import BatchedLearner
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.learning.replay import Batch, ReplayBuffer
 
@@ -37,6 +39,7 @@ class CTDELearner:
         if self.target_critic is not None:
             self.target_critic.requires_grad_(False)
         self.updates = 0  # update rounds done
+        self._batched: BatchedLearner | None = None
 
     @property
     def n_agents(self) -> int:
@@ -47,67 +50,26 @@ class CTDELearner:
         """Mini-batches one :meth:`update` consumes: M (per_agent, Alg. 1 line 14 in the UAV loop) or 1."""
         return self.n_agents if self.config.update_scheme == "per_agent" else 1
 
+    @property
+    def batched(self) -> BatchedLearner:
+        """This run as a batch of one: the update code shared with batched offline training."""
+        if self._batched is None:
+            self._batched = BatchedLearner([self])
+        return self._batched
+
     def td_error(self, batch: Batch) -> torch.Tensor:
-        """delta = r + gamma V(s') - V(s)  (Eq. delta); V(s') is a constant (semi-gradient TD).
-
-        No bootstrap where ``terminal``; V(s') from the target critic when one is configured.
-        """
-        value = self.critic(batch.state)
-        with torch.no_grad():
-            bootstrap_net = self.target_critic if self.target_critic is not None else self.critic
-            next_value = bootstrap_net(batch.next_state)
-            not_terminal = (~batch.terminal).to(value.dtype)
-        return batch.reward + self.config.gamma * not_terminal * next_value - value
-
-    def _reduce(self, x: torch.Tensor) -> torch.Tensor:
-        return x.sum() if self.config.critic_loss_reduction == "sum" else x.mean()
-
-    def _step(self, optimizer: torch.optim.Optimizer, module: nn.Module, loss: torch.Tensor) -> None:
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        if self.config.grad_clip_norm > 0:
-            nn.utils.clip_grad_norm_(module.parameters(), self.config.grad_clip_norm)
-        optimizer.step()
-
-    def _log_prob(self, m: int, observations: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        logits = self.actors[m](observations[:, m])
-        return torch.log_softmax(logits, dim=-1).gather(1, actions[:, m:m + 1]).squeeze(1)
+        """delta = c r + gamma V(s') - V(s)  (Eq. delta) for a mini-batch (n, ...): see BatchedLearner."""
+        return self.batched.td_error(batch.with_run_axis())[0]
 
     def update(self, batches: Batch | Sequence[Batch]) -> dict[str, float]:
-        """One round of Algorithm 1 lines 13-17; returns the mean losses of the round.
+        """One round of Algorithm 1 lines 13-17 (BatchedLearner.update with one run); mean losses.
 
-        per_agent: for each UAV m, with its own mini-batch: critic step on L = reduce(delta^2)
-        (Eq. l_critic), then actor m step on -reduce(delta * log pi_m(a_m|o_m)) (Eq. l_actor, gradient
-        ascent), delta from the critic before its step and held constant for the actor.
-        joint: one mini-batch, one critic step, every actor steps on the same delta.
-        A single Batch given to per_agent is reused for every UAV.
+        per_agent: for each UAV m its own mini-batch, a critic step, an actor-m step; joint: one
+        mini-batch, one critic step, every actor steps. A single Batch given to per_agent is reused.
         """
         if isinstance(batches, Batch):
             batches = [batches] * self.batches_per_update
-        if len(batches) != self.batches_per_update:
-            raise ValueError(f"update needs {self.batches_per_update} batches, got {len(batches)}")
-        critic_losses, actor_losses, abs_td = [], [], []
-        everyone = list(range(self.n_agents))
-        agent_groups = [[m] for m in everyone] if len(batches) > 1 else [everyone]
-        for batch, agents in zip(batches, agent_groups, strict=True):
-            delta = self.td_error(batch)
-            critic_loss = self._reduce(delta.pow(2))  # Eq. (l_critic)
-            self._step(self.critic_optimizer, self.critic, critic_loss)
-            advantage = delta.detach()
-            for m in agents:
-                actor_loss = -self._reduce(advantage * self._log_prob(m, batch.observations, batch.actions))
-                self._step(self.actor_optimizers[m], self.actors[m], actor_loss)  # Eq. (l_actor)
-                actor_losses.append(float(actor_loss.detach()))
-            critic_losses.append(float(critic_loss.detach()))
-            abs_td.append(float(advantage.abs().mean()))
-        self.updates += 1
-        if self.target_critic is not None and self.updates % self.config.target_update_period == 0:
-            self.target_critic.load_state_dict(self.critic.state_dict())
-        return {
-            "critic_loss": float(np.mean(critic_losses)),
-            "actor_loss": float(np.mean(actor_losses)),
-            "abs_td_error": float(np.mean(abs_td)),
-        }
+        return self.batched.update([b.with_run_axis() for b in batches])[0]
 
     def update_from(self, buffer: ReplayBuffer, rng: np.random.Generator | None = None) -> dict[str, float]:
         """Sample the round's mini-batch(es) from ``buffer`` and :meth:`update`."""
@@ -153,38 +115,4 @@ class CTDELearner:
             self.target_critic.load_state_dict(target if target is not None else self.critic.state_dict())
 
 
-def act(actors: Sequence[nn.Module] | None, observations: np.ndarray | torch.Tensor,
-        epsilon: float | np.ndarray, rng: np.random.Generator, selection: str = "argmax",
-        n_actions: int = 5) -> np.ndarray:
-    """Decentralized epsilon-greedy actions (B, M): actor m sees only o_m = observations[:, m].
-
-    ``selection`` "argmax" takes the most probable action (paper section 5-B "Quantum Actor"),
-    "sample" draws from pi_theta_m. With probability epsilon (scalar or per row (B,)) the action is
-    uniform. ``actors=None`` is the random walk. The RNG draws the same numbers whatever epsilon is.
-    """
-    obs = torch.as_tensor(np.asarray(observations), dtype=torch.float32)
-    if obs.ndim != 3:
-        raise ValueError(f"observations: expected shape (B, M, obs_dim), got {tuple(obs.shape)}")
-    if selection not in ("argmax", "sample"):
-        raise ValueError(f"selection: must be 'argmax' or 'sample', got {selection!r}")
-    b, m_count, _ = obs.shape
-    explore_u = rng.random((b, m_count))
-    sample_u = rng.random((b, m_count))
-    random_actions = rng.integers(0, n_actions, size=(b, m_count)).astype(np.int64)
-    if actors is None:
-        return random_actions
-    if len(actors) != m_count:
-        raise ValueError(f"observations has {m_count} agents but there are {len(actors)} actors")
-    with torch.no_grad():
-        probs = np.stack([torch.softmax(actors[m](obs[:, m]), dim=-1).double().numpy()
-                          for m in range(m_count)], axis=1)  # (B, M, A)
-    if probs.shape[-1] != n_actions:
-        raise ValueError(f"actors return {probs.shape[-1]} logits, expected n_actions={n_actions}")
-    if selection == "argmax":
-        chosen = probs.argmax(axis=-1)
-    else:
-        cdf = np.cumsum(probs, axis=-1)
-        chosen = np.minimum((cdf < sample_u[..., None] * cdf[..., -1:]).sum(axis=-1), n_actions - 1)
-    eps = np.asarray(epsilon, dtype=np.float64)
-    eps = eps.reshape(-1, 1) if eps.ndim else eps
-    return np.where(explore_u < eps, random_actions, chosen).astype(np.int64)
+__all__ = ["CTDELearner", "act"]

@@ -90,14 +90,15 @@ class FusedCircuit:
         return torch.complex(torch.cos(theta), torch.sin(theta))  # (torch.polar is ~10x slower)
 
     def amplitudes(self, matrices: Tensor, angles: Tensor) -> Tensor:
-        """Final state (*S, B, 2^q) from block matrices (*S, K, d, d) and angles (B, C, q)."""
-        phases = self.phases(angles)
+        """Final state (*S, B, 2^q) from block matrices (*S, K, d, d) and angles (B, C, q) shared by
+        every parameter set, or (*S, B, C, q) with one input batch per set (stacked runs)."""
+        phases = self.phases(angles)  # (*S?, B, C, d)
         chunks = self.ansatz.chunks
         lead = matrices.shape[:-3]
-        psi = phases[:, 0, :].expand(*lead, -1, -1) * (1.0 / math.sqrt(self.dim))
-        psi = psi @ matrices[..., 0, :, :]
+        first = phases[..., 0, :] * (1.0 / math.sqrt(self.dim))
+        psi = first.expand(*lead, *first.shape[-2:]) @ matrices[..., 0, :, :]
         for k in range(1, matrices.shape[-3]):
-            psi = (psi * phases[:, k % chunks, :]) @ matrices[..., k, :, :]
+            psi = (psi * phases[..., k % chunks, :]) @ matrices[..., k, :, :]
         return psi
 
     def probabilities(self, weights: Tensor, angles: Tensor, matrices: Tensor | None = None) -> Tensor:

@@ -210,7 +210,11 @@ class QuantumActor(QuantumNetwork):
 
     def forward(self, x: Tensor) -> Tensor:
         """Logits (B, n_actions) for observations (B, input_dim)."""
-        return self.config.beta * self.expectations(x)
+        return self.readout(self.expectations(x))
+
+    def readout(self, expectations: Tensor) -> Tensor:
+        """Logits beta_a * <O_a> from expectations (..., n_actions) (Eq. obs:actor)."""
+        return self.config.beta * expectations
 
     def action_probabilities(self, x: np.ndarray | Sequence[float]) -> np.ndarray:
         """pi_theta(. | o) = softmax(logits) (n_actions,) float64 for one observation (inference only).
@@ -237,7 +241,11 @@ class QuantumCritic(QuantumNetwork):
 
     def forward(self, x: Tensor) -> Tensor:
         """Values (B,) for global states (B, input_dim)."""
-        return self.config.beta * self.expectations(x)[..., 0]
+        return self.readout(self.expectations(x))
+
+    def readout(self, expectations: Tensor) -> Tensor:
+        """Values beta_c * <Z_0> from expectations (..., 1) (Eq. obs:critic)."""
+        return self.config.beta * expectations[..., 0]
 
 
 __all__ = ["QuantumActor", "QuantumCritic", "QuantumNetwork"]

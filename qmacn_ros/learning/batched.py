@@ -1,0 +1,138 @@
+"""The CTDE update of R independent runs as one batch (paper section 5-B, Algorithm 1 lines 13-17).
+
+``BatchedLearner(learners)`` takes R :class:`~qmacn_ros.learning.ctde.CTDELearner` (one per run:
+its actors, critic, Adam optimizers, target critic and update count) and updates all of them in one
+pass: the R critics (and, per UAV m, the R actors m) are evaluated as one network stack, the R
+losses are summed into one backward pass (run r's parameters get exactly the gradient of run r's
+loss), and each run's own optimizers step. A run in a batch is therefore the same run as alone, up
+to the rounding of batched vs single matrix products. ``CTDELearner.update`` is this code with R = 1.
+
+Mini-batches carry a leading run axis: :class:`Batch` fields (R, n, ...).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch
+from torch import nn
+
+from qmacn_ros.learning.replay import Batch
+from qmacn_ros.learning.stacked import network_stack
+
+if TYPE_CHECKING:
+    from qmacn_ros.learning.ctde import CTDELearner
+
+
+def _same_config(learners: Sequence[CTDELearner]) -> None:
+    """Runs of one batch may differ in their actor learning rate only."""
+    import dataclasses
+
+    first = learners[0].config
+    for other in learners[1:]:
+        if dataclasses.replace(other.config, lr_actor=first.lr_actor) != first:
+            raise ValueError("runs of a batch must share the training config (up to lr_actor)")
+        if other.n_agents != learners[0].n_agents:
+            raise ValueError("runs of a batch must have the same number of actors")
+
+
+class BatchedLearner:
+    """R runs' CTDE updates as one batch (see the module docstring)."""
+
+    def __init__(self, learners: Sequence[CTDELearner]) -> None:
+        if not learners:
+            raise ValueError("BatchedLearner needs at least one run")
+        _same_config(learners)
+        self.learners = list(learners)
+        self.config = learners[0].config
+        self.n_agents = learners[0].n_agents
+        self.critics = network_stack([lr.critic for lr in learners])
+        self.targets = (network_stack([lr.target_critic for lr in learners])
+                        if self.config.target_network else None)
+        self.actors = [network_stack([lr.actors[m] for lr in learners]) for m in range(self.n_agents)]
+
+    @property
+    def runs(self) -> int:
+        return len(self.learners)
+
+    @property
+    def batches_per_update(self) -> int:
+        """Mini-batches one :meth:`update` consumes: M (per_agent, Alg. 1 line 14 in the UAV loop) or 1."""
+        return self.n_agents if self.config.update_scheme == "per_agent" else 1
+
+    def td_error(self, batch: Batch) -> torch.Tensor:
+        """delta (R, n) = c r + gamma V(s') - V(s)  (Eq. delta), c = training.reward_scale.
+
+        V(s') is a constant (semi-gradient TD), from the target critics when configured; no
+        bootstrap where ``terminal``. With c != 1 the critic learns the value of c r, so that its
+        range beta_c can hold the return (docs/training.md "Critic range").
+        """
+        value = self.critics(batch.state)
+        with torch.no_grad():
+            bootstrap = self.targets if self.targets is not None else self.critics
+            next_value = bootstrap(batch.next_state)
+            not_terminal = (~batch.terminal).to(value.dtype)
+        reward = self.config.reward_scale * batch.reward
+        return reward + self.config.gamma * not_terminal * next_value - value
+
+    def _reduce(self, x: torch.Tensor) -> torch.Tensor:
+        """Per-run reduction over the mini-batch: (R, n) -> (R,)."""
+        return x.sum(dim=-1) if self.config.critic_loss_reduction == "sum" else x.mean(dim=-1)
+
+    def _step(self, optimizers: Sequence[torch.optim.Optimizer], modules: Sequence[nn.Module],
+              losses: torch.Tensor) -> None:
+        """Zero, one backward of the summed run losses, clip per network, step every run's optimizer."""
+        for opt in optimizers:
+            opt.zero_grad(set_to_none=True)
+        losses.sum().backward()
+        for opt, module in zip(optimizers, modules, strict=True):
+            if self.config.grad_clip_norm > 0:
+                nn.utils.clip_grad_norm_(module.parameters(), self.config.grad_clip_norm)
+            opt.step()
+
+    def _log_prob(self, m: int, observations: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        logits = self.actors[m](observations[:, :, m])  # (R, n, A): actor m sees o_m only
+        return torch.log_softmax(logits, dim=-1).gather(2, actions[:, :, m:m + 1]).squeeze(2)
+
+    def update(self, batches: Batch | Sequence[Batch]) -> list[dict[str, float]]:
+        """One round of Algorithm 1 lines 13-17 for every run; returns each run's mean losses.
+
+        per_agent: for each UAV m, with its own mini-batch: critic step on L = reduce(delta^2)
+        (Eq. l_critic), then actor m step on -reduce(delta * log pi_m(a_m|o_m)) (Eq. l_actor, gradient
+        ascent), delta from the critic before its step and held constant for the actor.
+        joint: one mini-batch, one critic step, every actor steps on the same delta.
+        A single Batch given to per_agent is reused for every UAV.
+        """
+        if isinstance(batches, Batch):
+            batches = [batches] * self.batches_per_update
+        if len(batches) != self.batches_per_update:
+            raise ValueError(f"update needs {self.batches_per_update} batches, got {len(batches)}")
+        critic_losses, actor_losses, abs_td = [], [], []
+        everyone = list(range(self.n_agents))
+        agent_groups = [[m] for m in everyone] if len(batches) > 1 else [everyone]
+        critic_opts = [lr.critic_optimizer for lr in self.learners]
+        critics = [lr.critic for lr in self.learners]
+        for batch, agents in zip(batches, agent_groups, strict=True):
+            delta = self.td_error(batch)
+            critic_loss = self._reduce(delta.pow(2))  # Eq. (l_critic), per run
+            self._step(critic_opts, critics, critic_loss)
+            advantage = delta.detach()
+            for m in agents:
+                actor_loss = -self._reduce(advantage * self._log_prob(m, batch.observations, batch.actions))
+                self._step([lr.actor_optimizers[m] for lr in self.learners],
+                           [lr.actors[m] for lr in self.learners], actor_loss)  # Eq. (l_actor)
+                actor_losses.append(actor_loss.detach().double().numpy())
+            critic_losses.append(critic_loss.detach().double().numpy())
+            abs_td.append(advantage.abs().mean(dim=-1).double().numpy())
+        for learner in self.learners:
+            learner.updates += 1
+            if learner.target_critic is not None and learner.updates % self.config.target_update_period == 0:
+                learner.target_critic.load_state_dict(learner.critic.state_dict())
+        c, a, t = (np.mean(np.stack(v), axis=0) for v in (critic_losses, actor_losses, abs_td))
+        return [{"critic_loss": float(c[r]), "actor_loss": float(a[r]), "abs_td_error": float(t[r])}
+                for r in range(self.runs)]
+
+
+__all__ = ["BatchedLearner"]
