@@ -54,6 +54,9 @@ env:
   noise:                         # section 4-C; switches set per experiment (with_noise)
     state_noise: false
     action_noise: false
+    regime: paper                # paper: the values below; strong: gps_unit_m and wind_coupling from strong:
+    state_model: generalized_cauchy   # registered models (qmacn_ros.env.noise.NOISE_MODELS)
+    action_model: weibull_rose
     gps_k: 0.2
     gps_v: 40.0
     gps_sigma2: 0.22
@@ -61,6 +64,9 @@ env:
     wind_scale_mps: 10.97
     wind_shape: 2.29
     wind_coupling: 0.1           # 10 % of the wind velocity is uncompensated drift
+    strong:                      # regime "strong" (issue 14; docs/environment.md "Noise regimes")
+      gps_unit_m: 30.0           # 30 m RMS per axis, same generalized-Cauchy shape (median 0.54 m, p99 79 m)
+      wind_coupling: 1.0         # the whole wind displacement (mean 97 m per 10 s step)
   reward:
     weight: 0.01                 # w_c
     overlap_form: one_minus_tau  # (1 - tau); "tau" is the paper's literal Eq. (reward)

@@ -7,6 +7,7 @@ holds the paper's literal numbers.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,6 +16,8 @@ from typing import Literal
 from qmacn_ros.configuration import ConfigError, bounded, build, load_section, replace
 
 NoiseMode = Literal["none", "state", "action", "dual"]
+NoiseRegime = Literal["paper", "strong"]
+NOISE_REGIMES: tuple[str, ...] = ("paper", "strong")
 
 # Table MCS (appendix A): Rx sensitivity [dBm] and maximum data rate [Mbps], MCS0..MCS12 as printed.
 MCS_SENSITIVITY_DBM = (-78.0, -68.0, -66.0, -65.0, -64.0, -63.0, -62.0, -61.0, -59.0, -55.0, -54.0, -53.0)
@@ -127,11 +130,27 @@ class TrafficConfig:
 
 
 @dataclass(frozen=True)
+class StrongNoiseConfig:
+    """The ``strong`` noise regime (issue 14): the same laws, GPS unit and wind coupling replaced."""
+
+    gps_unit_m: float = bounded(30.0, gt=0.0, doc="metres per unit of z (30 m RMS per axis)")
+    wind_coupling: float = bounded(1.0, ge=0.0, le=1.0, doc="share of the wind velocity that drifts the UAV")
+
+
+@dataclass(frozen=True)
 class NoiseConfig:
-    """State noise (GPS, generalized Cauchy) and action noise (wind, Weibull + wind rose), section 4-C."""
+    """State noise (GPS, generalized Cauchy) and action noise (wind, Weibull + wind rose), section 4-C.
+
+    ``regime`` "paper" uses the fields as they are; "strong" replaces ``gps_unit_m`` and
+    ``wind_coupling`` by those of ``strong`` (:meth:`active` gives the parameters in force).
+    ``state_model`` / ``action_model`` name entries of ``qmacn_ros.env.noise.NOISE_MODELS``.
+    """
 
     state_noise: bool = False
     action_noise: bool = False
+    regime: NoiseRegime = "paper"
+    state_model: str = "generalized_cauchy"
+    action_model: str = "weibull_rose"
     gps_k: float = bounded(0.2, gt=0.0, doc="impulsiveness k")
     gps_v: float = bounded(40.0, gt=0.0, doc="v")
     gps_sigma2: float = bounded(0.22, gt=0.0, doc="sigma_z^2 in gps_unit_m^2")
@@ -141,10 +160,25 @@ class NoiseConfig:
     wind_rose: tuple[float, ...] = bounded(HORNS_REV_ROSE, ge=0.0,
                                            doc="weights of the directions the wind blows from, N clockwise")
     wind_coupling: float = bounded(0.1, ge=0.0, le=1.0, doc="share of the wind velocity that drifts the UAV")
+    strong: StrongNoiseConfig = field(default_factory=StrongNoiseConfig)
 
     def __post_init__(self) -> None:
         if len(self.wind_rose) == 0 or sum(self.wind_rose) <= 0.0:
             raise ConfigError("wind_rose", "needs at least one sector with positive weight")
+        from qmacn_ros.env.noise import noise_model
+
+        for key, kind in (("state_model", "state"), ("action_model", "action")):
+            try:
+                noise_model(getattr(self, key), kind)
+            except ValueError as exc:
+                raise ConfigError(key, str(exc)) from None
+
+    def active(self) -> NoiseConfig:
+        """The parameters in force under ``regime`` (regime "paper": this config itself)."""
+        if self.regime == "paper":
+            return self
+        return dataclasses.replace(self, gps_unit_m=self.strong.gps_unit_m,
+                                   wind_coupling=self.strong.wind_coupling)
 
 
 @dataclass(frozen=True)
@@ -196,11 +230,16 @@ def build_env_config(data: dict) -> EnvConfig:
     return build(EnvConfig, data, "env")
 
 
-def with_noise(config: EnvConfig, mode: NoiseMode) -> EnvConfig:
-    """A validated copy of ``config`` with the state/action noise switches set for ``mode``."""
+def with_noise(config: EnvConfig, mode: NoiseMode, regime: NoiseRegime | None = None) -> EnvConfig:
+    """A validated copy of ``config`` with the state/action noise switches set for ``mode`` and, if given,
+    the noise ``regime`` ("paper" or "strong"; None keeps the profile's)."""
     if mode not in ("none", "state", "action", "dual"):
         raise ConfigError("env.noise", f"noise mode must be one of none, state, action, dual; got {mode!r}")
-    noise = replace(config.noise, "env.noise", state_noise=mode in ("state", "dual"),
-                    action_noise=mode in ("action", "dual"))
+    if regime is not None and regime not in NOISE_REGIMES:
+        raise ConfigError("env.noise.regime", f"must be one of {list(NOISE_REGIMES)}, got {regime!r}")
+    changes = {"state_noise": mode in ("state", "dual"), "action_noise": mode in ("action", "dual")}
+    if regime is not None:
+        changes["regime"] = regime
+    noise = replace(config.noise, "env.noise", **changes)
     return replace(config, "env", noise=noise)
 

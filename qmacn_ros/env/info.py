@@ -11,11 +11,19 @@ import numpy as np
 
 from qmacn_ros.configuration import ConfigError
 from qmacn_ros.env.channel import boresight_rx_dbm, noise_floor_dbm, range_for_level_m
-from qmacn_ros.env.config import EnvConfig, load_env_config
+from qmacn_ros.env.config import EnvConfig, NoiseConfig, load_env_config
 from qmacn_ros.env.energy import battery_energy_j, hover_power, travel_power
 from qmacn_ros.env.mobile_access import MobileAccessEnv
-from qmacn_ros.env.noise import gps_variance
+from qmacn_ros.env.noise import noise_model
 from qmacn_ros.env.placement import placement_reference
+
+
+def noise_figures(noise: NoiseConfig) -> dict:
+    """Regime, model names and the models' summaries (qmacn_ros.env.noise registry) in force."""
+    n = noise.active()
+    return {"noise_regime": n.regime, "state_noise_model": n.state_model,
+            "action_noise_model": n.action_model, **noise_model(n.state_model, "state").summary(n),
+            **noise_model(n.action_model, "action").summary(n)}
 
 
 def derived_figures(config: EnvConfig, n_seeds: int = 8, seed: int = 0) -> dict:
@@ -27,8 +35,6 @@ def derived_figures(config: EnvConfig, n_seeds: int = 8, seed: int = 0) -> dict:
     mcs0_range = range_for_level_m(mcs0, ch)
     footprint = math.sqrt(mcs0_range**2 - w.altitude_m**2) if mcs0_range > w.altitude_m else 0.0
     nadir = float(boresight_rx_dbm(w.altitude_m, ch))
-    n = config.noise
-    gps_rms = n.gps_unit_m * math.sqrt(gps_variance(k=n.gps_k, v=n.gps_v, sigma2=n.gps_sigma2))
     seeds = np.random.default_rng(seed).integers(0, 2**63 - 1, size=n_seeds)
     kmeans = placement_reference(config, seeds, "kmeans", seed)
     random = placement_reference(config, seeds, "random", seed)
@@ -47,7 +53,7 @@ def derived_figures(config: EnvConfig, n_seeds: int = 8, seed: int = 0) -> dict:
         "footprint_radius_m": footprint,
         "steps_per_episode": config.steps_per_episode,
         "move_length_m": config.uav.speed_mps * w.step_s,
-        "gps_noise_rms_m": gps_rms if math.isfinite(gps_rms) else None,   # None: infinite variance
+        **noise_figures(config.noise),   # the regime's; gps_noise_rms_m None: infinite variance
         "seeds": int(n_seeds),
         "kmeans_support_rate": float(kmeans["support_rate"].mean()),
         "kmeans_reward_per_step": float(kmeans["reward"].mean()),

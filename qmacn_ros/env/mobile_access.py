@@ -19,7 +19,7 @@ import numpy as np
 from qmacn_ros.env.config import EnvConfig
 from qmacn_ros.env.energy import action_power_table, battery_energy_j
 from qmacn_ros.env.links import LinkModel
-from qmacn_ros.env.noise import gps_noise, wind, wind_drift
+from qmacn_ros.env.noise import noise_model
 
 N_ACTIONS = 5
 # Action index -> unit move (east, north): 0 hover, 1 +x, 2 -x, 3 +y, 4 -y (= qmacn_msgs/Move).
@@ -99,14 +99,16 @@ class MobileAccessEnv:
         self._moves = MOVES * (config.uav.speed_mps * w.step_s)
         self._upper = np.array([w.width_m, w.height_m])
         self._master = np.random.default_rng(seed)
+        self._coupling = config.noise.active().wind_coupling   # the regime's (docs/environment.md "Noise")
         self._t = -1  # no episode yet
         self._pending: tuple[Observed, np.ndarray, np.ndarray] | None = None  # moved, outcome not taken
 
     # ---------------------------------------------------------------- episodes
-    def reset(self, seed: int | None = None, *, episode_seeds: np.ndarray | list[int] | None = None
-              ) -> StepOutput:
+    def reset(self, seed: int | None = None, *, episode_seeds: np.ndarray | list[int] | None = None,
+              start_xy: np.ndarray | None = None) -> StepOutput:
         """Start B new episodes. ``seed`` reseeds the env's seed stream; ``episode_seeds`` (B ints) fixes
-        each episode directly (an episode is a pure function of its episode seed)."""
+        each episode directly (an episode is a pure function of its episode seed). ``start_xy`` ((M, 2)
+        or (B, M, 2) [m], on the map) replaces the map centre as the start (reference placements)."""
         if seed is not None:
             self._master = np.random.default_rng(seed)
         B, M, N, T = self.batch_size, self.n_uavs, self.n_users, self.steps_per_episode
@@ -116,7 +118,9 @@ class MobileAccessEnv:
             seeds = np.asarray(episode_seeds, dtype=np.int64).reshape(-1)
             if seeds.shape != (B,) or np.any(seeds < 0):
                 raise ValueError(f"episode_seeds must be {B} non-negative integers, got {episode_seeds!r}")
-        cfg, w, tr, nz = self.config, self.config.world, self.config.traffic, self.config.noise
+        cfg, w, tr, nz = self.config, self.config.world, self.config.traffic, self.config.noise.active()
+        state_model = noise_model(nz.state_model, "state")
+        action_model = noise_model(nz.action_model, "action")
         self._user_xy = np.empty((B, N, 2))
         self._class = np.empty((B, N), dtype=np.int64)
         self._request = np.empty((B, N))
@@ -134,16 +138,19 @@ class MobileAccessEnv:
             self._request[b] = lo + (hi - lo) * world_rng.random(N)
             lo_c, hi_c = cfg.uav.initial_charge
             charge[b] = lo_c + (hi_c - lo_c) * world_rng.random(M)
-            if nz.state_noise:   # section 4-C: n_s on x and y
-                self._gps[b] = nz.gps_unit_m * gps_noise((T + 1, M, 2), gps_rng, k=nz.gps_k, v=nz.gps_v,
-                                                          sigma2=nz.gps_sigma2)
+            if nz.state_noise:   # section 4-C: n_s on x and y, Eq. (state_noise) by default
+                self._gps[b] = state_model.draw(nz, gps_rng, T, M)
             if nz.action_noise:  # section 4-C: n_a, one wind per step shared by the episode's fleet
-                speed, direction = wind(T, wind_rng, scale=nz.wind_scale_mps, shape=nz.wind_shape,
-                                        rose=nz.wind_rose)
-                self._wind[b] = wind_drift(speed, direction)
+                self._wind[b] = action_model.draw(nz, wind_rng, T, M)
         self._seeds = seeds
         self._user_xyz = np.concatenate([self._user_xy, np.zeros((B, N, 1))], axis=2)
-        self._xy = np.broadcast_to(self._upper / 2.0, (B, M, 2)).copy()   # all start at the map centre
+        if start_xy is None:
+            self._xy = np.broadcast_to(self._upper / 2.0, (B, M, 2)).copy()   # all start at the map centre
+        else:
+            xy = np.asarray(start_xy, dtype=float)
+            if xy.shape not in ((M, 2), (B, M, 2)) or np.any(xy < 0.0) or np.any(xy > self._upper):
+                raise ValueError(f"start_xy must be (M, 2) or (B, M, 2) positions on the map, got {xy.shape}")
+            self._xy = np.broadcast_to(xy, (B, M, 2)).copy()
         self._alt = np.full((B, M), w.altitude_m)
         self._energy = charge * self.battery_j
         self._t = 0
@@ -173,7 +180,7 @@ class MobileAccessEnv:
         self._energy = self._energy - used
         wind_xy = self._wind[:, self._t, :]                                     # zero without action noise
         # a_real = a_ideal + n_a: the wind drifts the UAV by coupling * wind velocity * step length.
-        drift = wind_xy * (self.config.noise.wind_coupling * self.config.world.step_s)
+        drift = wind_xy * (self._coupling * self.config.world.step_s)
         move = self._moves[a] + drift[:, None, :]
         self._xy = np.where(alive[..., None], np.clip(self._xy + move, 0.0, self._upper), self._xy)
         self._t += 1

@@ -8,11 +8,16 @@
   (the paper's Eq. (action_noise) prints exp(-u c/A) and swaps the names of A and c; see docs).
 * Wind direction: the direction the wind blows FROM, clockwise from north, drawn from a wind rose of
   equal sectors centred on 0, 360/S, ...; uniform within the chosen sector.
+
+The models the environment uses are looked up by name in ``NOISE_MODELS`` (end of this module).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 from scipy import special
@@ -108,3 +113,115 @@ def wind_direction_density(direction_rad: np.ndarray | float, *,
 def wind_drift(speed: np.ndarray, direction_rad: np.ndarray) -> np.ndarray:
     """Velocity (east, north) [m/s] of air blowing FROM ``direction_rad`` (clockwise from north)."""
     return np.stack([-speed * np.sin(direction_rad), -speed * np.cos(direction_rad)], axis=-1)
+
+
+# ------------------------------------------------------------------------------------------ registry
+# One place for the noise models of the environment: MobileAccessEnv draws through ``draw``, qmacn-env-info
+# reports ``summary``, figures plot ``density``. A new model is one NoiseModel and one register_noise_model
+# call (plus, if it needs new parameters, fields in NoiseConfig); the profile selects it by name
+# (env.noise.state_model / env.noise.action_model). The functions read the parameters they need from the
+# (regime-resolved) NoiseConfig by attribute, so this module does not import the config.
+
+NoiseKind = Literal["state", "action"]
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """A noise model of section 4-C.
+
+    ``kind`` "state": ``draw(noise, rng, steps, n_uavs)`` returns the GPS errors of a whole episode,
+    (steps + 1, n_uavs, 2) [m], added to the true positions (s_real = s_ideal + n_s).
+    ``kind`` "action": it returns the air velocity of every step, (steps, 2) (east, north) [m/s], shared
+    by the fleet; the env drifts each UAV by ``noise.wind_coupling`` x velocity x step_s (a_real = a_ideal
+    + n_a). ``summary(noise)`` gives plain figures for ``qmacn-env-info``; ``density(noise)`` gives
+    named densities {name: (function of a numpy array, (lo, hi) range to plot)} for figures.
+    """
+
+    name: str
+    kind: NoiseKind
+    draw: Callable[[Any, np.random.Generator, int, int], np.ndarray]
+    summary: Callable[[Any], dict[str, float | None]]
+    density: Callable[[Any], dict[str, tuple[Callable[[np.ndarray], np.ndarray], tuple[float, float]]]]
+    doc: str = ""
+
+
+NOISE_MODELS: dict[str, NoiseModel] = {}
+
+
+def register_noise_model(model: NoiseModel) -> NoiseModel:
+    """Add ``model`` to the registry (a name may be registered once)."""
+    if model.kind not in ("state", "action"):
+        raise ValueError(f"noise model {model.name!r}: kind must be 'state' or 'action', got {model.kind!r}")
+    if model.name in NOISE_MODELS:
+        raise ValueError(f"noise model {model.name!r} is already registered")
+    NOISE_MODELS[model.name] = model
+    return model
+
+
+def noise_model(name: str, kind: NoiseKind | None = None) -> NoiseModel:
+    """The registered model ``name`` (of ``kind`` if given); unknown: ValueError listing the known."""
+    model = NOISE_MODELS.get(name)
+    if model is None or (kind is not None and model.kind != kind):
+        known = sorted(n for n, m in NOISE_MODELS.items() if kind is None or m.kind == kind)
+        what = f"{kind} noise model" if kind else "noise model"
+        raise ValueError(f"unknown {what} {name!r} (known: {', '.join(known)})")
+    return model
+
+
+def _gps_law(noise: Any) -> dict[str, float]:
+    return {"k": noise.gps_k, "v": noise.gps_v, "sigma2": noise.gps_sigma2}
+
+
+def _cauchy_draw(noise: Any, rng: np.random.Generator, steps: int, n_uavs: int) -> np.ndarray:
+    return noise.gps_unit_m * gps_noise((steps + 1, n_uavs, 2), rng, **_gps_law(noise))
+
+
+def _cauchy_summary(noise: Any) -> dict[str, float | None]:
+    law, unit = _gps_law(noise), noise.gps_unit_m
+    rms = unit * math.sqrt(gps_variance(**law))
+
+    def quantile(p: float) -> float:   # of |z| [m]: P(|Z| <= a) = 2 cdf(a) - 1
+        from scipy import optimize
+        return unit * float(optimize.brentq(lambda a: 2.0 * float(gps_cdf(a, **law)) - 1.0 - p, 0.0, 1e12))
+
+    return {"gps_noise_rms_m": rms if math.isfinite(rms) else None, "gps_noise_median_m": quantile(0.5),
+            "gps_noise_p99_m": quantile(0.99)}
+
+
+def _cauchy_density(noise: Any) -> dict:
+    law, unit = _gps_law(noise), noise.gps_unit_m
+    return {"gps_error_m": (lambda z: gps_density(np.asarray(z) / unit, **law) / unit,
+                            (-3.0 * unit, 3.0 * unit))}
+
+
+def _weibull_rose_draw(noise: Any, rng: np.random.Generator, steps: int, n_uavs: int) -> np.ndarray:
+    speed, direction = wind(steps, rng, scale=noise.wind_scale_mps, shape=noise.wind_shape,
+                            rose=noise.wind_rose)
+    return wind_drift(speed, direction)
+
+
+def _weibull_rose_summary(noise: Any) -> dict[str, float | None]:
+    mean_speed = noise.wind_scale_mps * math.gamma(1.0 + 1.0 / noise.wind_shape)
+    p = _rose(noise.wind_rose)
+    centres = np.arange(p.size) * 2.0 * math.pi / p.size
+    width = 2.0 * math.pi / p.size
+    # mean of the velocity: E[speed] x E[unit vector], uniform within a sector: sinc factor sin(w/2)/(w/2)
+    sinc = math.sin(width / 2.0) / (width / 2.0)
+    mean_from = np.array([(p * np.sin(centres)).sum(), (p * np.cos(centres)).sum()]) * sinc
+    return {"wind_mean_speed_mps": mean_speed,
+            "wind_mean_drift_speed_mps": noise.wind_coupling * mean_speed * float(np.hypot(*mean_from)),
+            "wind_coupling": noise.wind_coupling}
+
+
+def _weibull_rose_density(noise: Any) -> dict:
+    scale, shape, rose = noise.wind_scale_mps, noise.wind_shape, noise.wind_rose
+    return {"wind_speed_mps": (lambda u: wind_speed_density(u, scale=scale, shape=shape), (0.0, 3.0 * scale)),
+            "wind_direction_rad": (lambda d: wind_direction_density(d, rose=rose), (0.0, 2.0 * math.pi))}
+
+
+register_noise_model(NoiseModel(
+    "generalized_cauchy", "state", _cauchy_draw, _cauchy_summary, _cauchy_density,
+    "Eq. (state_noise): i.i.d. per axis, UAV and step, z in units of gps_unit_m"))
+register_noise_model(NoiseModel(
+    "weibull_rose", "action", _weibull_rose_draw, _weibull_rose_summary, _weibull_rose_density,
+    "Eq. (action_noise): Weibull speed, direction from a wind rose, one wind per step for the fleet"))

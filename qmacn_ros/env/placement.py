@@ -101,3 +101,58 @@ def placement_reference(config: EnvConfig, episode_seeds: np.ndarray | list[int]
     out = evaluate_placement(config, xy, info.user_xy, info.requested_rate_mbps, info.traffic_class)
     out["uav_xy"] = xy
     return out
+
+
+# ------------------------------------------------------------------ fixed policies flying to targets
+def station_keeping_actions(gps_xy: np.ndarray, target_xy: np.ndarray, move_m: float) -> np.ndarray:
+    """(B, M) actions of a fixed decentralised policy: each UAV takes the move (or hover, preferred on ties)
+    that brings its GPS-reported position ``gps_xy`` (B, M, 2) closest to its target (B, M, 2).
+
+    It sees only its own observation (the position entries) and a fixed target, so GPS errors mislead it and
+    wind pushes it off station between decisions: the probe the noise regimes are calibrated with.
+    """
+    from qmacn_ros.env.mobile_access import MOVES
+
+    cand = np.asarray(gps_xy, float)[..., None, :] + MOVES * move_m                 # (B, M, 5, 2)
+    d2 = ((cand - np.asarray(target_xy, float)[..., None, :]) ** 2).sum(-1)
+    return d2.argmin(-1)
+
+
+def fly_to_targets(config: EnvConfig, episode_seeds: np.ndarray | list[int],
+                   target_xy: np.ndarray | None = None, *, method: Method = "kmeans", seed: int = 0,
+                   feedback: bool = True, start: Literal["centre", "targets"] = "centre"
+                   ) -> dict[str, np.ndarray]:
+    """Episodes of ``MobileAccessEnv`` (the noise of ``config``) flown by :func:`station_keeping_actions`
+    to ``target_xy`` (B, M, 2) or (M, 2), or, if None, to the ``method`` placement of each episode's
+    users (:func:`placement_reference`).
+
+    ``feedback`` True: the policy steers by its GPS-reported position (closed loop); False: by dead
+    reckoning, the position its commanded moves alone would give (open loop: the ideal episode's actions,
+    blind to wind and GPS). ``start`` "centre": from the map centre (as every episode starts);
+    "targets": the UAVs are put on their targets at reset (the static placement; with ``feedback`` False
+    they hover there all episode). Per-episode (B,) means over the steps: ``support_rate``, ``reward``;
+    ``return`` the undiscounted sum of rewards, ``uav_xy`` the targets.
+    """
+    from qmacn_ros.env.mobile_access import MOVES, MobileAccessEnv
+
+    seeds = np.asarray(episode_seeds, dtype=np.int64).reshape(-1)
+    if target_xy is None:
+        target_xy = placement_reference(config, seeds, method, seed)["uav_xy"]
+    target = np.broadcast_to(np.asarray(target_xy, float), (len(seeds), config.world.n_uavs, 2))
+    if start not in ("centre", "targets"):
+        raise ValueError(f"start must be 'centre' or 'targets', got {start!r}")
+    env = MobileAccessEnv(config, batch_size=len(seeds))
+    out = env.reset(episode_seeds=seeds, start_xy=target if start == "targets" else None)
+    believed = out.info.uav_xy.copy()
+    move_m = config.uav.speed_mps * config.world.step_s
+    upper = np.array([config.world.width_m, config.world.height_m])
+    support, reward = [], []
+    while not out.done[0]:
+        actions = station_keeping_actions(out.observations[..., :2] if feedback else believed, target, move_m)
+        believed = np.clip(believed + MOVES[actions] * move_m, 0.0, upper)
+        out = env.step(actions)
+        support.append(out.info.support_rate)
+        reward.append(out.reward)
+    support_a, reward_a = np.asarray(support), np.asarray(reward)
+    return {"support_rate": support_a.mean(0), "reward": reward_a.mean(0), "return": reward_a.sum(0),
+            "uav_xy": target}
