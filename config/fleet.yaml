@@ -6,6 +6,8 @@
 sim:
   ros__parameters:
     executor: events               # events (C++ EventsExecutor) | single_threaded (docs/fleet.md)
+    authenticate: true             # signed messages (docs/fleet.md "Authentication"); false only explicitly
+    key_dir: ""                    # the fleet's keys (qmacn-keys DIR); fleet.sh makes them in <run>/keys
     profile: ""
     seed: 0
     training_episodes: 3
@@ -24,12 +26,16 @@ sim:
 /**/agent:
   ros__parameters:
     executor: events               # events (C++ EventsExecutor) | single_threaded (docs/fleet.md)
+    authenticate: true             # signed messages (docs/fleet.md "Authentication"); false only explicitly
+    key_dir: ""                    # the fleet's keys (qmacn-keys DIR); fleet.sh makes them in <run>/keys
     profile: ""
     seed: 0                        # same seed as the learner: identical initial actors (version 0)
     torch_threads: 1
 learner:
   ros__parameters:
     executor: events               # events (C++ EventsExecutor) | single_threaded (docs/fleet.md)
+    authenticate: true             # signed messages (docs/fleet.md "Authentication"); false only explicitly
+    key_dir: ""                    # the fleet's keys (qmacn-keys DIR); fleet.sh makes them in <run>/keys
     profile: ""
     seed: 0
     checkpoint_path: ""            # fleet.sh sets runs/<run>/learner.pt

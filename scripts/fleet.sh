@@ -16,13 +16,15 @@
 #   --timeout S         give up (exit 124) after S seconds of wall time (default 900)
 #   --no-record         do not start the recorder (and do not analyse)
 #   --no-analyze        record but do not run qmacn-analyze
+#   --keys DIR          the fleet's keys (qmacn-keys DIR; default: new ones in OUT/keys)
+#   --no-auth           switch message authentication off (docs/fleet.md "Authentication")
 #   -h, --help          this text
 # Exit status: 0 done, 1 a process failed, 2 bad usage, 124 timeout, 130 interrupted.
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 MOVE_TIMEOUT="" OUT="" DOMAIN_ID=""
-TIMEOUT=900 RECORD=1 ANALYZE=1
+TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS=""
 
 say() { printf '\033[1m[fleet]\033[0m %s\n' "$*"; }
 die() { printf '[fleet] error: %s\n' "$*" >&2; exit 2; }
@@ -43,6 +45,8 @@ while (($#)); do
         --timeout) TIMEOUT="${2:-}"; shift 2 || die "--timeout needs a value";;
         --no-record) RECORD=0; shift;;
         --no-analyze) ANALYZE=0; shift;;
+        --keys) KEYS="${2:-}"; shift 2 || die "--keys needs a value";;
+        --no-auth) AUTH=0; shift;;
         -h|--help) usage; exit 0;;
         *) usage >&2; die "unknown option: $1";;
     esac
@@ -85,6 +89,14 @@ import sys
 from qmacn_ros.env import load_env_config
 from qmacn_ros.fleet.profile import resolve_profile
 print(load_env_config(str(resolve_profile(sys.argv[1]))).world.n_uavs)' "$PROFILE")" || die "cannot read the profile"
+AUTH_ARGS=(-p "authenticate:=false")  # authentication (qmacn_ros/fleet/auth.py): keys per run unless --keys
+if ((AUTH)); then
+    if [[ -z "$KEYS" ]]; then
+        KEYS="$OUT/keys"; python -m qmacn_ros.fleet.auth "$KEYS" --uavs "$N_UAVS" > /dev/null || die "cannot make keys"
+    fi
+    [[ -d "$KEYS" ]] || die "key folder not found: $KEYS"
+    AUTH_ARGS=(-p "authenticate:=true" -p "key_dir:=$(cd "$KEYS" && pwd)")
+fi
 
 if command -v ros2 >/dev/null 2>&1; then
     LAUNCH=(ros2 run qmacn_ros)  # a system ROS 2 install
@@ -136,8 +148,8 @@ trap 'say "interrupted: stopping every process"; cleanup; exit 130' INT TERM HUP
 
 # --- start the fleet -----------------------------------------------------------------------------
 say "run folder $OUT; ROS_DOMAIN_ID=$ROS_DOMAIN_ID; $N_UAVS UAVs; $TRAINING training + $INFERENCE inference episodes"
-say "executables: ${LAUNCH[*]:-$EXE_DIR}"
-COMMON=(-p "seed:=$SEED")
+say "executables: ${LAUNCH[*]:-$EXE_DIR}; authentication $( ((AUTH)) && echo "on, keys in $KEYS" || echo off)"
+COMMON=(-p "seed:=$SEED" "${AUTH_ARGS[@]}")
 [[ -n "$PROFILE" ]] && COMMON+=(-p "profile:=$PROFILE")  # else the nodes' embedded default
 start learner learner --ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "checkpoint_path:=$OUT/learner.pt"
 if ((RECORD)); then

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import atexit
+import shutil
+import tempfile
 from pathlib import Path
 
 import yaml
 from rclpy.parameter import Parameter
 
+from qmacn_ros.fleet.auth import make_keys
 from qmacn_ros.nodes.agent_node import AgentNode
 from qmacn_ros.nodes.learner_node import LearnerNode
 from qmacn_ros.nodes.sim_node import SimNode
@@ -28,25 +32,40 @@ def write_small_profile(path: Path) -> Path:
     return path
 
 
+_KEYS: list[Path] = []
+
+
+def fleet_keys() -> Path:
+    """One fleet's keys (8 UAVs) for every node made here: the tests run with authentication on."""
+    if not _KEYS:
+        _KEYS.append(Path(tempfile.mkdtemp(prefix="qmacn-test-keys-")))
+        make_keys(_KEYS[0], 8)
+        atexit.register(shutil.rmtree, _KEYS[0], True)
+    return _KEYS[0]
+
+
 def params(**values) -> list[Parameter]:
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
 def make_sim(ros, profile, **overrides) -> SimNode:
     settings = dict(profile=str(profile), seed=3, training_episodes=2, inference_episodes=1,
-                    move_timeout_s=2.0, startup_timeout_s=20.0, shutdown_when_done=True, publish_markers=True)
+                    move_timeout_s=2.0, startup_timeout_s=20.0, shutdown_when_done=True, publish_markers=True,
+                    key_dir=str(fleet_keys()))
     settings.update(overrides)
     return ros.add_node(SimNode(context=ros.context, parameter_overrides=params(**settings)))
 
 
-def make_agent(ros, profile, m, seed=5) -> AgentNode:
+def make_agent(ros, profile, m, seed=5, **overrides) -> AgentNode:
+    settings = dict(profile=str(profile), uav_id=m, seed=seed, key_dir=str(fleet_keys()))
+    settings.update(overrides)
     return ros.add_node(AgentNode(context=ros.context, namespace=f"/fleet/uav_{m}",
-                                  parameter_overrides=params(profile=str(profile), uav_id=m, seed=seed)))
+                                  parameter_overrides=params(**settings)))
 
 
 def make_learner(ros, profile, checkpoint="", **overrides) -> LearnerNode:
     settings = dict(profile=str(profile), seed=5, checkpoint_path=str(checkpoint), publish_every_updates=1,
-                    checkpoint_every_updates=1)
+                    checkpoint_every_updates=1, key_dir=str(fleet_keys()))
     settings.update(overrides)
     return ros.add_node(LearnerNode(context=ros.context, parameter_overrides=params(**settings)))
 

@@ -33,7 +33,7 @@ def cpu_seconds(pid: int) -> float:
 def start_agent(executor: str) -> subprocess.Popen:
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(190, 230)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    params = ["--ros-args", "--params-file", str(ROOT / "config" / "fleet.yaml")]
+    params = ["--ros-args", "--params-file", str(ROOT / "config" / "fleet.yaml"), "-p", "authenticate:=false"]
     return subprocess.Popen([str(EXE / "agent"), *params, "-p", "uav_id:=0", "-p", f"executor:={executor}"],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 

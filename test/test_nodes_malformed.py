@@ -11,16 +11,23 @@ import pytest
 rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
 pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
 
-from fleet_helpers import N_UAVS, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
+from fleet_helpers import N_UAVS, fleet_keys, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
 from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noqa: E402
 
 from qmacn_ros.configuration import ConfigError  # noqa: E402
-from qmacn_ros.fleet import lockstep, parameters  # noqa: E402
+from qmacn_ros.fleet import auth, lockstep, parameters  # noqa: E402
 from qmacn_ros.nodes import convert, qos  # noqa: E402
 
 OBS_DIM = 2 + N_UAVS + 1
 N_USERS = 8
 STATE_DIM = 2 * N_UAVS * N_USERS
+
+
+# The taps below hold the fleet's keys (they test what passes authentication; test_fleet_auth_nodes
+# tests what does not): moves signed with UAV m's key, the rest with the sim's and the learner's.
+AGENT_SIGNERS = [auth.agent_auth(True, str(fleet_keys()), m) for m in range(8)]
+SIM_SIGNER = auth.sim_auth(True, str(fleet_keys()), 8)
+LEARNER_SIGNER = auth.learner_auth(True, str(fleet_keys()))
 
 
 @pytest.fixture(scope="module")
@@ -36,8 +43,9 @@ def test_sim_drops_bad_moves_and_waits_for_good_ones(ros, profile):
     assert ros.spin_until(lambda: all(sim.count_subscribers(qos.move_topic(m)) for m in range(N_UAVS)))
 
     def move(uav_id=0, episode=0, step=0, action=1, probs=(), topic=0):
-        pubs[topic].publish(Move(uav_id=uav_id, episode=episode, step=step, action=action,
-                                 action_probabilities=array.array("f", probs)))
+        msg = Move(uav_id=uav_id, episode=episode, step=step, action=action,
+                   action_probabilities=array.array("f", probs))
+        pubs[topic].publish(AGENT_SIGNERS[uav_id].sign_move(msg) if uav_id < len(AGENT_SIGNERS) else msg)
 
     move(uav_id=9)
     move(action=5)
@@ -45,7 +53,7 @@ def test_sim_drops_bad_moves_and_waits_for_good_ones(ros, profile):
     move(episode=1)
     move(probs=[0.5, float("nan"), 0.5, 0.0, 0.0])
     move(probs=[1.0, 0.0])
-    expected = {lockstep.UNKNOWN_UAV: 1, lockstep.ACTION_OUT_OF_RANGE: 1, lockstep.FUTURE_STEP: 2,
+    expected = {auth.Reason.UNKNOWN_SIGNER: 1, lockstep.ACTION_OUT_OF_RANGE: 1, lockstep.FUTURE_STEP: 2,
                 convert.NOT_FINITE: 1, convert.WRONG_SIZE: 1}
     assert ros.spin_until(lambda: sim.drops.as_dict() == expected), sim.drops.as_dict()
     assert sim.steps_done == 0 and sim.lockstep.missing() == (0, 1, 2)
@@ -72,8 +80,10 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
     good = np.array([1500.0, 1500.0, 0.0, -1.0, 300.0, 3e5])
 
     def obs(values=good, uav_id=1, step=0, explore=True, epsilon=0.1):
-        obs_pub.publish(convert.observation_msg(tap.get_clock().now().to_msg(), 0, step, uav_id, values, True,
-                                                explore, epsilon))
+        msg = convert.observation_msg(tap.get_clock().now().to_msg(), 0, step, uav_id, values, True, explore,
+                                      epsilon)
+        msg.signature = auth.hmac_tag(SIM_SIGNER.uav_keys[1], auth.observation_bytes(msg))  # agent 1's key
+        obs_pub.publish(msg)
 
     obs(uav_id=2)
     obs(values=good[:-1])
@@ -106,12 +116,12 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
     reasons = [parameters.WRONG_LENGTH, parameters.WRONG_CHECKSUM, parameters.WRONG_ARCHITECTURE,
                parameters.WRONG_SHAPE, parameters.NOT_FINITE]
     for bad, reason in zip((bad_length, bad_checksum, bad_arch, bad_ranks, bad_nan), reasons, strict=True):
-        par_pub.publish(bad)  # one at a time: the topic keeps only the last M packets
+        par_pub.publish(LEARNER_SIGNER.sign_parameters(bad))  # one at a time: the topic keeps the last M
         assert ros.spin_until(lambda reason=reason: agent.drops[reason] == 1), (reason, agent.drops.as_dict())
     obs(step=6)
     assert ros.spin_until(lambda: agent.answered == 2)
     assert agent.version == 1  # old parameters kept
-    par_pub.publish(msg)
+    par_pub.publish(LEARNER_SIGNER.sign_parameters(msg))
     assert ros.spin_until(lambda: agent.newest_version == 7)
     assert agent.version == 1  # staged, swapped in before the next answer
     obs(step=7)
@@ -129,8 +139,9 @@ def test_learner_drops_bad_experiences(ros, profile):
     observations = rng.random((N_UAVS, OBS_DIM)) * 100
 
     def exp(step=0, state=state, observations=observations, actions=(0, 1, 2), reward=0.5):
-        pub.publish(convert.experience_msg(tap.get_clock().now().to_msg(), 0, step, state, observations,
-                                           np.asarray(actions), reward, state, observations, False, False))
+        pub.publish(SIM_SIGNER.sign_experience(convert.experience_msg(
+            tap.get_clock().now().to_msg(), 0, step, state, observations, np.asarray(actions), reward, state,
+            observations, False, False)))
 
     exp(state=state[:-1])
     exp(observations=observations[:2])

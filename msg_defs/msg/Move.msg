@@ -14,3 +14,4 @@ uint8 action                      # one of the constants above, index into the 5
 uint64 policy_version             # version of the ActorParameters used (0 = initial parameters)
 float32[] action_probabilities    # the policy pi(a | o_m) the action came from (5 values), may be empty
 bool explored                     # true if the action was drawn by epsilon exploration
+uint8[] signature                 # HMAC-SHA256 (32 bytes) with UAV m's key, shared by agent m and the sim only, over every field above but the header (qmacn_ros/fleet/auth.py); empty when authentication is off

@@ -233,14 +233,20 @@ def _read(path: Path, what: str, private: bool) -> bytes:
 
 
 def load_private(path: Path, what: str = "key_dir") -> Ed25519PrivateKey:
-    key = serialization.load_pem_private_key(_read(path, what, True), password=None)
+    try:
+        key = serialization.load_pem_private_key(_read(path, what, True), password=None)
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(what, f"{path} is not a PEM private key without a password: {exc}") from exc
     if not isinstance(key, Ed25519PrivateKey):
         raise ConfigError(what, f"{path} is not an Ed25519 private key")
     return key
 
 
 def load_public(path: Path, what: str = "key_dir") -> Ed25519PublicKey:
-    key = serialization.load_pem_public_key(_read(path, what, False))
+    try:
+        key = serialization.load_pem_public_key(_read(path, what, False))
+    except ValueError as exc:
+        raise ConfigError(what, f"{path} is not a PEM public key: {exc}") from exc
     if not isinstance(key, Ed25519PublicKey):
         raise ConfigError(what, f"{path} is not an Ed25519 public key")
     return key
@@ -345,8 +351,8 @@ class AgentAuth(Guard):
     def accept_observation(self, msg: Any) -> bool:
         if not self.enabled:
             return True
-        key = self.uav_key if int(msg.uav_id) == self.uav_id else None
-        return self._check_hmac(key, observation_bytes(msg), msg.signature,
+        # always its own UAV's key: uav_id is signed, so another UAV's observation never verifies
+        return self._check_hmac(self.uav_key, observation_bytes(msg), msg.signature,
                                 f"observation ({msg.episode}, {msg.step}) of UAV {msg.uav_id}")
 
     def sign_move(self, msg: Any) -> Any:

@@ -23,6 +23,9 @@ class NodeSettings:
     executor: Literal["events", "single_threaded"] = bounded(
         EVENTS, doc="rclpy executor: 'events' (rclpy.experimental.EventsExecutor, C++ event queue) or "
                     "'single_threaded' (rclpy's Python wait-set executor)")
+    # message authentication (qmacn_ros/fleet/auth.py): on unless switched off explicitly
+    authenticate: bool = True
+    key_dir: str = ""  # the fleet's keys (qmacn-keys DIR); required while authenticate is true
 
 
 @dataclass(frozen=True)

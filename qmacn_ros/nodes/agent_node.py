@@ -18,7 +18,7 @@ from qmacn_ros.configuration import ConfigError, load_section
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.env.normalize import ObservationNormalizer
-from qmacn_ros.fleet import parameters
+from qmacn_ros.fleet import auth, parameters
 from qmacn_ros.fleet.drops import DropCounter, MalformedError
 from qmacn_ros.fleet.networks import build_actor
 from qmacn_ros.fleet.policy import choose
@@ -59,6 +59,8 @@ class AgentNode(FleetNode):
         self.staged: tuple[int, np.ndarray] | None = None
         self.rng = np.random.default_rng((self.settings.seed, self.uav_id))
         self.drops = DropCounter()
+        self.auth = auth.agent_auth(self.settings.authenticate, self.settings.key_dir, self.uav_id,
+                                    drops=self.drops, log=self.get_logger().warning)  # fleet/auth.py
         self.answered = 0
         self.last_key: tuple[int, int] | None = None
         self._move = Move()  # reused for every answer (convert.move_msg overwrites all its fields)
@@ -83,6 +85,8 @@ class AgentNode(FleetNode):
     def _on_parameters(self, msg: ActorParameters) -> None:
         if msg.uav_id != self.uav_id:
             return  # the packet of another UAV's actor: not ours, not an error
+        if not self.auth.accept_parameters(msg):
+            return  # not signed by the fleet's learner: dropped, counted, logged at a rate limit
         try:
             packet = convert.parse_parameters(msg)
             values = parameters.validate(packet, self.uav_id, self.architecture, self.layout)
@@ -103,6 +107,8 @@ class AgentNode(FleetNode):
             self.version, self.staged = version, None
 
     def _on_observation(self, msg: Observation) -> None:
+        if not self.auth.accept_observation(msg):
+            return  # not from the sim
         try:
             raw = convert.parse_observation(msg, self.uav_id, self.obs_dim)
         except MalformedError as exc:
@@ -119,9 +125,9 @@ class AgentNode(FleetNode):
         x = self.normalize(raw)
         epsilon = float(msg.epsilon) if msg.explore else 0.0
         choice = choose(self.actor, x, epsilon, self.rng, self.selection)
-        self.move_pub.publish(convert.move_msg(self.get_clock().now().to_msg(), msg.episode, msg.step,
-                                               self.uav_id, choice.action, self.version, choice.probabilities,
-                                               choice.explored, reuse=self._move))
+        self.move_pub.publish(self.auth.sign_move(convert.move_msg(
+            self.get_clock().now().to_msg(), msg.episode, msg.step, self.uav_id, choice.action, self.version,
+            choice.probabilities, choice.explored, reuse=self._move)))
         self.last_key = key
         self.answered += 1
 

@@ -22,7 +22,7 @@ from qmacn_ros.configuration import ConfigError, load_section, load_yaml, replac
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.env.normalize import ObservationNormalizer, normalize_state
-from qmacn_ros.fleet import parameters
+from qmacn_ros.fleet import auth, parameters
 from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.networks import build_actor, build_critic
 from qmacn_ros.fleet.settings import LearnerSettings
@@ -65,6 +65,8 @@ class LearnerNode(FleetNode):
                                    seed=s.seed, n_actions=N_ACTIONS)
         self.rng = np.random.default_rng(s.seed)
         self.drops = DropCounter()
+        self.auth = auth.learner_auth(s.authenticate, s.key_dir, drops=self.drops,
+                                      log=self.get_logger().warning)  # fleet/auth.py
         self.version = 0
         self.experiences = 0
         self.episodes = 0
@@ -132,7 +134,8 @@ class LearnerNode(FleetNode):
         self._dirty = True
         stamp = self.get_clock().now().to_msg()
         for m, actor in enumerate(self.learner.actors):
-            self.param_pub.publish(convert.parameters_msg(stamp, parameters.pack(actor, m, self.version)))
+            self.param_pub.publish(self.auth.sign_parameters(
+                convert.parameters_msg(stamp, parameters.pack(actor, m, self.version))))
 
     # ------------------------------------------------------------------ experiences
     def _drop(self, reason: str, what: str) -> None:
@@ -140,6 +143,8 @@ class LearnerNode(FleetNode):
         self.get_logger().warning(f"dropped {what}: {reason} ({n} so far)", throttle_duration_sec=1.0)
 
     def _on_experience(self, msg: Experience) -> None:
+        if not self.auth.accept_experience(msg):
+            return  # not signed by the sim: dropped, counted, logged at a rate limit
         try:
             t = convert.parse_experience(msg, self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS)
         except convert.MalformedError as exc:

@@ -19,6 +19,7 @@ from visualization_msgs.msg import MarkerArray
 
 from qmacn_ros.configuration import load_section
 from qmacn_ros.env import MobileAccessEnv, StepOutput, load_env_config
+from qmacn_ros.fleet import auth
 from qmacn_ros.fleet.drops import DropCounter, MalformedError
 from qmacn_ros.fleet.lockstep import Lockstep
 from qmacn_ros.fleet.metrics import EpisodeAccumulator, EpisodeSummary
@@ -49,6 +50,8 @@ class SimNode(FleetNode):
         self.total_episodes = self.settings.training_episodes + self.settings.inference_episodes
         self.lockstep = Lockstep(env.n_uavs, env.n_actions, self.settings.move_timeout_s)
         self.drops = DropCounter()
+        self.auth = auth.sim_auth(self.settings.authenticate, self.settings.key_dir, env.n_uavs,
+                                  drops=self.drops, log=self.get_logger().warning)  # fleet/auth.py
         self.accumulator = EpisodeAccumulator(env.n_uavs)
         self.coverage_m = coverage_radius_m(self.env_config)
         self.summaries: list[EpisodeSummary] = []
@@ -133,6 +136,8 @@ class SimNode(FleetNode):
             self.finish(1)
 
     def _on_move(self, msg: Move) -> None:
+        if not self.auth.accept_move(msg):
+            return  # not from UAV m's agent: dropped, counted, logged at a rate limit
         try:
             move = convert.parse_move(msg, self.env.n_actions)
         except MalformedError as exc:
@@ -184,8 +189,9 @@ class SimNode(FleetNode):
         stamp = self.get_clock().now().to_msg()
         explore, eps = self.mode == TRAINING, self.epsilon()
         for m, pub in enumerate(self.obs_pubs):
-            pub.publish(convert.observation_msg(stamp, self.episode, self.step_index, m, observations[m],
-                                                alive[m], explore, eps, reuse=self._obs_msgs[m]))
+            pub.publish(self.auth.sign_observation(convert.observation_msg(
+                stamp, self.episode, self.step_index, m, observations[m], alive[m], explore, eps,
+                reuse=self._obs_msgs[m])))
         return stamp
 
     def _publish_views(self, stamp: Any, out: StepOutput, step: int) -> None:
@@ -234,9 +240,10 @@ class SimNode(FleetNode):
             self._publish_views(open_stamp, after, self.step_index)
         stamp = self.get_clock().now().to_msg()
         if self.mode == TRAINING:
-            self.exp_pub.publish(convert.experience_msg(
+            self.exp_pub.publish(self.auth.sign_experience(convert.experience_msg(
                 stamp, self.episode, step, before.state[0], before.observations[0], closed.actions,
-                float(after.reward[0]), after.state[0], after.observations[0], last, bool(after.terminal[0])))
+                float(after.reward[0]), after.state[0], after.observations[0], last,
+                bool(after.terminal[0]))))
         info = after.info
         self.accumulator.add(float(after.reward[0]), float(info.support_rate[0]), float(info.total_qos[0]),
                              float(info.overlap[0]), info.energy_used_j[0], info.energy_j[0],
@@ -298,6 +305,8 @@ class SimNode(FleetNode):
             "move_timeouts": int(self.lockstep.total_timeouts),
             "move_timeouts_per_uav": self.lockstep.timeouts_per_uav.tolist(),
             "dropped_moves": self.drops.as_dict(),
+            "authenticated": self.auth.enabled,
+            "auth_rejections": self.auth.counts(),  # forged/unsigned moves (also in dropped_moves)
             "newest_policy_version": self.newest_version,
             "per_episode": [s.__dict__ for s in self.summaries],
         }

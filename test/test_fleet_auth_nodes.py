@@ -1,0 +1,148 @@
+"""A rogue participant on the fleet's domain changes nothing: its packets are rejected and counted.
+
+The rogue republishes every genuine actor-parameter packet with altered values, a recomputed CRC-32 and
+a much higher version (keeping the learner's signature, or signing with its own key), answers every
+observation with a move of its own, injects observations and experiences. With authentication (the
+default) the fleet's per-episode results equal those of the same seeded run without the rogue, and
+every rogue message is counted by reason; with authentication switched off the same rogue takes the
+agents over (the control that shows the test has teeth).
+"""
+
+from __future__ import annotations
+
+import array
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
+pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
+
+from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey  # noqa: E402
+from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
+from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noqa: E402
+
+from qmacn_ros.fleet import auth, parameters  # noqa: E402
+from qmacn_ros.nodes import qos  # noqa: E402
+
+ROGUE_VERSION = 1000  # added to every genuine version it sees
+ROGUE_MARK = bytes(32)  # the rogue's own observations carry this tag (so it does not answer itself)
+
+
+@pytest.fixture(scope="module")
+def profile(tmp_path_factory) -> Path:
+    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
+
+
+class Rogue:
+    """A participant without the fleet's keys, doing what it can on every control topic."""
+
+    def __init__(self, ros):
+        self.node = node = ros.make_node("rogue")
+        self.own_key = Ed25519PrivateKey.generate()
+        self.sent = {"parameters": 0, "moves": 0, "observations": 0, "experiences": 0}
+        self.param_pub = node.create_publisher(ActorParameters, qos.ACTOR_PARAMETERS,
+                                               qos.actor_parameters_qos(N_UAVS))
+        self.move_pubs = [node.create_publisher(Move, qos.move_topic(m), qos.move_qos())
+                          for m in range(N_UAVS)]
+        self.obs_pubs = [node.create_publisher(Observation, qos.observation_topic(m), qos.observation_qos())
+                         for m in range(N_UAVS)]
+        self.exp_pub = node.create_publisher(Experience, qos.EXPERIENCE, qos.experience_qos())
+        node.create_subscription(ActorParameters, qos.ACTOR_PARAMETERS, self._on_parameters,
+                                 qos.actor_parameters_qos(N_UAVS))
+        for m in range(N_UAVS):
+            node.create_subscription(Observation, qos.observation_topic(m), self._on_observation,
+                                     qos.observation_qos())
+        node.create_subscription(Experience, qos.EXPERIENCE, self._on_experience, qos.experience_qos())
+
+    def _on_parameters(self, msg):
+        if msg.version >= ROGUE_VERSION:
+            return  # its own
+        values = np.frombuffer(msg.values, dtype=np.float32) + np.float32(0.7)
+        for own_signature in (False, True):
+            forged = ActorParameters(
+                header=msg.header, version=msg.version + ROGUE_VERSION + int(own_signature),
+                uav_id=msg.uav_id, architecture=msg.architecture, values=array.array("f", values.tobytes()),
+                names=list(msg.names),
+                ranks=msg.ranks, shape_dims=msg.shape_dims, checksum=parameters.checksum(values),
+                signature=msg.signature)
+            if own_signature:
+                forged.signature = self.own_key.sign(auth.parameters_bytes(forged))
+            self.param_pub.publish(forged)
+            self.sent["parameters"] += 1
+
+    def _on_observation(self, msg):
+        if bytes(msg.signature) == ROGUE_MARK:
+            return
+        m = msg.uav_id
+        for signature in (b"", bytes(msg.signature)):  # unsigned, and with the sim's tag of the observation
+            self.move_pubs[m].publish(Move(episode=msg.episode, step=msg.step, uav_id=m,
+                                           action=1 + (msg.step + m) % 4, policy_version=7,
+                                           action_probabilities=array.array("f", [0.2] * 5),
+                                           signature=signature))
+            self.sent["moves"] += 1
+        # an observation of a later step: an agent that took it would skip the real ones as stale
+        self.obs_pubs[m].publish(Observation(episode=msg.episode, step=msg.step + 2, uav_id=m,
+                                             values=msg.values, alive=True, explore=True, epsilon=1.0,
+                                             signature=ROGUE_MARK))
+        self.sent["observations"] += 1
+
+    def _on_experience(self, msg):
+        if msg.reward == 99.0:
+            return
+        self.exp_pub.publish(Experience(episode=msg.episode, step=msg.step + 1, num_uavs=msg.num_uavs,
+                                        obs_dim=msg.obs_dim, state=msg.state, observations=msg.observations,
+                                        actions=msg.actions, reward=99.0, next_state=msg.next_state,
+                                        next_observations=msg.next_observations, done=msg.done,
+                                        terminal=msg.terminal, signature=msg.signature))
+        self.sent["experiences"] += 1
+
+
+def run_fleet(ros, profile, rogue: bool, authenticate: bool = True):
+    # the pause lets the learner's new parameters reach every agent before the next episode starts
+    # (the synchronised episode boundary is issue 12's)
+    learner = make_learner(ros, profile, authenticate=authenticate)
+    agents = [make_agent(ros, profile, m, authenticate=authenticate) for m in range(N_UAVS)]
+    bad = Rogue(ros) if rogue else None
+    sim = make_sim(ros, profile, episode_pause_s=1.0, authenticate=authenticate)
+    assert ros.spin_until(lambda: sim.finished, timeout_s=90.0), sim.statistics()
+    assert sim.exit_code == 0
+    return sim, agents, learner, bad
+
+
+def test_rogue_changes_nothing_and_is_counted(ros, profile):
+    ref, _, ref_learner, _ = run_fleet(ros, profile, rogue=False)
+    for node in list(ros.nodes):  # a fresh fleet in the same context
+        ros.executor.remove_node(node)
+        ros.nodes.remove(node)
+        node.destroy_node()
+    sim, agents, learner, rogue = run_fleet(ros, profile, rogue=True)
+    expected = [s.__dict__ for s in ref.summaries]
+    assert [s.__dict__ for s in sim.summaries] == expected
+    assert len(expected) == 3 and all(e["steps"] == STEPS for e in expected)
+    assert ref.statistics()["move_timeouts"] == sim.statistics()["move_timeouts"] == 0
+    assert learner.version == ref_learner.version and learner.experiences == ref_learner.experiences
+    assert max(a.newest_version for a in agents) < ROGUE_VERSION
+    assert rogue.sent["moves"] > 0 and rogue.sent["parameters"] > 0 and rogue.sent["experiences"] > 0
+
+    # every rogue move rejected by authentication, counted by reason (unsigned; the sim's tag replayed)
+    rejected = sim.auth.counts()
+    assert rejected == {auth.Reason.MISSING: rogue.sent["moves"] // 2,
+                        auth.Reason.BAD_SIGNATURE: rogue.sent["moves"] // 2}
+    assert sim.statistics()["auth_rejections"] == rejected
+    # the agents: every forged packet for their own UAV and every injected observation
+    per_agent = [a.auth.counts() for a in agents]
+    assert sum(c.get(auth.Reason.BAD_SIGNATURE, 0) for c in per_agent) == rogue.sent["parameters"]
+    assert sum(c.get(auth.Reason.MISSING, 0) for c in per_agent) == 0
+    assert all(c[auth.Reason.BAD_SIGNATURE] >= 2 for c in per_agent)
+    learner_rejected = learner.auth.counts()
+    assert learner_rejected == {auth.Reason.BAD_SIGNATURE: rogue.sent["experiences"]}
+
+
+def test_without_authentication_the_rogue_takes_over(ros, profile):
+    """The control: the same rogue with authentication switched off explicitly."""
+    sim, agents, _, rogue = run_fleet(ros, profile, rogue=True, authenticate=False)
+    assert rogue.sent["parameters"] > 0
+    assert all(a.newest_version > ROGUE_VERSION for a in agents)  # forged parameters accepted
+    assert sim.auth.counts() == {} and not sim.statistics()["authenticated"]
