@@ -12,14 +12,17 @@ from rclpy.qos import ReliabilityPolicy as R
 from qmacn_ros.nodes import qos
 
 TABLE = {  # topic: (publisher profile, reliability, durability, depth)
-    qos.UAV_STATES: (qos.uav_states_qos(), R.BEST_EFFORT, D.VOLATILE, 50),
-    qos.USERS: (qos.users_qos(), R.BEST_EFFORT, D.VOLATILE, 10),
-    qos.observation_topic(2): (qos.observation_qos(), R.RELIABLE, D.VOLATILE, 10),
-    qos.move_topic(2): (qos.move_qos(), R.RELIABLE, D.VOLATILE, 10),
+    qos.UAV_STATES: (qos.uav_states_qos(), R.RELIABLE, D.VOLATILE, 1000),
+    qos.USERS: (qos.users_qos(), R.RELIABLE, D.VOLATILE, 100),
+    qos.observation_topic(2): (qos.observation_qos(), R.RELIABLE, D.VOLATILE, 100),
+    qos.move_topic(2): (qos.move_qos(), R.RELIABLE, D.VOLATILE, 100),
     qos.EXPERIENCE: (qos.experience_qos(), R.RELIABLE, D.VOLATILE, 1000),
     qos.ACTOR_PARAMETERS: (qos.actor_parameters_qos(4), R.RELIABLE, D.TRANSIENT_LOCAL, 4),
     qos.EPISODE_METRICS: (qos.episode_metrics_qos(), R.RELIABLE, D.TRANSIENT_LOCAL, 100),
     qos.MARKERS: (qos.markers_qos(), R.BEST_EFFORT, D.VOLATILE, 5),
+    qos.LEARNER_STATUS: (qos.status_qos(), R.RELIABLE, D.TRANSIENT_LOCAL, 1),
+    qos.RECORDER_STATUS: (qos.status_qos(), R.RELIABLE, D.TRANSIENT_LOCAL, 1),
+    qos.agent_status_topic(2): (qos.status_qos(), R.RELIABLE, D.TRANSIENT_LOCAL, 1),
 }
 
 
@@ -37,5 +40,6 @@ def test_profiles_match_the_table_and_the_recorder_matches(topic):
 def test_topic_names():
     assert qos.observation_topic(3) == "/fleet/uav_3/observation"
     assert qos.move_topic(0) == "/fleet/uav_0/move"
+    assert qos.agent_status_topic(1) == "/fleet/uav_1/policy_status"
     with pytest.raises(ValueError, match="not a fleet topic"):
         qos.recording_qos("/elsewhere", 4)

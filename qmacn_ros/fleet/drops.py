@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections import Counter
 
+STALE_STEP = "stale_step"  # an (episode, step) not newer than the last one accepted
+
 
 class MalformedError(ValueError):
     """A received message or parameter packet cannot be used; ``reason`` names the drop-counter key."""
@@ -33,3 +35,18 @@ class DropCounter:
 
     def as_dict(self) -> dict[str, int]:
         return dict(sorted(self._counts.items()))
+
+
+class StepOrder:
+    """Accepts ``(episode, step)`` keys only in increasing order; ``(0, 0)`` starts a new run."""
+
+    def __init__(self) -> None:
+        self.last: tuple[int, int] | None = None
+
+    def accepts(self, key: tuple[int, int]) -> bool:
+        """True for a key newer than the last accepted one (or ``(0, 0)``); the caller then calls
+        :meth:`accept` once it has used the input."""
+        return self.last is None or key > self.last or key == (0, 0)
+
+    def accept(self, key: tuple[int, int]) -> None:
+        self.last = key

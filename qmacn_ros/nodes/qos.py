@@ -3,7 +3,10 @@
 * reliable where a lost message would corrupt the lockstep or learning (observations, moves,
   experiences, parameters, metrics),
 * transient local where a late joiner needs the latest value at once (actor parameters, metrics),
-* best effort where the data is only for viewing (UAV and user states, markers).
+* reliable with a deep history where the data is recorded and analysed (UAV and user states): a
+  reliable KEEP_LAST writer never blocks the sim, and with the sim's backpressure (``max_steps_ahead``,
+  docs/recording.md "Lossless recording") nothing the recorder has not taken is ever overwritten,
+* best effort where the data is only for viewing (markers).
 
 The recorder subscribes with :func:`recording_qos` so that it matches each publisher.
 """
@@ -19,6 +22,13 @@ EXPERIENCE = f"{NAMESPACE}/experience"
 ACTOR_PARAMETERS = f"{NAMESPACE}/actor_parameters"
 EPISODE_METRICS = f"{NAMESPACE}/episode_metrics"
 MARKERS = f"{NAMESPACE}/markers"
+LEARNER_STATUS = f"{NAMESPACE}/learner_status"  # std_msgs/UInt64MultiArray, qmacn_ros.fleet.status
+RECORDER_STATUS = f"{NAMESPACE}/recorder_status"
+
+# Writer history depths: the sim runs at most max_steps_ahead (<= 50) steps ahead of the recorder, so
+# every per-step topic keeps more than that many steps (UavState: one message per UAV and step).
+STEP_DEPTH = 100
+UAV_STATES_DEPTH = 1000
 
 
 def observation_topic(uav_id: int) -> str:
@@ -27,6 +37,19 @@ def observation_topic(uav_id: int) -> str:
 
 def move_topic(uav_id: int) -> str:
     return f"{NAMESPACE}/uav_{uav_id}/move"
+
+
+def agent_status_topic(uav_id: int) -> str:
+    return f"{NAMESPACE}/uav_{uav_id}/policy_status"
+
+
+def check_steps_ahead(max_steps_ahead: int, n_uavs: int, limit: int) -> None:
+    """The writers' depths must hold ``max_steps_ahead`` steps (+ 2) of every per-step topic."""
+    from qmacn_ros.configuration import ConfigError
+
+    if max_steps_ahead > limit or (max_steps_ahead + 2) * n_uavs > UAV_STATES_DEPTH:
+        raise ConfigError("sim.max_steps_ahead", f"{max_steps_ahead} steps of {n_uavs} UavState messages do "
+                                                 f"not fit the writer history ({UAV_STATES_DEPTH})")
 
 
 def _profile(depth: int, reliable: bool, transient_local: bool = False) -> QoSProfile:
@@ -39,19 +62,24 @@ def _profile(depth: int, reliable: bool, transient_local: bool = False) -> QoSPr
 
 
 def uav_states_qos() -> QoSProfile:
-    return _profile(50, reliable=False)
+    return _profile(UAV_STATES_DEPTH, reliable=True)
 
 
 def users_qos() -> QoSProfile:
-    return _profile(10, reliable=False)
+    return _profile(STEP_DEPTH, reliable=True)
 
 
 def observation_qos() -> QoSProfile:
-    return _profile(10, reliable=True)
+    return _profile(STEP_DEPTH, reliable=True)
 
 
 def move_qos() -> QoSProfile:
-    return _profile(10, reliable=True)
+    return _profile(STEP_DEPTH, reliable=True)
+
+
+def status_qos() -> QoSProfile:
+    """Learner, agent and recorder status: the latest value, also for a late subscriber."""
+    return _profile(1, reliable=True, transient_local=True)
 
 
 def experience_qos() -> QoSProfile:
@@ -85,6 +113,8 @@ def recording_qos(topic: str, n_uavs: int) -> QoSProfile:
         return actor_parameters_qos(n_uavs)
     if topic == EPISODE_METRICS:
         return episode_metrics_qos()
+    if topic in (LEARNER_STATUS, RECORDER_STATUS) or topic.endswith("/policy_status"):
+        return status_qos()
     if topic.endswith("/observation"):
         return observation_qos()
     if topic.endswith("/move"):

@@ -1,0 +1,152 @@
+"""The learner's control loop, without ROS: ingest, train, publish, checkpoint, acknowledge.
+
+:class:`LearnerLoop` holds the :class:`~qmacn_ros.learning.ctde.CTDELearner`, the replay buffer D, the
+sampling RNG and the progress counters. :meth:`LearnerLoop.start` and :meth:`LearnerLoop.on_transition`
+return the effects the node carries out: :class:`PublishParameters` (packets already packed, so each
+version holds the values of its moment), :class:`PublishStatus` (the acknowledgement the sim's
+episode-boundary sync waits for, :mod:`qmacn_ros.fleet.status`) and :class:`~qmacn_ros.fleet.effects.Log`.
+Checkpoints are written by the loop itself (a file, not ROS). Unit-tested in
+``test/test_fleet_learner_loop.py``.
+
+Cadence (Algorithm 1): every transition goes into D (no bootstrap from s' when ``terminal``, or when
+``done`` and ``training.bootstrap_on_truncation`` is false); at the transition with ``done`` (the end of
+a training episode), once D holds ``learning_starts`` transitions, ``updates_per_episode`` update
+rounds, publishing all actors with the next version every ``publish_every_updates`` updates and
+checkpointing every ``checkpoint_every_updates``; then the status.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from qmacn_ros.configuration import ConfigError
+from qmacn_ros.env.normalize import ObservationNormalizer, normalize_state
+from qmacn_ros.fleet import parameters
+from qmacn_ros.fleet.effects import Log
+from qmacn_ros.fleet.status import LearnerStatus
+from qmacn_ros.learning.checkpoint import checkpoint_dict, load_checkpoint, save_checkpoint
+
+__all__ = ["LearnerLoop", "Log", "PublishParameters", "PublishStatus"]
+
+
+@dataclass(frozen=True)
+class PublishParameters:
+    version: int
+    packets: tuple[parameters.ParameterPacket, ...]  # one per actor
+
+
+@dataclass(frozen=True)
+class PublishStatus:
+    status: LearnerStatus
+
+
+class LearnerLoop:
+    """See the module docstring. ``settings`` is a :class:`qmacn_ros.fleet.settings.LearnerSettings`."""
+
+    def __init__(self, learner: Any, buffer: Any, training: Any, settings: Any, env_config: Any,
+                 profile_dict: dict, boot_id: int, algo: str = "qmacn") -> None:
+        self.learner, self.buffer, self.training, self.s = learner, buffer, training, settings
+        self.env_config, self.profile_dict, self.boot_id, self.algo = env_config, profile_dict, boot_id, algo
+        self.normalize_observations = ObservationNormalizer(env_config)
+        self.rng = np.random.default_rng(settings.seed)
+        self.version = 0
+        self.experiences = 0
+        self.episodes = 0
+        self.episodes_through = 0  # last ingested done-episode + 1
+        self.last_losses: dict[str, float] = {}
+        self.dirty = False
+        path = settings.checkpoint_path
+        self.checkpoint_path = Path(path).expanduser() if path else None
+
+    # ------------------------------------------------------------------ checkpoints
+    def resume_if_possible(self) -> list:
+        """Resume from the checkpoint if configured and present; a bad or foreign file is a ConfigError."""
+        path = self.checkpoint_path
+        if path is None or not self.s.resume or not path.is_file():
+            return []
+        try:
+            ckpt = load_checkpoint(path)
+            self.learner.load_state_dict(ckpt)
+            if "buffer" in ckpt:
+                self.buffer.load_state_dict(ckpt["buffer"])
+        except (ValueError, KeyError, RuntimeError) as exc:  # torch raises RuntimeError on shape mismatch
+            raise ConfigError("learner.checkpoint_path", f"cannot resume from {path}: {exc}") from exc
+        progress = ckpt["progress"]
+        self.version = int(progress.get("version", 0))
+        self.experiences = int(progress.get("experiences", 0))
+        self.episodes = int(progress.get("episodes", 0))
+        self.episodes_through = int(progress.get("episodes_through", 0))
+        if "numpy" in ckpt.get("rng", {}):
+            self.rng.bit_generator.state = ckpt["rng"]["numpy"]
+        return [Log("info", f"resumed from {path}: {self.learner.updates} updates, parameters "
+                            f"v{self.version}, {len(self.buffer)} transitions, episodes < "
+                            f"{self.episodes_through} ingested")]
+
+    def save(self) -> Path | None:
+        """Write the resume checkpoint atomically (no-op without a checkpoint path)."""
+        if self.checkpoint_path is None:
+            return None
+        progress = {"version": self.version, "updates": self.learner.updates, "experiences": self.experiences,
+                    "episodes": self.episodes, "episodes_through": self.episodes_through}
+        body = checkpoint_dict(self.algo, self.learner, self.profile_dict, progress,
+                               rng={"numpy": self.rng.bit_generator.state}, buffer=self.buffer)
+        save_checkpoint(self.checkpoint_path, body)
+        self.dirty = False
+        return self.checkpoint_path
+
+    # ------------------------------------------------------------------ effects
+    def status(self) -> PublishStatus:
+        return PublishStatus(LearnerStatus(self.boot_id, self.episodes_through, self.version))
+
+    def publish(self) -> PublishParameters:
+        """Every actor's parameters with the next version (saved with the next checkpoint)."""
+        self.version += 1
+        self.dirty = True
+        return PublishParameters(self.version, tuple(parameters.pack(actor, m, self.version)
+                                                      for m, actor in enumerate(self.learner.actors)))
+
+    def start(self) -> list:
+        """At start: (re)publish what it holds as the next version, then the status."""
+        return [self.publish(), self.status()]
+
+    def on_transition(self, t: Any) -> list:
+        """One validated, in-order transition (``qmacn_ros.nodes.convert.Transition``, raw units)."""
+        if (t.episode, t.step) == (0, 0):
+            self.episodes_through = 0  # a new run of the sim
+        cfg = self.env_config
+        no_bootstrap = t.terminal or (t.done and not self.training.bootstrap_on_truncation)
+        self.buffer.add(normalize_state(t.state, cfg), self.normalize_observations(t.observations),
+                        t.actions, np.float32(t.reward), normalize_state(t.next_state, cfg),
+                        self.normalize_observations(t.next_observations), no_bootstrap)
+        self.experiences += 1
+        self.dirty = True
+        if not t.done:
+            return []
+        self.episodes += 1
+        self.episodes_through = max(self.episodes_through, t.episode + 1)  # (in the checkpoints of train)
+        fx = self.train(t.episode)
+        fx.append(self.status())
+        return fx
+
+    def train(self, episode: int) -> list:
+        """Algorithm 1 lines 12-18 after an episode; publish and checkpoint on schedule."""
+        if len(self.buffer) < self.training.learning_starts:
+            return [Log("info", f"episode {episode}: buffer {len(self.buffer)} < learning_starts "
+                                f"{self.training.learning_starts}, not training yet")]
+        fx: list = []
+        for _ in range(self.training.updates_per_episode):
+            self.last_losses = self.learner.update_from(self.buffer, self.rng)
+            if self.learner.updates % self.s.publish_every_updates == 0:
+                fx.append(self.publish())
+            if self.learner.updates % self.s.checkpoint_every_updates == 0:
+                self.save()
+        losses = " ".join(f"{k}={v:.4g}" for k, v in self.last_losses.items())
+        published = [e.version for e in fx if isinstance(e, PublishParameters)]
+        tail = f", published v{published[-1]}" if published else ""
+        fx.append(Log("info", f"episode {episode}: {self.learner.updates} updates, buffer "
+                              f"{len(self.buffer)}, {losses}{tail}"))
+        return fx

@@ -1,0 +1,443 @@
+"""The simulator's control loop, without ROS: waiting for peers, lockstep steps, episodes, sync, finish.
+
+:class:`SimLoop` owns the environment (``MobileAccessEnv``, batch 1) and the :class:`Lockstep`. Every
+method takes the input (a move, a status, a clock value ``now`` in seconds of any monotonic clock) and
+returns the *effects* the node carries out, in order: publish these observations (:class:`OpenStep`),
+these views (:class:`Views`), this experience (:class:`ExperienceOut`), these metrics
+(:class:`MetricsOut`), log this (:class:`Log`), finish (:class:`Finish`). The node (``nodes/sim_node.py``)
+only converts and publishes; the loop is unit-tested with a fake clock (``test/test_fleet_sim_loop.py``).
+
+Phases: ``waiting`` (for every peer, then ``startup_settle_s``; or the startup timeout) -> ``syncing``
+(episode boundary, ``sync: episode`` only) -> ``running`` (one step open at a time, or held by
+backpressure / pacing / a pause) -> ... -> ``done``.
+
+* **Episode-boundary synchronisation** (``sync: episode``, the default): episode ``e`` starts only when
+  the learner has ingested the last training episode before it (its status says ``episodes_through >=
+  e``; a learner that restarted meanwhile counts as done with it) and every agent that publishes a
+  status runs the learner's newest version. Then which parameters play which step does not depend on
+  timing, and one seed gives one run. Waiting longer than ``sync_timeout_s`` starts the episode anyway
+  (logged, counted). ``sync: async`` starts at once (parameters arrive whenever they arrive).
+* **Recorder backpressure**: while a recorder reports its progress, the next step is not opened while it
+  is more than ``max_steps_ahead`` states ahead of the last ``UserStates`` the recorder wrote, unless
+  the recorder has been silent for ``recorder_timeout_s`` (a dead recorder does not stop the fleet).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from qmacn_ros.env import MobileAccessEnv, StepOutput
+from qmacn_ros.fleet.effects import Log
+from qmacn_ros.fleet.lockstep import Lockstep
+from qmacn_ros.fleet.metrics import EpisodeAccumulator, EpisodeSummary
+from qmacn_ros.fleet.schedule import INFERENCE, TRAINING, episode_seed, mode_of
+from qmacn_ros.fleet.settings import SYNC_EPISODE, SimSettings
+from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
+
+WAITING, SYNCING, RUNNING, DONE = "waiting", "syncing", "running", "done"
+__all__ = ["DONE", "RUNNING", "SYNCING", "WAITING", "ExperienceOut", "Finish", "Log", "MetricsOut",
+           "OpenStep", "Peers", "SimLoop", "Views"]
+
+
+# --- effects ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class OpenStep:
+    """Publish every UAV's observation of ``(episode, step)``."""
+
+    episode: int
+    step: int
+    observations: np.ndarray  # (M, obs_dim) raw
+    alive: np.ndarray  # (M,) bool
+    explore: bool
+    epsilon: float
+
+
+@dataclass(frozen=True)
+class Views:
+    """Publish the UAV and user states (and markers) of ``(episode, step)`` from ``out``."""
+
+    episode: int
+    step: int
+    out: StepOutput
+
+
+@dataclass(frozen=True)
+class ExperienceOut:
+    episode: int
+    step: int
+    state: np.ndarray
+    observations: np.ndarray
+    actions: np.ndarray
+    reward: float
+    next_state: np.ndarray
+    next_observations: np.ndarray
+    done: bool
+    terminal: bool
+
+
+@dataclass(frozen=True)
+class MetricsOut:
+    summary: EpisodeSummary
+
+
+@dataclass(frozen=True)
+class Finish:
+    code: int
+
+
+@dataclass(frozen=True)
+class Peers:
+    """What the node sees of the ROS graph (computed only while the loop waits for it)."""
+
+    ready: bool  # every agent, the learner and the recorder (as configured) matched the sim's topics
+    agents: tuple[bool, ...] = ()  # agent m publishes a policy status (waited for at a sync point)
+    learner: bool = True  # a learner status publisher exists (else a sync point does not wait for it)
+
+
+@dataclass
+class _Sync:
+    started_at: float
+    learner_boot: int | None  # the learner's boot id when the episode before started
+    needs_learner: bool
+    through: int  # the learner must have ingested episodes < through
+
+
+@dataclass
+class RunStats:
+    steps_done: int = 0
+    latencies: list[float] = field(default_factory=list)
+    sync_waits: int = 0
+    sync_wait_s: float = 0.0
+    sync_timeouts: int = 0
+    backpressure_waits: int = 0
+    backpressure_wait_s: float = 0.0
+    backpressure_timeouts: int = 0
+    restarts_seen: dict[str, int] = field(default_factory=dict)
+
+
+class SimLoop:
+    """See the module docstring. ``env`` is a fresh ``MobileAccessEnv(config, batch_size=1)``."""
+
+    def __init__(self, env: MobileAccessEnv, training: Any, settings: SimSettings) -> None:
+        self.env, self.training, self.s = env, training, settings
+        self.steps_per_episode = (min(settings.max_steps_per_episode, env.steps_per_episode)
+                                  if settings.max_steps_per_episode else env.steps_per_episode)
+        self.total_episodes = settings.training_episodes + settings.inference_episodes
+        self.lockstep = Lockstep(env.n_uavs, env.n_actions, settings.move_timeout_s)
+        self.accumulator = EpisodeAccumulator(env.n_uavs)
+        self.summaries: list[EpisodeSummary] = []
+        self.stats = RunStats()
+        self.newest_version = 0
+        self.phase = WAITING
+        self.episode = 0
+        self.step_index = 0
+        self.current: StepOutput | None = None
+        self.learner: LearnerStatus | None = None
+        self.agents: list[AgentStatus | None] = [None] * env.n_uavs
+        self.recorder: RecorderStatus | None = None
+        self._recorder_seen_at = 0.0
+        self._present: tuple[bool, ...] = (True,) * env.n_uavs
+        self._learner_present = True
+        self._created: float | None = None
+        self._ready_since: float | None = None
+        self._next_open_at = 0.0
+        self._held_since: float | None = None
+        self._silence_logged = False
+        self._sync: _Sync | None = None
+        self._episode_learner_boot: int | None = None
+        self._episode_base: dict[int, int] = {}  # episode -> global index of its state k = 0
+        self._states = 0  # global index of the next state to open
+        self.run_started: float | None = None
+        self.run_wall = 0.0
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def mode(self) -> str:
+        return mode_of(self.episode, self.s.training_episodes)
+
+    @property
+    def wants_peers(self) -> bool:
+        """The node should pass :class:`Peers` to :meth:`tick` (graph queries cost; only when needed)."""
+        return self.phase in (WAITING, SYNCING)
+
+    def epsilon(self) -> float:
+        if self.mode == INFERENCE:
+            return 0.0
+        return self.training.epsilon(self.episode, self.step_index, self.steps_per_episode)
+
+    # ------------------------------------------------------------------ inputs
+    def tick(self, now: float, peers: Peers | None = None) -> list:
+        """The periodic timer: startup, sync and move timeouts, held or paced steps."""
+        fx: list = []
+        if peers is not None:
+            self._present = tuple(peers.agents) or self._present
+            self._learner_present = peers.learner
+        if self.phase == WAITING:
+            self._tick_waiting(now, peers, fx)
+        elif self.phase == SYNCING:
+            self._try_sync(now, fx)
+        elif self.phase == RUNNING:
+            if self.lockstep.is_open and self.lockstep.expired(now):
+                self._advance(now, fx)
+            elif not self.lockstep.is_open:
+                self._try_open(now, fx)
+        return fx
+
+    def on_move(self, now: float, uav_id: int, episode: int, step: int, action: int,
+                policy_version: int) -> tuple[str | None, list]:
+        """Offer a (well-formed) move: the drop reason or None, and the effects."""
+        reason = self.lockstep.offer(uav_id, episode, step, action, policy_version)
+        fx: list = []
+        if reason is None and self.lockstep.complete:
+            self._advance(now, fx)
+        return reason, fx
+
+    def on_learner_status(self, now: float, status: LearnerStatus) -> list:
+        if self.learner is not None and status.boot_id != self.learner.boot_id:
+            self._restarted("learner")
+        self.learner = status
+        return self._wake(now)
+
+    def on_agent_status(self, now: float, uav_id: int, status: AgentStatus) -> list:
+        if not 0 <= uav_id < self.env.n_uavs:
+            return []
+        old = self.agents[uav_id]
+        if old is not None and old.boot_id != status.boot_id:
+            self._restarted(f"agent_{uav_id}")
+        self.agents[uav_id] = status
+        return self._wake(now)
+
+    def on_recorder_status(self, now: float, status: RecorderStatus) -> list:
+        if self.recorder is not None and status.boot_id != self.recorder.boot_id:
+            self._restarted("recorder")
+        self.recorder, self._recorder_seen_at, self._silence_logged = status, now, False
+        return self._wake(now)
+
+    def _wake(self, now: float) -> list:
+        fx: list = []
+        if self.phase == SYNCING:
+            self._try_sync(now, fx)
+        elif self.phase == RUNNING and not self.lockstep.is_open and self._held_since is not None:
+            self._try_open(now, fx)
+        return fx
+
+    def _restarted(self, who: str) -> None:
+        self.stats.restarts_seen[who] = self.stats.restarts_seen.get(who, 0) + 1
+
+    # ------------------------------------------------------------------ startup
+    def _tick_waiting(self, now: float, peers: Peers | None, fx: list) -> None:
+        if self._created is None:
+            self._created = now
+        ready = bool(peers is not None and peers.ready) and (
+            not self.s.wait_for_recorder or (self.recorder is not None and self.recorder.matched))
+        if ready and self._ready_since is None:
+            self._ready_since = now
+            fx.append(Log("info", f"every peer is up after {now - self._created:.1f} s"))
+        settled = ready and now - self._ready_since >= self.s.startup_settle_s
+        if self.total_episodes == 0:
+            self._finish(now, fx)
+        elif settled or now - self._created >= self.s.startup_timeout_s:
+            if not ready:
+                fx.append(Log("warning", "startup timeout: starting without every peer"))
+            self.run_started = now
+            self._reset_episode()
+            self._begin_episode(now, fx)
+
+    # ------------------------------------------------------------------ episodes and sync
+    def _reset_episode(self) -> None:
+        self.current = self.env.reset(episode_seeds=[episode_seed(self.s.seed, self.episode)])
+        self.step_index = 0
+        self.accumulator.reset()
+        self._episode_base[self.episode] = self._states
+
+    def _begin_episode(self, now: float, fx: list) -> None:
+        """The env is reset for ``self.episode``: sync (if configured), then open its first step."""
+        if self.s.sync == SYNC_EPISODE:
+            training_before = min(self.episode, self.s.training_episodes)  # episodes the learner must hold
+            needs_learner = self.s.wait_for_learner and self.s.training_episodes > 0
+            self._sync = _Sync(now, self._episode_learner_boot, needs_learner, training_before)
+            self.phase = SYNCING
+            self._try_sync(now, fx)
+        else:
+            self._start_running(now, fx)
+
+    def sync_missing(self) -> list[str]:
+        """What the open sync point still waits for (empty: it can start)."""
+        sync = self._sync
+        assert sync is not None
+        missing = []
+        learner = self.learner
+        if sync.needs_learner and (learner is not None or self._learner_present):
+            if learner is None:
+                missing.append("the learner's status")
+            elif (learner.episodes_through < sync.through and
+                  (sync.learner_boot is None or learner.boot_id == sync.learner_boot)):
+                missing.append(f"the learner (has episodes < {learner.episodes_through}, "
+                               f"needs < {sync.through})")
+        required = learner.version if learner is not None else 0
+        lagging = [m for m, a in enumerate(self.agents)
+                   if self._present[m] and (a is None or a.version < required)]
+        if lagging:
+            missing.append(f"agents {lagging} on v{required}")
+        return missing
+
+    def _try_sync(self, now: float, fx: list) -> None:
+        sync = self._sync
+        missing = self.sync_missing()
+        waited = now - sync.started_at
+        if missing and waited < self.s.sync_timeout_s:
+            return
+        if missing:
+            self.stats.sync_timeouts += 1
+            fx.append(Log("warning", f"episode {self.episode}: still waiting after {waited:.1f} s for "
+                                     f"{'; '.join(missing)}: starting anyway"))
+        self.stats.sync_waits += 1
+        self.stats.sync_wait_s += waited
+        self._sync = None
+        self._start_running(now, fx)
+
+    def _start_running(self, now: float, fx: list) -> None:
+        self.phase = RUNNING
+        self._episode_learner_boot = self.learner.boot_id if self.learner is not None else None
+        self._try_open(now, fx)
+
+    # ------------------------------------------------------------------ steps
+    def _held(self, now: float, fx: list) -> bool:
+        """Backpressure: the recorder is too far behind (and not silent for too long)."""
+        rec = self.recorder
+        if rec is None or rec.step is None or rec.step[0] not in self._episode_base:
+            return False
+        written = self._episode_base[rec.step[0]] + rec.step[1]
+        if self._states - written <= self.s.max_steps_ahead:
+            return False
+        if now - self._recorder_seen_at >= self.s.recorder_timeout_s:
+            if not self._silence_logged:
+                self._silence_logged = True
+                self.stats.backpressure_timeouts += 1
+                fx.append(Log("warning", f"the recorder has been silent for {self.s.recorder_timeout_s} s "
+                                         "(dead?): going on without backpressure until it reports again"))
+            return False
+        return True
+
+    def _try_open(self, now: float, fx: list) -> None:
+        if now < self._next_open_at:
+            return
+        if self._held(now, fx):
+            if self._held_since is None:
+                self._held_since = now
+                self.stats.backpressure_waits += 1
+            return
+        if self._held_since is not None:
+            self.stats.backpressure_wait_s += now - self._held_since
+            self._held_since = None
+        out = self.current
+        self._open(now, out.observations[0], out.info.alive[0], fx)
+        fx.append(Views(self.episode, self.step_index, out))
+        if not out.info.alive[0].any():  # nobody to wait for
+            self._advance(now, fx)
+
+    def _open(self, now: float, observations: np.ndarray, alive: np.ndarray, fx: list) -> None:
+        self.lockstep.open(self.episode, self.step_index, alive, now)
+        self._states += 1
+        fx.append(OpenStep(self.episode, self.step_index, observations, alive, self.mode == TRAINING,
+                           self.epsilon()))
+
+    def _advance(self, now: float, fx: list) -> None:
+        """Close the open step, apply the joint action, emit what follows from it."""
+        closed = self.lockstep.close(now)
+        self.stats.latencies.append(closed.latency_s)
+        if closed.timed_out:
+            text = (f"episode {closed.episode} step {closed.step}: no move from UAV(s) "
+                    f"{list(closed.timed_out)} within {self.s.move_timeout_s} s, playing hover "
+                    f"({self.lockstep.total_timeouts} timeouts so far)")
+            fx.append(Log("warning", text, throttle=True))
+        before = self.current
+        observed = self.env.move(closed.actions[None, :])  # env.step in two halves (MobileAccessEnv.move)
+        self.stats.steps_done += 1
+        version = max(closed.policy_versions)
+        self.newest_version = max(self.newest_version, version)
+        last = (bool(observed.done[0]) or bool(observed.terminal[0])
+                or self.step_index + 1 >= self.steps_per_episode)
+        step, self.step_index = self.step_index, self.step_index + 1
+        # the next observations first (unless paced, held or last): the agents choose while the links
+        # are evaluated
+        early = not last and self.s.step_period_s == 0.0 and not self._held(now, fx)
+        if early:
+            self._open(now, observed.observations[0], observed.alive[0], fx)
+        after = self.env.outcome()
+        self.current = after
+        if early:
+            fx.append(Views(self.episode, self.step_index, after))
+        if self.mode == TRAINING:
+            fx.append(ExperienceOut(self.episode, step, before.state[0], before.observations[0],
+                                    closed.actions, float(after.reward[0]), after.state[0],
+                                    after.observations[0], last, bool(after.terminal[0])))
+        info = after.info
+        self.accumulator.add(float(after.reward[0]), float(info.support_rate[0]), float(info.total_qos[0]),
+                             float(info.overlap[0]), info.energy_used_j[0], info.energy_j[0],
+                             len(closed.timed_out), max(version, 0))
+        if last:
+            self._end_episode(now, fx)
+        elif not early:
+            if self.s.step_period_s > 0.0:
+                self._next_open_at = now + max(self.s.step_period_s - closed.latency_s, 0.0)
+            self._try_open(now, fx)
+
+    def _end_episode(self, now: float, fx: list) -> None:
+        fx.append(Views(self.episode, self.step_index, self.current))  # the state after the last move
+        self._states += 1
+        summary = self.accumulator.summary(self.episode, self.mode, self.epsilon())
+        self.summaries.append(summary)
+        fx.append(MetricsOut(summary))
+        fx.append(Log("info", summary.one_line()))
+        self.episode += 1
+        if self.episode >= self.total_episodes:
+            self._finish(now, fx)
+            return
+        self._reset_episode()
+        self._next_open_at = now + self.s.episode_pause_s
+        self._begin_episode(now, fx)
+
+    def _finish(self, now: float, fx: list) -> None:
+        self.phase = DONE
+        self.run_wall = now - self.run_started if self.run_started is not None else 0.0
+        fx.append(Finish(0))
+
+    # ------------------------------------------------------------------ statistics
+    def statistics(self, now: float) -> dict[str, Any]:
+        """Run statistics and per-episode metrics (the summary file's content)."""
+        st = self.stats
+        lat = np.asarray(st.latencies) * 1e3
+        if self.phase == DONE or self.run_started is None:
+            wall = self.run_wall
+        else:
+            wall = now - self.run_started
+        return {
+            "episodes": len(self.summaries),
+            "steps": st.steps_done,
+            "wall_s": wall,
+            "steps_per_s": st.steps_done / wall if wall > 0 else 0.0,
+            "latency_p50_ms": float(np.percentile(lat, 50)) if lat.size else 0.0,
+            "latency_p99_ms": float(np.percentile(lat, 99)) if lat.size else 0.0,
+            "move_timeouts": int(self.lockstep.total_timeouts),
+            "move_timeouts_per_uav": self.lockstep.timeouts_per_uav.tolist(),
+            "newest_policy_version": self.newest_version,
+            "sync": self.s.sync,
+            "sync_waits": st.sync_waits,
+            "sync_wait_s": st.sync_wait_s,
+            "sync_timeouts": st.sync_timeouts,
+            "backpressure_waits": st.backpressure_waits,
+            "backpressure_wait_s": st.backpressure_wait_s,
+            "backpressure_timeouts": st.backpressure_timeouts,
+            "restarts_seen": dict(sorted(st.restarts_seen.items())),
+            "per_episode": [s.__dict__ for s in self.summaries],
+        }
+
+
+def present_agents(n_uavs: int, counts: Sequence[int]) -> tuple[bool, ...]:
+    """Agents with a policy-status publisher (``counts[m]`` publishers on its status topic)."""
+    return tuple(int(counts[m]) > 0 for m in range(n_uavs))
