@@ -15,7 +15,7 @@ from qmacn_ros.env.config import EnvConfig, NoiseConfig, load_env_config
 from qmacn_ros.env.energy import battery_energy_j, hover_power, travel_power
 from qmacn_ros.env.mobile_access import MobileAccessEnv
 from qmacn_ros.env.noise import noise_model
-from qmacn_ros.env.placement import placement_reference
+from qmacn_ros.env.placement import best_tiling, fly_to_targets, placement_reference
 
 
 def noise_figures(noise: NoiseConfig) -> dict:
@@ -37,6 +37,9 @@ def derived_figures(config: EnvConfig, n_seeds: int = 8, seed: int = 0) -> dict:
     nadir = float(boresight_rx_dbm(w.altitude_m, ch))
     seeds = np.random.default_rng(seed).integers(0, 2**63 - 1, size=n_seeds)
     kmeans = placement_reference(config, seeds, "kmeans", seed)
+    tiling = best_tiling(config)
+    tiled = placement_reference(config, seeds, "tiling", seed)
+    flown = fly_to_targets(config, seeds, tiling["uav_xy"])   # from the centre, station keeping on GPS
     random = placement_reference(config, seeds, "random", seed)
     walk = _random_walk(config, seeds, seed)
     figures = {
@@ -58,6 +61,13 @@ def derived_figures(config: EnvConfig, n_seeds: int = 8, seed: int = 0) -> dict:
         "kmeans_support_rate": float(kmeans["support_rate"].mean()),
         "kmeans_reward_per_step": float(kmeans["reward"].mean()),
         "random_placement_support_rate": float(random["support_rate"].mean()),
+        # the user-blind ceiling: the best grid tiling for users uniform on the map (placement.best_tiling)
+        "tiling_offset_m": list(tiling["offset_xy"]),
+        "tiling_expected_support": tiling["expected_support"],
+        "tiling_support_rate": float(tiled["support_rate"].mean()),
+        "tiling_reward_per_step": float(tiled["reward"].mean()),
+        "tiling_flown_support_rate": float(flown["support_rate"].mean()),
+        "tiling_flown_reward_per_step": float(flown["reward"].mean()),
         "random_walk_support_rate": walk["support_rate"],
         "random_walk_reward_per_step": walk["reward"],
     }

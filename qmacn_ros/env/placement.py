@@ -1,5 +1,7 @@
-"""Static placements of the fleet and their service: the k-means reference (full knowledge of the users)
-and uniformly random placements. Used by ``qmacn-env-info`` and as the training's "static placement" baseline.
+"""Static placements of the fleet and their service: the k-means reference (full knowledge of the users),
+uniformly random placements and the best user-blind tiling (the ceiling for actors that never see the
+users). Used by ``qmacn-env-info`` and as the training's "static placement" baseline; fixed
+station-keeping policies fly to such placements (``fly_to_targets``).
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ import numpy as np
 from qmacn_ros.env.config import EnvConfig
 from qmacn_ros.env.links import LinkModel
 
-Method = Literal["kmeans", "random"]
+Method = Literal["kmeans", "random", "tiling"]
 
 
 def kmeans_placement(user_xy: np.ndarray, n_uavs: int, rng: np.random.Generator, *,
@@ -96,8 +98,10 @@ def placement_reference(config: EnvConfig, episode_seeds: np.ndarray | list[int]
         xy = np.stack([kmeans_placement(u, config.world.n_uavs, rng) for u in info.user_xy])
     elif method == "random":
         xy = np.stack([random_placement(config, rng) for _ in seeds])
+    elif method == "tiling":   # user-blind: the same placement for every episode
+        xy = np.broadcast_to(best_tiling(config)["uav_xy"], (len(seeds), config.world.n_uavs, 2)).copy()
     else:
-        raise ValueError(f"method must be 'kmeans' or 'random', got {method!r}")
+        raise ValueError(f"method must be 'kmeans', 'random' or 'tiling', got {method!r}")
     out = evaluate_placement(config, xy, info.user_xy, info.requested_rate_mbps, info.traffic_class)
     out["uav_xy"] = xy
     return out
@@ -156,3 +160,81 @@ def fly_to_targets(config: EnvConfig, episode_seeds: np.ndarray | list[int],
     support_a, reward_a = np.asarray(support), np.asarray(reward)
     return {"support_rate": support_a.mean(0), "reward": reward_a.mean(0), "return": reward_a.sum(0),
             "uav_xy": target}
+
+
+# ------------------------------------------------------------------ user-blind placement (the ceiling)
+def footprint_radius_m(config: EnvConfig) -> float:
+    """Horizontal radius within which a UAV's boresight power reaches MCS0 (0 if never)."""
+    from qmacn_ros.env.channel import range_for_level_m
+
+    reach = range_for_level_m(config.channel.mcs_sensitivity_dbm[0], config.channel)
+    alt = config.world.altitude_m
+    return float(np.sqrt(reach**2 - alt**2)) if reach > alt else 0.0
+
+
+def tiling_shape(n_uavs: int) -> tuple[int, int]:
+    """(columns, rows) of the most nearly square grid with columns x rows = n_uavs, columns >= rows."""
+    rows = max(r for r in range(1, int(np.sqrt(n_uavs)) + 1) if n_uavs % r == 0)
+    return n_uavs // rows, rows
+
+
+def tiling_placement(config: EnvConfig, offset_xy: tuple[float, float]) -> np.ndarray:
+    """(M, 2) UAV positions of a regular grid (:func:`tiling_shape`) whose outer columns/rows lie
+    ``offset_xy`` [m] in from the map's edges (one column/row: the map's middle line)."""
+    w = config.world
+    cols, rows = tiling_shape(w.n_uavs)
+
+    def axis(n: int, extent: float, offset: float) -> np.ndarray:
+        if not 0.0 <= offset <= extent / 2.0:
+            raise ValueError(f"tiling offset must be in [0, {extent / 2:g}] m, got {offset!r}")
+        return np.array([extent / 2.0]) if n == 1 else np.linspace(offset, extent - offset, n)
+
+    xs, ys = axis(cols, w.width_m, offset_xy[0]), axis(rows, w.height_m, offset_xy[1])
+    return np.array([[x, y] for y in ys for x in xs])
+
+
+def coverage_fraction(config: EnvConfig, uav_xy: np.ndarray, resolution: int = 150) -> np.ndarray:
+    """Expected support rate of fixed fleets ``uav_xy`` (K, M, 2) for users uniform on the map, ignoring
+    interference (docs/environment.md: it practically never limits the default geometry): the share of a
+    ``resolution`` x ``resolution`` grid of cell centres within the footprint of some UAV, (K,)."""
+    w = config.world
+    r2 = footprint_radius_m(config) ** 2
+    gx = (np.arange(resolution) + 0.5) / resolution * w.width_m
+    gy = (np.arange(resolution) + 0.5) / resolution * w.height_m
+    pts = np.stack(np.meshgrid(gx, gy), axis=-1).reshape(-1, 2)
+    uav_xy = np.asarray(uav_xy, dtype=float)
+    out = np.empty(len(uav_xy))
+    for i in range(0, len(uav_xy), 8):
+        d2 = ((pts[None, None] - uav_xy[i:i + 8, :, None, :]) ** 2).sum(-1)        # (k, M, P)
+        out[i:i + 8] = ((d2 <= r2) & (r2 > 0.0)).any(axis=1).mean(axis=1)
+    return out
+
+
+def best_tiling(config: EnvConfig, *, step_m: float = 10.0, resolution: int = 150, tolerance: float = 0.002,
+                rounds: int = 2) -> dict:
+    """The user-blind static placement: the grid tiling whose edge offsets maximise the expected support
+    (:func:`coverage_fraction`) for users uniform on the map, found by coordinate search over each
+    offset in steps of ``step_m``. Where the optimum is a plateau (every offset keeping the footprints
+    disjoint and inside the map serves the same share), the middle of the offsets within ``tolerance``
+    of the best is taken: the most margin against drift. Returns ``offset_xy``, ``uav_xy`` (M, 2),
+    ``expected_support`` and ``plateau_m`` ((lo, hi) of the last search along x and along y)."""
+    w = config.world
+    offset = [w.width_m / (2 * tiling_shape(w.n_uavs)[0]), w.height_m / (2 * tiling_shape(w.n_uavs)[1])]
+    extents = (w.width_m, w.height_m)
+    plateau: list[tuple[float, float]] = [(offset[0], offset[0]), (offset[1], offset[1])]
+    for _ in range(rounds):
+        for axis in (0, 1):
+            cand = np.arange(0.0, extents[axis] / 2.0 + 1e-9, step_m)
+            fleets = []
+            for c in cand:
+                o = list(offset)
+                o[axis] = float(c)
+                fleets.append(tiling_placement(config, (o[0], o[1])))
+            value = coverage_fraction(config, np.stack(fleets), resolution)
+            good = cand[value >= value.max() - tolerance]
+            offset[axis] = float(good[len(good) // 2])
+            plateau[axis] = (float(good.min()), float(good.max()))
+    xy = tiling_placement(config, (offset[0], offset[1]))
+    return {"offset_xy": (offset[0], offset[1]), "uav_xy": xy,
+            "expected_support": float(coverage_fraction(config, xy[None], resolution)[0]),
+            "plateau_m": (plateau[0], plateau[1])}
