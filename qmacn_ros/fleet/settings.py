@@ -14,6 +14,9 @@ from qmacn_ros.configuration import bounded
 
 EVENTS = "events"
 SINGLE_THREADED = "single_threaded"
+SYNC_EPISODE = "episode"  # SimSettings.sync: episode boundaries are synchronisation points
+SYNC_ASYNC = "async"  # parameters are used whenever they arrive
+MAX_STEPS_AHEAD = 50  # bound of SimSettings.max_steps_ahead (the writers' history depths allow it)
 
 
 @dataclass(frozen=True)
@@ -32,43 +35,58 @@ class NodeSettings:
 class SimSettings(NodeSettings):
     """Parameters of the ``sim`` node."""
 
-    profile: str = ""
-    seed: int = bounded(0, ge=0, doc="seed of the environment (episode e is reset with seed + e)")
+    profile: str = bounded("", doc="profile YAML (world, networks, training); empty = the embedded default")
+    seed: int = bounded(0, ge=0, doc="seed of the run: episode e is reset with the episode seed derived "
+                                     "from (seed, e) (qmacn_ros/fleet/schedule.py episode_seed)")
     training_episodes: int = bounded(2, ge=0, doc="episodes in training mode (epsilon-greedy, experiences)")
     inference_episodes: int = bounded(1, ge=0, doc="episodes in inference mode afterwards (greedy)")
     max_steps_per_episode: int = bounded(0, ge=0, doc="cut episodes to this many steps; 0 = the profile's")
-    move_timeout_s: float = bounded(1.0, gt=0.0, doc="wait for the moves of one step; missing ones hover")
-    startup_timeout_s: float = bounded(60.0, ge=0.0, doc="wait for agents (and learner) before step 0")
-    startup_settle_s: float = bounded(0.0, ge=0.0, doc="then wait this long for the remaining matches")
-    wait_for_learner: bool = True
-    wait_for_recorder: bool = False  # also wait for a subscriber of /fleet/uav_states before step 0
-    episode_pause_s: float = bounded(0.0, ge=0.0, doc="pause between episodes (lets the learner train)")
-    step_period_s: float = bounded(0.0, ge=0.0, doc="minimum wall time per step (0 = as fast as possible)")
-    publish_markers: bool = True
-    summary_path: str = ""
-    shutdown_when_done: bool = True
+    move_timeout_s: float = bounded(1.0, gt=0.0, doc="wait for the moves of one step; missing ones hover, s")
+    startup_timeout_s: float = bounded(60.0, ge=0.0, doc="wait this long for every peer before step 0, s")
+    startup_settle_s: float = bounded(0.0, ge=0.0, doc="once every peer is seen, wait this long more, s")
+    wait_for_learner: bool = bounded(True, doc="wait for the learner before step 0 (training runs) and "
+                                               "for its acknowledgement at episode boundaries (sync)")
+    wait_for_recorder: bool = bounded(False, doc="wait until the recorder matched every topic before step 0")
+    sync: Literal["episode", "async"] = bounded(
+        SYNC_EPISODE, doc="'episode': episode e+1 starts when every agent runs the parameters the learner "
+                          "published after episode e (one seed, one run); 'async': parameters are used "
+                          "whenever they arrive")
+    sync_timeout_s: float = bounded(30.0, gt=0.0, doc="longest wait at an episode boundary, then start "
+                                                      "anyway (logged and counted), s")
+    max_steps_ahead: int = bounded(20, ge=1, le=MAX_STEPS_AHEAD,
+                                   doc="backpressure: run at most this many steps ahead of what the "
+                                       "recorder reports written")
+    recorder_timeout_s: float = bounded(5.0, gt=0.0, doc="a recorder silent this long no longer holds the "
+                                                         "fleet back (dead or restarting), s")
+    episode_pause_s: float = bounded(0.0, ge=0.0, doc="pause between episodes, s")
+    step_period_s: float = bounded(0.0, ge=0.0, doc="minimum wall time per step, s (0 = as fast as possible)")
+    publish_markers: bool = bounded(True, doc="publish /fleet/markers (RViz) while someone subscribes")
+    summary_path: str = bounded("", doc="write the run statistics (JSON) here at the end; empty = do not")
+    shutdown_when_done: bool = bounded(True, doc="exit (status 0) when the last episode is done")
 
 
 @dataclass(frozen=True)
 class AgentSettings(NodeSettings):
     """Parameters of one ``agent`` node."""
 
-    uav_id: int = bounded(-1, ge=0, doc="which UAV m this agent flies (required)")
-    profile: str = ""
-    seed: int = bounded(0, ge=0, doc="seed of the exploration RNG (offset by uav_id)")
-    torch_threads: int = bounded(1, ge=1)
+    uav_id: int = bounded(-1, ge=0, le=255, doc="which UAV m this agent flies (required)")
+    profile: str = bounded("", doc="profile YAML; must be the sim's; empty = the embedded default")
+    seed: int = bounded(0, ge=0, doc="seed of the initial actor (as the learner's) and of the exploration "
+                                     "RNG (seeded with (seed, uav_id))")
+    torch_threads: int = bounded(1, ge=1, doc="torch intra-op threads")
 
 
 @dataclass(frozen=True)
 class LearnerSettings(NodeSettings):
     """Parameters of the ``learner`` node."""
 
-    profile: str = ""
+    profile: str = bounded("", doc="profile YAML; must be the sim's; empty = the embedded default")
     seed: int = bounded(0, ge=0, doc="seed of the networks' initial parameters and of sampling")
-    checkpoint_path: str = ""
-    resume: bool = True
+    checkpoint_path: str = bounded("", doc="resume checkpoint (written every checkpoint_every_updates "
+                                           "updates and on shutdown); empty = none")
+    resume: bool = bounded(True, doc="resume from checkpoint_path at start if it exists")
     publish_every_updates: int = bounded(1, ge=1, doc="K: publish actor parameters every K updates")
-    checkpoint_every_updates: int = bounded(10, ge=1)
+    checkpoint_every_updates: int = bounded(10, ge=1, doc="write the checkpoint every this many updates")
     learning_starts: int = bounded(0, ge=0, doc="transitions before training; 0 = the profile's")
     updates_per_episode: int = bounded(0, ge=0, doc="update rounds per episode; 0 = the profile's")
-    torch_threads: int = bounded(1, ge=1)
+    torch_threads: int = bounded(1, ge=1, doc="torch intra-op threads")

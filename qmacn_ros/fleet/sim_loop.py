@@ -412,10 +412,7 @@ class SimLoop:
         """Run statistics and per-episode metrics (the summary file's content)."""
         st = self.stats
         lat = np.asarray(st.latencies) * 1e3
-        if self.phase == DONE or self.run_started is None:
-            wall = self.run_wall
-        else:
-            wall = now - self.run_started
+        wall = self.run_wall if self.phase == DONE or self.run_started is None else now - self.run_started
         return {
             "episodes": len(self.summaries),
             "steps": st.steps_done,

@@ -13,23 +13,22 @@ from typing import Any
 import numpy as np
 import torch
 from qmacn_msgs.msg import ActorParameters, Move, Observation
+from std_msgs.msg import UInt64MultiArray
 
 from qmacn_ros.configuration import ConfigError, load_section
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.env.normalize import ObservationNormalizer
 from qmacn_ros.fleet import auth, parameters
-from qmacn_ros.fleet.drops import DropCounter, MalformedError
+from qmacn_ros.fleet.drops import MalformedError, StepOrder
 from qmacn_ros.fleet.networks import build_actor
 from qmacn_ros.fleet.policy import choose
 from qmacn_ros.fleet.settings import AgentSettings
+from qmacn_ros.fleet.status import AgentStatus, new_boot_id
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.nodes import convert, qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
 from qmacn_ros.quantum import QNNConfig
-
-STALE_STEP = "stale_step"
-NOT_ALIVE = "not_alive"
 
 
 class AgentNode(FleetNode):
@@ -58,11 +57,11 @@ class AgentNode(FleetNode):
         self.version = 0
         self.staged: tuple[int, np.ndarray] | None = None
         self.rng = np.random.default_rng((self.settings.seed, self.uav_id))
-        self.drops = DropCounter()
         self.auth = auth.agent_auth(self.settings.authenticate, self.settings.key_dir, self.uav_id,
                                     drops=self.drops, log=self.get_logger().warning)  # fleet/auth.py
         self.answered = 0
-        self.last_key: tuple[int, int] | None = None
+        self.order = StepOrder()
+        self.boot_id = new_boot_id()
         self._move = Move()  # reused for every answer (convert.move_msg overwrites all its fields)
 
         self.move_pub = self.create_publisher(Move, qos.move_topic(self.uav_id), qos.move_qos())
@@ -70,6 +69,10 @@ class AgentNode(FleetNode):
                                  qos.observation_qos())
         self.create_subscription(ActorParameters, qos.ACTOR_PARAMETERS, self._on_parameters,
                                  qos.actor_parameters_qos(n_uavs))
+        # which version the next answer uses, for the sim's episode-boundary sync (fleet/status.py)
+        self.status_pub = self.create_publisher(UInt64MultiArray, qos.agent_status_topic(self.uav_id),
+                                                qos.status_qos())
+        self._publish_status()
         self.get_logger().info(f"agent of UAV {self.uav_id}: {self.architecture}, "
                                f"{self.layout.size} parameters, selection {self.selection}")
 
@@ -78,9 +81,9 @@ class AgentNode(FleetNode):
         """The newest valid parameter version received (staged or in use)."""
         return self.staged[0] if self.staged is not None else self.version
 
-    def _drop(self, reason: str, what: str) -> None:
-        n = self.drops.add(reason)
-        self.get_logger().warning(f"dropped {what}: {reason} ({n} so far)", throttle_duration_sec=1.0)
+    def _publish_status(self) -> None:
+        status = AgentStatus(self.boot_id, self.newest_version)
+        self.status_pub.publish(UInt64MultiArray(data=status.encode()))
 
     def _on_parameters(self, msg: ActorParameters) -> None:
         if msg.uav_id != self.uav_id:
@@ -91,13 +94,14 @@ class AgentNode(FleetNode):
             packet = convert.parse_parameters(msg)
             values = parameters.validate(packet, self.uav_id, self.architecture, self.layout)
         except MalformedError as exc:
-            self._drop(exc.reason, f"parameters v{msg.version}")
+            self.drop(exc.reason, f"parameters v{msg.version}")
             return
         newest = self.newest_version
         if packet.version <= newest:
-            self._drop(parameters.OLD_VERSION, f"parameters v{packet.version} (have v{newest})")
+            self.drop(parameters.OLD_VERSION, f"parameters v{packet.version} (have v{newest})")
             return
         self.staged = (packet.version, values)  # swapped in between steps, before the next answer
+        self._publish_status()
 
     def _swap(self) -> None:
         if self.staged is not None:
@@ -112,14 +116,13 @@ class AgentNode(FleetNode):
         try:
             raw = convert.parse_observation(msg, self.uav_id, self.obs_dim)
         except MalformedError as exc:
-            self._drop(exc.reason, f"observation ({msg.episode}, {msg.step})")
+            self.drop(exc.reason, f"observation ({msg.episode}, {msg.step})")
             return
         key = (int(msg.episode), int(msg.step))
-        if self.last_key is not None and key <= self.last_key and key != (0, 0):  # (0, 0): a new run
-            self._drop(STALE_STEP, f"observation {key} (answered {self.last_key})")
+        if self.stale(self.order, key, "observation"):
             return
         if not msg.alive:
-            self.last_key = key
+            self.order.accept(key)
             return  # a dead UAV does not move
         self._swap()
         x = self.normalize(raw)
@@ -128,7 +131,7 @@ class AgentNode(FleetNode):
         self.move_pub.publish(self.auth.sign_move(convert.move_msg(
             self.get_clock().now().to_msg(), msg.episode, msg.step, self.uav_id, choice.action, self.version,
             choice.probabilities, choice.explored, reuse=self._move)))
-        self.last_key = key
+        self.order.accept(key)
         self.answered += 1
 
 

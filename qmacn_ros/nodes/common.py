@@ -5,20 +5,22 @@ from __future__ import annotations
 import dataclasses
 import sys
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
 from qmacn_ros.configuration import ConfigError, build
+from qmacn_ros.fleet.drops import STALE_STEP, DropCounter, StepOrder
 from qmacn_ros.fleet.profile import resolve_profile
 from qmacn_ros.fleet.settings import EVENTS, SINGLE_THREADED
 
-__all__ = ["EVENTS_POLL_S", "FleetNode", "declare_settings", "main_for", "make_executor", "resolve_profile",
-           "spin_until_done"]
+__all__ = ["EVENTS_POLL_S", "FleetNode", "declare_settings", "main_for", "make_executor",
+           "parameter_descriptor", "resolve_profile", "spin_until_done"]
 
 # EventsExecutor.spin_once returns at the latest after this; then the loop checks the node's ``done``
 # and Python runs pending signal handlers (SIGTERM, SIGINT).
@@ -26,21 +28,75 @@ EVENTS_POLL_S = 0.5
 
 T = TypeVar("T")
 
-def declare_settings(node: Node, cls: type[T], section: str) -> T:
-    """Declare one ROS parameter per field of ``cls`` and build ``cls`` from their values.
+INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
+FLOAT_MAX = 1.0e300  # "no upper bound" of a FloatingPointRange (rclpy needs finite ends)
 
-    Parameters are dynamically typed so that ``build`` (not rclpy) judges a value and its error
-    names ``<section>.<field>``.
+
+def parameter_descriptor(f: dataclasses.Field, hint: Any) -> ParameterDescriptor:
+    """The typed, read-only descriptor of one settings field: type, range from its bounds, description.
+
+    Every fleet parameter is read once at start (no node reacts to a change at run time), hence
+    ``read_only``. Ranges are inclusive in ROS; a strict bound (``gt``/``lt``) of a float is shown as the
+    range's end and enforced by :func:`qmacn_ros.configuration.build`, which the description names.
     """
+    bounds = dict(f.metadata.get("bounds", {})) if f.metadata else {}
+    doc = f.metadata.get("doc", "") if f.metadata else ""
+    if bounds:
+        sym = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+        doc += f" [{', '.join(f'{sym[k]} {v}' for k, v in bounds.items())}]"
+    d = ParameterDescriptor(name=f.name, description=doc.strip(), read_only=True)
+    if get_origin(hint) is Literal:
+        d.type = ParameterType.PARAMETER_STRING
+        d.additional_constraints = "one of: " + ", ".join(map(str, get_args(hint)))
+    elif hint is bool:
+        d.type = ParameterType.PARAMETER_BOOL
+    elif hint is int:
+        d.type = ParameterType.PARAMETER_INTEGER
+        if bounds:
+            lo = bounds["ge"] if "ge" in bounds else (int(bounds["gt"]) + 1 if "gt" in bounds else INT64_MIN)
+            hi = bounds["le"] if "le" in bounds else (int(bounds["lt"]) - 1 if "lt" in bounds else INT64_MAX)
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+    elif hint is float:
+        d.type = ParameterType.PARAMETER_DOUBLE
+        if bounds:
+            lo = bounds.get("ge", bounds.get("gt", -FLOAT_MAX))
+            hi = bounds.get("le", bounds.get("lt", FLOAT_MAX))
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    else:
+        d.type = ParameterType.PARAMETER_STRING
+    return d
+
+
+def declare_settings(node: Node, cls: type[T], section: str) -> T:
+    """Declare one typed ROS parameter per field of ``cls`` and build ``cls`` from their values.
+
+    A value rclpy rejects (wrong type, out of range) is judged by ``build`` instead, whose error names
+    ``<section>.<field>``; an integer given for a float parameter is accepted, as ``build`` does.
+    """
+    hints = get_type_hints(cls)
     values: dict[str, Any] = {}
+    rejected: list[tuple[dataclasses.Field, ParameterDescriptor, Any]] = []
     for f in dataclasses.fields(cls):
-        descriptor = ParameterDescriptor(dynamic_typing=True, description=f.metadata.get("doc", ""))
-        values[f.name] = node.declare_parameter(f.name, f.default, descriptor).value
-    return build(cls, values, section)
+        descriptor = parameter_descriptor(f, hints[f.name])
+        try:
+            values[f.name] = node.declare_parameter(f.name, f.default, descriptor).value
+        except (InvalidParameterTypeException, InvalidParameterValueException):
+            override = node._parameter_overrides.get(f.name)  # what rclpy refused (no public accessor)
+            values[f.name] = override.value if override is not None else f.default
+            rejected.append((f, descriptor, values[f.name]))
+    settings = build(cls, values, section)
+    for f, descriptor, value in rejected:  # valid after all (an int for a float): declare it as a float
+        node.declare_parameter(f.name, getattr(settings, f.name) * 1.0 if descriptor.type ==
+                               ParameterType.PARAMETER_DOUBLE else value, descriptor, ignore_override=True)
+    return settings
 
 
 class FleetNode(Node):
-    """A node that can tell the executor it is done (``finished``) with an exit code."""
+    """A node that can tell the executor it is done (``finished``) with an exit code.
+
+    It also holds the node's :class:`DropCounter` and the one way to drop an input (:meth:`drop`) and to
+    drop an out-of-order one (:meth:`stale`).
+    """
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
@@ -48,6 +104,31 @@ class FleetNode(Node):
         self.finished = False
         self.exit_code = 0
         self.done = Future()
+        self.drops = DropCounter()
+
+    def drop(self, reason: str, what: str) -> None:
+        """Count a rejected input under ``reason`` and log it (at most once a second)."""
+        n = self.drops.add(reason)
+        self.get_logger().warning(f"dropped {what}: {reason} ({n} so far)", throttle_duration_sec=1.0)
+
+    def stale(self, order: StepOrder, key: tuple[int, int], what: str) -> bool:
+        """True (dropped as ``stale_step``) when ``key`` is not newer than the last accepted one."""
+        if order.accepts(key):
+            return False
+        self.drop(STALE_STEP, f"{what} {key} (last {order.last})")
+        return True
+
+    def log(self, entry: Any) -> None:
+        """Log a loop's :class:`qmacn_ros.fleet.effects.Log` (rclpy wants one call site per severity)."""
+        logger = self.get_logger()
+        if entry.level == "error":
+            logger.error(entry.text)
+        elif entry.level == "warning" and entry.throttle:
+            logger.warning(entry.text, throttle_duration_sec=1.0)
+        elif entry.level == "warning":
+            logger.warning(entry.text)
+        else:
+            logger.info(entry.text)
 
     def finish(self, exit_code: int = 0) -> None:
         self.finished = True

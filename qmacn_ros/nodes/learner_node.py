@@ -14,27 +14,25 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 from qmacn_msgs.msg import ActorParameters, Experience
+from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.configuration import ConfigError, load_section, load_yaml, replace
+from qmacn_ros.configuration import load_section, load_yaml, replace
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS
-from qmacn_ros.env.normalize import ObservationNormalizer, normalize_state
-from qmacn_ros.fleet import auth, parameters
-from qmacn_ros.fleet.drops import DropCounter
+from qmacn_ros.fleet import auth
+from qmacn_ros.fleet.drops import StepOrder
+from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, PublishStatus
 from qmacn_ros.fleet.networks import build_actor, build_critic
 from qmacn_ros.fleet.settings import LearnerSettings
-from qmacn_ros.learning.checkpoint import checkpoint_dict, load_checkpoint, save_checkpoint
+from qmacn_ros.fleet.status import new_boot_id
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.replay import ReplayBuffer
 from qmacn_ros.nodes import convert, qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
 from qmacn_ros.quantum import QNNConfig
-
-STALE_STEP = "stale_step"
 
 
 class LearnerNode(FleetNode):
@@ -47,7 +45,6 @@ class LearnerNode(FleetNode):
         profile = resolve_profile(s.profile)
         self.profile_dict = load_yaml(profile)
         self.env_config = load_env_config(str(profile))
-        self.normalize_observations = ObservationNormalizer(self.env_config)
         training = load_section(profile, "training", TrainingConfig)
         overrides = {k: getattr(s, k) for k in ("learning_starts", "updates_per_episode") if getattr(s, k)}
         if "learning_starts" in overrides:
@@ -63,24 +60,21 @@ class LearnerNode(FleetNode):
         self.learner = CTDELearner(actors, critic, self.training)
         self.buffer = ReplayBuffer(self.training.buffer_capacity, self.state_dim, self.n_uavs, self.obs_dim,
                                    seed=s.seed, n_actions=N_ACTIONS)
-        self.rng = np.random.default_rng(s.seed)
-        self.drops = DropCounter()
         self.auth = auth.learner_auth(s.authenticate, s.key_dir, drops=self.drops,
                                       log=self.get_logger().warning)  # fleet/auth.py
-        self.version = 0
-        self.experiences = 0
-        self.episodes = 0
-        self.last_key: tuple[int, int] | None = None
-        self.last_losses: dict[str, float] = {}
-        self._dirty = False
-        self.checkpoint_path = Path(s.checkpoint_path).expanduser() if s.checkpoint_path else None
-        if self.checkpoint_path is not None and s.resume and self.checkpoint_path.is_file():
-            self._resume(self.checkpoint_path)
+        self.boot_id = new_boot_id()
+        self.loop = LearnerLoop(self.learner, self.buffer, self.training, s, self.env_config,
+                                self.profile_dict, self.boot_id)
+        self.order = StepOrder()
+        resumed = self.loop.resume_if_possible()
 
         self.param_pub = self.create_publisher(ActorParameters, qos.ACTOR_PARAMETERS,
                                                qos.actor_parameters_qos(self.n_uavs))
+        self.status_pub = self.create_publisher(UInt64MultiArray, qos.LEARNER_STATUS, qos.status_qos())
         self.create_subscription(Experience, qos.EXPERIENCE, self._on_experience, qos.experience_qos())
-        self.publish_parameters()
+        self._handlers = {PublishParameters: self._do_parameters, PublishStatus: self._do_status,
+                          Log: self._do_log}
+        self._run(resumed + self.loop.start())
         self.get_logger().info(
             f"learner: {self.n_uavs} actors ({actors[0].architecture()}), critic "
             f"({critic.architecture()}), buffer {len(self.buffer)}/{self.buffer.capacity}, "
@@ -88,59 +82,34 @@ class LearnerNode(FleetNode):
             f"{self.training.updates_per_episode} update(s) per episode, "
             f"publishing every {s.publish_every_updates}, {self.learner.updates} updates so far")
 
-    # ------------------------------------------------------------------ checkpoints
-    def _resume(self, path: Path) -> None:
-        """Load networks, optimizers, buffer, RNG and progress; a bad or foreign file is a ConfigError."""
-        try:
-            ckpt = load_checkpoint(path)
-            self.learner.load_state_dict(ckpt)
-            if "buffer" in ckpt:
-                self.buffer.load_state_dict(ckpt["buffer"])
-        except (ValueError, KeyError, RuntimeError) as exc:  # torch raises RuntimeError on shape mismatch
-            raise ConfigError("learner.checkpoint_path", f"cannot resume from {path}: {exc}") from exc
-        progress = ckpt["progress"]
-        self.version = int(progress.get("version", 0))
-        self.experiences = int(progress.get("experiences", 0))
-        self.episodes = int(progress.get("episodes", 0))
-        if "numpy" in ckpt.get("rng", {}):
-            self.rng.bit_generator.state = ckpt["rng"]["numpy"]
-        self.get_logger().info(f"resumed from {path}: {self.learner.updates} updates, parameters "
-                               f"v{self.version}, {len(self.buffer)} transitions")
+    version = property(lambda self: self.loop.version)
+    experiences = property(lambda self: self.loop.experiences)
 
     def save(self) -> Path | None:
-        """Write the resume checkpoint atomically (no-op without a checkpoint path)."""
-        if self.checkpoint_path is None:
-            return None
-        progress = {"version": self.version, "updates": self.learner.updates, "experiences": self.experiences,
-                    "episodes": self.episodes}
-        body = checkpoint_dict("qmacn", self.learner, self.profile_dict, progress,
-                               rng={"numpy": self.rng.bit_generator.state}, buffer=self.buffer)
-        save_checkpoint(self.checkpoint_path, body)
-        self._dirty = False
-        return self.checkpoint_path
+        return self.loop.save()
 
     def close(self) -> None:
-        if self._dirty:
+        if self.loop.dirty:
             try:
-                self.save()
-                self.log_late(f"checkpoint written to {self.checkpoint_path}")
+                self.loop.save()
+                self.log_late(f"checkpoint written to {self.loop.checkpoint_path}")
             except Exception as exc:  # never lose the shutdown over a full disk; say so
                 self.log_late(f"could not write the checkpoint: {exc!r}", error=True)
 
-    # ------------------------------------------------------------------ parameters
-    def publish_parameters(self) -> None:
-        """Publish every actor's parameters with the next version (saved with the next checkpoint)."""
-        self.version += 1
-        self._dirty = True
-        stamp = self.get_clock().now().to_msg()
-        for m, actor in enumerate(self.learner.actors):
-            self.param_pub.publish(self.auth.sign_parameters(
-                convert.parameters_msg(stamp, parameters.pack(actor, m, self.version))))
+    def _run(self, effects: list) -> None:
+        for effect in effects:
+            self._handlers[type(effect)](effect)
 
-    # ------------------------------------------------------------------ experiences
-    def _drop(self, reason: str, what: str) -> None:
-        n = self.drops.add(reason)
-        self.get_logger().warning(f"dropped {what}: {reason} ({n} so far)", throttle_duration_sec=1.0)
+    def _do_parameters(self, e: PublishParameters) -> None:
+        stamp = self.get_clock().now().to_msg()
+        for packet in e.packets:
+            self.param_pub.publish(self.auth.sign_parameters(convert.parameters_msg(stamp, packet)))
+
+    def _do_status(self, e: PublishStatus) -> None:
+        self.status_pub.publish(UInt64MultiArray(data=e.status.encode()))
+
+    def _do_log(self, e: Log) -> None:
+        self.log(e)
 
     def _on_experience(self, msg: Experience) -> None:
         if not self.auth.accept_experience(msg):
@@ -148,45 +117,13 @@ class LearnerNode(FleetNode):
         try:
             t = convert.parse_experience(msg, self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS)
         except convert.MalformedError as exc:
-            self._drop(exc.reason, f"experience ({msg.episode}, {msg.step})")
+            self.drop(exc.reason, f"experience ({msg.episode}, {msg.step})")
             return
         key = (t.episode, t.step)
-        if self.last_key is not None and key <= self.last_key and key != (0, 0):  # (0, 0): a new run
-            self._drop(STALE_STEP, f"experience {key} (last {self.last_key})")
+        if self.stale(self.order, key, "experience"):
             return
-        cfg = self.env_config
-        # as the offline rollout: no bootstrap from s' at a terminal state, nor at the time limit
-        # unless training.bootstrap_on_truncation
-        no_bootstrap = t.terminal or (t.done and not self.training.bootstrap_on_truncation)
-        self.buffer.add(normalize_state(t.state, cfg), self.normalize_observations(t.observations),
-                        t.actions, np.float32(t.reward), normalize_state(t.next_state, cfg),
-                        self.normalize_observations(t.next_observations), no_bootstrap)
-        self.last_key = key
-        self.experiences += 1
-        self._dirty = True
-        if t.done:
-            self.episodes += 1
-            self._train(t.episode)
-
-    def _train(self, episode: int) -> None:
-        """Algorithm 1 lines 12-18 after an episode; publish and checkpoint on schedule."""
-        s = self.settings
-        if len(self.buffer) < self.training.learning_starts:
-            self.get_logger().info(f"episode {episode}: buffer {len(self.buffer)} < learning_starts "
-                                   f"{self.training.learning_starts}, not training yet")
-            return
-        published = False
-        for _ in range(self.training.updates_per_episode):
-            self.last_losses = self.learner.update_from(self.buffer, self.rng)
-            if self.learner.updates % s.publish_every_updates == 0:
-                self.publish_parameters()
-                published = True
-            if self.learner.updates % s.checkpoint_every_updates == 0:
-                self.save()
-        losses = " ".join(f"{k}={v:.4g}" for k, v in self.last_losses.items())
-        self.get_logger().info(f"episode {episode}: {self.learner.updates} updates, "
-                               f"buffer {len(self.buffer)}, {losses}"
-                               + (f", published v{self.version}" if published else ""))
+        self.order.accept(key)
+        self._run(self.loop.on_transition(t))
 
 
 def main(argv: list[str] | None = None) -> int:

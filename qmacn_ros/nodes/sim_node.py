@@ -1,8 +1,8 @@
 """``sim``: owns the environment and runs the fleet in lockstep (docs/fleet.md "Lockstep protocol").
 
-Each step: publish every UAV's observation (then the UAV and user states, markers), wait for the moves
-of all live agents or the move timeout (missing moves hover, logged and counted), step the environment,
-publish the joint experience (training mode) and, at episode end, the episode metrics.
+The control logic is :class:`qmacn_ros.fleet.sim_loop.SimLoop` (pure, unit-tested with a fake clock);
+this node feeds it moves, statuses and timer ticks and carries out the effects it returns: publish the
+observations, the UAV and user states and markers, the experiences and the episode metrics, finish.
 """
 
 from __future__ import annotations
@@ -12,19 +12,28 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from qmacn_msgs.msg import EpisodeMetrics, Experience, Move, Observation, UavState, UserStates
 from rclpy.duration import Duration
+from std_msgs.msg import UInt64MultiArray
 from visualization_msgs.msg import MarkerArray
 
 from qmacn_ros.configuration import load_section
-from qmacn_ros.env import MobileAccessEnv, StepOutput, load_env_config
+from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.fleet import auth
-from qmacn_ros.fleet.drops import DropCounter, MalformedError
-from qmacn_ros.fleet.lockstep import Lockstep
-from qmacn_ros.fleet.metrics import EpisodeAccumulator, EpisodeSummary
-from qmacn_ros.fleet.schedule import INFERENCE, TRAINING, episode_seed, mode_of
-from qmacn_ros.fleet.settings import SimSettings
+from qmacn_ros.fleet.drops import MalformedError
+from qmacn_ros.fleet.settings import MAX_STEPS_AHEAD, SimSettings
+from qmacn_ros.fleet.sim_loop import (
+    DONE,
+    ExperienceOut,
+    Finish,
+    Log,
+    MetricsOut,
+    OpenStep,
+    Peers,
+    SimLoop,
+    Views,
+)
+from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.nodes import convert, qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
@@ -38,173 +47,138 @@ class SimNode(FleetNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("sim", **kwargs)
-        self.settings = declare_settings(self, SimSettings, "sim")
-        self.executor_kind = self.settings.executor
-        profile = resolve_profile(self.settings.profile)
+        s = self.settings = declare_settings(self, SimSettings, "sim")
+        self.executor_kind = s.executor
+        profile = resolve_profile(s.profile)
         self.env_config = load_env_config(str(profile))
         self.training = load_section(profile, "training", TrainingConfig)
-        self.env = MobileAccessEnv(self.env_config, batch_size=1, seed=self.settings.seed)
-        env = self.env
-        self.steps_per_episode = (min(self.settings.max_steps_per_episode, env.steps_per_episode)
-                                  if self.settings.max_steps_per_episode else env.steps_per_episode)
-        self.total_episodes = self.settings.training_episodes + self.settings.inference_episodes
-        self.lockstep = Lockstep(env.n_uavs, env.n_actions, self.settings.move_timeout_s)
-        self.drops = DropCounter()
-        self.auth = auth.sim_auth(self.settings.authenticate, self.settings.key_dir, env.n_uavs,
-                                  drops=self.drops, log=self.get_logger().warning)  # fleet/auth.py
-        self.accumulator = EpisodeAccumulator(env.n_uavs)
+        self.env = MobileAccessEnv(self.env_config, batch_size=1, seed=s.seed)
+        self.loop = SimLoop(self.env, self.training, s)
+        n = self.env.n_uavs
+        qos.check_steps_ahead(s.max_steps_ahead, n, MAX_STEPS_AHEAD)
+        self.auth = auth.sim_auth(s.authenticate, s.key_dir, n, drops=self.drops,
+                                  log=self.get_logger().warning)  # fleet/auth.py
         self.coverage_m = coverage_radius_m(self.env_config)
-        self.summaries: list[EpisodeSummary] = []
-        self.latencies: list[float] = []
-        self.steps_done = 0
-        self.newest_version = 0
-
         self.obs_pubs = [self.create_publisher(Observation, qos.observation_topic(m), qos.observation_qos())
-                         for m in range(env.n_uavs)]
-        self._obs_msgs = [Observation() for _ in range(env.n_uavs)]  # reused every step (observation_msg)
-        self.move_subs = [self.create_subscription(Move, qos.move_topic(m), self._on_move, qos.move_qos())
-                          for m in range(env.n_uavs)]
+                         for m in range(n)]
+        self._obs_msgs = [Observation() for _ in range(n)]  # reused every step (observation_msg)
+        for m in range(n):
+            self.create_subscription(Move, qos.move_topic(m), self._on_move, qos.move_qos())
+            self.create_subscription(UInt64MultiArray, qos.agent_status_topic(m),
+                                     lambda msg, m=m: self._on_status(AgentStatus, msg, m), qos.status_qos())
+        self.create_subscription(UInt64MultiArray, qos.LEARNER_STATUS,
+                                 lambda msg: self._on_status(LearnerStatus, msg), qos.status_qos())
+        self.create_subscription(UInt64MultiArray, qos.RECORDER_STATUS,
+                                 lambda msg: self._on_status(RecorderStatus, msg), qos.status_qos())
         self.uav_pub = self.create_publisher(UavState, qos.UAV_STATES, qos.uav_states_qos())
         self.users_pub = self.create_publisher(UserStates, qos.USERS, qos.users_qos())
         self.exp_pub = self.create_publisher(Experience, qos.EXPERIENCE, qos.experience_qos())
         self.metrics_pub = self.create_publisher(EpisodeMetrics, qos.EPISODE_METRICS,
                                                  qos.episode_metrics_qos())
         self.marker_pub = (self.create_publisher(MarkerArray, qos.MARKERS, qos.markers_qos())
-                           if self.settings.publish_markers else None)
-
-        self.phase = "waiting"  # waiting -> running -> done
-        self.episode = 0
-        self.step_index = 0
-        self.current: StepOutput | None = None
-        self._created = time.monotonic()
-        self._ready_since: float | None = None
-        self._next_open_at = 0.0
+                           if s.publish_markers else None)
+        self._stamp = self.get_clock().now().to_msg()
         self._last_markers = -1.0
-        self._run_started = 0.0
-        self._run_wall = 0.0
-        tick = min(0.05, self.settings.move_timeout_s / 4.0)  # timeout resolution; moves do not wait for it
-        self.timer = self.create_timer(tick, self._on_tick)
+        self._handlers = {OpenStep: self._do_open, Views: self._do_views, ExperienceOut: self._do_experience,
+                          MetricsOut: self._do_metrics, Log: self._do_log, Finish: self._do_finish}
+        self.timer = self.create_timer(min(0.05, s.move_timeout_s / 4.0), self._on_tick)  # timeout resolution
         self.get_logger().info(
-            f"profile {profile}: {env.n_uavs} UAVs, {env.n_users} users, {self.steps_per_episode} steps per "
-            f"episode, {self.settings.training_episodes} training + {self.settings.inference_episodes} "
-            f"inference episodes, move timeout {self.settings.move_timeout_s} s"
-        )
+            f"profile {profile}: {n} UAVs, {self.env.n_users} users, {self.loop.steps_per_episode} steps per "
+            f"episode, {s.training_episodes} training + {s.inference_episodes} inference episodes, move "
+            f"timeout {s.move_timeout_s} s, sync {s.sync}")
 
-    # ------------------------------------------------------------------ readiness
-    def peers_ready(self) -> bool:
-        """Every agent, the learner and the recorder (as configured) are matched on every topic.
+    # what tests and tools read
+    lockstep = property(lambda self: self.loop.lockstep)
+    current = property(lambda self: self.loop.current)
+    steps_done = property(lambda self: self.loop.stats.steps_done)
+    summaries = property(lambda self: self.loop.summaries)
+
+    def peers(self) -> Peers:
+        """Every agent, the learner and the recorder (as configured) are matched on the sim's topics.
 
         An agent: a subscriber of its observation topic and a publisher of its move topic. The learner:
         the publisher of the actor parameters and a subscriber of the experiences (training only). The
-        recorder: one more subscriber of every topic the sim publishes.
+        recorder: one more subscriber of every topic the sim publishes (and its own status, SimLoop).
         """
-        rec = int(self.settings.wait_for_recorder)
-        learner = int(self.settings.wait_for_learner and self.settings.training_episodes > 0)
-        if learner and self.count_publishers(qos.ACTOR_PARAMETERS) == 0:
-            return False
+        s, n = self.settings, self.env.n_uavs
+        rec = int(s.wait_for_recorder)
+        learner = int(s.wait_for_learner and s.training_episodes > 0)
         wanted = [(p, 1 + rec) for p in self.obs_pubs] + [(self.exp_pub, learner + rec)]
         wanted += [(p, rec) for p in (self.uav_pub, self.users_pub, self.metrics_pub, self.marker_pub) if p]
-        return all(pub.get_subscription_count() >= n for pub, n in wanted) and all(
-            self.count_publishers(qos.move_topic(m)) > 0 for m in range(self.env.n_uavs))
+        ready = ((not learner or self.count_publishers(qos.ACTOR_PARAMETERS) > 0)
+                 and all(pub.get_subscription_count() >= k for pub, k in wanted)
+                 and all(self.count_publishers(qos.move_topic(m)) > 0 for m in range(n)))
+        return Peers(ready, tuple(self.count_publishers(qos.agent_status_topic(m)) > 0 for m in range(n)),
+                     self.count_publishers(qos.LEARNER_STATUS) > 0)
 
-    # ------------------------------------------------------------------ callbacks
+    # ------------------------------------------------------------------ inputs
     def _on_tick(self) -> None:
-        now = time.monotonic()
-        try:
-            if self.phase == "waiting":
-                ready = self.peers_ready()
-                if ready and self._ready_since is None:
-                    self._ready_since = now
-                    self.get_logger().info(f"every peer is up after {now - self._created:.1f} s")
-                settled = ready and now - self._ready_since >= self.settings.startup_settle_s
-                if self.total_episodes == 0:
-                    self._finish_run()
-                elif settled or now - self._created >= self.settings.startup_timeout_s:
-                    if not ready:
-                        self.get_logger().warning("startup timeout: starting without every peer")
-                    self.phase = "running"
-                    self._run_started = now
-                    self._start_episode(now)
-            elif self.phase == "running":
-                if self.lockstep.is_open and self.lockstep.expired(now):
-                    self._advance(now)
-                elif not self.lockstep.is_open and now >= self._next_open_at:
-                    self._open_step(now)
-        except Exception as exc:  # a bug, not bad input: stop the fleet with an error
-            self.get_logger().error(f"simulation failed: {exc!r}")
-            self.phase = "done"
-            self.finish(1)
+        if self.loop.phase != DONE:
+            self._guard(lambda now: self.loop.tick(now, self.peers() if self.loop.wants_peers else None))
 
     def _on_move(self, msg: Move) -> None:
         if not self.auth.accept_move(msg):
             return  # not from UAV m's agent: dropped, counted, logged at a rate limit
         try:
-            move = convert.parse_move(msg, self.env.n_actions)
+            mv = convert.parse_move(msg, self.env.n_actions)
         except MalformedError as exc:
-            self._drop(exc.reason, str(exc))
+            self.drop(exc.reason, f"move ({msg.episode}, {msg.step})")
             return
-        reason = self.lockstep.offer(move.uav_id, move.episode, move.step, move.action, move.policy_version)
-        if reason is not None:
-            self._drop(reason, f"move of UAV {move.uav_id} for ({move.episode}, {move.step})")
+        reasons: list = []
+
+        def offer(now: float) -> list:
+            reason, effects = self.loop.on_move(now, mv.uav_id, mv.episode, mv.step, mv.action,
+                                                mv.policy_version)
+            reasons.append(reason)
+            return effects
+        self._guard(offer)
+        if reasons and reasons[0] is not None:
+            self.drop(reasons[0], f"move of UAV {mv.uav_id} for ({mv.episode}, {mv.step})")
+
+    def _on_status(self, kind: type, msg: UInt64MultiArray, uav_id: int = -1) -> None:
+        try:
+            status = kind.decode(msg.data)
+        except MalformedError as exc:
+            self.drop(exc.reason, kind.__name__)
             return
-        if self.lockstep.complete:
-            try:
-                self._advance(time.monotonic())
-            except Exception as exc:
-                self.get_logger().error(f"simulation failed: {exc!r}")
-                self.phase = "done"
-                self.finish(1)
+        if kind is AgentStatus:
+            self._guard(lambda now: self.loop.on_agent_status(now, uav_id, status))
+        elif kind is LearnerStatus:
+            self._guard(lambda now: self.loop.on_learner_status(now, status))
+        else:
+            self._guard(lambda now: self.loop.on_recorder_status(now, status))
 
-    def _drop(self, reason: str, what: str) -> None:
-        n = self.drops.add(reason)
-        self.get_logger().warning(f"dropped {what}: {reason} ({n} so far)", throttle_duration_sec=1.0)
+    def _guard(self, step) -> None:
+        """Run one loop input and its effects; a failure there is a bug, not bad input: exit 1."""
+        if self.finished:
+            return
+        try:
+            for effect in step(time.monotonic()):
+                self._handlers[type(effect)](effect)
+        except Exception as exc:
+            self.get_logger().error(f"simulation failed: {exc!r}")
+            self.loop.phase = DONE
+            self.finish(1)
 
-    # ------------------------------------------------------------------ the lockstep
-    @property
-    def mode(self) -> str:
-        return mode_of(self.episode, self.settings.training_episodes)
-
-    def epsilon(self) -> float:
-        if self.mode == INFERENCE:
-            return 0.0
-        return self.training.epsilon(self.episode, self.step_index, self.steps_per_episode)
-
-    def _start_episode(self, now: float) -> None:
-        self.current = self.env.reset(episode_seeds=[episode_seed(self.settings.seed, self.episode)])
-        self.step_index = 0
-        self.accumulator.reset()
-        self._open_step(now)
-
-    def _open_step(self, now: float) -> None:
-        """Open the next step from the current full output (after a reset or a pause)."""
-        out = self.current
-        stamp = self._publish_observations(now, out.observations[0], out.info.alive[0])
-        self._publish_views(stamp, out, self.step_index)
-        if not out.info.alive[0].any():  # nobody to wait for
-            self._advance(now)
-
-    def _publish_observations(self, now: float, observations: np.ndarray, alive: np.ndarray) -> Any:
-        """Open ``(episode, step_index)`` in the lockstep and publish every UAV's observation; the stamp."""
-        self.lockstep.open(self.episode, self.step_index, alive, now)
-        stamp = self.get_clock().now().to_msg()
-        explore, eps = self.mode == TRAINING, self.epsilon()
+    # ------------------------------------------------------------------ effects
+    def _do_open(self, e: OpenStep) -> None:
+        self._stamp = stamp = self.get_clock().now().to_msg()
         for m, pub in enumerate(self.obs_pubs):
             pub.publish(self.auth.sign_observation(convert.observation_msg(
-                stamp, self.episode, self.step_index, m, observations[m], alive[m], explore, eps,
+                stamp, e.episode, e.step, m, e.observations[m], e.alive[m], e.explore, e.epsilon,
                 reuse=self._obs_msgs[m])))
-        return stamp
 
-    def _publish_views(self, stamp: Any, out: StepOutput, step: int) -> None:
+    def _do_views(self, e: Views) -> None:
         """UAV states, users and markers; built only when someone subscribes (they are for viewing)."""
-        info = out.info
+        info, stamp = e.out.info, self._stamp
         if self.uav_pub.get_subscription_count():
-            for msg in convert.uav_state_msgs(stamp, self.episode, step, info.uav_xy[0], info.gps_xy[0],
+            for msg in convert.uav_state_msgs(stamp, e.episode, e.step, info.uav_xy[0], info.gps_xy[0],
                                               info.altitude_m[0], info.energy_j[0], self.env.battery_j,
                                               info.alive[0]):
                 self.uav_pub.publish(msg)
         if self.users_pub.get_subscription_count():
             self.users_pub.publish(convert.users_msg(
-                stamp, self.episode, step, out.reward[0], info.overlap[0], info.user_xy[0],
+                stamp, e.episode, e.step, e.out.reward[0], info.overlap[0], info.user_xy[0],
                 info.traffic_class[0], info.requested_rate_mbps[0], info.serving_uav[0], info.rate_mbps[0],
                 info.shannon_mbps[0], info.sinr_db[0], info.qos[0]))
         now = time.monotonic()
@@ -214,102 +188,44 @@ class SimNode(FleetNode):
             self.marker_pub.publish(fleet_markers(stamp, info.uav_xy[0], info.altitude_m[0], info.alive[0],
                                                   info.user_xy[0], info.serving_uav[0], self.coverage_m))
 
-    def _advance(self, now: float) -> None:
-        """Close the open step, apply the joint action, publish what follows from it."""
-        closed = self.lockstep.close(now)
-        self.latencies.append(closed.latency_s)
-        if closed.timed_out:
-            self.get_logger().warning(
-                f"episode {closed.episode} step {closed.step}: no move from UAV(s) {list(closed.timed_out)} "
-                f"within {self.settings.move_timeout_s} s, playing hover ({self.lockstep.total_timeouts} "
-                f"timeouts so far)", throttle_duration_sec=1.0)
-        before = self.current
-        observed = self.env.move(closed.actions[None, :])  # env.step in two halves (MobileAccessEnv.move)
-        self.steps_done += 1
-        version = max(closed.policy_versions)
-        self.newest_version = max(self.newest_version, version)
-        last = (bool(observed.done[0]) or bool(observed.terminal[0])
-                or self.step_index + 1 >= self.steps_per_episode)
-        step, self.step_index = self.step_index, self.step_index + 1
-        # the next observations first (unless paced or last): the agents choose while the links are evaluated
-        open_stamp = (self._publish_observations(now, observed.observations[0], observed.alive[0])
-                      if not last and self.settings.step_period_s == 0.0 else None)
-        after = self.env.outcome()
-        self.current = after
-        if open_stamp is not None:
-            self._publish_views(open_stamp, after, self.step_index)
-        stamp = self.get_clock().now().to_msg()
-        if self.mode == TRAINING:
-            self.exp_pub.publish(self.auth.sign_experience(convert.experience_msg(
-                stamp, self.episode, step, before.state[0], before.observations[0], closed.actions,
-                float(after.reward[0]), after.state[0], after.observations[0], last,
-                bool(after.terminal[0]))))
-        info = after.info
-        self.accumulator.add(float(after.reward[0]), float(info.support_rate[0]), float(info.total_qos[0]),
-                             float(info.overlap[0]), info.energy_used_j[0], info.energy_j[0],
-                             len(closed.timed_out), max(version, 0))
-        if last:
-            self._end_episode(stamp, now)
-        elif self.settings.step_period_s > 0.0:
-            self._next_open_at = now + max(self.settings.step_period_s - closed.latency_s, 0.0)
+    def _do_experience(self, e: ExperienceOut) -> None:
+        self._stamp = self.get_clock().now().to_msg()
+        self.exp_pub.publish(self.auth.sign_experience(convert.experience_msg(
+            self._stamp, e.episode, e.step, e.state, e.observations, e.actions, e.reward, e.next_state,
+            e.next_observations, e.done, e.terminal)))
 
-    def _end_episode(self, stamp: Any, now: float) -> None:
-        self._publish_views(stamp, self.current, self.step_index)  # the state after the last move
-        summary = self.accumulator.summary(self.episode, self.mode, self.epsilon())
-        self.summaries.append(summary)
-        self.metrics_pub.publish(convert.metrics_msg(stamp, summary))
-        self.get_logger().info(summary.one_line())
-        self.episode += 1
-        if self.episode >= self.total_episodes:
-            self._finish_run()
-            return
-        if self.settings.episode_pause_s > 0.0:
-            self.current = self.env.reset(episode_seeds=[episode_seed(self.settings.seed, self.episode)])
-            self.step_index = 0
-            self.accumulator.reset()
-            self._next_open_at = now + self.settings.episode_pause_s
-        else:
-            self._start_episode(now)
+    def _do_metrics(self, e: MetricsOut) -> None:
+        self.metrics_pub.publish(convert.metrics_msg(self.get_clock().now().to_msg(), e.summary))
 
-    def _finish_run(self) -> None:
-        self.phase = "done"
-        self._run_wall = time.monotonic() - self._run_started if self._run_started else 0.0
+    def _do_log(self, e: Log) -> None:
+        self.log(e)
+
+    def _do_finish(self, e: Finish) -> None:
         for pub in (self.exp_pub, self.metrics_pub):  # let reliable readers have everything
             pub.wait_for_all_acked(Duration(seconds=2.0))
-        stats = self.statistics()
+        st = self.statistics()
         self.get_logger().info(
-            f"done: {stats['episodes']} episodes, {stats['steps']} steps, "
-            f"{stats['steps_per_s']:.1f} steps/s, "
-            f"step latency p50 {stats['latency_p50_ms']:.2f} ms p99 {stats['latency_p99_ms']:.2f} ms, "
-            f"{stats['move_timeouts']} move timeouts, {self.drops.total} dropped moves")
+            f"done: {st['episodes']} episodes, {st['steps']} steps, {st['steps_per_s']:.1f} steps/s, "
+            f"step latency p50 {st['latency_p50_ms']:.2f} ms p99 {st['latency_p99_ms']:.2f} ms, "
+            f"{st['move_timeouts']} move timeouts, {self.drops.total} dropped moves, sync waits "
+            f"{st['sync_wait_s']:.1f} s ({st['sync_timeouts']} timeouts), backpressure "
+            f"{st['backpressure_wait_s']:.1f} s, restarts seen {st['restarts_seen'] or 'none'}")
         if self.settings.summary_path:
             path = Path(self.settings.summary_path)
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(path.suffix + ".tmp")
-            tmp.write_text(json.dumps(stats, indent=2))
+            tmp.write_text(json.dumps(st, indent=2))
             tmp.replace(path)
         if self.settings.shutdown_when_done:
-            self.finish(0)
+            self.finish(e.code)
 
     def statistics(self) -> dict[str, Any]:
         """Run statistics and per-episode metrics (the summary file's content)."""
-        lat = np.asarray(self.latencies) * 1e3
-        wall = self._run_wall if self.phase == "done" else time.monotonic() - self._run_started
-        return {
-            "episodes": len(self.summaries),
-            "steps": self.steps_done,
-            "wall_s": wall,
-            "steps_per_s": self.steps_done / wall if wall > 0 else 0.0,
-            "latency_p50_ms": float(np.percentile(lat, 50)) if lat.size else 0.0,
-            "latency_p99_ms": float(np.percentile(lat, 99)) if lat.size else 0.0,
-            "move_timeouts": int(self.lockstep.total_timeouts),
-            "move_timeouts_per_uav": self.lockstep.timeouts_per_uav.tolist(),
-            "dropped_moves": self.drops.as_dict(),
-            "authenticated": self.auth.enabled,
-            "auth_rejections": self.auth.counts(),  # forged/unsigned moves (also in dropped_moves)
-            "newest_policy_version": self.newest_version,
-            "per_episode": [s.__dict__ for s in self.summaries],
-        }
+        stats = self.loop.statistics(time.monotonic())
+        stats["dropped_moves"] = self.drops.as_dict()
+        stats["authenticated"] = self.auth.enabled
+        stats["auth_rejections"] = self.auth.counts()  # forged/unsigned moves (also in dropped_moves)
+        return stats
 
 
 def main(argv: list[str] | None = None) -> int:
