@@ -2,9 +2,11 @@
 
     qmacn-experiment --config config/default.yaml --out experiments/main --seeds 5 --jobs 2
     qmacn-experiment --config config/default.yaml --out /tmp/smoke --quick
+    qmacn-experiment --config config/default.yaml --out DIR --backend ray --ray-address HOST:6379
 
 Runs go to DIR/runs/<name>/seed<k>/; a second call with the same DIR resumes: finished runs are
-skipped, interrupted ones continue from their last checkpoint.
+skipped, interrupted ones continue from their last checkpoint. Compatible runs train as one batch
+(--batch-runs, experiments/batching.py); batches run in --jobs worker processes, or as Ray tasks.
 """
 
 from __future__ import annotations
@@ -20,10 +22,13 @@ from pathlib import Path
 from qmacn_ros.config import ProjectConfig, config_dict, load_config
 from qmacn_ros.configuration import ConfigError, replace
 from qmacn_ros.experiments.arguments import positive_int
+from qmacn_ros.experiments.batching import batch_label, plan_batches
 from qmacn_ros.experiments.plan import experiment_plan, quick_profile
 from qmacn_ros.experiments.report import write_report
 from qmacn_ros.experiments.runs import RunSpec
-from qmacn_ros.experiments.trainer import train
+from qmacn_ros.experiments.trainer import train_batch
+
+BACKENDS = ("local", "ray")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -33,33 +38,53 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="tiny version of everything (experiment.quick)")
     p.add_argument("--seeds", type=positive_int, default=None, help="default: experiment.seeds")
     p.add_argument("--episodes", type=positive_int, default=None, help="default: experiment.episodes")
-    p.add_argument("--jobs", type=positive_int, default=None, help="parallel runs (default: CPU count)")
+    p.add_argument("--jobs", type=positive_int, default=None,
+                   help="parallel batches: worker processes, or the CPUs of a local Ray (default: CPU count)")
+    p.add_argument("--batch-runs", type=batch_runs_arg, default=None, metavar="auto|R",
+                   help="runs per batch: auto (default: every compatible run, split over --jobs and "
+                        "sized to memory), or at most R (1 = run by run)")
+    p.add_argument("--backend", choices=BACKENDS, default="local",
+                   help="local worker processes, or Ray tasks (a local Ray, or --ray-address)")
+    p.add_argument("--ray-address", default=None, metavar="ADDR",
+                   help="join this Ray cluster (ray start --head ...) instead of starting a local Ray")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--report-only", action="store_true", help="only redo figures and results.md")
     return p
 
 
-def _job(project: ProjectConfig, spec: RunSpec, root: str, position: int | None) -> str:
-    outcome = train(project, spec, spec.directory(Path(root)), progress_position=position)
-    return str(outcome.directory)
+def batch_runs_arg(text: str) -> int | None:
+    """--batch-runs: 'auto' (None) or a positive integer."""
+    return None if text == "auto" else positive_int(text)
 
 
-def _job_star(args: tuple) -> str:
-    return _job(*args)
+def _run_batch(project: ProjectConfig, batch: list[RunSpec], root: str, position: int | None) -> list[str]:
+    directories = [spec.directory(Path(root)) for spec in batch]
+    train_batch(project, batch, directories, progress_position=position)
+    return [str(d) for d in directories]
+
+
+def _run_batch_star(args: tuple) -> list[str]:
+    return _run_batch(*args)
 
 
 def _interrupt(_signum: int, _frame: object) -> None:
     raise KeyboardInterrupt
 
 
-def _run_pool(project: ProjectConfig, specs: list[RunSpec], root: Path, jobs: int, progress: bool) -> None:
-    """Runs in ``jobs`` worker processes; SIGTERM or Ctrl-C stops the workers (runs resume next time)."""
+def run_local(project: ProjectConfig, batches: list[list[RunSpec]], root: Path, jobs: int,
+              progress: bool) -> None:
+    """Batches in ``jobs`` worker processes (in this process for 1); SIGTERM or Ctrl-C stops the
+    workers (runs resume next time)."""
+    if jobs == 1 or len(batches) == 1:
+        for batch in batches:
+            _run_batch(project, batch, str(root), 0 if progress else None)
+        return
     ctx = multiprocessing.get_context("spawn")
-    work = [(project, spec, str(root), i % jobs if progress else None) for i, spec in enumerate(specs)]
+    work = [(project, batch, str(root), i % jobs if progress else None) for i, batch in enumerate(batches)]
     previous = signal.signal(signal.SIGTERM, _interrupt)
-    pool = ctx.Pool(jobs)
+    pool = ctx.Pool(min(jobs, len(batches)))
     try:
-        for _ in pool.imap_unordered(_job_star, work):
+        for _ in pool.imap_unordered(_run_batch_star, work):
             pass
         pool.close()
     except BaseException:
@@ -68,6 +93,26 @@ def _run_pool(project: ProjectConfig, specs: list[RunSpec], root: Path, jobs: in
     finally:
         pool.join()
         signal.signal(signal.SIGTERM, previous)
+
+
+def run_ray(project: ProjectConfig, batches: list[list[RunSpec]], root: Path, jobs: int,
+            address: str | None) -> None:
+    """Each batch a Ray task (one CPU): on a local Ray with ``jobs`` CPUs, or on the cluster at
+    ``address``. The run folders must be on storage that every Ray node sees (docs/training.md)."""
+    import ray
+
+    ray.init(address=address, num_cpus=None if address else jobs, include_dashboard=False,
+             log_to_driver=True, ignore_reinit_error=True)
+    try:
+        task = ray.remote(num_cpus=1, max_retries=0)(_run_batch)
+        pending = {task.remote(project, batch, str(root), None): batch for batch in batches}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            batch = pending.pop(ready[0])
+            ray.get(ready[0])
+            print(f"done: {batch_label(batch)}", file=sys.stderr)
+    finally:
+        ray.shutdown()
 
 
 def resolve(args: argparse.Namespace) -> ProjectConfig:
@@ -110,12 +155,15 @@ def main(argv: list[str] | None = None) -> int:
     specs = experiment_plan(project)
     if not args.report_only:
         jobs = args.jobs or multiprocessing.cpu_count()
-        print(f"{len(specs)} runs, {jobs} in parallel, into {root}", file=sys.stderr)
-        if jobs == 1:
-            for spec in specs:
-                _job(project, spec, str(root), None if args.no_progress else 0)
+        batches = plan_batches(project, specs, args.batch_runs, jobs)
+        print(f"{len(specs)} runs in {len(batches)} batches, {jobs} in parallel ({args.backend}), "
+              f"into {root}", file=sys.stderr)
+        for batch in batches:
+            print(f"  {batch_label(batch)}", file=sys.stderr)
+        if args.backend == "ray":
+            run_ray(project, batches, root, jobs, args.ray_address)
         else:
-            _run_pool(project, specs, root, jobs, not args.no_progress)
+            run_local(project, batches, root, jobs, not args.no_progress)
     path = write_report(project, specs, root)
     print(f"wrote {path}", file=sys.stderr)
     return 0
