@@ -9,6 +9,7 @@ same run as a bag recorded before ``UserStates`` had ``reward`` and ``overlap``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, fields
 from functools import lru_cache
 
@@ -99,6 +100,7 @@ def synthetic_run(
 ) -> list[Recorded]:
     """Messages of ``n_episodes`` episodes in publication order, stamped ``dt_ns`` apart."""
     Header, Time, Point, UavState, UserStates, Experience, EpisodeMetrics = _types()
+    fields = {f.name for f in dataclasses.fields(Experience)}  # Experience.signature: newer definitions
     rng = np.random.default_rng(seed)
     out: list[Recorded] = []
     clock = [t0_ns]
@@ -188,6 +190,7 @@ def synthetic_run(
                         np.zeros(3 * n_uavs, dtype=np.float32),
                         t == steps - 1,
                         False,
+                        *([np.zeros(0, dtype=np.uint8)] if "signature" in fields else []),
                     ),
                 )
             support, qos_sum, overlap = publish_state(t + 1, reward)

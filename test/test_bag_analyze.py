@@ -24,7 +24,12 @@ def _tiny_episode(legacy: bool = False) -> list[tuple[str, int, object]]:
     pt = t["geometry_msgs/msg/Point"]
     uav = t["qmacn_msgs/msg/UavState"]
     users = t["qmacn_msgs/msg/UserStates"]
-    exp = t["qmacn_msgs/msg/Experience"]
+    exp_type = t["qmacn_msgs/msg/Experience"]
+    signed = "signature" in {f.name for f in dataclasses.fields(exp_type)}  # newer definitions
+
+    def exp(*values):
+        return exp_type(*values, *([np.zeros(0, np.uint8)] if signed else []))
+
     residual = {0: (1000.0, 900.0), 1: (990.0, 880.0), 2: (970.0, 870.0)}
     serving = {0: [0, -1, -1], 1: [0, 1, -1], 2: [-1, -1, 1]}
     qos = {0: [0.5, 0.0, 0.0], 1: [0.5, 0.25, 0.0], 2: [0.0, 0.0, 0.75]}

@@ -114,6 +114,7 @@ def _move_writer(path, clock, **config):
             0,
             np.zeros(0, dtype=np.float32),
             False,
+            np.zeros(0, dtype=np.uint8),  # signature
         )
         writer.write("/fleet/uav_0/move", 1000 + i, store.serialize_cdr(msg, "qmacn_msgs/msg/Move"))
 
@@ -206,3 +207,38 @@ def test_type_hashes_equal_the_rosidl_generated_ones():
         name = f"qmacn_msgs/msg/{path.stem}"
         hashes = {h["type_name"]: h["hash_string"] for h in json.loads(path.read_text())["type_hashes"]}
         assert store.hash_rihs01(name) == hashes[name], name
+
+
+def test_a_restarted_writer_continues_the_bag_in_a_new_file(tmp_path):
+    """The first writer dies after a flush (no footer, no metadata); the next closes its file and goes on."""
+    from bag_synthetic import QOS
+
+    run = synthetic_run(n_episodes=2, steps=4)
+    half = len(run) // 2
+    first = BagWriter(tmp_path / "bag", BagWriterConfig(flush_bytes=1))
+    for topic, msgtype in TYPES.items():
+        first.add_topic(topic, msgtype, [qos_profile(*QOS[topic])])
+    for r in run[:half]:
+        first.write(r.topic, r.timestamp_ns, r.cdr())
+    with (tmp_path / "bag" / "bag_0.mcap").open("ab") as fh:
+        fh.write(b"\x05\x40\x00\x00")  # a half-written record: the process died while writing
+    del first  # never closed, as after SIGKILL
+    assert not salvage_mcap(tmp_path / "bag" / "bag_0.mcap").complete
+    with pytest.raises(FileExistsError):
+        BagWriter(tmp_path / "bag")
+    with BagWriter(tmp_path / "bag", append=True) as second:
+        assert second.continued and "closed again" in second.continued[0]
+        for topic, msgtype in TYPES.items():
+            second.add_topic(topic, msgtype, [qos_profile(*QOS[topic])])
+        for r in run[half:]:
+            second.write(r.topic, r.timestamp_ns, r.cdr())
+    assert sorted(p.name for p in (tmp_path / "bag").glob("*.mcap")) == ["bag_0.mcap", "bag_1.mcap"]
+    assert all(salvage_mcap(p).complete for p in (tmp_path / "bag").glob("*.mcap"))
+    contents = read_bag(tmp_path / "bag")
+    assert contents.complete and contents.method != "salvage"
+    assert [(m.topic, m.timestamp_ns, m.data) for m in contents.messages] == [
+        (r.topic, r.timestamp_ns, r.cdr()) for r in run]
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["message_count"] == len(run) and len(meta["files"]) == 2
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts == {topic: sum(r.topic == topic for r in run) for topic in TYPES}

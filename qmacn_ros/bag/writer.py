@@ -8,6 +8,11 @@ standard MCAP or rosbag2 reader decodes it without qmacn_msgs installed.
 Splitting: a new file starts before a message that would make the current one exceed
 ``max_file_bytes`` or span more than ``max_file_duration_s`` (0 disables either).
 
+Continuing (``append=True``): a bag directory that exists already (a recorder was restarted) is
+continued in a new file ``NAME_<n>.mcap``. An earlier file left without footer (its writer was killed) is
+first rewritten, in place and atomically, as a closed MCAP file holding every message that could be read
+from it (:func:`qmacn_ros.bag.salvage.salvage_mcap`); ``metadata.yaml`` on close lists every file.
+
 Flushing: messages are buffered and written as one MCAP chunk when ``flush_interval_s`` has passed
 since the last flush or ``flush_bytes`` are pending, whichever comes first (checked on every write and
 on :meth:`BagWriter.tick`, which an idle recorder calls from a timer).  A recorder killed with SIGKILL
@@ -18,6 +23,7 @@ which survives the death of the process but not of the machine.
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -30,6 +36,7 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
 
 from qmacn_ros.bag.mcap import McapFile
+from qmacn_ros.bag.salvage import SalvageResult, salvage_mcap
 from qmacn_ros.bag.typestore import fleet_typestore, message_definition, normalize_type_name
 from qmacn_ros.configuration import ConfigError, bounded
 
@@ -89,26 +96,69 @@ class BagWriter:
         *,
         typestore: Typestore | None = None,
         clock: Callable[[], float] = time.monotonic,
+        append: bool = False,
     ) -> None:
         self.path = Path(path)
-        if self.path.exists():
+        if self.path.exists() and not append:
             raise FileExistsError(f"bag {self.path} exists already, not overwriting")
         self.config = config or BagWriterConfig()
         self.typestore = typestore or fleet_typestore()
         self._clock = clock
-        self.path.mkdir(parents=True)
         self._topics: dict[str, _Topic] = {}
         self._channels: dict[str, int] = {}
         self._closed_files: list[_FileInfo] = []
         self._counts: dict[str, int] = {}
+        self._prior: dict[str, dict] = {}  # topics of the files continued (append): metadata entries
+        self._next_index = 0
+        self.continued: list[str] = []  # what was done to the earlier files (append)
+        if self.path.exists():
+            self._adopt_files()
+        else:
+            self.path.mkdir(parents=True)
         self._file: McapFile | None = None
         self._last_flush = clock()
         self.closed = False
         self._open_file()
 
+    # -- continuing a bag ------------------------------------------------------------------------------
+    def _adopt_files(self) -> None:
+        """Take over the bag's existing files (closing any unclosed one) before writing a new file."""
+        pattern = re.compile(re.escape(self.path.name) + r"_(\d+)\.mcap$")
+        found = sorted((int(m.group(1)), p) for p in self.path.iterdir() if (m := pattern.match(p.name)))
+        for index, file in found:
+            result = salvage_mcap(file)
+            if not result.complete:
+                self._rewrite_closed(file, result)
+                self.continued.append(f"{file.name}: closed again with the {len(result.messages)} messages "
+                                      f"readable ({'; '.join(result.problems)})")
+            stamps = [t for _, t, _ in result.messages]
+            self._closed_files.append(_FileInfo(file.name, min(stamps, default=0), max(stamps, default=0),
+                                                len(result.messages)))
+            for channel_id, channel in result.channels.items():
+                entry = self._prior.setdefault(channel.topic, {
+                    "type": normalize_type_name(result.schemas[channel.schema_id].name),
+                    "qos": yaml.safe_load(channel.metadata.get("offered_qos_profiles", "[]")) or [],
+                    "count": 0})
+                entry["count"] += sum(1 for c, _, _ in result.messages if c == channel_id)
+            self._next_index = index + 1
+        (self.path / "metadata.yaml").unlink(missing_ok=True)  # rewritten on close, listing every file
+
+    @staticmethod
+    def _rewrite_closed(file: Path, result: SalvageResult) -> None:
+        tmp = file.with_name(file.name + ".tmp")
+        out = McapFile(tmp)
+        schemas = {sid: out.add_schema(s.name, s.encoding, s.data) for sid, s in result.schemas.items()}
+        channels = {cid: out.add_channel(schemas[c.schema_id], c.topic, c.message_encoding, c.metadata)
+                    for cid, c in result.channels.items() if c.schema_id in schemas}
+        for channel_id, stamp, data in result.messages:
+            if channel_id in channels:
+                out.write_message(channels[channel_id], stamp, data)
+        out.close()
+        tmp.replace(file)
+
     # -- files ---------------------------------------------------------------------------------------
     def _open_file(self) -> None:
-        index = len(self._closed_files)
+        index, self._next_index = self._next_index, self._next_index + 1
         self._file = McapFile(self.path / f"{self.path.name}_{index}.mcap", fsync=self.config.fsync)
         self._channels = {}
         self._schemas: dict[str, int] = {}
@@ -226,6 +276,15 @@ class BagWriter:
         self.close()
 
     # -- metadata ------------------------------------------------------------------------------------
+    def _prior_entry(self, name: str, prior: dict) -> dict:
+        try:
+            digest = message_definition(self.typestore, prior["type"])[1]
+        except Exception:  # a type this typestore does not know: rosbags reads the file's schema anyway
+            digest = ""
+        return {"topic_metadata": {"name": name, "type": prior["type"], "serialization_format": "cdr",
+                                   "offered_qos_profiles": prior["qos"], "type_description_hash": digest},
+                "message_count": prior["count"]}
+
     def _metadata_info(self) -> dict:
         files = self._closed_files
         counted = [f for f in files if f.count]
@@ -247,10 +306,10 @@ class BagWriter:
                         "offered_qos_profiles": dump_qos_v9(list(t.qos)),
                         "type_description_hash": t.digest,
                     },
-                    "message_count": self._counts[t.name],
+                    "message_count": self._counts[t.name] + self._prior.get(t.name, {}).get("count", 0),
                 }
                 for t in self._topics.values()
-            ],
+            ] + [self._prior_entry(name, p) for name, p in self._prior.items() if name not in self._topics],
             "compression_format": "",
             "compression_mode": "",
             "files": [
