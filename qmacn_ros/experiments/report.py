@@ -2,7 +2,10 @@
 
 Relative performance is (ours - reference) / |reference| * 100 on seed means of the final values
 (the last ``experiment.final_fraction`` of the training episodes), as the paper's Tables training and
-inference report them. Claims get a Welch t-test over seeds.
+inference report them. Each claim is a comparison of two runs (``aggregate.compare``: paired on the
+seeds they share, which share their episodes; paired t and Wilcoxon signed-rank, else Welch and
+Mann-Whitney), with 95 % CIs of the effect sizes; the claims of the table are Holm-corrected together
+and get one verdict each: holds / does not hold / undetermined (docs/training.md "Statistics").
 """
 
 from __future__ import annotations
@@ -11,12 +14,21 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from qmacn_ros.config import ProjectConfig
 from qmacn_ros.env import MobileAccessEnv
 from qmacn_ros.env.placement import placement_reference
-from qmacn_ros.experiments.aggregate import Results, Summary, band, moving_average
+from qmacn_ros.experiments.aggregate import (
+    ALPHA,
+    Comparison,
+    Results,
+    Summary,
+    band,
+    compare,
+    holm_verdicts,
+    moving_average,
+    summarize,
+)
 from qmacn_ros.experiments.plan import LABELS, hidden_name, lr_name
 from qmacn_ros.experiments.runs import EVAL_EPISODE, RunSpec, derive_seed
 
@@ -46,15 +58,16 @@ def relative(a: float, b: float) -> float:
 
 
 def verdict(a: Summary, b: Summary) -> str:
-    """Whether a > b over seeds: a plain word and the evidence."""
+    """Whether a > b over seeds (Welch), one claim alone: a plain word and the evidence. Tables use
+    :func:`claims_table` (paired where possible, Holm-corrected)."""
     if a.n == 0 or b.n == 0:
         return "not measured"
     diff = a.mean - b.mean
     if a.n < 2 or b.n < 2:
         return f"{'holds' if diff > 0 else 'does not hold'} in the mean ({min(a.n, b.n)} seed, no test)"
-    p = float(stats.ttest_ind(a.values, b.values, equal_var=False).pvalue)
-    if math.isnan(p):
-        p = 0.0 if diff != 0 else 1.0
+    p = compare(summarize(a.values), summarize(b.values)).p_t   # Welch; NaN for zero variance
+    if not math.isfinite(p) or not math.isfinite(diff):   # zero variance or NaN values: no evidence
+        return "undetermined (the test is undefined: p is NaN)"
     if diff > 0:
         return (
             f"holds (Welch p = {p:.3g})" if p < 0.05 else f"holds in the mean, not significant (p = {p:.3g})"
@@ -72,6 +85,41 @@ def pct(x: float) -> str:
     return "n/a" if math.isnan(x) else f"{x:+.2f} %"
 
 
+def _num(x: float, digits: int = 3) -> str:
+    return "n/a" if not math.isfinite(x) else f"{x:.{digits}g}"
+
+
+def _ci(ci: tuple[float, float], digits: int = 3, unit: str = "") -> str:
+    lo, hi = ci
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return ""
+    return f" [{lo:.{digits}g}, {hi:.{digits}g}]{unit}"
+
+
+def claim_row(claim: str, c: Comparison) -> str:
+    """One row of the claims table (columns of :data:`CLAIM_HEADER`)."""
+    if c.n_a == 0 or c.n_b == 0:
+        return f"| {claim} | undetermined (not measured) | | | | | | | |"
+    n = f"{c.n_pairs} pairs" if c.paired else f"{c.n_a} vs {c.n_b} seeds"
+    rel = "n/a" if not math.isfinite(c.rel_pct) else f"{c.rel_pct:+.1f} %" + _ci(c.rel_ci, 3, " %")
+    return (f"| {claim} | **{c.verdict}** | {_num(c.mean_a)} vs {_num(c.mean_b)} | "
+            f"{_num(c.diff)}{_ci(c.diff_ci)} | {rel} | {_num(c.std_effect)}{_ci(c.std_ci, 2)} | "
+            f"{c.test}, {n} | {_num(c.p_t)} / {_num(c.p_holm)} | {_num(c.p_rank)} |")
+
+
+CLAIM_HEADER = [
+    "| claim (a > b) | verdict | a vs b | a − b [95 % CI] | relative [95 % CI] | d [95 % CI] | test, n | "
+    "p / p Holm | p rank test |",
+    "|---|---|---|---|---|---|---|---|---|",
+]
+
+
+def claims_table(claims: list[tuple[str, Summary, Summary]], alpha: float = ALPHA) -> list[str]:
+    """Markdown rows: every claim "a > b" compared, Holm-corrected over the table, one verdict each."""
+    comparisons = holm_verdicts([compare(a, b) for _, a, b in claims], alpha)
+    return [*CLAIM_HEADER, *(claim_row(text, c) for (text, _, _), c in zip(claims, comparisons, strict=True))]
+
+
 def _plot_curves(
     ax, results: Results, names: list[str], column: str, window: int, labels: dict[str, str]
 ) -> None:
@@ -87,21 +135,31 @@ def _plot_curves(
     ax.grid(alpha=0.3)
 
 
-def static_reference(project: ProjectConfig) -> dict[str, float]:
-    """k-means placement with full knowledge of the users, hovering all episode (ideal env)."""
+STATIC_LABELS = {
+    "kmeans": "static k-means placement (knows the users: an oracle)",
+    "tiling": "best user-blind tiling (the ceiling for actors that never see the users)",
+}
+
+
+def static_reference(project: ProjectConfig) -> dict[str, dict[str, float]]:
+    """Static placements hovering all episode (ideal env, the evaluation episodes): k-means with full
+    knowledge of the users, and the best user-blind tiling (``placement.best_tiling``)."""
     ex = project.experiment
     seeds = [derive_seed(ex.seed_base, EVAL_EPISODE, i) for i in range(ex.inference_episodes)]
-    ref = placement_reference(project.env, seeds, "kmeans", seed=ex.seed_base)
     steps = MobileAccessEnv(project.env, batch_size=1).steps_per_episode
-    return {
-        "total_reward": float(ref["reward"].mean() * steps),
-        "support_rate": float(ref["support_rate"].mean()),
-        "total_qos": float(ref["total_qos"].mean()),
-    }
+    out = {}
+    for method in STATIC_LABELS:
+        ref = placement_reference(project.env, seeds, method, seed=ex.seed_base)
+        out[method] = {
+            "total_reward": float(ref["reward"].mean() * steps),
+            "support_rate": float(ref["support_rate"].mean()),
+            "total_qos": float(ref["total_qos"].mean()),
+        }
+    return out
 
 
 def make_figures(
-    project: ProjectConfig, results: Results, root: Path, static: dict[str, float] | None
+    project: ProjectConfig, results: Results, root: Path, static: dict[str, dict[str, float]] | None
 ) -> list[str]:
     import matplotlib
 
@@ -124,8 +182,8 @@ def make_figures(
         fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
         for ax, (col, title) in zip(axes, TRAIN_COLUMNS, strict=True):
             _plot_curves(ax, results, bench, col, w, LABELS)
-            if static is not None:
-                ax.axhline(static[col], color="k", ls="--", lw=1, label="static k-means placement")
+            for (method, ref), style in zip((static or {}).items(), ("--", ":"), strict=False):
+                ax.axhline(ref[col], color="k", ls=style, lw=1, label=STATIC_LABELS[method])
             ax.set_title(title)
         axes[0].legend(fontsize=7)
         fig.suptitle(
@@ -244,10 +302,10 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
     for name in results.names():
         cells = [fmt(results.final(name, c, frac)) for c, _ in TRAIN_COLUMNS]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    if static is not None:
+    for method, ref in (static or {}).items():
         lines.append(
-            f"| static k-means placement (reference, not trained) | {static['total_reward']:.3g} | "
-            f"{static['support_rate']:.3g} | {static['total_qos']:.3g} |"
+            f"| {STATIC_LABELS[method]}, reference, not trained | {ref['total_reward']:.3g} | "
+            f"{ref['support_rate']:.3g} | {ref['total_qos']:.3g} |"
         )
     lines += [
         "",
@@ -300,100 +358,60 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
         f"| final residual per UAV | {fmt(un_fin, 6)} | {fmt(tr_fin, 6)} | "
         f"{pct(relative(tr_fin.mean, un_fin.mean))} | +{PAPER_ENERGY[1]} % |",
     ]
-    lines += ["", "## The paper's claims on our environment", "", "| claim | verdict |", "|---|---|"]
     R = results.final
-    claims = [
-        (
-            "QMACN (ideal) reaches a higher final total reward than CMARL",
-            verdict(R("qmacn", "total_reward", frac), R("cmarl", "total_reward", frac)),
-        ),
-        (
-            "QMACN (ideal) beats the random walk in final total reward",
-            verdict(R("qmacn", "total_reward", frac), R("random", "total_reward", frac)),
-        ),
-        (
-            "CMARL beats the random walk in final total reward",
-            verdict(R("cmarl", "total_reward", frac), R("random", "total_reward", frac)),
-        ),
+    reward = "total_reward"
+    claims: list[tuple[str, Summary, Summary]] = [
+        ("QMACN (ideal) reaches a higher final total reward than CMARL", R("qmacn", reward, frac),
+         R("cmarl", reward, frac)),
+        ("QMACN (ideal) beats the random walk in final total reward", R("qmacn", reward, frac),
+         R("random", reward, frac)),
+        ("CMARL beats the random walk in final total reward", R("cmarl", reward, frac),
+         R("random", reward, frac)),
     ]
     for v in QMACN_VARIANTS[1:]:
-        claims.append(
-            (
-                f"{LABELS[v]} beats CMARL in final total reward",
-                verdict(R(v, "total_reward", frac), R("cmarl", "total_reward", frac)),
-            )
-        )
-    order = list(
-        zip(
-            ("qmacn", "qmacn_action", "qmacn_state"),
-            ("qmacn_action", "qmacn_state", "qmacn_dual"),
-            strict=True,
-        )
-    )
-    for a, b in order:
-        claims.append(
-            (
-                f"final reward order: {LABELS[a]} > {LABELS[b]}",
-                verdict(R(a, "total_reward", frac), R(b, "total_reward", frac)),
-            )
-        )
+        claims.append((f"{LABELS[v]} beats CMARL in final total reward", R(v, reward, frac),
+                       R("cmarl", reward, frac)))
+    for a, b in zip(("qmacn", "qmacn_action", "qmacn_state"), ("qmacn_action", "qmacn_state", "qmacn_dual"),
+                    strict=True):
+        claims.append((f"final reward order: {LABELS[a]} > {LABELS[b]}", R(a, reward, frac),
+                       R(b, reward, frac)))
     for v in ("qmacn_dual", "qmacn_state", "qmacn_action"):
-        claims.append(
-            (
-                f"in the noisy env, {LABELS[v]} serves more users than ideal QMACN",
-                verdict(results.eval_value(v, "noisy", "support_rate"), base_sr),
-            )
-        )
-    claims.append(
-        (
-            "in the noisy env, QMACN w/ dual noise has the highest support rate of the QMACN variants",
-            " / ".join(
-                f"vs {LABELS[v]}: "
-                + verdict(
-                    results.eval_value("qmacn_dual", "noisy", "support_rate"),
-                    results.eval_value(v, "noisy", "support_rate"),
-                )
-                for v in ("qmacn_state", "qmacn_action")
-            ),
-        )
-    )
-    claims.append(
-        ("trained fleets keep more energy than untrained ones (average residual)", verdict(tr_avg, un_avg))
-    )
-    claims.append(
-        ("trained fleets keep more energy than untrained ones (final residual)", verdict(tr_fin, un_fin))
-    )
-    base_lr = R("qmacn", "total_reward", frac)
+        claims.append((f"in the noisy env, {LABELS[v]} serves more users than ideal QMACN",
+                       results.eval_value(v, "noisy", "support_rate"), base_sr))
+    for v in ("qmacn_state", "qmacn_action"):
+        claims.append((f"in the noisy env, QMACN w/ dual noise serves more users than {LABELS[v]}",
+                       results.eval_value("qmacn_dual", "noisy", "support_rate"),
+                       results.eval_value(v, "noisy", "support_rate")))
+    claims.append(("trained fleets keep more energy than untrained ones (average residual)", tr_avg, un_avg))
+    claims.append(("trained fleets keep more energy than untrained ones (final residual)", tr_fin, un_fin))
+    base_lr = R("qmacn", reward, frac)
     for x in ex.learning_rates:
         if lr_name(x) in results.metrics:
-            claims.append(
-                (
-                    f"lr {project.training.lr_actor:g} beats lr {x:g} (final reward)",
-                    verdict(base_lr, R(lr_name(x), "total_reward", frac)),
-                )
-            )
-    sweep = {
-        h: R(hidden_name(h), "total_reward", frac)
-        for h in ex.hidden_sweep
-        if hidden_name(h) in results.metrics
-    }
+            claims.append((f"lr {project.training.lr_actor:g} beats lr {x:g} (final reward)", base_lr,
+                           R(lr_name(x), reward, frac)))
+    sweep = {h: R(hidden_name(h), reward, frac) for h in ex.hidden_sweep if hidden_name(h) in results.metrics}
+    for h, summary in sweep.items():
+        claims.append((f"QMACN beats CMARL of hidden width {h} (final reward)", base_lr, summary))
+    lines += [
+        "",
+        "## The paper's claims on our environment",
+        "",
+        f"Each claim \"a > b\" is tested on the seeds both runs have (paired: they share their training "
+        f"and evaluation episodes), else unpaired. Verdict from the two-sided t-test after Holm's correction "
+        f"over the {len(claims)} claims of this table at {ALPHA:g}: **holds** (a significantly greater), "
+        "**does not hold** (a significantly smaller), **undetermined** (neither, or not testable: missing "
+        "runs, one seed, zero variance, NaN). d: Cohen's d_z of the paired differences (CI from the "
+        "noncentral t), or Cohen's d with the pooled sd when unpaired (no CI). The rank test (Wilcoxon "
+        "signed-rank / Mann-Whitney U) is reported as a check: with 5 pairs its smallest two-sided p is "
+        "0.0625.",
+        "",
+        *claims_table(claims),
+    ]
     if sweep:
         best = max(sweep, key=lambda h: sweep[h].mean)
-        claims.append(
-            (
-                "hidden width 64 is the best CMARL width of the sweep",
-                f"best measured width: {best} ({fmt(sweep[best])}); "
-                + (f"64: {fmt(sweep[64])}" if 64 in sweep else "64 not run"),
-            )
-        )
-        claims.append(
-            (
-                "QMACN beats every CMARL width of the sweep",
-                " / ".join(f"vs dim {h}: " + verdict(base_lr, s) for h, s in sweep.items()),
-            )
-        )
-    for claim, text in claims:
-        lines.append(f"| {claim} | {text} |")
+        at_64 = f"64: {fmt(sweep[64])}." if 64 in sweep else "64 not run."
+        lines += ["", "Hidden-width sweep (the paper: width 64 is the best CMARL width): best measured "
+                      f"width {best} ({fmt(sweep[best])}); {at_64}"]
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
     path = Path(root) / "results.md"
     path.write_text("\n".join(lines) + "\n")
