@@ -106,6 +106,7 @@ training:
   buffer_capacity: 50000       # |D|
   batch_size: 32               # |B|
   gamma: 0.98
+  reward_scale: auto           # the critic fits V of c*r, c = beta_c (1 - gamma) / r_max (env.bounds): every return fits in +-beta_c
   lr_actor: 0.001              # Adam
   lr_critic: 0.00025           # Adam
   epsilon_init: 0.275

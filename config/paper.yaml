@@ -74,6 +74,7 @@ training:
   buffer_capacity: 50000       # |D|
   batch_size: 32               # |B|
   gamma: 0.98
+  reward_scale: 1.0            # the paper's literal targets (V of r; the critic's range beta_c may not hold the return)
   lr_actor: 0.001              # Adam
   lr_critic: 0.00025           # Adam
   epsilon_init: 0.275

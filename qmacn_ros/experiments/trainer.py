@@ -67,8 +67,9 @@ class RunOutcome:
 
 
 def run_config(project: ProjectConfig, spec: RunSpec) -> ProjectConfig:
-    """The profile of one run: training noise and the spec's overrides applied."""
-    training = project.training
+    """The profile of one run: training noise and the spec's overrides applied, ``reward_scale: auto``
+    resolved against the quantum critic's range beta_c (for QMACN and CMARL alike)."""
+    training = project.training.resolved(project.env, project.critic.beta)
     if spec.lr_actor is not None:
         training = replace(training, "training", lr_actor=spec.lr_actor)
     if spec.classical_hidden is not None:

@@ -5,10 +5,13 @@ Every choice the paper leaves open is a field here; docs/training.md explains ea
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Literal
 
 from qmacn_ros.configuration import ConfigError, bounded
+from qmacn_ros.env.bounds import reward_scale_for
+from qmacn_ros.env.config import EnvConfig
 
 
 @dataclass(frozen=True)
@@ -18,7 +21,8 @@ class TrainingConfig:
     buffer_capacity: int = bounded(50_000, ge=1, doc="|D|, replay buffer size (transitions)")
     batch_size: int = bounded(32, ge=1, doc="|B|, mini-batch size")
     gamma: float = bounded(0.98, ge=0.0, lt=1.0, doc="discount factor")
-    reward_scale: float = bounded(1.0, gt=0.0, doc="the critic learns V of reward_scale * r (TD target)")
+    reward_scale: float | Literal["auto"] = bounded(
+        1.0, gt=0.0, doc="the critic learns V of reward_scale * r; auto: the return bound maps onto beta_c")
     lr_actor: float = bounded(1e-3, gt=0.0, doc="Adam learning rate of every actor")
     lr_critic: float = bounded(2.5e-4, gt=0.0, doc="Adam learning rate of the centralized critic")
     epsilon_init: float = bounded(0.275, ge=0.0, le=1.0)
@@ -48,6 +52,15 @@ class TrainingConfig:
             raise ConfigError("learning_starts", f"must be >= batch_size ({self.batch_size})")
         if self.learning_starts > self.buffer_capacity:
             raise ConfigError("learning_starts", f"must be <= buffer_capacity ({self.buffer_capacity})")
+
+    def resolved(self, env: EnvConfig, critic_value_bound: float) -> TrainingConfig:
+        """This config with ``reward_scale: auto`` replaced by its value for ``env``: the factor that maps
+        the largest discounted return r_max / (1 - gamma) onto ``critic_value_bound`` (beta_c), so that
+        the critic's range can hold every return (qmacn_ros.env.bounds; docs/training.md "Critic range")."""
+        if self.reward_scale != "auto":
+            return self
+        scale = reward_scale_for(env, self.gamma, critic_value_bound)
+        return dataclasses.replace(self, reward_scale=scale)
 
     def epsilon(self, episode: int, step: int, steps_per_episode: int) -> float:
         """Epsilon of step ``step`` (0-based) of episode ``episode`` (0-based): linear anneal, floored."""

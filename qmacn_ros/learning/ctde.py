@@ -30,6 +30,8 @@ class CTDELearner:
     def __init__(self, actors: Sequence[nn.Module], critic: nn.Module, config: TrainingConfig) -> None:
         if len(actors) < 1:
             raise ValueError("CTDELearner needs at least one actor")
+        if not isinstance(config.reward_scale, float | int):
+            raise ValueError("training.reward_scale: resolve 'auto' first (TrainingConfig.resolved)")
         self.config = config
         self.actors = list(actors)
         self.critic = critic

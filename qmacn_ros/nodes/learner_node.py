@@ -57,6 +57,7 @@ class LearnerNode(FleetNode):
         critic_cfg = load_section(profile, "critic", QNNConfig)
         actors = [build_actor(actor_cfg, self.obs_dim, N_ACTIONS, s.seed, m) for m in range(self.n_uavs)]
         critic = build_critic(critic_cfg, self.state_dim, s.seed, self.n_uavs)
+        self.training = self.training.resolved(self.env_config, critic_cfg.beta)  # reward_scale: auto
         self.learner = CTDELearner(actors, critic, self.training)
         self.buffer = ReplayBuffer(self.training.buffer_capacity, self.state_dim, self.n_uavs, self.obs_dim,
                                    seed=s.seed, n_actions=N_ACTIONS)
