@@ -25,8 +25,8 @@ TOPIC_EXP = "/fleet/experience"
 TOPIC_METRICS = "/fleet/episode_metrics"
 # offered QoS as the sim's publishers offer it (docs/architecture.md "Topics")
 QOS = {
-    "/fleet/uav_states": ("best_effort", "volatile", 50),
-    "/fleet/users": ("best_effort", "volatile", 10),
+    "/fleet/uav_states": ("reliable", "volatile", 1000),
+    "/fleet/users": ("reliable", "volatile", 100),
     "/fleet/experience": ("reliable", "volatile", 1000),
     "/fleet/episode_metrics": ("reliable", "transient_local", 100),
 }

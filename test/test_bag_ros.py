@@ -100,7 +100,7 @@ def test_recorder_writes_raw_cdr_of_fleet_and_discovered_topics(ros, tmp_path):
     assert by_topic["/fleet/extra"] == [serialize_message(m) for m in sent["extra"]]  # no padding in String
     assert [deserialize_message(d, EpisodeMetrics) for d in by_topic[qos.EPISODE_METRICS]] == [late]
     assert contents.topics["/fleet/extra"].msgtype == "std_msgs/msg/String"
-    assert contents.topics[qos.UAV_STATES].offered_qos[0].reliability.name == "BEST_EFFORT"
+    assert contents.topics[qos.UAV_STATES].offered_qos[0].reliability.name == "RELIABLE"  # analysed: lossless
     assert contents.topics[qos.EPISODE_METRICS].offered_qos[0].durability.name == "TRANSIENT_LOCAL"
     decoded = contents.decode([m for m in contents.messages if m.topic == qos.UAV_STATES][3])
     assert decoded.step == 3 and decoded.true_position.x == 3.0

@@ -9,4 +9,5 @@
 * :mod:`.metrics`    per-episode metrics rebuilt from recorded messages
 * :mod:`.analyze`    ``qmacn-analyze BAG --out DIR``
 * :mod:`.timeline`   the playback schedule used by ``qmacn-play``
+* :mod:`.cdr`        ``(episode, step)`` read from a raw message (the recorder's progress)
 """

@@ -111,6 +111,7 @@ class BagWriter:
         self._prior: dict[str, dict] = {}  # topics of the files continued (append): metadata entries
         self._next_index = 0
         self.continued: list[str] = []  # what was done to the earlier files (append)
+        self.earlier_files = 0  # files of the bag before this writer (append)
         if self.path.exists():
             self._adopt_files()
         else:
@@ -141,6 +142,7 @@ class BagWriter:
                     "count": 0})
                 entry["count"] += sum(1 for c, _, _ in result.messages if c == channel_id)
             self._next_index = index + 1
+        self.earlier_files = len(self._closed_files)
         (self.path / "metadata.yaml").unlink(missing_ok=True)  # rewritten on close, listing every file
 
     @staticmethod

@@ -19,7 +19,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rosbags.interfaces import QosDurability, QosReliability
+from rosbags.interfaces import QosDurability
 
 from qmacn_ros.bag.reader import BagContents, BagReadError, RawMessage, read_bag
 from qmacn_ros.bag.timeline import PlaybackStats, Player, select, validate_rate
@@ -27,15 +27,18 @@ from qmacn_ros.nodes.recorder_node import message_class
 
 
 def publisher_qos(offered: Sequence[object]) -> QoSProfile:
-    """The QoS to republish with: the first recorded offered profile, else reliable depth 10."""
+    """The QoS to republish with: the first recorded offered profile's depth and durability, reliable.
+
+    Always reliable: a reliable writer serves reliable and best-effort readers alike, so a bag recorded
+    when the state topics were best effort still reaches today's recorder, which reads them reliably.
+    """
     if not offered:
         return QoSProfile(depth=10)
     qos = offered[0]
-    best_effort = qos.reliability == QosReliability.BEST_EFFORT
     transient = qos.durability == QosDurability.TRANSIENT_LOCAL
     return QoSProfile(
         depth=max(int(qos.depth), 1),
-        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
     )
 

@@ -10,6 +10,10 @@ time (like ``ros2 bag record``).
   publisher, with a QoS adapted to the publishers (best effort if any offers best effort; transient
   local if all offer it).
 * ``topics`` (comma-separated) restricts recording to those names.
+* It publishes its status on ``/fleet/recorder_status`` (:mod:`qmacn_ros.fleet.status`): whether every
+  per-UAV move subscription has matched a publisher (the sim waits for that before step 0), and the
+  ``(episode, step)`` of the last ``UserStates`` written (the sim's backpressure).
+* ``append``: continue an existing bag in a new file (a restarted recorder, ``scripts/fleet.sh``).
 
 It closes the bag (``metadata.yaml``) on Ctrl-C, SIGTERM or after ``max_duration_s``; killed with SIGKILL
 it leaves a bag readable up to its last flush (``flush_interval_s``; see docs/recording.md).
@@ -23,9 +27,12 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import UInt64MultiArray
 
+from qmacn_ros.bag.cdr import header_episode_step
 from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
 from qmacn_ros.configuration import ConfigError, bounded
+from qmacn_ros.fleet.status import RecorderStatus, new_boot_id
 from qmacn_ros.nodes import qos as fleet_qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
 
@@ -43,7 +50,8 @@ FLEET_TYPES = {
 class RecorderSettings(BagWriterConfig):
     """ROS parameters of the recorder node: the bag writer's (split and flush) plus these."""
 
-    bag_path: str = ""  # new bag directory; "" = bags/fleet_<UTC time>
+    bag_path: str = bounded("", doc="new bag directory; empty = bags/fleet_<UTC time>")
+    append: bool = bounded(False, doc="continue bag_path in a new file if it exists (a restarted recorder)")
     namespace: str = fleet_qos.NAMESPACE
     topics: str = ""  # comma-separated topic names to record; "" = all fleet topics
     n_uavs: int = bounded(4, ge=1, le=255, doc="number of UAVs (per-UAV observation/move topics)")
@@ -78,6 +86,8 @@ def bag_qos(profile: QoSProfile) -> object:
     return qos_profile(reliability, durability, max(int(profile.depth), 1))
 
 
+STATUS_EVERY = 4  # report the progress after this many UserStates (and on the status timer)
+STATUS_PERIOD_S = 0.05
 RECORDER_DEPTH = 1000  # reader history: a recorder busy for a moment must not overwrite what it received
 
 
@@ -109,9 +119,19 @@ class RecorderNode(FleetNode):
         self.settings = declare_settings(self, RecorderSettings, "recorder")
         s = self.settings
         path = Path(s.bag_path or f"bags/fleet_{time.strftime('%Y%m%d_%H%M%S', time.gmtime())}")
-        if path.exists():
-            raise ConfigError("recorder.bag_path", f"{path} exists already; a recorder only writes new bags")
-        self.writer = BagWriter(path, s.writer_config())
+        if path.exists() and not (s.append and path.is_dir()):
+            raise ConfigError("recorder.bag_path", f"{path} exists already; a recorder only writes new bags "
+                                                   "(-p append:=true continues one)")
+        self.writer = BagWriter(path, s.writer_config(), append=s.append)
+        for line in self.writer.continued:
+            self.get_logger().warning(f"continuing {path}: {line}")
+        self.boot_id = new_boot_id()
+        self._own_status = fleet_qos.RECORDER_STATUS
+        self._users_topic = s.namespace.rstrip("/") + fleet_qos.USERS[len(fleet_qos.NAMESPACE):]
+        self.status_pub = self.create_publisher(UInt64MultiArray, self._own_status, fleet_qos.status_qos())
+        self._last_step: tuple[int, int] | None = None
+        self._unreported = 0
+        self._matched = False
         self.counts: dict[str, int] = {}
         self.dropped: dict[str, str] = {}
         self.write_errors: dict[str, int] = {}
@@ -125,7 +145,10 @@ class RecorderNode(FleetNode):
         self._discover()
         self.create_timer(s.discovery_period_s, self._discover)
         self.create_timer(min(s.flush_interval_s, 0.5), self._tick)
-        self.get_logger().info(f"recording {len(self._recorded_subs)} topics to {path}")
+        self.create_timer(STATUS_PERIOD_S, self._status_tick)
+        files = self.writer.earlier_files
+        self.get_logger().info(f"recording {len(self._recorded_subs)} topics to {path}"
+                               + (f" (continued after {files} earlier file(s))" if files else ""))
 
     def _fleet_topics(self) -> dict[str, tuple[str, QoSProfile]]:
         n = self.settings.n_uavs
@@ -166,11 +189,34 @@ class RecorderNode(FleetNode):
             self.write_errors[topic] = self.write_errors.get(topic, 0) + 1
             return
         self.counts[topic] += 1
+        if topic == self._users_topic:
+            try:
+                self._last_step = header_episode_step(data)
+            except ValueError:
+                return
+            self._unreported += 1
+            if self._unreported >= STATUS_EVERY:
+                self._publish_status()
+
+    def _publish_status(self) -> None:
+        self._unreported = 0
+        status = RecorderStatus(self.boot_id, self._matched, self._last_step)
+        self.status_pub.publish(UInt64MultiArray(data=status.encode()))
+
+    def _status_tick(self) -> None:
+        """Report a change of the matching or unreported progress even while nothing arrives."""
+        matched = all(sub.get_publisher_count() > 0 for topic, sub in self._recorded_subs.items()
+                      if topic.endswith("/move"))
+        if matched != self._matched or self._unreported:
+            self._matched = matched
+            self._publish_status()
 
     def _discover(self) -> None:
         prefix = self.settings.namespace.rstrip("/") + "/"
         for topic, types in self.get_topic_names_and_types():
             if topic in self._recorded_subs or topic in self.dropped or not types:
+                continue
+            if topic == self._own_status:
                 continue
             if (self._wanted is not None and topic not in self._wanted) or (
                 self._wanted is None and not topic.startswith(prefix)
