@@ -15,6 +15,7 @@ from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, par
 from qmacn_ros.bag.analyze import coverage_radius_from_markers
 from qmacn_ros.bag.analyze import main as analyze_main
 from qmacn_ros.bag.reader import read_bag
+from qmacn_ros.bag.writer import BagWriter
 from qmacn_ros.env import load_env_config
 from qmacn_ros.nodes.markers import coverage_radius_m
 from qmacn_ros.nodes.recorder_node import RecorderNode
@@ -70,3 +71,23 @@ def test_recorded_fleet_run_analyzes_to_the_live_metrics(ros, tmp_path):
         assert row["reward_source"] == "UserStates" and row["notes"] == ""
         assert float(row["total_reward"]) == summary.total_reward
         assert float(row["mean_overlap"]) == summary.mean_overlap
+
+    # the gap report: every per-step message against the steps played; then a copy with moves lost
+    report = (tmp_path / "out" / "report.txt").read_text()
+    for kind, n in (("Observation", 3 * STEPS * N_UAVS), ("Move", 3 * STEPS * N_UAVS),
+                    ("UavState", 3 * (STEPS + 1) * N_UAVS), ("UserStates", 3 * (STEPS + 1)),
+                    ("Experience", 2 * STEPS)):
+        assert f"  {kind}: {n} of {n} expected\n" in report, report
+    with BagWriter(tmp_path / "gapped", typestore=contents.typestore) as writer:
+        for topic, info in sorted(contents.topics.items()):
+            writer.add_topic(topic, info.msgtype, info.offered_qos)
+        lost = 0
+        for message in contents.messages:
+            if message.topic == "/fleet/uav_1/move" and lost < 2:  # the first two moves of UAV 1
+                lost += 1
+                continue
+            writer.write(message.topic, message.timestamp_ns, message.data)
+    assert analyze_main([str(tmp_path / "gapped"), "--out", str(tmp_path / "out2")]) == 3
+    report = (tmp_path / "out2" / "report.txt").read_text()
+    assert f"  Move: {3 * STEPS * N_UAVS - 2} of {3 * STEPS * N_UAVS} expected (2 missing)" in report
+    assert f"Move of UAV 1 missing for 2 of {STEPS} steps (0, 1)" in report

@@ -160,7 +160,7 @@ def test_repair_turns_a_killed_bag_into_a_closed_one(tmp_path):
     assert [(t, s) for t, s, _ in fixed] == [(r.topic, r.timestamp_ns) for r in run[: len(fixed)]]
     contents = read_bag(tmp_path / "fixed")
     assert (
-        contents.complete and contents.topics["/fleet/users"].offered_qos[0].reliability.name == "BEST_EFFORT"
+        contents.complete and contents.topics["/fleet/users"].offered_qos[0].depth == 100  # bag_synthetic.QOS
     )
 
 

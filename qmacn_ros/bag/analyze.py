@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import math
 import sys
 from pathlib import Path
 
+from qmacn_ros.bag.gaps import episode_gaps, gap_lines, index_steps
 from qmacn_ros.bag.metrics import (
     EPISODE_METRICS,
     EXPERIENCE,
@@ -139,6 +141,15 @@ def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tupl
     decoded, problems = decode_fleet_messages(contents)
     traces = collect(decoded, problems)
     rows = [rebuild(t) for t in traces]
+    steps_index = index_steps(contents.messages, contents.topics)
+    n_uavs = max((t.n_uavs() for t in traces), default=0)
+    for i, t in enumerate(traces):  # messages per topic against the steps played
+        gap_problems, gap_notes = episode_gaps(t, steps_index, n_uavs)
+        if gap_problems or gap_notes:
+            rows[i] = dataclasses.replace(rows[i], problems=rows[i].problems + tuple(gap_problems),
+                                          notes=rows[i].notes + tuple(gap_notes))
+    if steps_index.unreadable:
+        problems.append(f"{steps_index.unreadable} per-step messages without a readable (episode, step)")
     latest = {t.episode: t for t in traces}  # a map shows the latest trace of an episode number
     out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out / "episodes.csv")
@@ -159,7 +170,10 @@ def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tupl
         written.append(f"map_episode_{episode}.png")
 
     mismatched = [r for r in rows if compare(r)]
-    lines = [contents.report(), *[f"problem: {p}" for p in problems], f"episodes: {len(rows)}"]
+    lines = [contents.report(), *[f"problem: {p}" for p in problems],
+             "messages against the steps played (finished episodes):",
+             *gap_lines(traces, steps_index, n_uavs),
+             f"episodes: {len(rows)}"]
     for r in rows:
         state = "no live metrics" if r.live is None else ("matches live" if not compare(r) else "DIFFERS")
         lines.append(
