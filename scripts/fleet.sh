@@ -18,6 +18,12 @@
 #   --no-analyze        record but do not run qmacn-analyze
 #   --keys DIR          the fleet's keys (qmacn-keys DIR; default: new ones in OUT/keys)
 #   --no-auth           switch message authentication off (docs/fleet.md "Authentication")
+#   --hosts             run as separate hosts: a ground host (sim, learner, recorder) and one host per UAV
+#                       (its agent), each a network namespace on a bridge; needs root (docs/fleet.md "Hosts")
+#   --discovery MODE    with --hosts: subnet (multicast discovery, default) or static (ROS_STATIC_PEERS only)
+#   --repair MODE       with --hosts: fast (20 ms DDS heartbeats, default) or default (Fast DDS's 3 s)
+#   --loss PCT          with --hosts: drop PCT % of each UAV host's UDP datagrams, both ways (nftables)
+#   --link-flap M:T1-T2 with --hosts: UAV M's link down from T1 to T2 s after the sim saw every peer (repeatable)
 #   -h, --help          this text
 # Exit status: 0 done, 1 a process failed, 2 bad usage, 124 timeout, 130 interrupted.
 set -euo pipefail
@@ -25,6 +31,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 MOVE_TIMEOUT="" OUT="" DOMAIN_ID=""
 TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS=""
+HOSTS=0 DISCOVERY=subnet REPAIR=fast LOSS=0 FLAPS=() HOSTS_STATE=""
 
 say() { printf '\033[1m[fleet]\033[0m %s\n' "$*"; }
 die() { printf '[fleet] error: %s\n' "$*" >&2; exit 2; }
@@ -47,6 +54,11 @@ while (($#)); do
         --no-analyze) ANALYZE=0; shift;;
         --keys) KEYS="${2:-}"; shift 2 || die "--keys needs a value";;
         --no-auth) AUTH=0; shift;;
+        --hosts) HOSTS=1; shift;;
+        --discovery) DISCOVERY="${2:-}"; shift 2 || die "--discovery needs a value";;
+        --loss) LOSS="${2:-}"; shift 2 || die "--loss needs a value";;
+        --repair) REPAIR="${2:-}"; shift 2 || die "--repair needs a value";;
+        --link-flap) FLAPS+=("${2:-}"); shift 2 || die "--link-flap needs a value";;
         -h|--help) usage; exit 0;;
         *) usage >&2; die "unknown option: $1";;
     esac
@@ -62,6 +74,19 @@ if [[ -n "$DOMAIN_ID" ]]; then
     is_uint "$DOMAIN_ID" && ((DOMAIN_ID <= 232)) || die "--domain-id must be in 0..232, got '$DOMAIN_ID'"
 else
     DOMAIN_ID=$((101 + RANDOM % 100))
+fi
+if ((HOSTS)); then  # hosts: qmacn_ros/fleet/hosts.py
+    ((EUID == 0)) || die "--hosts makes a network namespace per host: it needs root (the one-host mode does not)"
+    [[ "$DISCOVERY" == subnet || "$DISCOVERY" == static ]] || die "--discovery must be subnet or static, got '$DISCOVERY'"
+    [[ "$REPAIR" == fast || "$REPAIR" == default ]] || die "--repair must be fast or default, got '$REPAIR'"
+    is_number "$LOSS" && awk -v p="$LOSS" 'BEGIN { exit !(p < 100) }' || die "--loss must be a percentage below 100, got '$LOSS'"
+    for spec in "${FLAPS[@]}"; do
+        [[ "$spec" =~ ^([0-9]+):([0-9]+([.][0-9]+)?)-([0-9]+([.][0-9]+)?)$ ]] \
+            && awk -v a="${BASH_REMATCH[2]}" -v b="${BASH_REMATCH[4]}" 'BEGIN { exit !(a < b) }' \
+            || die "--link-flap wants M:T1-T2 with T1 < T2 (seconds), got '$spec'"
+    done
+elif [[ "$LOSS" != 0 || ${#FLAPS[@]} -gt 0 || "$DISCOVERY" != subnet || "$REPAIR" != fast ]]; then
+    die "--loss, --link-flap, --discovery and --repair need --hosts"
 fi
 if [[ -n "$PROFILE" ]]; then
     [[ -f "$PROFILE" ]] || die "profile not found: $PROFILE"
@@ -89,6 +114,7 @@ import sys
 from qmacn_ros.env import load_env_config
 from qmacn_ros.fleet.profile import resolve_profile
 print(load_env_config(str(resolve_profile(sys.argv[1]))).world.n_uavs)' "$PROFILE")" || die "cannot read the profile"
+for spec in "${FLAPS[@]}"; do ((${spec%%:*} < N_UAVS)) || die "--link-flap UAV must be below $N_UAVS: '$spec'"; done
 AUTH_ARGS=(-p "authenticate:=false")  # authentication (qmacn_ros/fleet/auth.py): keys per run unless --keys
 if ((AUTH)); then
     if [[ -z "$KEYS" ]]; then
@@ -113,7 +139,9 @@ set -m  # every child gets its own process group: signals reach it and whatever 
 NAMES=() PIDS=()
 start() {  # start NAME EXE ARGS...: run EXE in the background, output to logs/NAME.log
     local name="$1" exe; exe="$(executable "$2")"; shift 2
-    "${PDEATH[@]}" "${LAUNCH[@]}" "$exe" "$@" > "$OUT/logs/$name.log" 2>&1 &
+    local host=()  # with --hosts: ip netns exec <its host> env <its discovery settings>
+    [[ -z "$HOSTS_STATE" ]] || mapfile -t host < <(python -m qmacn_ros.fleet.hosts prefix --state "$HOSTS_STATE" --process "$name")
+    "${PDEATH[@]}" "${host[@]}" "${LAUNCH[@]}" "$exe" "$@" > "$OUT/logs/$name.log" 2>&1 &
     NAMES+=("$name") PIDS+=("$!")
     echo "$name $!" >> "$OUT/pids"  # for whoever needs to check on them (the tests)
 }
@@ -142,9 +170,15 @@ cleanup() {
     ((CLEANED)) && return
     CLEANED=1
     if ((${#PIDS[@]})); then stop_all; fi
+    [[ -z "$HOSTS_STATE" ]] || python -m qmacn_ros.fleet.hosts down --state "$HOSTS_STATE" || true
 }
 trap cleanup EXIT
 trap 'say "interrupted: stopping every process"; cleanup; exit 130' INT TERM HUP
+if ((HOSTS)); then
+    HOSTS_STATE="$OUT/hosts.json"
+    python -m qmacn_ros.fleet.hosts up --run "f$$" --uavs "$N_UAVS" --discovery "$DISCOVERY" --loss "$LOSS" \
+        --repair "$REPAIR" --state "$HOSTS_STATE" || { say "FAILED: could not make the hosts"; exit 1; }
+fi
 
 # --- start the fleet -----------------------------------------------------------------------------
 say "run folder $OUT; ROS_DOMAIN_ID=$ROS_DOMAIN_ID; $N_UAVS UAVs; $TRAINING training + $INFERENCE inference episodes"
@@ -168,6 +202,12 @@ SIM_ARGS=(--ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "training_episode
 [[ -n "$MOVE_TIMEOUT" ]] && SIM_ARGS+=(-p "move_timeout_s:=$MOVE_TIMEOUT")
 start sim sim "${SIM_ARGS[@]}"
 SIM_PID="${PIDS[-1]}"
+for spec in "${FLAPS[@]}"; do  # each stays up (restoring the link when stopped) like the other children
+    python -m qmacn_ros.fleet.hosts flap --state "$HOSTS_STATE" --spec "$spec" --after-log "$OUT/logs/sim.log" \
+        --pattern "every peer is up" > "$OUT/logs/flap_${spec%%:*}.log" 2>&1 &
+    NAMES+=("flap_${spec%%:*}") PIDS+=("$!")
+    echo "flap_${spec%%:*} $!" >> "$OUT/pids"
+done
 say "started ${#PIDS[@]} processes (logs in $OUT/logs); waiting for the sim"
 
 # --- watch: progress, failures, timeout -------------------------------------------------------------

@@ -1,0 +1,316 @@
+"""The fleet across hosts: network namespaces, DDS discovery over veth links, loss, link flaps, cleanup.
+
+Needs root (CI runs as root) and iproute2; the loss and static-discovery tests need nftables, which the
+hosts module installs with apt when it is missing. Every namespace made here is removed again, checked
+against ``ip netns list`` before and after.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from qmacn_ros.fleet import hosts
+
+ROOT = Path(__file__).resolve().parents[1]
+FLEET = ROOT / "scripts" / "fleet.sh"
+PROBE = Path(__file__).resolve().parent / "hosts_probe.py"
+EXE = ROOT / "install" / "qmacn_ros" / "lib" / "qmacn_ros"
+
+needs_root = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
+                                reason="network namespaces need root and iproute2")
+needs_install = pytest.mark.skipif(not (EXE / "sim").exists(), reason="not set up: run scripts/setup.sh")
+
+
+def _run_id(tag: str) -> str:
+    return f"t{os.getpid() % 100000}{tag}"
+
+
+@pytest.fixture
+def namespaces_unchanged():
+    """``ip netns list`` is the same after the test as before it (and whatever the test left is removed)."""
+    if os.geteuid() != 0 or shutil.which("ip") is None:
+        yield None
+        return
+    before = set(hosts.list_namespaces())
+    made: list[hosts.Network] = []
+    yield made
+    for net in made:
+        hosts.down(net)
+    assert set(hosts.list_namespaces()) == before
+
+
+def _up(made, tag, n_uavs=2, **kwargs) -> hosts.Network:
+    net = hosts.plan(_run_id(tag), n_uavs, profile_dir="/tmp", **kwargs)
+    made.append(net)
+    hosts.up(net, say=lambda _line: None)
+    return net
+
+
+def _in_host(net, process, *cmd):
+    return [*hosts.prefix(net, process), *cmd]
+
+
+# ---------------------------------------------------------------------------- no root needed
+
+
+def test_plan_names_addresses_and_validation(tmp_path):
+    net = hosts.plan("abc", 3, profile_dir=tmp_path)
+    assert [h.address for h in net.hosts] == ["198.18.0.1", "198.18.0.11", "198.18.0.12", "198.18.0.13"]
+    assert net.namespaces == ["qmacn-abc-net", "qmacn-abc-ground", "qmacn-abc-uav0", "qmacn-abc-uav1",
+                              "qmacn-abc-uav2"]
+    assert net.host_of("sim") == net.host_of("learner") == net.host_of("recorder") == net.ground
+    assert net.host_of("agent_2") == net.uav(2)
+    assert hosts.Network.from_json(net.to_json()) == net
+    for bad in (dict(run="a-b", n_uavs=1), dict(run="x", n_uavs=0), dict(run="x", n_uavs=1, discovery="mdns"),
+                dict(run="x", n_uavs=1, loss_pct=100.0), dict(run="x", n_uavs=1, repair="slow")):
+        with pytest.raises(ValueError):
+            hosts.plan(**bad)
+
+
+def test_discovery_environment_of_each_mode(tmp_path):
+    subnet = hosts.process_env(hosts.plan("a", 2, profile_dir=tmp_path))
+    assert subnet["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET" and "ROS_STATIC_PEERS" not in subnet
+    assert subnet["FASTDDS_BUILTIN_TRANSPORTS"] == "UDPv4"  # no shared memory past the links
+    assert subnet["FASTRTPS_DEFAULT_PROFILES_FILE"].endswith("qmacn-a-dds.xml")
+    static = hosts.process_env(hosts.plan("a", 2, discovery="static", repair="default", profile_dir=tmp_path))
+    assert static["ROS_STATIC_PEERS"] == "198.18.0.1;198.18.0.11;198.18.0.12"
+    assert static["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in static
+    words = hosts.prefix(hosts.plan("a", 2, profile_dir=tmp_path), "agent_1")
+    assert words[:4] == ["ip", "netns", "exec", "qmacn-a-uav1"] and "-u" in words
+
+
+def test_fault_rules_text():
+    rules = hosts.fault_rules(10, block_multicast=True)
+    assert 'iifname != "lo" meta l4proto udp numgen random mod 100 < 10 drop' in rules
+    assert 'oifname != "lo" ip daddr 224.0.0.0/4 drop' in rules
+    assert "drop" not in hosts.fault_rules(0, block_multicast=False)
+
+
+def test_link_flap_spec():
+    assert hosts.parse_flap("1:2.5-4", 4) == (1, 2.5, 4.0)
+    for bad in ("1:4-2", "4:1-2", "x", "1:2"):
+        with pytest.raises(ValueError):
+            hosts.parse_flap(bad, 4)
+
+
+def test_fleet_sh_hosts_without_root_exits_2(tmp_path):
+    if os.geteuid() == 0:
+        cmd = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", "bash", str(FLEET), "--hosts"]
+        if shutil.which("setpriv") is None:
+            pytest.skip("no setpriv to drop root")
+    else:
+        cmd = ["bash", str(FLEET), "--hosts"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd="/")
+    assert proc.returncode == 2, proc.stderr
+    assert "needs root" in proc.stderr
+
+
+def test_fleet_sh_loss_needs_hosts():
+    proc = subprocess.run(["bash", str(FLEET), "--loss", "10"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "need --hosts" in proc.stderr
+
+
+# ---------------------------------------------------------------------------- namespaces
+
+
+@needs_root
+def test_hosts_up_and_down(namespaces_unchanged):
+    root_links = subprocess.run(["ip", "-o", "link"], capture_output=True, text=True).stdout
+    net = _up(namespaces_unchanged, "a", n_uavs=2)
+    assert set(net.namespaces) <= set(hosts.list_namespaces())
+    for h in net.hosts:
+        addr = subprocess.run(["ip", "-n", h.netns, "-o", "-4", "addr", "show", "eth0"], capture_output=True,
+                              text=True).stdout
+        assert f"{h.address}/24" in addr
+        routes = subprocess.run(["ip", "-n", h.netns, "route"], capture_output=True, text=True).stdout
+        assert "default" not in routes  # nothing leaves the namespaces
+        assert sorted(r.split()[0] for r in routes.splitlines()) == ["198.18.0.0/24", "224.0.0.0/4"]
+    # the caller's namespace is untouched: no new link, no 198.18 address
+    assert subprocess.run(["ip", "-o", "link"], capture_output=True, text=True).stdout == root_links
+    assert "198.18." not in subprocess.run(["ip", "-o", "addr"], capture_output=True, text=True).stdout
+    hosts.set_link(net, 1, False)
+    state = subprocess.run(["ip", "-n", net.switch, "-o", "link", "show", net.uav(1).port],
+                           capture_output=True, text=True).stdout
+    assert "state DOWN" in state
+    hosts.set_link(net, 1, True)
+    assert sorted(hosts.down(net)) == sorted(net.namespaces)
+
+
+@needs_root
+def test_failed_setup_removes_what_it_made(namespaces_unchanged, monkeypatch):
+    net = hosts.plan(_run_id("f"), 2, profile_dir="/tmp")
+    namespaces_unchanged.append(net)
+    calls = []
+    real = hosts._run
+
+    def failing(*cmd, **kwargs):
+        calls.append(cmd)
+        if len(calls) == 12:
+            raise hosts.HostsError("injected failure")
+        return real(*cmd, **kwargs)
+
+    monkeypatch.setattr(hosts, "_run", failing)
+    with pytest.raises(hosts.HostsError, match="injected"):
+        hosts.up(net, say=lambda _line: None)
+    assert not [ns for ns in hosts.list_namespaces() if ns.startswith(f"qmacn-{net.run}-")]
+
+
+@needs_root
+@pytest.mark.parametrize("discovery", ["subnet", "static"])
+def test_dds_discovery_across_hosts(namespaces_unchanged, discovery):
+    """A publisher on the ground host reaches a subscriber on a UAV host, over the links only."""
+    net = _up(namespaces_unchanged, discovery[:2], n_uavs=1, discovery=discovery)
+    assert _probe_pair(net, lambda words: words, wait_s=60) == 0
+    if discovery == "static":
+        # the control: the same hosts without the static peers (multicast discovery, but multicast is
+        # dropped there) find nobody, so it was the static peers that did it
+        def no_peers(words):
+            return [w.replace("=LOCALHOST", "=SUBNET") for w in words
+                    if not w.startswith("ROS_STATIC_PEERS=")]
+        assert _probe_pair(net, no_peers, wait_s=8) == 1
+
+
+def _probe_pair(net, change, wait_s) -> int:
+    """Publisher on the ground host, subscriber on UAV 0's; the subscriber's exit status."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 50))
+    pub = subprocess.Popen([*change(hosts.prefix(net, "sim")), sys.executable, str(PROBE), "dds-pub"],
+                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        sub = subprocess.run([*change(hosts.prefix(net, "agent_0")), sys.executable, str(PROBE), "dds-sub",
+                              "3", str(wait_s)], env=env, capture_output=True, text=True, timeout=wait_s + 60)
+        return sub.returncode
+    finally:
+        pub.send_signal(signal.SIGINT)
+        pub.wait(timeout=20)
+
+
+@needs_root
+def test_loss_drops_that_share_of_udp(namespaces_unchanged):
+    net = _up(namespaces_unchanged, "l", n_uavs=1, loss_pct=20)
+    recv = subprocess.Popen(_in_host(net, "agent_0", sys.executable, str(PROBE), "udp-recv", "5555", "4"),
+                            stdout=subprocess.PIPE, text=True)
+    time.sleep(1.0)  # the receiver binds
+    subprocess.run(_in_host(net, "sim", sys.executable, str(PROBE), "udp-send", net.uav(0).address, "5555",
+                            "3000"), check=True, timeout=60)
+    received = int(recv.communicate(timeout=30)[0].strip())
+    # 20 % dropped on the UAV host's way in: 2400 expected, binomial sd ~22; a wide band, never flaky
+    assert 2150 < received < 2650, received
+    rules = subprocess.run(["ip", "netns", "exec", net.uav(0).netns, "nft", "list", "table", "inet",
+                            hosts.FAULT_TABLE], capture_output=True, text=True).stdout
+    assert "numgen random mod 100 < 20 drop" in rules
+    ground = subprocess.run(["ip", "netns", "exec", net.ground.netns, "nft", "list", "ruleset"],
+                            capture_output=True, text=True).stdout
+    assert "numgen" not in ground  # only the UAV hosts' links are lossy
+
+
+# ---------------------------------------------------------------------------- fleet.sh --hosts
+
+
+def _fleet(out: Path, *args: str, timeout_s: float = 400) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    env.pop("ROS_DOMAIN_ID", None)
+    return subprocess.run(["bash", str(FLEET), "--out", str(out), "--move-timeout", "1", *args],
+                          capture_output=True, text=True, timeout=timeout_s, env=env)
+
+
+def _no_child_alive(out: Path) -> None:
+    for line in (out / "pids").read_text().splitlines():
+        pid = int(line.split()[1])
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
+def _bag_steps(bag: Path):
+    from qmacn_ros.bag.gaps import index_steps
+    from qmacn_ros.bag.reader import read_bag
+
+    contents = read_bag(bag)
+    counts = {}
+    for m in contents.messages:
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    return index_steps(contents.messages, contents.topics), counts
+
+
+@needs_root
+@needs_install
+def test_fleet_across_hosts_under_loss(tmp_path, namespaces_unchanged):
+    """--hosts --loss 10: completes, records every step's messages, leaves no namespace or process."""
+    out = tmp_path / "run"
+    steps, episodes, n_uavs = 8, 3, 4
+    proc = _fleet(out, "--hosts", "--loss", "10", "--training", "2", "--inference", "1",
+                  "--max-steps", str(steps))
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert "discovery subnet, loss 10 % per UAV host" in proc.stdout
+    assert "removed 6 namespaces" in proc.stdout
+    _no_child_alive(out)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["episodes"] == episodes and summary["steps"] == episodes * steps
+    assert summary["authenticated"] and summary["auth_rejections"] == {}
+    index, counts = _bag_steps(out / "bag")
+    timeouts = summary["move_timeouts_per_uav"]
+    for m in range(n_uavs):
+        for e in range(episodes):
+            assert index.steps["Observation"][m][e] == set(range(steps)), (m, e)
+        moves = sum(len(index.steps["Move"][m][e]) for e in range(episodes))
+        assert moves + timeouts[m] >= episodes * steps  # every step: a recorded move or a counted timeout
+    for e in range(2):
+        assert index.steps["Experience"][-1][e] == set(range(steps))
+    assert counts["/fleet/users"] == episodes * (steps + 1)
+    assert counts["/fleet/uav_states"] == episodes * (steps + 1) * n_uavs
+    assert (out / "analysis" / "episodes.csv").is_file()
+
+
+@needs_root
+@needs_install
+def test_link_flap_hovers_and_rejoins(tmp_path, namespaces_unchanged):
+    """UAV 1's link down for 3 s: its moves time out (hover), its agent keeps running, it answers again."""
+    out = tmp_path / "run"
+    steps = 30
+    proc = _fleet(out, "--hosts", "--link-flap", "1:0-3", "--training", "1", "--inference", "2",
+                  "--max-steps", str(steps), "--no-analyze")
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    flap_log = (out / "logs" / "flap_1.log").read_text()
+    assert "link down" in flap_log and "link up" in flap_log
+    summary = json.loads((out / "summary.json").read_text())
+    per_uav = summary["move_timeouts_per_uav"]
+    assert per_uav[1] > 0 and per_uav[0] == per_uav[2] == per_uav[3] == 0, per_uav
+    assert summary["per_episode"][-1]["move_timeouts"] == 0  # back after the flap: it answers every step
+    index, _ = _bag_steps(out / "bag")
+    assert index.steps["Move"][1][2] == set(range(steps))
+    _no_child_alive(out)
+
+
+@needs_root
+@needs_install
+def test_ctrl_c_removes_the_hosts(tmp_path, namespaces_unchanged):
+    out = tmp_path / "run"
+    env = dict(os.environ)
+    env.pop("ROS_DOMAIN_ID", None)
+    proc = subprocess.Popen(["bash", str(FLEET), "--out", str(out), "--hosts", "--training", "50"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:  # the sim is running
+            log = out / "logs" / "sim.log"
+            if log.exists() and "every peer is up" in log.read_text(errors="replace"):
+                break
+            time.sleep(0.2)
+        os.killpg(proc.pid, signal.SIGINT)
+        text, _ = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, text[-3000:]
+    assert "removed 6 namespaces" in text
+    _no_child_alive(out)
