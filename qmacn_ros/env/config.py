@@ -190,6 +190,20 @@ class RewardConfig:
 
 
 @dataclass(frozen=True)
+class NormalizeConfig:
+    """The normalisation step between the env and the networks (``normalize.py``, docs/environment.md).
+
+    ``state_order`` "user": the state as defined, s = [c_mn, q_mn] with users in their drawn order;
+    "canonical": each UAV's row of c and of q sorted in descending order (its served users' qualities,
+    best first, then zeros). Users are exchangeable (i.i.d., redrawn every episode) and served by at most
+    one UAV (q_mn > 0 iff c_mn = 1), so this is the same state up to a relabelling of the users that
+    cannot change its value; it frees the critic from learning that invariance.
+    """
+
+    state_order: Literal["user", "canonical"] = "user"
+
+
+@dataclass(frozen=True)
 class EnvConfig:
     """The ``env`` section of a profile."""
 
@@ -199,6 +213,7 @@ class EnvConfig:
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
+    normalize: NormalizeConfig = field(default_factory=NormalizeConfig)
 
     def __post_init__(self) -> None:
         if self.world.altitude_m > self.uav.service_ceiling_m:

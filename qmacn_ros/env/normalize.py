@@ -61,12 +61,32 @@ def state_scale(config: EnvConfig) -> float:
     return max_quality(config.traffic, max(config.channel.mcs_rate_mbps))
 
 
+def canonical_state(state: np.ndarray, n_uavs: int, n_users: int) -> np.ndarray:
+    """States (..., 2 M N) with each UAV's row of c_mn and of q_mn sorted in descending order.
+
+    A user is served by at most one UAV and q_mn > 0 exactly where c_mn = 1, so the sorted c row is
+    k ones then zeros and the sorted q row holds the same k served users' qualities, best first: the state
+    up to a relabelling of the (exchangeable) users (``env.normalize.state_order: canonical``).
+    """
+    state = np.asarray(state)
+    mn = n_uavs * n_users
+    lead = state.shape[:-1]
+    c = state[..., :mn].reshape(*lead, n_uavs, n_users)
+    q = state[..., mn:].reshape(*lead, n_uavs, n_users)
+    c, q = -np.sort(-c, axis=-1), -np.sort(-q, axis=-1)
+    return np.concatenate([c.reshape(*lead, mn), q.reshape(*lead, mn)], axis=-1)
+
+
 def normalize_state(state: np.ndarray, config: EnvConfig) -> np.ndarray:
-    """Scale raw states (..., 2 M N) to the documented ranges, float32, same shape."""
+    """Scale raw states (..., 2 M N) to the documented ranges, float32, same shape (users in canonical
+    order if ``config.normalize.state_order`` says so)."""
     state = np.asarray(state, dtype=float)
-    mn = config.world.n_uavs * config.world.n_users
+    w = config.world
+    mn = w.n_uavs * w.n_users
     if state.shape[-1] != 2 * mn:
         raise ValueError(f"states must end with state_dim = {2 * mn}, got shape {state.shape}")
     out = state.copy()
     out[..., mn:] /= state_scale(config)
+    if config.normalize.state_order == "canonical":
+        out = canonical_state(out, w.n_uavs, w.n_users)
     return out.astype(np.float32)
