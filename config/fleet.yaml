@@ -18,6 +18,11 @@ sim:
     startup_settle_s: 1.0          # once every peer is seen, let the other endpoints match too
     wait_for_learner: true
     wait_for_recorder: false       # fleet.sh sets it when it records
+    sync: episode                  # episode: episode e+1 starts on the learner's parameters after e | async
+    sync_timeout_s: 30.0           # then start anyway (a dead learner or agent), logged and counted
+    max_steps_ahead: 20            # recorder backpressure: at most this many steps ahead of the bag
+    recorder_timeout_s: 20.0       # a recorder silent this long no longer holds the fleet back (fleet.sh
+                                   # restarts a dead one within seconds: the sim waits for it)
     episode_pause_s: 0.0
     step_period_s: 0.0             # 0 = lockstep as fast as the agents answer
     publish_markers: true
@@ -41,7 +46,7 @@ learner:
     checkpoint_path: ""            # fleet.sh sets runs/<run>/learner.pt
     resume: true
     publish_every_updates: 1       # K
-    checkpoint_every_updates: 10
+    checkpoint_every_updates: 1    # every training episode: a restarted learner loses nothing it trained
     learning_starts: 180           # one episode (the profile's 1000 needs ~6 episodes)
     updates_per_episode: 0         # 0 = the profile's
     torch_threads: 1

@@ -16,6 +16,10 @@
 #   --timeout S         give up (exit 124) after S seconds of wall time (default 900)
 #   --no-record         do not start the recorder (and do not analyse)
 #   --no-analyze        record but do not run qmacn-analyze
+#   --sync MODE         episode (default: episode e+1 runs on the parameters learned after e; one seed,
+#                       one run) or async (parameters are used whenever they arrive)
+#   --respawn-delay S   restart a crashed agent, learner or recorder after S seconds (default 1)
+#   --max-respawns N    restart each of them at most N times (default 3; 0: a crash fails the run)
 #   --keys DIR          the fleet's keys (qmacn-keys DIR; default: new ones in OUT/keys)
 #   --no-auth           switch message authentication off (docs/fleet.md "Authentication")
 #   --hosts             run as separate hosts: a ground host (sim, learner, recorder) and one host per UAV
@@ -30,7 +34,7 @@ set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 MOVE_TIMEOUT="" OUT="" DOMAIN_ID=""
-TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS=""
+TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS="" RESPAWN_DELAY=1 MAX_RESPAWNS=3 SYNC=episode
 HOSTS=0 DISCOVERY=subnet REPAIR=fast LOSS=0 FLAPS=() HOSTS_STATE=""
 
 say() { printf '\033[1m[fleet]\033[0m %s\n' "$*"; }
@@ -52,6 +56,9 @@ while (($#)); do
         --timeout) TIMEOUT="${2:-}"; shift 2 || die "--timeout needs a value";;
         --no-record) RECORD=0; shift;;
         --no-analyze) ANALYZE=0; shift;;
+        --sync) SYNC="${2:-}"; shift 2 || die "--sync needs a value";;
+        --respawn-delay) RESPAWN_DELAY="${2:-}"; shift 2 || die "--respawn-delay needs a value";;
+        --max-respawns) MAX_RESPAWNS="${2:-}"; shift 2 || die "--max-respawns needs a value";;
         --keys) KEYS="${2:-}"; shift 2 || die "--keys needs a value";;
         --no-auth) AUTH=0; shift;;
         --hosts) HOSTS=1; shift;;
@@ -69,6 +76,9 @@ is_uint "$INFERENCE" || die "--inference must be a whole number, got '$INFERENCE
 is_uint "$MAX_STEPS" || die "--max-steps must be a whole number, got '$MAX_STEPS'"
 is_uint "$SEED" || die "--seed must be a whole number, got '$SEED'"
 is_uint "$TIMEOUT" || die "--timeout must be a whole number of seconds, got '$TIMEOUT'"
+is_uint "$RESPAWN_DELAY" || die "--respawn-delay must be a whole number of seconds, got '$RESPAWN_DELAY'"
+[[ "$SYNC" == episode || "$SYNC" == async ]] || die "--sync must be episode or async, got '$SYNC'"
+is_uint "$MAX_RESPAWNS" || die "--max-respawns must be a whole number, got '$MAX_RESPAWNS'"
 [[ -z "$MOVE_TIMEOUT" ]] || is_number "$MOVE_TIMEOUT" || die "--move-timeout must be a number, got '$MOVE_TIMEOUT'"
 if [[ -n "$DOMAIN_ID" ]]; then
     is_uint "$DOMAIN_ID" && ((DOMAIN_ID <= 232)) || die "--domain-id must be in 0..232, got '$DOMAIN_ID'"
@@ -137,13 +147,24 @@ if setpriv --help 2>/dev/null | grep -q -- --pdeathsig; then PDEATH=(setpriv --p
 # --- process management --------------------------------------------------------------------------
 set -m  # every child gets its own process group: signals reach it and whatever it spawned
 NAMES=() PIDS=()
-start() {  # start NAME EXE ARGS...: run EXE in the background, output to logs/NAME.log
-    local name="$1" exe; exe="$(executable "$2")"; shift 2
+declare -A CMDS=() RESPAWNS=() DUE=()  # per process: its command (for a restart), restarts, restart time
+start() {  # start NAME EXE ARGS...: run EXE in the background, output to logs/NAME.log (a restart: same NAME)
+    local name="$1" exe; exe="$(executable "$2")"; CMDS[$name]="$(printf '%q ' "${@:2}")"; shift 2
     local host=()  # with --hosts: ip netns exec <its host> env <its discovery settings>
     [[ -z "$HOSTS_STATE" ]] || mapfile -t host < <(python -m qmacn_ros.fleet.hosts prefix --state "$HOSTS_STATE" --process "$name")
-    "${PDEATH[@]}" "${host[@]}" "${LAUNCH[@]}" "$exe" "$@" > "$OUT/logs/$name.log" 2>&1 &
-    NAMES+=("$name") PIDS+=("$!")
+    "${PDEATH[@]}" "${host[@]}" "${LAUNCH[@]}" "$exe" "$@" >> "$OUT/logs/$name.log" 2>&1 &
     echo "$name $!" >> "$OUT/pids"  # for whoever needs to check on them (the tests)
+    local i
+    for i in "${!NAMES[@]}"; do [[ "${NAMES[$i]}" == "$name" ]] && { PIDS[$i]=$!; return; }; done
+    NAMES+=("$name") PIDS+=("$!")
+}
+respawn() {  # respawn NAME: start it again as before; a recorder continues the bag in a new file
+    local name="$1" args
+    eval "args=(${CMDS[$name]})"
+    [[ "$name" == recorder ]] && args+=(-p "append:=true")
+    printf '\n[fleet] ---- restart %s of %s at %s ----\n' "${RESPAWNS[$name]}" "$name" "$(date -u +%T)" >> "$OUT/logs/$name.log"
+    start "$name" "${args[@]}"
+    say "RESTARTED: $name (restart ${RESPAWNS[$name]} of at most $MAX_RESPAWNS), pid ${PIDS[-1]}"
 }
 alive() { kill -0 "$1" 2>/dev/null; }
 stop_all() {  # SIGINT (nodes close bags and checkpoints), then SIGTERM, then SIGKILL
@@ -198,7 +219,7 @@ for ((m = 0; m < N_UAVS; m++)); do
 done
 SIM_ARGS=(--ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "training_episodes:=$TRAINING"
           -p "inference_episodes:=$INFERENCE" -p "max_steps_per_episode:=$MAX_STEPS"
-          -p "summary_path:=$OUT/summary.json" -p "wait_for_recorder:=$([[ $RECORD == 1 ]] && echo true || echo false)")
+          -p "summary_path:=$OUT/summary.json" -p "sync:=$SYNC" -p "wait_for_recorder:=$([[ $RECORD == 1 ]] && echo true || echo false)")
 [[ -n "$MOVE_TIMEOUT" ]] && SIM_ARGS+=(-p "move_timeout_s:=$MOVE_TIMEOUT")
 start sim sim "${SIM_ARGS[@]}"
 SIM_PID="${PIDS[-1]}"
@@ -222,10 +243,20 @@ while alive "$SIM_PID"; do
         fi
     fi
     for i in "${!PIDS[@]}"; do
-        if [[ "${PIDS[$i]}" != "$SIM_PID" ]] && ! alive "${PIDS[$i]}"; then
+        name="${NAMES[$i]}"
+        if [[ -n "${DUE[$name]:-}" ]]; then  # a crashed process waits for its restart
+            if ((SECONDS >= ${DUE[$name]})); then unset "DUE[$name]"; respawn "$name"; fi
+        elif [[ "${PIDS[$i]}" != "$SIM_PID" ]] && ! alive "${PIDS[$i]}"; then
             rc=0; wait "${PIDS[$i]}" || rc=$?
-            say "FAILED: ${NAMES[$i]} exited (status $rc) before the run ended; last lines of its log:"
-            tail -n 15 "$OUT/logs/${NAMES[$i]}.log" >&2 || true
+            if [[ "$name" != flap_* ]] && ((${RESPAWNS[$name]:-0} < MAX_RESPAWNS)); then  # as launch's respawn
+                RESPAWNS[$name]=$((${RESPAWNS[$name]:-0} + 1)) DUE[$name]=$((SECONDS + RESPAWN_DELAY))
+                echo "$name $rc $(date -u +%T)" >> "$OUT/restarts"
+                say "CRASHED: $name exited (status $rc); restarting it in $RESPAWN_DELAY s; last lines of its log:"
+                tail -n 5 "$OUT/logs/$name.log" || true
+                continue
+            fi
+            say "FAILED: $name exited (status $rc) before the run ended; last lines of its log:"
+            tail -n 15 "$OUT/logs/$name.log" >&2 || true
             exit 1
         fi
     done
@@ -251,18 +282,29 @@ print(f"[fleet] summary: {s['episodes']} episodes, {s['steps']} steps in {s['wal
       f"({s['steps_per_s']:.1f} steps/s), step latency p50 {s['latency_p50_ms']:.2f} ms "
       f"p99 {s['latency_p99_ms']:.2f} ms, {s['move_timeouts']} move timeouts, "
       f"newest policy v{s['newest_policy_version']}")
+print(f"[fleet] sync {s.get('sync', '?')}: {s.get('sync_wait_s', 0):.1f} s waited at episode boundaries "
+      f"({s.get('sync_timeouts', 0)} timeouts); recorder backpressure {s.get('backpressure_wait_s', 0):.1f} s "
+      f"({s.get('backpressure_timeouts', 0)} silences); restarts the sim saw: {s.get('restarts_seen') or 'none'}")
 print(f"[fleet] {'episode':>7} {'mode':>9} {'reward':>9} {'support':>8} {'QoS':>8} {'energy kJ':>9} {'policy':>6}")
 for e in s["per_episode"]:
     print(f"[fleet] {e['episode']:>7} {e['mode']:>9} {e['total_reward']:>9.4f} {e['mean_support_rate']:>8.3f} "
           f"{e['mean_total_qos']:>8.3f} {sum(e['energy_consumed_j']) / 1e3:>9.1f} {'v' + str(e['policy_version']):>6}")
 EOF
+if [[ -s "$OUT/restarts" ]]; then
+    say "restarts (process, exit status, UTC time; also in $OUT/restarts and the logs):"
+    sed 's/^/[fleet]   /' "$OUT/restarts"
+fi
 if ((RECORD)) && [[ -d "$OUT/bag" ]]; then
     say "bag: $OUT/bag"
     if ((ANALYZE)) && command -v qmacn-analyze >/dev/null 2>&1; then
-        if qmacn-analyze "$OUT/bag" --out "$OUT/analysis" > "$OUT/logs/analyze.log" 2>&1; then
-            say "analysis: $OUT/analysis"
+        arc=0; qmacn-analyze "$OUT/bag" --out "$OUT/analysis" > "$OUT/logs/analyze.log" 2>&1 || arc=$?
+        if ((arc == 0)); then
+            say "analysis: $OUT/analysis (every step recorded, every episode matches the live metrics)"
+        elif ((arc == 3 && ${RESPAWNS[recorder]:-0} > 0)); then  # a dead recorder cannot record
+            say "analysis: $OUT/analysis reports gaps, as expected after the recorder's restart:"
+            grep -E "^  [A-Za-z]+: [0-9]+ of [0-9]+ expected" "$OUT/logs/analyze.log" | sed 's/^/[fleet] /' || true
         else
-            say "qmacn-analyze failed (see $OUT/logs/analyze.log)"; exit 1
+            say "qmacn-analyze failed with status $arc (see $OUT/logs/analyze.log)"; exit 1
         fi
     fi
 fi

@@ -38,11 +38,11 @@ def alive(pid: int) -> bool:
         return False
 
 
-def launch(out: Path, *args: str, path_prefix: Path | None = None) -> subprocess.Popen:
+def launch(out: Path, *args: str, path_prefix: Path | None = None, timeout_s: int = 150) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if not k.startswith("ROS_")}
     if path_prefix is not None:
         env["PATH"] = f"{path_prefix}:{env['PATH']}"
-    return subprocess.Popen(["bash", str(SCRIPT), "--out", str(out), "--timeout", "150", *args],
+    return subprocess.Popen(["bash", str(SCRIPT), "--out", str(out), "--timeout", str(timeout_s), *args],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
                             start_new_session=True)
 
@@ -105,10 +105,10 @@ def test_short_fleet_run(tmp_path, reaper):
     assert (out / "analysis" / "episodes.csv").is_file()
 
 
-def test_a_dying_agent_stops_the_fleet(tmp_path, reaper):
+def test_a_dying_agent_stops_the_fleet_without_respawns(tmp_path, reaper):
     """Without a ros2 command: the installed executables."""
     out = tmp_path / "run"
-    proc = launch(out, "--no-record", "--training", "1", "--inference", "0")
+    proc = launch(out, "--no-record", "--training", "1", "--inference", "0", "--max-respawns", "0")
     reaper.append(proc)
     pids = wait_for_children(proc, out, 6)
     os.kill(pids["agent_2"], signal.SIGKILL)
@@ -134,3 +134,90 @@ def test_bad_option_is_a_clear_error(tmp_path):
                             timeout=30)
     assert result.returncode == 2
     assert "--training must be a whole number, got 'two'" in result.stderr
+
+
+def recorded_moves(bag: Path) -> list[tuple]:
+    """Every recorded move as (episode, step, uav, action, version, probabilities, explored), sorted."""
+    from qmacn_ros.bag.reader import read_bag
+
+    contents = read_bag(bag)
+    moves = [contents.decode(m) for m in contents.messages if m.msgtype == "qmacn_msgs/msg/Move"]
+    return sorted((int(m.episode), int(m.step), int(m.uav_id), int(m.action), int(m.policy_version),
+                   bytes(memoryview(m.action_probabilities)), bool(m.explored)) for m in moves)
+
+
+def test_one_seed_gives_one_run_and_every_step_is_in_the_bag(tmp_path, reaper):
+    """#12: two runs of 50 training episodes (+2 inference) at full speed with one seed: the same
+    per-episode results and move streams; every observation, move, state and experience recorded."""
+    results = []
+    for run in ("a", "b"):
+        out = tmp_path / run
+        proc = launch(out, "--training", "50", "--inference", "2", "--max-steps", "6", "--seed", "3",
+                      "--move-timeout", "5", timeout_s=280)
+        reaper.append(proc)
+        log, _ = proc.communicate(timeout=300)
+        assert proc.returncode == 0, log
+        assert "every step recorded, every episode matches the live metrics" in log
+        report = (out / "analysis" / "report.txt").read_text()
+        for kind, n in (("Observation", 52 * 6 * 4), ("Move", 52 * 6 * 4), ("UavState", 52 * 7 * 4),
+                        ("UserStates", 52 * 7), ("Experience", 50 * 6)):
+            assert f"  {kind}: {n} of {n} expected\n" in report, report
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["episodes"] == 52 and summary["move_timeouts"] == 0 and summary["sync_timeouts"] == 0
+        results.append((summary["per_episode"], recorded_moves(out / "bag")))
+    (episodes_a, moves_a), (episodes_b, moves_b) = results
+    assert episodes_a == episodes_b
+    assert [e["policy_version"] for e in episodes_a[:3]] == [1, 2, 3]  # v1 at start, one per update
+    assert moves_a == moves_b and len(moves_a) == 52 * 6 * 4
+    # each episode is played by one parameter version, the learner's after the episode before
+    for e in range(52):
+        assert len({m[4] for m in moves_a if m[0] == e}) == 1
+
+
+def wait_for(predicate, proc: subprocess.Popen, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        assert proc.poll() is None, f"the script ended before {what}: {proc.communicate()[0]}"
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.1)
+
+
+def sim_episodes(out: Path) -> int:
+    log = out / "logs" / "sim.log"
+    return log.read_text().count("] [sim]: episode ") if log.exists() else 0
+
+
+def test_crashed_recorder_learner_and_agent_are_restarted_and_the_run_finishes(tmp_path, reaper):
+    """#12: SIGKILL the recorder, then the learner, then an agent, each while the fleet runs: every one is
+    restarted, the run plays every episode and exits 0, and the restarts are in the summary and logs."""
+    out = tmp_path / "run"
+    proc = launch(out, "--training", "16", "--inference", "1", "--max-steps", "60", "--move-timeout", "0.2",
+                  "--respawn-delay", "1", timeout_s=280)
+    reaper.append(proc)
+    killed = {}
+    for name, after in (("recorder", 1), ("learner", 6), ("agent_1", None)):
+        if after is not None:
+            wait_for(lambda after=after: sim_episodes(out) >= after, proc, 120, f"episode {after}")
+        pid = children(out)[name]
+        os.kill(pid, signal.SIGKILL)
+        killed[name] = pid
+        wait_for(lambda name=name, pid=pid: children(out).get(name, pid) != pid, proc, 60,
+                 f"the restart of {name}")
+        time.sleep(3.0)  # let it come up before the next fault
+    log, _ = proc.communicate(timeout=280)
+    assert proc.returncode == 0, log
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["episodes"] == 17 and summary["steps"] == 17 * 60
+    restarts = [line.split()[0] for line in (out / "restarts").read_text().splitlines()]
+    assert restarts == ["recorder", "learner", "agent_1"]
+    assert "restarts (process, exit status, UTC time" in log
+    for name in restarts:
+        assert f"CRASHED: {name} exited (status" in log and f"RESTARTED: {name} (restart 1" in log
+        assert "---- restart 1 of " + name in (out / "logs" / f"{name}.log").read_text()
+    assert summary["restarts_seen"].get("learner") == 1 and summary["restarts_seen"].get("recorder") == 1
+    assert "resumed from" in (out / "logs" / "learner.log").read_text()  # from its checkpoint
+    assert len(list((out / "bag").glob("bag_*.mcap"))) >= 2  # the restarted recorder: a new file
+    assert "recording" in (out / "logs" / "recorder.log").read_text()
+    assert "reports gaps, as expected after the recorder's restart" in log or "every step recorded" in log
+    assert not [name for name, pid in children(out).items() if alive(pid)]
+    assert not [pid for pid in killed.values() if alive(pid)]

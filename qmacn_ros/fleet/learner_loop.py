@@ -12,7 +12,8 @@ Cadence (Algorithm 1): every transition goes into D (no bootstrap from s' when `
 ``done`` and ``training.bootstrap_on_truncation`` is false); at the transition with ``done`` (the end of
 a training episode), once D holds ``learning_starts`` transitions, ``updates_per_episode`` update
 rounds, publishing all actors with the next version every ``publish_every_updates`` updates and
-checkpointing every ``checkpoint_every_updates``; then the status.
+checkpointing every ``checkpoint_every_updates`` (the state at the end of the round, written after the
+status went out); then the status.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from qmacn_ros.fleet.effects import Log
 from qmacn_ros.fleet.status import LearnerStatus
 from qmacn_ros.learning.checkpoint import checkpoint_dict, load_checkpoint, save_checkpoint
 
-__all__ = ["LearnerLoop", "Log", "PublishParameters", "PublishStatus"]
+__all__ = ["LearnerLoop", "Log", "PublishParameters", "PublishStatus", "SaveCheckpoint"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,11 @@ class PublishParameters:
 @dataclass(frozen=True)
 class PublishStatus:
     status: LearnerStatus
+
+
+@dataclass(frozen=True)
+class SaveCheckpoint:
+    """Write the checkpoint now (after the parameters and the status went out: off the sim's path)."""
 
 
 class LearnerLoop:
@@ -59,6 +65,7 @@ class LearnerLoop:
         self.episodes_through = 0  # last ingested done-episode + 1
         self.last_losses: dict[str, float] = {}
         self.dirty = False
+        self._save_due = False
         path = settings.checkpoint_path
         self.checkpoint_path = Path(path).expanduser() if path else None
 
@@ -113,6 +120,16 @@ class LearnerLoop:
         """At start: (re)publish what it holds as the next version, then the status."""
         return [self.publish(), self.status()]
 
+    def on_agent_version(self, version: int) -> list:
+        """An agent runs ``version``. Newer than ours only after this learner restarted from an older
+        checkpoint (or none): then republish what we hold past it, so that versions keep increasing and
+        the agents take our parameters instead of ignoring them as old."""
+        if version <= self.version:
+            return []
+        self.version = version
+        return [Log("warning", f"an agent runs v{version}, newer than this learner's checkpoint: "
+                               f"republishing as v{version + 1}"), self.publish(), self.status()]
+
     def on_transition(self, t: Any) -> list:
         """One validated, in-order transition (``qmacn_ros.nodes.convert.Transition``, raw units)."""
         if (t.episode, t.step) == (0, 0):
@@ -130,11 +147,15 @@ class LearnerLoop:
         self.episodes_through = max(self.episodes_through, t.episode + 1)  # (in the checkpoints of train)
         fx = self.train(t.episode)
         fx.append(self.status())
+        if self._save_due:
+            self._save_due = False
+            fx.append(SaveCheckpoint())
         return fx
 
     def train(self, episode: int) -> list:
         """Algorithm 1 lines 12-18 after an episode; publish and checkpoint on schedule."""
         if len(self.buffer) < self.training.learning_starts:
+            self._save_due = self.checkpoint_path is not None  # the buffer so far (small): a restart keeps it
             return [Log("info", f"episode {episode}: buffer {len(self.buffer)} < learning_starts "
                                 f"{self.training.learning_starts}, not training yet")]
         fx: list = []
@@ -143,7 +164,7 @@ class LearnerLoop:
             if self.learner.updates % self.s.publish_every_updates == 0:
                 fx.append(self.publish())
             if self.learner.updates % self.s.checkpoint_every_updates == 0:
-                self.save()
+                self._save_due = True  # written at the end of the round (SaveCheckpoint)
         losses = " ".join(f"{k}={v:.4g}" for k, v in self.last_losses.items())
         published = [e.version for e in fx if isinstance(e, PublishParameters)]
         tail = f", published v{published[-1]}" if published else ""

@@ -22,11 +22,11 @@ from qmacn_ros.configuration import load_section, load_yaml, replace
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.fleet import auth
-from qmacn_ros.fleet.drops import StepOrder
-from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, PublishStatus
+from qmacn_ros.fleet.drops import MalformedError, StepOrder
+from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, PublishStatus, SaveCheckpoint
 from qmacn_ros.fleet.networks import build_actor, build_critic
 from qmacn_ros.fleet.settings import LearnerSettings
-from qmacn_ros.fleet.status import new_boot_id
+from qmacn_ros.fleet.status import AgentStatus, new_boot_id
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.replay import ReplayBuffer
@@ -73,8 +73,11 @@ class LearnerNode(FleetNode):
                                                qos.actor_parameters_qos(self.n_uavs))
         self.status_pub = self.create_publisher(UInt64MultiArray, qos.LEARNER_STATUS, qos.status_qos())
         self.create_subscription(Experience, qos.EXPERIENCE, self._on_experience, qos.experience_qos())
+        for m in range(self.n_uavs):  # versions go on increasing after a restart (on_agent_version)
+            self.create_subscription(UInt64MultiArray, qos.agent_status_topic(m), self._on_agent_status,
+                                     qos.status_qos())
         self._handlers = {PublishParameters: self._do_parameters, PublishStatus: self._do_status,
-                          Log: self._do_log}
+                          Log: self._do_log, SaveCheckpoint: lambda e: self.loop.save()}
         self._run(resumed + self.loop.start())
         self.get_logger().info(
             f"learner: {self.n_uavs} actors ({actors[0].architecture()}), critic "
@@ -111,6 +114,14 @@ class LearnerNode(FleetNode):
 
     def _do_log(self, e: Log) -> None:
         self.log(e)
+
+    def _on_agent_status(self, msg: UInt64MultiArray) -> None:
+        try:
+            status = AgentStatus.decode(msg.data)
+        except MalformedError as exc:
+            self.drop(exc.reason, "agent status")
+            return
+        self._run(self.loop.on_agent_version(status.version))
 
     def _on_experience(self, msg: Experience) -> None:
         if not self.auth.accept_experience(msg):

@@ -199,7 +199,14 @@ class RecorderNode(FleetNode):
                 self._publish_status()
 
     def _publish_status(self) -> None:
+        """Flush, then report: the progress the sim sees is on disk (a killed recorder loses at most the
+        sim's max_steps_ahead steps plus what DDS still held)."""
         self._unreported = 0
+        if self._last_step is not None and not self.writer.closed:
+            try:
+                self.writer.flush()
+            except OSError as exc:  # disk full...: logged, the node keeps running
+                self.get_logger().error(f"cannot flush the bag: {exc}", throttle_duration_sec=10.0)
         status = RecorderStatus(self.boot_id, self._matched, self._last_step)
         self.status_pub.publish(UInt64MultiArray(data=status.encode()))
 

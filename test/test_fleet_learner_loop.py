@@ -1,0 +1,146 @@
+"""LearnerLoop, the learner's control loop, without ROS: ingest, train, publish, checkpoint, status."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from fleet_profile import N_UAVS, STEPS, write_small_profile
+
+from qmacn_ros.configuration import ConfigError, build, load_section, load_yaml
+from qmacn_ros.env import load_env_config
+from qmacn_ros.fleet import parameters
+from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, PublishStatus, SaveCheckpoint
+from qmacn_ros.fleet.networks import build_actor, build_critic
+from qmacn_ros.fleet.settings import LearnerSettings
+from qmacn_ros.learning.config import TrainingConfig
+from qmacn_ros.learning.ctde import CTDELearner
+from qmacn_ros.learning.replay import ReplayBuffer
+from qmacn_ros.quantum import QNNConfig
+
+N_USERS = 8
+OBS_DIM = 2 + N_UAVS + 1
+STATE_DIM = 2 * N_UAVS * N_USERS
+
+
+@pytest.fixture(scope="module")
+def profile(tmp_path_factory) -> Path:
+    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
+
+
+def make_loop(profile, checkpoint="", boot=7, **overrides) -> LearnerLoop:
+    values = dict(seed=5, checkpoint_path=str(checkpoint), publish_every_updates=1,
+                  checkpoint_every_updates=1)
+    values.update(overrides)
+    s = build(LearnerSettings, values, "learner")
+    actor_cfg, critic_cfg = load_section(profile, "actor", QNNConfig), load_section(profile, "critic",
+                                                                                   QNNConfig)
+    env_config = load_env_config(str(profile))
+    training = load_section(profile, "training", TrainingConfig).resolved(env_config, critic_cfg.beta)
+    actors = [build_actor(actor_cfg, OBS_DIM, 5, s.seed, m) for m in range(N_UAVS)]
+    learner = CTDELearner(actors, build_critic(critic_cfg, STATE_DIM, s.seed, N_UAVS), training)
+    buffer = ReplayBuffer(training.buffer_capacity, STATE_DIM, N_UAVS, OBS_DIM, seed=s.seed, n_actions=5)
+    return LearnerLoop(learner, buffer, training, s, env_config, load_yaml(profile), boot)
+
+
+def transition(episode, step, done=False, terminal=False, seed=0):
+    rng = np.random.default_rng((episode, step, seed))
+    return SimpleNamespace(
+        episode=episode, step=step, state=rng.uniform(0, 1, STATE_DIM),
+        observations=rng.uniform(0, 1000, (N_UAVS, OBS_DIM)), actions=rng.integers(0, 5, N_UAVS),
+        reward=float(rng.normal()), next_state=rng.uniform(0, 1, STATE_DIM),
+        next_observations=rng.uniform(0, 1000, (N_UAVS, OBS_DIM)), done=done, terminal=terminal)
+
+
+def episode(loop, e):
+    fx = []
+    for k in range(STEPS):
+        fx = loop.on_transition(transition(e, k, done=k == STEPS - 1))
+        if k < STEPS - 1:
+            assert fx == []  # nothing happens within an episode
+    return fx
+
+
+def kinds(effects):
+    return [type(e).__name__ for e in effects]
+
+
+def test_start_publishes_version_one_of_every_actor_then_the_status(profile):
+    loop = make_loop(profile)
+    fx = loop.start()
+    assert kinds(fx) == ["PublishParameters", "PublishStatus"]
+    assert fx[0].version == 1 and [p.uav_id for p in fx[0].packets] == list(range(N_UAVS))
+    for m, packet in enumerate(fx[0].packets):
+        assert np.array_equal(packet.values, loop.learner.actors[m].get_flat_parameters().numpy())
+        assert packet.checksum == parameters.checksum(packet.values)
+    assert fx[1].status == loop.status().status and fx[1].status.encode() == [7, 0, 1]
+
+
+def test_training_cadence_publish_checkpoint_and_status(profile, tmp_path):
+    loop = make_loop(profile, tmp_path / "l.pt", publish_every_updates=2, checkpoint_every_updates=2)
+    loop.start()
+    fx = episode(loop, 0)  # 4 transitions = learning_starts: trains (1 update per episode)
+    assert kinds(fx) == ["Log", "PublishStatus"]
+    assert loop.learner.updates == 1 and loop.version == 1  # K = 2: not published yet
+    assert fx[1].status.episodes_through == 1 and not (tmp_path / "l.pt").exists()
+    before = loop.learner.actors[0].get_flat_parameters().clone()
+    fx = episode(loop, 1)
+    assert kinds(fx) == ["PublishParameters", "Log", "PublishStatus", "SaveCheckpoint"]
+    assert fx[0].version == 2 and "published v2" in fx[1].text
+    assert not np.array_equal(fx[0].packets[0].values, before.numpy())  # the values of that moment
+    assert fx[2].status.encode() == [7, 2, 2]
+    assert loop.save() == tmp_path / "l.pt" and not loop.dirty
+    assert loop.experiences == 2 * STEPS and loop.episodes == 2 and len(loop.buffer) == 2 * STEPS
+
+
+def test_before_learning_starts_the_buffer_is_checkpointed(profile, tmp_path):
+    loop = make_loop(profile, tmp_path / "l.pt")
+    fx = loop.on_transition(transition(0, 0, done=True))  # one transition < learning_starts (4)
+    assert kinds(fx) == ["Log", "PublishStatus", "SaveCheckpoint"] and "not training yet" in fx[0].text
+    assert loop.learner.updates == 0 and fx[1].status.episodes_through == 1
+    assert kinds(make_loop(profile).on_transition(transition(0, 0, done=True))) == ["Log", "PublishStatus"]
+
+
+def test_a_new_run_resets_the_episode_count_and_terminal_means_no_bootstrap(profile):
+    loop = make_loop(profile)
+    episode(loop, 0)
+    episode(loop, 1)
+    assert loop.episodes_through == 2
+    loop.on_transition(transition(0, 0))  # (0, 0): the sim started a new run
+    assert loop.episodes_through == 0
+    loop.on_transition(transition(0, 1, done=True, terminal=True))
+    assert loop.episodes_through == 1
+
+
+def test_resume_restores_progress_and_a_bad_checkpoint_is_a_config_error(profile, tmp_path):
+    loop = make_loop(profile, tmp_path / "l.pt")
+    loop.start()
+    for e in range(3):
+        episode(loop, e)
+    loop.save()
+    resumed = make_loop(profile, tmp_path / "l.pt", boot=8)
+    fx = resumed.resume_if_possible()
+    assert kinds(fx) == ["Log"] and "episodes < 3 ingested" in fx[0].text
+    assert (resumed.version, resumed.experiences, resumed.episodes, resumed.episodes_through) == (
+        loop.version, loop.experiences, loop.episodes, 3)
+    assert resumed.learner.updates == loop.learner.updates and len(resumed.buffer) == len(loop.buffer)
+    assert resumed.start()[0].version == loop.version + 1  # versions keep increasing
+    assert make_loop(profile, tmp_path / "none.pt").resume_if_possible() == []
+    assert make_loop(profile, tmp_path / "l.pt", resume=False).resume_if_possible() == []
+    (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ConfigError, match=r"learner\.checkpoint_path"):
+        make_loop(profile, tmp_path / "bad.pt").resume_if_possible()
+
+
+def test_an_agent_ahead_of_a_restarted_learner_is_overtaken(profile):
+    loop = make_loop(profile)
+    loop.start()
+    assert loop.on_agent_version(1) == [] and loop.on_agent_version(0) == []
+    fx = loop.on_agent_version(9)  # the learner restarted from an older checkpoint (or none)
+    assert kinds(fx) == ["Log", "PublishParameters", "PublishStatus"] and fx[0].level == "warning"
+    assert fx[1].version == 10 and loop.version == 10 and fx[2].status.version == 10
+    assert isinstance(fx[0], Log) and isinstance(fx[1], PublishParameters)
+    assert isinstance(fx[2], PublishStatus)
+    assert SaveCheckpoint() == SaveCheckpoint()
