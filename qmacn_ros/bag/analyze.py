@@ -141,7 +141,7 @@ def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tupl
     decoded, problems = decode_fleet_messages(contents)
     traces = collect(decoded, problems)
     rows = [rebuild(t) for t in traces]
-    steps_index = index_steps(contents.messages, contents.topics)
+    steps_index = index_steps(contents.messages)
     n_uavs = max((t.n_uavs() for t in traces), default=0)
     for i, t in enumerate(traces):  # messages per topic against the steps played
         gap_problems, gap_notes = episode_gaps(t, steps_index, n_uavs)

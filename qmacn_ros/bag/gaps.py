@@ -31,20 +31,14 @@ class StepIndex:
 
     steps: dict[str, dict[int, dict[int, set[int]]]] = field(
         default_factory=lambda: defaultdict(lambda: defaultdict(lambda: defaultdict(set))))
-    recorded: set[tuple[str, int]] = field(default_factory=set)  # (kind, uav) whose topic is in the bag
+    recorded: set[str] = field(default_factory=set)  # kinds with at least one message in the bag
     unreadable: int = 0
 
 
-def index_steps(messages: list[RawMessage], topics: dict[str, object] | None = None) -> StepIndex:
-    """Index ``messages``; ``topics`` (name -> info with ``msgtype``) says which topics the bag records."""
+def index_steps(messages: list[RawMessage]) -> StepIndex:
+    """Index ``messages``. A kind never seen in the bag (a bag of the state topics only) is not checked;
+    one seen for any UAV is checked for every UAV."""
     index = StepIndex()
-    for name, info in (topics or {}).items():
-        match = _UAV_TOPIC.search(name)
-        if match is not None:
-            kind = "Observation" if match.group(2) == "observation" else "Move"
-            index.recorded.add((kind, int(match.group(1))))
-        elif getattr(info, "msgtype", "") == EXPERIENCE:
-            index.recorded.add(("Experience", -1))
     for message in messages:
         if message.msgtype == EXPERIENCE:
             kind, uav = "Experience", -1
@@ -61,7 +55,7 @@ def index_steps(messages: list[RawMessage], topics: dict[str, object] | None = N
             index.unreadable += 1
             continue
         index.steps[kind][uav][episode].add(step)
-        index.recorded.add((kind, uav))
+        index.recorded.add(kind)
     return index
 
 
@@ -82,10 +76,10 @@ def episode_gaps(trace: EpisodeTrace, index: StepIndex, n_uavs: int) -> tuple[li
     problems, notes = [], []
     moves_missing = 0
     for m in range(n_uavs):
-        if ("Observation", m) in index.recorded:
+        if "Observation" in index.recorded:
             _, text = _absent(f"Observation of UAV {m}", index.steps["Observation"][m][e], list(range(steps)))
             problems += [text] if text else []
-        if ("Move", m) not in index.recorded:
+        if "Move" not in index.recorded:
             continue
         alive = [k for k in range(steps) if trace.uav.get(k, {}).get(m, (0, 0, 0, True))[3]]
         n, text = _absent(f"Move of UAV {m}", index.steps["Move"][m][e], alive)
@@ -93,7 +87,7 @@ def episode_gaps(trace: EpisodeTrace, index: StepIndex, n_uavs: int) -> tuple[li
             moves_missing += n
             (notes if moves_missing <= int(live.move_timeouts) else problems).append(
                 text + (" (move timeouts)" if moves_missing <= int(live.move_timeouts) else ""))
-    if str(live.mode) == "training" and ("Experience", -1) in index.recorded and not trace.rewards:
+    if str(live.mode) == "training" and "Experience" in index.recorded and not trace.rewards:
         _, text = _absent("Experience", index.steps["Experience"][-1][e], list(range(steps)))  # all lost
         problems += [text] if text else []  # (a partial loss: metrics.rebuild reports it)
     return problems, notes
@@ -108,7 +102,7 @@ def gap_lines(traces: list[EpisodeTrace], index: StepIndex, n_uavs: int) -> list
             continue
         steps, e = int(t.live.steps), t.episode
         for m in range(n_uavs):
-            if ("Observation", m) not in index.recorded or ("Move", m) not in index.recorded:
+            if "Observation" not in index.recorded or "Move" not in index.recorded:
                 continue
             expected["Observation"] += steps
             got["Observation"] += len(index.steps["Observation"][m][e] & set(range(steps)))
@@ -120,7 +114,7 @@ def gap_lines(traces: list[EpisodeTrace], index: StepIndex, n_uavs: int) -> list
             got["UavState"] += sum(1 for k in range(steps + 1) if m in t.uav.get(k, {}))
         expected["UserStates"] += steps + 1
         got["UserStates"] += sum(1 for k in range(steps + 1) if k in t.users)
-        if str(t.live.mode) == "training" and ("Experience", -1) in index.recorded:
+        if str(t.live.mode) == "training" and "Experience" in index.recorded:
             expected["Experience"] += steps
             got["Experience"] += len(index.steps["Experience"][-1][e] & set(range(steps)))
     lines = []

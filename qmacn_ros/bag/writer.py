@@ -51,7 +51,7 @@ class BagWriterConfig:
     max_file_duration_s: float = bounded(0.0, ge=0.0, doc="split when a file would span longer, s; 0 = never")
     flush_interval_s: float = bounded(1.0, gt=0.0, le=3600.0, doc="longest time between flushes, s")
     flush_bytes: int = bounded(1 << 20, gt=0, doc="flush once this many message bytes are pending")
-    fsync: bool = False
+    fsync: bool = bounded(False, doc="fsync every flush (durable against a power cut, slow)")
 
     def __post_init__(self) -> None:
         if 0 < self.max_file_bytes < 4096:

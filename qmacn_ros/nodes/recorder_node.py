@@ -52,8 +52,8 @@ class RecorderSettings(BagWriterConfig):
 
     bag_path: str = bounded("", doc="new bag directory; empty = bags/fleet_<UTC time>")
     append: bool = bounded(False, doc="continue bag_path in a new file if it exists (a restarted recorder)")
-    namespace: str = fleet_qos.NAMESPACE
-    topics: str = ""  # comma-separated topic names to record; "" = all fleet topics
+    namespace: str = bounded(fleet_qos.NAMESPACE, doc="topics discovered under this namespace are recorded")
+    topics: str = bounded("", doc="comma-separated topic names: record only these; empty = all fleet topics")
     n_uavs: int = bounded(4, ge=1, le=255, doc="number of UAVs (per-UAV observation/move topics)")
     discovery_period_s: float = bounded(0.5, gt=0.0, doc="period of the search for new topics, s")
     max_duration_s: float = bounded(0.0, ge=0.0, doc="stop and close the bag after this long, s; 0 = never")

@@ -1,0 +1,82 @@
+"""ROS parameters as ROS users expect (#10 item 5): typed descriptors with ranges from the schema bounds,
+read-only, true descriptions -- read through the nodes' parameter services in-process (what
+``ros2 param describe /sim seed`` shows)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
+pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
+
+from fleet_helpers import make_agent, make_sim, write_small_profile  # noqa: E402
+from rcl_interfaces.msg import ParameterType  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
+
+from qmacn_ros.configuration import ConfigError  # noqa: E402
+from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings  # noqa: E402
+from qmacn_ros.nodes.recorder_node import RecorderSettings  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def profile(tmp_path_factory) -> Path:
+    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
+
+
+def call(ros, future):
+    assert ros.spin_until(future.done, timeout_s=10.0)
+    return future.result()
+
+
+def describe(ros, node_name: str, names: list[str]) -> dict:
+    client = AsyncParameterClient(ros.make_node("param_client"), node_name)
+    assert ros.spin_until(lambda: client.services_are_ready(), timeout_s=10.0)
+    result = call(ros, client.describe_parameters(names))
+    return {d.name: d for d in result.descriptors}, client
+
+
+def test_sim_parameters_are_typed_ranged_read_only_and_described(ros, profile):
+    make_sim(ros, profile, startup_timeout_s=1000.0, move_timeout_s=1)  # an int for a float: accepted
+    names = ["seed", "move_timeout_s", "max_steps_ahead", "sync", "wait_for_learner", "profile", "executor"]
+    d, client = describe(ros, "sim", names)
+    assert d["seed"].type == ParameterType.PARAMETER_INTEGER and d["seed"].read_only
+    (seed_range,) = d["seed"].integer_range
+    assert seed_range.from_value == 0 and seed_range.to_value == 2**63 - 1 and seed_range.step == 1
+    assert "episode seed derived from (seed, e)" in d["seed"].description  # not "seed + e"
+    assert d["move_timeout_s"].type == ParameterType.PARAMETER_DOUBLE
+    assert d["move_timeout_s"].floating_point_range[0].from_value == 0.0
+    assert "[> 0.0]" in d["move_timeout_s"].description  # the strict bound, enforced at start
+    (ahead,) = d["max_steps_ahead"].integer_range
+    assert (ahead.from_value, ahead.to_value) == (1, 50)
+    assert d["sync"].type == ParameterType.PARAMETER_STRING and d["sync"].additional_constraints == (
+        "one of: episode, async")
+    assert d["wait_for_learner"].type == ParameterType.PARAMETER_BOOL
+    assert d["profile"].type == ParameterType.PARAMETER_STRING and d["profile"].description
+    assert all(d[n].read_only for n in names)
+    values = call(ros, client.get_parameters(["move_timeout_s"])).values
+    assert values[0].type == ParameterType.PARAMETER_DOUBLE and values[0].double_value == 1.0
+    result = call(ros, client.set_parameters([Parameter("seed", value=4)]))
+    assert not result.results[0].successful and "read-only" in result.results[0].reason
+
+
+def test_agent_uav_id_range_and_every_field_has_a_description(ros, profile):
+    make_agent(ros, profile, 2)
+    d, _ = describe(ros, "/fleet/uav_2/agent", ["uav_id", "seed", "torch_threads"])
+    (uav,) = d["uav_id"].integer_range
+    assert (uav.from_value, uav.to_value) == (0, 255) and "which UAV" in d["uav_id"].description
+    for cls in (SimSettings, AgentSettings, LearnerSettings, RecorderSettings):
+        undocumented = [f.name for f in dataclasses.fields(cls) if not f.metadata.get("doc")]
+        assert set(undocumented) <= {"authenticate", "key_dir"}, (cls.__name__, undocumented)  # #13's
+
+
+def test_a_value_out_of_range_names_the_parameter(ros, profile):
+    with pytest.raises(ConfigError, match=r"sim\.max_steps_ahead: must be <= 50, got 51"):
+        make_sim(ros, profile, max_steps_ahead=51)
+    with pytest.raises(ConfigError, match=r"sim\.sync: must be one of \['episode', 'async'\], got 'sometim"):
+        make_sim(ros, profile, sync="sometimes")
+    with pytest.raises(ConfigError, match=r"sim\.seed: expected an integer, got 1\.5"):
+        make_sim(ros, profile, seed=1.5)
