@@ -85,7 +85,7 @@ def _guards(keys):
     drops = {"agent": DropCounter(), "sim": DropCounter(), "learner": DropCounter()}
     agent = auth.agent_auth(True, str(keys), 1, drops=drops["agent"])
     sim = auth.sim_auth(True, str(keys), N_UAVS, drops=drops["sim"])
-    learner = auth.learner_auth(True, str(keys), drops=drops["learner"])
+    learner = auth.learner_auth(True, str(keys), N_UAVS, drops=drops["learner"])
     return agent, sim, learner, drops
 
 
@@ -297,10 +297,10 @@ def test_enabled_without_keys_is_a_config_error(tmp_path):
 
 def test_key_files_modes_and_manifest(keys):
     assert stat.S_IMODE(os.stat(keys).st_mode) == 0o700
-    private = ["learner.key", "sim.key"] + [f"uav_{m}.key" for m in range(N_UAVS)]
+    private = ["learner.key", "sim.key"] + [f"uav_{m}.{x}" for m in range(N_UAVS) for x in ("key", "sign")]
     for name in private:
         assert stat.S_IMODE(os.stat(keys / name).st_mode) == 0o600, name
-    for name in ("learner.pub", "sim.pub"):
+    for name in ["learner.pub", "sim.pub"] + [f"uav_{m}.pub" for m in range(N_UAVS)]:
         assert stat.S_IMODE(os.stat(keys / name).st_mode) == 0o644
     manifest = json.loads((keys / "fleet.json").read_text())
     assert manifest["n_uavs"] == N_UAVS
@@ -327,7 +327,8 @@ def test_qmacn_keys_cli(tmp_path, capsys):
     d = tmp_path / "run" / "keys"
     assert auth.main([str(d), "--uavs", "2"]) == 0
     assert sorted(p.name for p in d.iterdir()) == ["fleet.json", "learner.key", "learner.pub", "sim.key",
-                                                   "sim.pub", "uav_0.key", "uav_1.key"]
+                                                   "sim.pub", "uav_0.key", "uav_0.pub", "uav_0.sign",
+                                                   "uav_1.key", "uav_1.pub", "uav_1.sign"]
     before = (d / "learner.key").read_bytes()
     assert auth.main([str(d), "--uavs", "2"]) == 1  # never overwrites silently
     assert "--force" in capsys.readouterr().out
@@ -337,6 +338,44 @@ def test_qmacn_keys_cli(tmp_path, capsys):
     assert stat.S_IMODE(os.stat(d / "learner.key").st_mode) == 0o600
     assert auth.main([str(tmp_path / "default")]) == 0  # the default profile's UAV count
     assert json.loads((tmp_path / "default" / "fleet.json").read_text())["n_uavs"] >= 1
+
+
+# ---------------------------------------------------------------------------- status messages
+
+
+def test_status_words_signed_and_checked_by_pynacl(keys):
+    agent, sim, learner, _ = _guards(keys)
+    words = [12345678901234, 7]
+    signed = agent.sign_status(words)
+    assert signed[:2] == words and len(signed) == 2 + 8
+    sig = struct.pack("<8Q", *signed[2:])
+    expected_bytes = (b"qmacn/status/1\0" + struct.pack("<I", 5) + b"agent" + struct.pack("<iI", 1, 2)
+                      + struct.pack("<2Q", *words))
+    assert auth.status_bytes("agent", 1, words) == expected_bytes
+    nacl_signing.VerifyKey(_raw_public(keys / "uav_1.pub")).verify(expected_bytes, sig)
+    assert sim.accept_status("AgentStatus", signed, 1) == words
+    assert learner.accept_agent_status(signed) == words  # any agent's key (the learner's topic loop)
+    assert learner.accept_agent_status(signed, 1) == words
+    lw = learner.sign_status([5, 2, 3])
+    assert sim.accept_status("LearnerStatus", lw) == [5, 2, 3]
+    assert sim.accept_status("RecorderStatus", [1, 1, 0, 0, 0]) == [1, 1, 0, 0, 0]  # not authenticated
+
+
+def test_forged_status_rejected(keys):
+    agent, sim, learner, _ = _guards(keys)
+    signed = agent.sign_status([99, 3])
+    assert sim.accept_status("AgentStatus", signed, 0) is None  # UAV 1's status on UAV 0's topic
+    assert sim.accept_status("AgentStatus", signed, 9) is None  # no such UAV
+    raised = list(signed)
+    raised[1] = 2**40  # a far newer version
+    assert sim.accept_status("AgentStatus", raised, 1) is None
+    assert learner.accept_agent_status(raised) is None
+    assert sim.accept_status("AgentStatus", [99, 3], 1) is None  # unsigned
+    assert sim.accept_status("LearnerStatus", signed) is None  # an agent's signature as the learner's
+    assert sim.counts() == {"auth_bad_signature": 3, "auth_missing_signature": 1, "auth_unknown_signer": 1}
+    off = auth.sim_auth(False, "", N_UAVS)
+    assert off.accept_status("AgentStatus", [99, 3], 1) == [99, 3]
+    assert auth.agent_auth(False, "", 1).sign_status([99, 3]) == [99, 3]
 
 
 # ---------------------------------------------------------------------------- counting and logging

@@ -2,7 +2,8 @@
 
 The rogue republishes every genuine actor-parameter packet with altered values, a recomputed CRC-32 and
 a much higher version (keeping the learner's signature, or signing with its own key), answers every
-observation with a move of its own, injects observations and experiences. With authentication (the
+observation with a move of its own, injects observations and experiences, and claims for every agent
+and for the learner a far newer parameter version in their status messages. With authentication (the
 default) the fleet's per-episode results equal those of the same seeded run without the rogue, and
 every rogue message is counted by reason; with authentication switched off the same rogue takes the
 agents over (the control that shows the test has teeth).
@@ -22,6 +23,7 @@ pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey  # noqa: E402
 from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
 from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noqa: E402
+from std_msgs.msg import UInt64MultiArray  # noqa: E402
 
 from qmacn_ros.fleet import auth, parameters  # noqa: E402
 from qmacn_ros.nodes import qos  # noqa: E402
@@ -41,7 +43,7 @@ class Rogue:
     def __init__(self, ros):
         self.node = node = ros.make_node("rogue")
         self.own_key = Ed25519PrivateKey.generate()
-        self.sent = {"parameters": 0, "moves": 0, "observations": 0, "experiences": 0}
+        self.sent = {"parameters": 0, "moves": 0, "observations": 0, "experiences": 0, "statuses": 0}
         self.param_pub = node.create_publisher(ActorParameters, qos.ACTOR_PARAMETERS,
                                                qos.actor_parameters_qos(N_UAVS))
         self.move_pubs = [node.create_publisher(Move, qos.move_topic(m), qos.move_qos())
@@ -55,6 +57,18 @@ class Rogue:
             node.create_subscription(Observation, qos.observation_topic(m), self._on_observation,
                                      qos.observation_qos())
         node.create_subscription(Experience, qos.EXPERIENCE, self._on_experience, qos.experience_qos())
+        self.status_pubs = [node.create_publisher(UInt64MultiArray, qos.agent_status_topic(m),
+                                                  qos.status_qos()) for m in range(N_UAVS)]
+        self.learner_status_pub = node.create_publisher(UInt64MultiArray, qos.LEARNER_STATUS,
+                                                        qos.status_qos())
+
+    def claim_versions(self, version: int) -> None:
+        """Every agent and the learner 'run' ``version`` (an agent's status: [boot_id, version])."""
+        for pub in self.status_pubs:
+            pub.publish(UInt64MultiArray(data=[1, version] + [0] * 8))
+            self.sent["statuses"] += 1
+        self.learner_status_pub.publish(UInt64MultiArray(data=[1, 99, version]))
+        self.sent["statuses"] += 1
 
     def _on_parameters(self, msg):
         if msg.version >= ROGUE_VERSION:
@@ -91,6 +105,8 @@ class Rogue:
     def _on_experience(self, msg):
         if msg.reward == 99.0:
             return
+        if msg.done:
+            self.claim_versions(ROGUE_VERSION + msg.episode)
         self.exp_pub.publish(Experience(episode=msg.episode, step=msg.step + 1, num_uavs=msg.num_uavs,
                                         obs_dim=msg.obs_dim, state=msg.state, observations=msg.observations,
                                         actions=msg.actions, reward=99.0, next_state=msg.next_state,
@@ -129,23 +145,27 @@ def test_rogue_changes_nothing_and_is_counted(ros, profile):
     # every rogue message rejected by authentication, counted by reason (the last ones may still be in flight)
     def total(guard):
         return sum(guard.counts().values())
-    assert ros.spin_until(lambda: total(sim.auth) == rogue.sent["moves"]
-                          and total(learner.auth) == rogue.sent["experiences"], timeout_s=5.0), (
+    # (statuses travel KEEP_LAST: the sim counts each one that reaches it; the learner reads the agents')
+    assert ros.spin_until(lambda: total(sim.auth) >= rogue.sent["moves"] + N_UAVS + 1
+                          and total(learner.auth) >= rogue.sent["experiences"], timeout_s=5.0), (
         rogue.sent, sim.auth.counts(), learner.auth.counts())
+    assert total(sim.auth) <= rogue.sent["moves"] + rogue.sent["statuses"]
+    assert total(learner.auth) <= rogue.sent["experiences"] + rogue.sent["statuses"]
     # parameter packets travel KEEP_LAST depth M: a burst of the rogue's may overwrite its own older ones
     # before they are delivered, so the agents count at most what it sent (and its observations at once)
     assert rogue.sent["observations"] < sum(total(a.auth) for a in agents) <= (
         rogue.sent["parameters"] + rogue.sent["observations"])
-    # moves: unsigned, and with the sim's tag of the observation replayed
+    # moves: unsigned (as the learner statuses), and with the sim's tag of the observation replayed (as
+    # the agent statuses, whose 8 signature words are zeros)
     rejected = sim.auth.counts()
-    assert rejected == {auth.Reason.MISSING: rogue.sent["moves"] // 2,
-                        auth.Reason.BAD_SIGNATURE: rogue.sent["moves"] // 2}
+    assert set(rejected) == {auth.Reason.MISSING, auth.Reason.BAD_SIGNATURE}
+    assert rejected[auth.Reason.MISSING] >= rogue.sent["moves"] // 2 + 1
+    assert rejected[auth.Reason.BAD_SIGNATURE] >= rogue.sent["moves"] // 2 + N_UAVS
     assert sim.statistics()["auth_rejections"] == rejected
     # the agents: every forged packet for their own UAV and every injected observation
     per_agent = [a.auth.counts() for a in agents]
     assert all(set(c) == {auth.Reason.BAD_SIGNATURE} and c[auth.Reason.BAD_SIGNATURE] >= 2 for c in per_agent)
-    learner_rejected = learner.auth.counts()
-    assert learner_rejected == {auth.Reason.BAD_SIGNATURE: rogue.sent["experiences"]}
+    assert learner.auth.counts()[auth.Reason.BAD_SIGNATURE] >= rogue.sent["experiences"]
 
 
 def test_without_authentication_the_rogue_takes_over(ros, profile):

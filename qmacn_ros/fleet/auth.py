@@ -13,7 +13,15 @@ message                   from -> to          authenticated by                 k
 ``Experience``            sim -> learner      Ed25519, sim's key               ``sim.key`` / ``sim.pub``
 ``Move`` of UAV m         agent m -> sim      HMAC-SHA256, UAV m's key         ``uav_<m>.key``
 ``Observation`` of UAV m  sim -> agent m      HMAC-SHA256, UAV m's key         ``uav_<m>.key``
+UAV m's policy status     agent m -> sim,     Ed25519, agent m's key           ``uav_<m>.sign`` / ``.pub``
+                          learner
+learner status            learner -> sim      Ed25519, learner's key           ``learner.key`` / ``.pub``
 ========================  =================  ===============================  ======================
+
+The status messages (``std_msgs/UInt64MultiArray``, :mod:`qmacn_ros.fleet.status`) carry their
+signature as 8 more words (64 bytes, little-endian) after their data. The recorder's status is not
+authenticated (the recorder holds no key): a forged one can delay the start or the backpressure, which
+decides what the bag holds, never what the fleet does.
 
 UAV m's HMAC key is shared by agent m and the sim only: an agent can speak only for its own UAV, and
 holds no key that lets it forge parameters or experiences (it has only the learner's public key).
@@ -61,6 +69,8 @@ TAG_PARAMETERS = b"qmacn/actor-parameters/1\0"
 TAG_MOVE = b"qmacn/move/1\0"
 TAG_OBSERVATION = b"qmacn/observation/1\0"
 TAG_EXPERIENCE = b"qmacn/experience/1\0"
+TAG_STATUS = b"qmacn/status/1\0"
+SIGNATURE_WORDS = ED25519_SIGNATURE_BYTES // 8  # a signature as uint64 words of a status message
 
 LEARNER_KEY = "learner.key"
 LEARNER_PUB = "learner.pub"
@@ -72,6 +82,15 @@ MANIFEST = "fleet.json"
 def uav_key_name(m: int) -> str:
     """File name of UAV m's HMAC key (shared by agent m and the sim)."""
     return f"uav_{int(m)}.key"
+
+
+def uav_sign_name(m: int) -> str:
+    """File name of agent m's Ed25519 private key (its status messages); ``uav_<m>.pub`` is the public one."""
+    return f"uav_{int(m)}.sign"
+
+
+def uav_pub_name(m: int) -> str:
+    return f"uav_{int(m)}.pub"
 
 
 class Reason(enum.StrEnum):
@@ -149,6 +168,13 @@ def experience_bytes(msg: Any) -> bytes:
     ))
 
 
+def status_bytes(kind: str, uav_id: int, words: Any) -> bytes:
+    """What is signed of a status message: its kind ("agent", "learner"), the UAV (-1: none), its words."""
+    words = [int(w) for w in words]
+    return b"".join((TAG_STATUS, _str(kind), struct.pack("<iI", int(uav_id), len(words)),
+                     struct.pack(f"<{len(words)}Q", *words)))
+
+
 # ---------------------------------------------------------------------------- primitives
 
 
@@ -201,14 +227,17 @@ def make_keys(directory: str | os.PathLike, n_uavs: int, *, force: bool = False)
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     os.chmod(d, 0o700)
-    names = [LEARNER_KEY, LEARNER_PUB, SIM_KEY, SIM_PUB, MANIFEST] + [uav_key_name(m) for m in range(n_uavs)]
+    names = [LEARNER_KEY, LEARNER_PUB, SIM_KEY, SIM_PUB, MANIFEST]
+    names += [f(m) for m in range(n_uavs) for f in (uav_key_name, uav_sign_name, uav_pub_name)]
     present = [n for n in names if (d / n).exists()]
     if present and not force:
         raise FileExistsError(f"{d} already holds keys ({', '.join(present)}); use --force to replace them")
     for n in present:
         (d / n).unlink()
     manifest: dict[str, Any] = {"format": 1, "n_uavs": int(n_uavs), "public_keys": {}}
-    for role, key_name, pub_name in (("learner", LEARNER_KEY, LEARNER_PUB), ("sim", SIM_KEY, SIM_PUB)):
+    roles = [("learner", LEARNER_KEY, LEARNER_PUB), ("sim", SIM_KEY, SIM_PUB)]
+    roles += [(f"uav_{m}", uav_sign_name(m), uav_pub_name(m)) for m in range(n_uavs)]
+    for role, key_name, pub_name in roles:
         private = Ed25519PrivateKey.generate()
         _write_private(d / key_name, private.private_bytes(
             serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()))
@@ -325,6 +354,31 @@ class Guard:
             return self.reject(Reason.BAD_SIGNATURE, what)
         return True
 
+    def _signed_words(self, private: Ed25519PrivateKey | None, kind: str, uav_id: int,
+                      words: Any) -> list[int]:
+        words = [int(w) for w in words]
+        if not self.enabled:
+            return words
+        sig = private.sign(status_bytes(kind, uav_id, words))
+        return words + list(struct.unpack(f"<{SIGNATURE_WORDS}Q", sig))
+
+    def _check_words(self, publics: dict[int, Ed25519PublicKey], kind: str, data: Any,
+                     what: str) -> list[int] | None:
+        """The status words without their signature if one of ``publics`` (uav_id -> key) signed them."""
+        words = [int(w) for w in data]
+        if not self.enabled:
+            return words
+        if len(words) < SIGNATURE_WORDS:
+            self.reject(Reason.MISSING, what)
+            return None
+        body = words[:-SIGNATURE_WORDS]
+        sig = struct.pack(f"<{SIGNATURE_WORDS}Q", *words[-SIGNATURE_WORDS:])
+        for uav_id, public in publics.items():
+            if ed25519_ok(public, status_bytes(kind, uav_id, body), sig):
+                return body
+        self.reject(Reason.BAD_SIGNATURE if publics else Reason.UNKNOWN_SIGNER, what)
+        return None
+
     def _check_ed25519(self, public: Ed25519PublicKey, data: bytes, signature: Any, what: str) -> bool:
         signature = bytes(signature)
         if len(signature) != ED25519_SIGNATURE_BYTES:
@@ -338,9 +392,14 @@ class AgentAuth(Guard):
     """Agent m: verifies parameters (learner's public key) and its observations, signs its moves."""
 
     def __init__(self, uav_id: int, learner_public: Ed25519PublicKey | None, uav_key: bytes | None,
-                 **kwargs: Any) -> None:
+                 agent_private: Ed25519PrivateKey | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.uav_id, self.learner_public, self.uav_key = int(uav_id), learner_public, uav_key
+        self.agent_private = agent_private
+
+    def sign_status(self, words: Any) -> list[int]:
+        """Its policy status words followed by its Ed25519 signature (8 words); unchanged when off."""
+        return self._signed_words(self.agent_private, "agent", self.uav_id, words)
 
     def accept_parameters(self, msg: Any) -> bool:
         if not self.enabled:
@@ -364,9 +423,21 @@ class SimAuth(Guard):
     """The sim: verifies UAV m's moves with UAV m's key only, signs observations and experiences."""
 
     def __init__(self, uav_keys: list[bytes] | None, sim_private: Ed25519PrivateKey | None,
-                 **kwargs: Any) -> None:
+                 learner_public: Ed25519PublicKey | None = None,
+                 uav_publics: list[Ed25519PublicKey] | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.uav_keys, self.sim_private = list(uav_keys or []), sim_private
+        self.learner_public, self.uav_publics = learner_public, list(uav_publics or [])
+
+    def accept_status(self, kind: str, data: Any, uav_id: int = -1) -> list[int] | None:
+        """A status message's words (signature removed) or None when rejected: ``kind`` "AgentStatus"
+        (UAV ``uav_id``'s key only), "LearnerStatus" (the learner's); any other kind is not signed."""
+        if kind == "AgentStatus":
+            publics = {uav_id: self.uav_publics[uav_id]} if 0 <= uav_id < len(self.uav_publics) else {}
+            return self._check_words(publics, "agent", data, f"policy status of UAV {uav_id}")
+        if kind == "LearnerStatus":
+            return self._check_words({-1: self.learner_public}, "learner", data, "learner status")
+        return [int(w) for w in data]
 
     def accept_move(self, msg: Any) -> bool:
         if not self.enabled:
@@ -390,9 +461,21 @@ class LearnerAuth(Guard):
     """The learner: signs parameter packets, accepts experiences only under the sim's key."""
 
     def __init__(self, learner_private: Ed25519PrivateKey | None, sim_public: Ed25519PublicKey | None,
-                 **kwargs: Any) -> None:
+                 uav_publics: list[Ed25519PublicKey] | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.learner_private, self.sim_public = learner_private, sim_public
+        self.uav_publics = list(uav_publics or [])
+
+    def sign_status(self, words: Any) -> list[int]:
+        """The learner status words followed by its Ed25519 signature (8 words); unchanged when off."""
+        return self._signed_words(self.learner_private, "learner", -1, words)
+
+    def accept_agent_status(self, data: Any, uav_id: int | None = None) -> list[int] | None:
+        """An agent's status words if signed by that agent (any agent when ``uav_id`` is None)."""
+        publics = dict(enumerate(self.uav_publics))
+        if uav_id is not None:
+            publics = {uav_id: publics[uav_id]} if uav_id in publics else {}
+        return self._check_words(publics, "agent", data, "agent status")
 
     def accept_experience(self, msg: Any) -> bool:
         if not self.enabled:
@@ -423,26 +506,28 @@ def agent_auth(enabled: bool, key_dir: str, uav_id: int, **kwargs: Any) -> Agent
     if d is None:
         return AgentAuth(uav_id, None, None, enabled=False, **kwargs)
     return AgentAuth(uav_id, load_public(d / LEARNER_PUB, "agent.key_dir"),
-                     load_hmac_key(d / uav_key_name(uav_id), "agent.key_dir"), **kwargs)
+                     load_hmac_key(d / uav_key_name(uav_id), "agent.key_dir"),
+                     load_private(d / uav_sign_name(uav_id), "agent.key_dir"), **kwargs)
 
 
 def sim_auth(enabled: bool, key_dir: str, n_uavs: int, **kwargs: Any) -> SimAuth:
-    """The sim's guard from ``key_dir`` (needs ``sim.key`` and every ``uav_<m>.key``)."""
+    """The sim's guard from ``key_dir`` (``sim.key``, ``learner.pub``, every ``uav_<m>.key`` and ``.pub``)."""
     d = _key_dir(enabled, key_dir, "sim")
     if d is None:
         return SimAuth(None, None, enabled=False, **kwargs)
     return SimAuth([load_hmac_key(d / uav_key_name(m), "sim.key_dir") for m in range(n_uavs)],
-                   load_private(d / SIM_KEY, "sim.key_dir"), **kwargs)
+                   load_private(d / SIM_KEY, "sim.key_dir"), load_public(d / LEARNER_PUB, "sim.key_dir"),
+                   [load_public(d / uav_pub_name(m), "sim.key_dir") for m in range(n_uavs)], **kwargs)
 
 
-def learner_auth(enabled: bool, key_dir: str, **kwargs: Any) -> LearnerAuth:
-    """The learner's guard from ``key_dir`` (needs ``learner.key`` and ``sim.pub``)."""
+def learner_auth(enabled: bool, key_dir: str, n_uavs: int = 0, **kwargs: Any) -> LearnerAuth:
+    """The learner's guard from ``key_dir`` (``learner.key``, ``sim.pub``, ``uav_<m>.pub`` for m < n_uavs)."""
     d = _key_dir(enabled, key_dir, "learner")
     if d is None:
         return LearnerAuth(None, None, enabled=False, **kwargs)
-    return LearnerAuth(load_private(d / LEARNER_KEY, "learner.key_dir"), load_public(d / SIM_PUB,
-                                                                                     "learner.key_dir"),
-                       **kwargs)
+    what = "learner.key_dir"
+    return LearnerAuth(load_private(d / LEARNER_KEY, what), load_public(d / SIM_PUB, what),
+                       [load_public(d / uav_pub_name(m), what) for m in range(n_uavs)], **kwargs)
 
 
 # ---------------------------------------------------------------------------- qmacn-keys
@@ -453,8 +538,9 @@ def main(argv: Iterable[str] | None = None) -> int:
     import argparse
 
     parser = argparse.ArgumentParser(prog="qmacn-keys", description=(
-        "Make a fleet's keys in DIR: learner.key/.pub and sim.key/.pub (Ed25519, PEM), uav_<m>.key "
-        "(HMAC-SHA256, hex) for each UAV, fleet.json (public-key fingerprints). Private files mode 0600."))
+        "Make a fleet's keys in DIR: learner.key/.pub and sim.key/.pub (Ed25519, PEM); per UAV, uav_<m>.key "
+        "(HMAC-SHA256, hex, shared by agent m and the sim) and uav_<m>.sign/.pub (Ed25519, agent m's "
+        "status); fleet.json (public-key fingerprints). Private files mode 0600."))
     parser.add_argument("dir", help="folder to write the keys into (created, mode 0700)")
     parser.add_argument("--uavs", type=int, default=None,
                         help="number of UAVs (default: the profile's)")

@@ -66,9 +66,9 @@ class AgentNode(FleetNode):
 
         self.move_pub = self.create_publisher(Move, qos.move_topic(self.uav_id), qos.move_qos())
         self.create_subscription(Observation, qos.observation_topic(self.uav_id), self._on_observation,
-                                 qos.observation_qos())
+                                 qos.reader_qos(qos.observation_qos()))
         self.create_subscription(ActorParameters, qos.ACTOR_PARAMETERS, self._on_parameters,
-                                 qos.actor_parameters_qos(n_uavs))
+                                 qos.reader_qos(qos.actor_parameters_qos(n_uavs)))
         # which version the next answer uses, for the sim's episode-boundary sync (fleet/status.py)
         self.status_pub = self.create_publisher(UInt64MultiArray, qos.agent_status_topic(self.uav_id),
                                                 qos.status_qos())
@@ -83,7 +83,7 @@ class AgentNode(FleetNode):
 
     def _publish_status(self) -> None:
         status = AgentStatus(self.boot_id, self.newest_version)
-        self.status_pub.publish(UInt64MultiArray(data=status.encode()))
+        self.status_pub.publish(UInt64MultiArray(data=self.auth.sign_status(status.encode())))  # signed
 
     def _on_parameters(self, msg: ActorParameters) -> None:
         if msg.uav_id != self.uav_id:

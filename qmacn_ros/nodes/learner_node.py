@@ -61,7 +61,7 @@ class LearnerNode(FleetNode):
         self.learner = CTDELearner(actors, critic, self.training)
         self.buffer = ReplayBuffer(self.training.buffer_capacity, self.state_dim, self.n_uavs, self.obs_dim,
                                    seed=s.seed, n_actions=N_ACTIONS)
-        self.auth = auth.learner_auth(s.authenticate, s.key_dir, drops=self.drops,
+        self.auth = auth.learner_auth(s.authenticate, s.key_dir, self.n_uavs, drops=self.drops,
                                       log=self.get_logger().warning)  # fleet/auth.py
         self.boot_id = new_boot_id()
         self.loop = LearnerLoop(self.learner, self.buffer, self.training, s, self.env_config,
@@ -75,7 +75,7 @@ class LearnerNode(FleetNode):
         self.create_subscription(Experience, qos.EXPERIENCE, self._on_experience, qos.experience_qos())
         for m in range(self.n_uavs):  # versions go on increasing after a restart (on_agent_version)
             self.create_subscription(UInt64MultiArray, qos.agent_status_topic(m), self._on_agent_status,
-                                     qos.status_qos())
+                                     qos.reader_qos(qos.status_qos()))
         self._handlers = {PublishParameters: self._do_parameters, PublishStatus: self._do_status,
                           Log: self._do_log, SaveCheckpoint: lambda e: self.loop.save()}
         self._run(resumed + self.loop.start())
@@ -110,14 +110,17 @@ class LearnerNode(FleetNode):
             self.param_pub.publish(self.auth.sign_parameters(convert.parameters_msg(stamp, packet)))
 
     def _do_status(self, e: PublishStatus) -> None:
-        self.status_pub.publish(UInt64MultiArray(data=e.status.encode()))
+        self.status_pub.publish(UInt64MultiArray(data=self.auth.sign_status(e.status.encode())))
 
     def _do_log(self, e: Log) -> None:
         self.log(e)
 
     def _on_agent_status(self, msg: UInt64MultiArray) -> None:
+        data = self.auth.accept_agent_status(msg.data)  # signed by one of the fleet's agents (fleet/auth.py)
+        if data is None:
+            return
         try:
-            status = AgentStatus.decode(msg.data)
+            status = AgentStatus.decode(data)
         except MalformedError as exc:
             self.drop(exc.reason, "agent status")
             return

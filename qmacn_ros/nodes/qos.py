@@ -95,6 +95,17 @@ def episode_metrics_qos() -> QoSProfile:
     return _profile(100, reliable=True, transient_local=True)
 
 
+READER_DEPTH = 256
+
+
+def reader_qos(profile: QoSProfile) -> QoSProfile:
+    """``profile`` for a subscriber of authenticated messages (qmacn_ros/fleet/auth.py): a deep history, so
+    that a burst of messages from a participant without the fleet's keys (rejected once read) cannot push
+    genuine ones out of it before they are read. The depth is the reader's own: it changes no match."""
+    profile.depth = max(profile.depth, READER_DEPTH)
+    return profile
+
+
 def markers_qos() -> QoSProfile:
     return _profile(5, reliable=False)
 

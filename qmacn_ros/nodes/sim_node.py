@@ -63,11 +63,13 @@ class SimNode(FleetNode):
                          for m in range(n)]
         self._obs_msgs = [Observation() for _ in range(n)]  # reused every step (observation_msg)
         for m in range(n):
-            self.create_subscription(Move, qos.move_topic(m), self._on_move, qos.move_qos())
+            self.create_subscription(Move, qos.move_topic(m), self._on_move, qos.reader_qos(qos.move_qos()))
             self.create_subscription(UInt64MultiArray, qos.agent_status_topic(m),
-                                     lambda msg, m=m: self._on_status(AgentStatus, msg, m), qos.status_qos())
+                                     lambda msg, m=m: self._on_status(AgentStatus, msg, m),
+                                     qos.reader_qos(qos.status_qos()))
         self.create_subscription(UInt64MultiArray, qos.LEARNER_STATUS,
-                                 lambda msg: self._on_status(LearnerStatus, msg), qos.status_qos())
+                                 lambda msg: self._on_status(LearnerStatus, msg),
+                                 qos.reader_qos(qos.status_qos()))
         self.create_subscription(UInt64MultiArray, qos.RECORDER_STATUS,
                                  lambda msg: self._on_status(RecorderStatus, msg), qos.status_qos())
         self.uav_pub = self.create_publisher(UavState, qos.UAV_STATES, qos.uav_states_qos())
@@ -136,8 +138,11 @@ class SimNode(FleetNode):
             self.drop(reasons[0], f"move of UAV {mv.uav_id} for ({mv.episode}, {mv.step})")
 
     def _on_status(self, kind: type, msg: UInt64MultiArray, uav_id: int = -1) -> None:
+        data = self.auth.accept_status(kind.__name__, msg.data, uav_id)  # agents' and learner's are signed
+        if data is None:
+            return  # rejected: counted, logged at a rate limit
         try:
-            status = kind.decode(msg.data)
+            status = kind.decode(data)
         except MalformedError as exc:
             self.drop(exc.reason, kind.__name__)
             return
