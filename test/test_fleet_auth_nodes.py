@@ -11,25 +11,17 @@ agents over (the control that shows the test has teeth).
 
 from __future__ import annotations
 
-import array
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
 pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
 
-from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey  # noqa: E402
 from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
-from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noqa: E402
-from std_msgs.msg import UInt64MultiArray  # noqa: E402
+from rogue_participant import ROGUE_VERSION, Rogue  # noqa: E402
 
-from qmacn_ros.fleet import auth, parameters  # noqa: E402
-from qmacn_ros.nodes import qos  # noqa: E402
-
-ROGUE_VERSION = 1000  # added to every genuine version it sees
-ROGUE_MARK = bytes(32)  # the rogue's own observations carry this tag (so it does not answer itself)
+from qmacn_ros.fleet import auth  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -37,90 +29,12 @@ def profile(tmp_path_factory) -> Path:
     return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
 
 
-class Rogue:
-    """A participant without the fleet's keys, doing what it can on every control topic."""
-
-    def __init__(self, ros):
-        self.node = node = ros.make_node("rogue")
-        self.own_key = Ed25519PrivateKey.generate()
-        self.sent = {"parameters": 0, "moves": 0, "observations": 0, "experiences": 0, "statuses": 0}
-        self.param_pub = node.create_publisher(ActorParameters, qos.ACTOR_PARAMETERS,
-                                               qos.actor_parameters_qos(N_UAVS))
-        self.move_pubs = [node.create_publisher(Move, qos.move_topic(m), qos.move_qos())
-                          for m in range(N_UAVS)]
-        self.obs_pubs = [node.create_publisher(Observation, qos.observation_topic(m), qos.observation_qos())
-                         for m in range(N_UAVS)]
-        self.exp_pub = node.create_publisher(Experience, qos.EXPERIENCE, qos.experience_qos())
-        node.create_subscription(ActorParameters, qos.ACTOR_PARAMETERS, self._on_parameters,
-                                 qos.actor_parameters_qos(N_UAVS))
-        for m in range(N_UAVS):
-            node.create_subscription(Observation, qos.observation_topic(m), self._on_observation,
-                                     qos.observation_qos())
-        node.create_subscription(Experience, qos.EXPERIENCE, self._on_experience, qos.experience_qos())
-        self.status_pubs = [node.create_publisher(UInt64MultiArray, qos.agent_status_topic(m),
-                                                  qos.status_qos()) for m in range(N_UAVS)]
-        self.learner_status_pub = node.create_publisher(UInt64MultiArray, qos.LEARNER_STATUS,
-                                                        qos.status_qos())
-
-    def claim_versions(self, version: int) -> None:
-        """Every agent and the learner 'run' ``version`` (an agent's status: [boot_id, version])."""
-        for pub in self.status_pubs:
-            pub.publish(UInt64MultiArray(data=[1, version] + [0] * 8))
-            self.sent["statuses"] += 1
-        self.learner_status_pub.publish(UInt64MultiArray(data=[1, 99, version]))
-        self.sent["statuses"] += 1
-
-    def _on_parameters(self, msg):
-        if msg.version >= ROGUE_VERSION:
-            return  # its own
-        values = np.frombuffer(msg.values, dtype=np.float32) + np.float32(0.7)
-        for own_signature in (False, True):
-            forged = ActorParameters(
-                header=msg.header, version=msg.version + ROGUE_VERSION + int(own_signature),
-                uav_id=msg.uav_id, architecture=msg.architecture, values=array.array("f", values.tobytes()),
-                names=list(msg.names),
-                ranks=msg.ranks, shape_dims=msg.shape_dims, checksum=parameters.checksum(values),
-                signature=msg.signature)
-            if own_signature:
-                forged.signature = self.own_key.sign(auth.parameters_bytes(forged))
-            self.param_pub.publish(forged)
-            self.sent["parameters"] += 1
-
-    def _on_observation(self, msg):
-        if bytes(msg.signature) == ROGUE_MARK:
-            return
-        m = msg.uav_id
-        for signature in (b"", bytes(msg.signature)):  # unsigned, and with the sim's tag of the observation
-            self.move_pubs[m].publish(Move(episode=msg.episode, step=msg.step, uav_id=m,
-                                           action=1 + (msg.step + m) % 4, policy_version=7,
-                                           action_probabilities=array.array("f", [0.2] * 5),
-                                           signature=signature))
-            self.sent["moves"] += 1
-        # an observation of a later step: an agent that took it would skip the real ones as stale
-        self.obs_pubs[m].publish(Observation(episode=msg.episode, step=msg.step + 2, uav_id=m,
-                                             values=msg.values, alive=True, explore=True, epsilon=1.0,
-                                             signature=ROGUE_MARK))
-        self.sent["observations"] += 1
-
-    def _on_experience(self, msg):
-        if msg.reward == 99.0:
-            return
-        if msg.done:
-            self.claim_versions(ROGUE_VERSION + msg.episode)
-        self.exp_pub.publish(Experience(episode=msg.episode, step=msg.step + 1, num_uavs=msg.num_uavs,
-                                        obs_dim=msg.obs_dim, state=msg.state, observations=msg.observations,
-                                        actions=msg.actions, reward=99.0, next_state=msg.next_state,
-                                        next_observations=msg.next_observations, done=msg.done,
-                                        terminal=msg.terminal, signature=msg.signature))
-        self.sent["experiences"] += 1
-
-
 def run_fleet(ros, profile, rogue: bool, authenticate: bool = True):
     # the pause lets the learner's new parameters reach every agent before the next episode starts
     # (the synchronised episode boundary is issue 12's)
     learner = make_learner(ros, profile, authenticate=authenticate)
     agents = [make_agent(ros, profile, m, authenticate=authenticate) for m in range(N_UAVS)]
-    bad = Rogue(ros) if rogue else None
+    bad = Rogue(ros.make_node("rogue"), N_UAVS) if rogue else None
     sim = make_sim(ros, profile, episode_pause_s=1.0, authenticate=authenticate)
     assert ros.spin_until(lambda: sim.finished, timeout_s=90.0), sim.statistics()
     assert sim.exit_code == 0

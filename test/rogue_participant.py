@@ -1,0 +1,128 @@
+"""A rogue participant on the fleet's ROS domain, without the fleet's keys (not a test module itself).
+
+Used in-process by test_fleet_auth_nodes.py and as a process beside ``scripts/fleet.sh`` by
+test_fleet_auth_script.py (``python test/rogue_participant.py N_UAVS OUT.json``: runs until SIGINT or
+SIGTERM, then writes what it sent). It republishes every genuine actor-parameter packet with altered
+values, a recomputed CRC-32 and a much higher version (keeping the learner's signature, or signing with
+a key of its own), answers every observation with moves of its own (unsigned, or with the sim's tag of
+the observation), injects observations of later steps and experiences, and claims for every agent and
+the learner a far newer parameter version in their status messages.
+"""
+
+from __future__ import annotations
+
+import array
+import json
+import sys
+
+import numpy as np
+from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
+from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation
+from std_msgs.msg import UInt64MultiArray
+
+from qmacn_ros.fleet import auth, parameters
+from qmacn_ros.nodes import qos
+
+ROGUE_VERSION = 1000  # added to every genuine version it sees
+ROGUE_MARK = bytes(32)  # the rogue's own observations carry this tag (so it does not answer itself)
+
+
+class Rogue:
+    """A participant without the fleet's keys, doing what it can on every control topic."""
+
+    def __init__(self, node, n_uavs: int):
+        self.node = node
+        self.own_key = Ed25519PrivateKey.generate()
+        self.sent = {"parameters": 0, "moves": 0, "observations": 0, "experiences": 0, "statuses": 0}
+        self.param_pub = node.create_publisher(ActorParameters, qos.ACTOR_PARAMETERS,
+                                               qos.actor_parameters_qos(n_uavs))
+        self.move_pubs = [node.create_publisher(Move, qos.move_topic(m), qos.move_qos())
+                          for m in range(n_uavs)]
+        self.obs_pubs = [node.create_publisher(Observation, qos.observation_topic(m), qos.observation_qos())
+                         for m in range(n_uavs)]
+        self.exp_pub = node.create_publisher(Experience, qos.EXPERIENCE, qos.experience_qos())
+        node.create_subscription(ActorParameters, qos.ACTOR_PARAMETERS, self._on_parameters,
+                                 qos.actor_parameters_qos(n_uavs))
+        for m in range(n_uavs):
+            node.create_subscription(Observation, qos.observation_topic(m), self._on_observation,
+                                     qos.observation_qos())
+        node.create_subscription(Experience, qos.EXPERIENCE, self._on_experience, qos.experience_qos())
+        self.status_pubs = [node.create_publisher(UInt64MultiArray, qos.agent_status_topic(m),
+                                                  qos.status_qos()) for m in range(n_uavs)]
+        self.learner_status_pub = node.create_publisher(UInt64MultiArray, qos.LEARNER_STATUS,
+                                                        qos.status_qos())
+
+    def claim_versions(self, version: int) -> None:
+        """Every agent and the learner 'run' ``version`` (an agent's status: [boot_id, version])."""
+        for pub in self.status_pubs:
+            pub.publish(UInt64MultiArray(data=[1, version] + [0] * 8))
+            self.sent["statuses"] += 1
+        self.learner_status_pub.publish(UInt64MultiArray(data=[1, 99, version]))
+        self.sent["statuses"] += 1
+
+    def _on_parameters(self, msg):
+        if msg.version >= ROGUE_VERSION:
+            return  # its own
+        values = np.frombuffer(msg.values, dtype=np.float32) + np.float32(0.7)
+        for own_signature in (False, True):
+            forged = ActorParameters(
+                header=msg.header, version=msg.version + ROGUE_VERSION + int(own_signature),
+                uav_id=msg.uav_id, architecture=msg.architecture, values=array.array("f", values.tobytes()),
+                names=list(msg.names),
+                ranks=msg.ranks, shape_dims=msg.shape_dims, checksum=parameters.checksum(values),
+                signature=msg.signature)
+            if own_signature:
+                forged.signature = self.own_key.sign(auth.parameters_bytes(forged))
+            self.param_pub.publish(forged)
+            self.sent["parameters"] += 1
+
+    def _on_observation(self, msg):
+        if bytes(msg.signature) == ROGUE_MARK:
+            return
+        m = msg.uav_id
+        for signature in (b"", bytes(msg.signature)):  # unsigned, and with the sim's tag of the observation
+            self.move_pubs[m].publish(Move(episode=msg.episode, step=msg.step, uav_id=m,
+                                           action=1 + (msg.step + m) % 4, policy_version=7,
+                                           action_probabilities=array.array("f", [0.2] * 5),
+                                           signature=signature))
+            self.sent["moves"] += 1
+        # an observation of a later step: an agent that took it would skip the real ones as stale
+        self.obs_pubs[m].publish(Observation(episode=msg.episode, step=msg.step + 2, uav_id=m,
+                                             values=msg.values, alive=True, explore=True, epsilon=1.0,
+                                             signature=ROGUE_MARK))
+        self.sent["observations"] += 1
+
+    def _on_experience(self, msg):
+        if msg.reward == 99.0:
+            return
+        if msg.done:
+            self.claim_versions(ROGUE_VERSION + msg.episode)
+        self.exp_pub.publish(Experience(episode=msg.episode, step=msg.step + 1, num_uavs=msg.num_uavs,
+                                        obs_dim=msg.obs_dim, state=msg.state, observations=msg.observations,
+                                        actions=msg.actions, reward=99.0, next_state=msg.next_state,
+                                        next_observations=msg.next_observations, done=msg.done,
+                                        terminal=msg.terminal, signature=msg.signature))
+        self.sent["experiences"] += 1
+
+
+def main(argv: list[str]) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    n_uavs, out = int(argv[0]), argv[1]
+    rclpy.init()
+    node = rclpy.create_node("rogue")
+    rogue = Rogue(node, n_uavs)
+    print("rogue up", flush=True)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        with open(out, "w") as f:
+            json.dump(rogue.sent, f)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))

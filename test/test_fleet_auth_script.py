@@ -1,0 +1,58 @@
+"""scripts/fleet.sh with a rogue participant on its ROS domain gives the same per-episode results (#13).
+
+The rogue (test/rogue_participant.py) runs as its own process without the fleet's keys: it republishes
+altered, re-checksummed parameter packets with higher versions, injects moves, observations, experiences
+and version claims. Two seeded runs, without and with it, must agree episode by episode.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FLEET = ROOT / "scripts" / "fleet.sh"
+ROGUE = Path(__file__).resolve().parent / "rogue_participant.py"
+EXE = ROOT / "install" / "qmacn_ros" / "lib" / "qmacn_ros"
+
+pytestmark = pytest.mark.skipif(not (EXE / "sim").exists(), reason="not set up: run scripts/setup.sh")
+
+
+def _fleet(out: Path, domain: int) -> dict:
+    # 4 x 45 = 180 transitions: the learner trains after episode 3, the inference episode flies v2
+    proc = subprocess.run(["bash", str(FLEET), "--out", str(out), "--domain-id", str(domain),
+                           "--training", "4", "--inference", "1", "--max-steps", "45", "--seed", "3",
+                           "--move-timeout", "5", "--no-analyze"],
+                          capture_output=True, text=True, timeout=400)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_rogue_beside_fleet_sh_changes_nothing(tmp_path):
+    domain = 201 + os.getpid() % 30
+    clean = _fleet(tmp_path / "clean", domain)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    sent_file = tmp_path / "rogue.json"
+    rogue = subprocess.Popen([sys.executable, str(ROGUE), "4", str(sent_file)], env=env,
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert rogue.stdout.readline().strip() == "rogue up"
+        attacked = _fleet(tmp_path / "attacked", domain)
+    finally:
+        rogue.send_signal(signal.SIGINT)
+        rogue.wait(timeout=30)
+    sent = json.loads(sent_file.read_text())
+    assert sent["moves"] > 0 and sent["parameters"] > 0 and sent["experiences"] > 0, sent
+    assert attacked["per_episode"] == clean["per_episode"]
+    assert [e["policy_version"] for e in clean["per_episode"]] == [1, 1, 1, 1, 2]
+    assert clean["auth_rejections"] == {}
+    rejected = attacked["auth_rejections"]
+    assert rejected.get("auth_missing_signature", 0) + rejected.get("auth_bad_signature", 0) >= sent["moves"]
+    assert attacked["move_timeouts"] == clean["move_timeouts"] == 0
