@@ -14,6 +14,16 @@ one of the two rclpy executors the nodes offer (``executor`` parameter, docs/fle
   experiences, training after each episode, parameter swaps).
 * ``sim + echo agents``: the ``sim`` answered by the bare echo's responders (no QNN): separates the
   simulator's cost from the agents'.
+* ``training + recorder``: the training fleet with the ``recorder`` writing a bag (the sim waits for it
+  at start and, since #12, never runs more than ``max_steps_ahead`` steps ahead of what it wrote).
+
+``--before DIR`` runs every fleet row a second time, interleaved, with the ``qmacn_ros`` package of
+another source tree (``git archive <commit> qmacn_ros config | tar -x -C DIR``; same messages), as rows
+marked ``(before)``: the speed before and after a change, in one run on one machine. Fleet nodes run as
+``python -m qmacn_ros.nodes.<node>_node`` with that tree first on ``PYTHONPATH`` and its
+``config/fleet.yaml``. Message authentication (#13) is off in every row (``-p authenticate:=false``)
+except the ``+ auth`` rows, the same fleets with authentication on (keys made by
+``qmacn_ros.fleet.auth.make_keys``): their ratio to the rows without is the cost of signing and checking.
 
 Every row is reported against both echoes: ``vs echo`` (the single_threaded bare echo, the goal's
 baseline) and ``vs same`` (the echo on the row's own executor).
@@ -21,7 +31,8 @@ baseline) and ``vs same`` (the echo on the row's own executor).
 Steps/s = steps / wall time from the first observation to the last move; latency = from publishing a
 step's observations to receiving its last move. The rows are repeated ``--repeat`` times, interleaved,
 and the medians reported. Prints a table, writes bench/results/fleet_rate.json.
-Usage: python bench/fleet_rate.py [--steps N] [--repeat R] [--no-training]  (after ``source scripts/env.sh``)
+Usage: python bench/fleet_rate.py [--steps N] [--repeat R] [--no-training] [--before DIR]
+(after ``source scripts/env.sh``)
 """
 
 from __future__ import annotations
@@ -180,28 +191,53 @@ def run_echo(steps: int, domain: int, tmp: Path, kind: str) -> dict:
     return json.loads(out.read_text())
 
 
+def _node(role: str) -> list[str]:
+    """A fleet node as a module: the tree first on PYTHONPATH decides which code runs."""
+    return [sys.executable, "-m", f"qmacn_ros.nodes.{role}_node"]
+
+
+def _auth_args(auth: bool, tmp: Path) -> list[str]:
+    """ROS arguments switching message authentication off, or on with a fleet's keys in ``tmp/keys``."""
+    if not auth:
+        return ["-p", "authenticate:=false"]
+    keys = tmp / "keys"
+    if not keys.is_dir():
+        from qmacn_ros.fleet.auth import make_keys
+
+        make_keys(keys, N_AGENTS)
+    return ["-p", "authenticate:=true", "-p", f"key_dir:={keys}"]
+
+
 def run_fleet(steps: int, domain: int, tmp: Path, kind: str, training: bool,
-              echo_agents: bool = False) -> dict:
+              echo_agents: bool = False, record: bool = False, code: Path = ROOT, auth: bool = False) -> dict:
     """sim + 4 agents (+ learner) on executor ``kind``: training episodes if ``training``, else inference.
 
     ``echo_agents``: the bare echo's responders answer the sim instead of the agents (no QNN).
+    ``record``: with the recorder. ``code``: the source tree whose ``qmacn_ros`` runs (``--before``).
     """
-    env, summary = _env(domain), tmp / f"fleet_{int(training)}_{int(echo_agents)}.json"
+    env, summary = _env(domain), tmp / f"fleet_{int(training)}_{int(echo_agents)}_{int(record)}.json"
+    env["PYTHONPATH"] = os.pathsep.join([str(code), env.get("PYTHONPATH", "")])
     episodes = max(1, round(steps / STEPS_PER_EPISODE))
     max_steps = min(STEPS_PER_EPISODE, max(1, steps // episodes))
-    params = ["--ros-args", "--params-file", str(ROOT / "config" / "fleet.yaml"), "-p", f"executor:={kind}"]
+    params = ["--ros-args", "--params-file", str(code / "config" / "fleet.yaml"), "-p", f"executor:={kind}",
+              *_auth_args(auth, tmp)]
     procs = [_spawn(_responder_cmd(m, kind) if echo_agents else
-                    [str(EXE / "agent"), *params, "-r", f"__ns:=/fleet/uav_{m}", "-p", f"uav_id:={m}"], env)
+                    [*_node("agent"), *params, "-r", f"__ns:=/fleet/uav_{m}", "-p", f"uav_id:={m}"], env)
              for m in range(N_AGENTS)]
     if training:
-        procs.append(_spawn([str(EXE / "learner"), *params, "-p", "learning_starts:=32"], env))
-    sim_args = ["-p", f"training_episodes:={episodes if training else 0}",
+        procs.append(_spawn([*_node("learner"), *params, "-p", "learning_starts:=32"], env))
+    if record:
+        bag = tmp / f"bag_{domain}_{time.monotonic_ns()}"
+        procs.append(_spawn([*_node("recorder"), "--ros-args", "-p", f"bag_path:={bag}",
+                             "-p", f"n_uavs:={N_AGENTS}"], env))
+    sim_args = ["-p", f"wait_for_recorder:={str(record).lower()}",
+                "-p", f"training_episodes:={episodes if training else 0}",
                 "-p", f"inference_episodes:={0 if training else episodes}",
                 "-p", f"max_steps_per_episode:={max_steps}",
                 "-p", f"summary_path:={summary}", "-p", f"wait_for_learner:={str(training).lower()}",
                 "-p", "publish_markers:=true"]
     try:
-        sim = subprocess.run([str(EXE / "sim"), *params, *sim_args], env=env, timeout=600,
+        sim = subprocess.run([*_node("sim"), *params, *sim_args], env=env, timeout=600,
                              preexec_fn=_die_with_parent, capture_output=True,
                              text=True)
         if sim.returncode != 0 or not summary.exists():
@@ -227,14 +263,19 @@ ROWS = (  # (name, runner, executor); "echo" rows are the baselines
     ("fleet inference", "inference", "single_threaded"),
     ("fleet training", "training", "events"),
     ("sim + echo agents", "sim_echo", "events"),
+    ("training + recorder", "recorded", "events"),
+    ("fleet inference + auth", "inference_auth", "events"),
+    ("fleet training + auth", "training_auth", "events"),
 )
+BEFORE = " (before)"
 
 
-def _run_row(runner: str, kind: str, steps: int, domain: int, tmp: Path) -> dict:
+def _run_row(runner: str, kind: str, steps: int, domain: int, tmp: Path, code: Path = ROOT) -> dict:
     if runner == "echo":
         return run_echo(steps, domain, tmp, kind)
-    return run_fleet(steps, domain, tmp, kind, training=runner == "training",
-                     echo_agents=runner == "sim_echo")
+    return run_fleet(steps, domain, tmp, kind, training=runner in ("training", "recorded", "training_auth"),
+                     echo_agents=runner == "sim_echo", record=runner == "recorded", code=code,
+                     auth=runner.endswith("_auth"))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -242,6 +283,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=540, help="lockstep steps per row (default 540)")
     parser.add_argument("--no-training", action="store_true", help="skip the fleet-with-learner row")
     parser.add_argument("--repeat", type=int, default=3, help="interleaved repetitions; medians reported")
+    parser.add_argument("--before", type=Path, default=None,
+                        help="source tree of the code before a change: its fleet rows run too, interleaved")
     parser.add_argument("--role", choices=["hub", "responder"], help=argparse.SUPPRESS)
     parser.add_argument("--uav", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--out", default="", help=argparse.SUPPRESS)
@@ -258,24 +301,32 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--steps must be >= 10")
     if not (EXE / "sim").exists():
         parser.error("not set up: run scripts/setup.sh and source scripts/env.sh")
-    rows = [r for r in ROWS if not (args.no_training and r[1] == "training")]
+    rows = [r for r in ROWS if not (args.no_training and r[1] in ("training", "recorded", "training_auth"))]
+    if args.before is not None:
+        if not (args.before / "qmacn_ros" / "nodes" / "sim_node.py").is_file():
+            parser.error(f"--before {args.before}: no qmacn_ros/nodes/sim_node.py there")
+        rows += [(name + BEFORE, runner, kind) for name, runner, kind in rows
+                 if runner != "echo" and not runner.endswith("_auth")]
     base = random.randint(101, 230 - len(rows) * min(args.repeat, 10))  # Fast DDS allows domains < 232
     runs: dict[tuple[str, str], list[dict]] = {(name, kind): [] for name, _, kind in rows}
+    load_start = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(args.repeat):  # interleaved: a load change on the machine hits every row alike
             for i, (name, runner, kind) in enumerate(rows):
                 domain = base + len(rows) * (rep % 10) + i
-                runs[(name, kind)].append(_run_row(runner, kind, args.steps, domain, Path(tmp)))
+                code = args.before.resolve() if name.endswith(BEFORE) else ROOT
+                runs[(name, kind)].append(_run_row(runner, kind, args.steps, domain, Path(tmp), code))
     medians = {key: _median(rs) for key, rs in runs.items()}
     baseline = medians[("bare echo", "single_threaded")]["steps_per_s"]
     header = ("row", "executor", "steps", "steps/s", "p50 ms", "p99 ms", "vs echo", "vs same", "timeouts")
-    print("{:<18} {:<16} {:>6} {:>8} {:>7} {:>7} {:>8} {:>8} {:>8}".format(*header))
+    print("{:<28} {:<16} {:>6} {:>8} {:>7} {:>7} {:>8} {:>8} {:>8}".format(*header))
     result = {"n_agents": N_AGENTS, "repeat": args.repeat, "baseline": "bare echo, single_threaded",
-              "rows": []}
+              "before": str(args.before) if args.before else None,
+              "load_average_start_end": [load_start, os.getloadavg()], "rows": []}
     for (name, kind), r in medians.items():
         ratio = r["steps_per_s"] / baseline
         same = r["steps_per_s"] / medians[("bare echo", kind)]["steps_per_s"]
-        print(f"{name:<18} {kind:<16} {r['steps']:>6} {r['steps_per_s']:>8.1f} {r['latency_p50_ms']:>7.2f} "
+        print(f"{name:<28} {kind:<16} {r['steps']:>6} {r['steps_per_s']:>8.1f} {r['latency_p50_ms']:>7.2f} "
               f"{r['latency_p99_ms']:>7.2f} {ratio:>7.0%} {same:>8.0%} {r['move_timeouts']:>8}")
         result["rows"].append({"name": name, "executor": kind, "steps": r["steps"],
                                "steps_per_s": r["steps_per_s"], "latency_p50_ms": r["latency_p50_ms"],

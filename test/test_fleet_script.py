@@ -167,7 +167,9 @@ def test_one_seed_gives_one_run_and_every_step_is_in_the_bag(tmp_path, reaper):
         results.append((summary["per_episode"], recorded_moves(out / "bag")))
     (episodes_a, moves_a), (episodes_b, moves_b) = results
     assert episodes_a == episodes_b
-    assert [e["policy_version"] for e in episodes_a[:3]] == [1, 2, 3]  # v1 at start, one per update
+    # v1 at start; learning starts at 180 transitions (30 episodes of 6 steps), then one version per
+    # episode: episode e plays exactly what the learner published after episode e - 1
+    assert [e["policy_version"] for e in episodes_a] == [1] * 30 + list(range(2, 23)) + [22]
     assert moves_a == moves_b and len(moves_a) == 52 * 6 * 4
     # each episode is played by one parameter version, the learner's after the episode before
     for e in range(52):
