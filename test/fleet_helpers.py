@@ -7,7 +7,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import yaml
+from fleet_profile import N_UAVS, ROOT, STEPS, write_small_profile  # the small profile (no rclpy there)
 from rclpy.parameter import Parameter
 
 from qmacn_ros.fleet.auth import make_keys
@@ -15,21 +15,8 @@ from qmacn_ros.nodes.agent_node import AgentNode
 from qmacn_ros.nodes.learner_node import LearnerNode
 from qmacn_ros.nodes.sim_node import SimNode
 
-STEPS = 4
-N_UAVS = 3
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def write_small_profile(path: Path) -> Path:
-    """3 UAVs, 8 users, 4 steps per episode, tiny QNNs, training from 4 transitions."""
-    data = yaml.safe_load((ROOT / "config" / "default.yaml").read_text())
-    data["env"]["world"].update(n_uavs=N_UAVS, n_users=8, episode_s=STEPS * 10.0, step_s=10.0)
-    data["actor"].update(qubits=3, layers=1)
-    data["critic"].update(qubits=2, layers=1)
-    data["training"] = {**(data.get("training") or {}), "batch_size": 4, "learning_starts": 4,
-                        "buffer_capacity": 100, "updates_per_episode": 1}
-    path.write_text(yaml.safe_dump(data))
-    return path
+__all__ = ["N_UAVS", "ROOT", "STEPS", "fleet_keys", "make_agent", "make_learner", "make_sim", "params",
+           "stop", "write_small_profile"]
 
 
 _KEYS: list[Path] = []
