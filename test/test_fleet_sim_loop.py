@@ -246,3 +246,20 @@ def test_all_uavs_dead_advance_without_moves(profile):
     fx = loop.tick(1.0)
     assert kinds(fx)[:3] == ["OpenStep", "Views", "ExperienceOut"] and not fx[0].alive.any()
     assert not loop.lockstep.is_open and loop.stats.steps_done == 2  # advanced at once, nobody waited for
+
+
+def test_done_line_and_summary_file(profile, tmp_path):
+    import json
+
+    from qmacn_ros.fleet.sim_loop import done_line, write_summary
+
+    loop, _ = started(profile, training_episodes=0, inference_episodes=1)
+    for k in range(STEPS):
+        answer(loop, 0.1 * (k + 1))
+    stats = loop.statistics(1.0) | {"dropped_moves": {"stale_step": 2}}
+    line = done_line(stats)
+    assert line.startswith(f"done: 1 episodes, {STEPS} steps") and "2 dropped moves" in line
+    assert "restarts seen none" in line
+    write_summary(tmp_path / "sub" / "summary.json", stats)
+    assert json.loads((tmp_path / "sub" / "summary.json").read_text())["steps"] == STEPS
+    assert not list((tmp_path / "sub").glob("*.tmp"))

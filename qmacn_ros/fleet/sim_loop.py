@@ -24,8 +24,9 @@ backpressure / pacing / a pause) -> ... -> ``done``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -435,6 +436,20 @@ class SimLoop:
         }
 
 
-def present_agents(n_uavs: int, counts: Sequence[int]) -> tuple[bool, ...]:
-    """Agents with a policy-status publisher (``counts[m]`` publishers on its status topic)."""
-    return tuple(int(counts[m]) > 0 for m in range(n_uavs))
+def done_line(st: dict[str, Any]) -> str:
+    """The sim's last log line, from :meth:`SimLoop.statistics` (plus the node's ``dropped_moves``)."""
+    return (f"done: {st['episodes']} episodes, {st['steps']} steps, {st['steps_per_s']:.1f} steps/s, "
+            f"step latency p50 {st['latency_p50_ms']:.2f} ms p99 {st['latency_p99_ms']:.2f} ms, "
+            f"{st['move_timeouts']} move timeouts, {sum(st.get('dropped_moves', {}).values())} dropped "
+            "moves, "
+            f"sync waits {st['sync_wait_s']:.1f} s ({st['sync_timeouts']} timeouts), backpressure "
+            f"{st['backpressure_wait_s']:.1f} s, restarts seen {st['restarts_seen'] or 'none'}")
+
+
+def write_summary(path: str | Path, stats: dict[str, Any]) -> None:
+    """Write the run statistics as JSON, atomically (a reader never sees half a file)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(stats, indent=2))
+    tmp.replace(path)

@@ -7,9 +7,7 @@ observations, the UAV and user states and markers, the experiences and the episo
 
 from __future__ import annotations
 
-import json
 import time
-from pathlib import Path
 from typing import Any
 
 from qmacn_msgs.msg import EpisodeMetrics, Experience, Move, Observation, UavState, UserStates
@@ -32,6 +30,8 @@ from qmacn_ros.fleet.sim_loop import (
     Peers,
     SimLoop,
     Views,
+    done_line,
+    write_summary,
 )
 from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
@@ -208,19 +208,10 @@ class SimNode(FleetNode):
     def _do_finish(self, e: Finish) -> None:
         for pub in (self.exp_pub, self.metrics_pub):  # let reliable readers have everything
             pub.wait_for_all_acked(Duration(seconds=2.0))
-        st = self.statistics()
-        self.get_logger().info(
-            f"done: {st['episodes']} episodes, {st['steps']} steps, {st['steps_per_s']:.1f} steps/s, "
-            f"step latency p50 {st['latency_p50_ms']:.2f} ms p99 {st['latency_p99_ms']:.2f} ms, "
-            f"{st['move_timeouts']} move timeouts, {self.drops.total} dropped moves, sync waits "
-            f"{st['sync_wait_s']:.1f} s ({st['sync_timeouts']} timeouts), backpressure "
-            f"{st['backpressure_wait_s']:.1f} s, restarts seen {st['restarts_seen'] or 'none'}")
+        stats = self.statistics()
+        self.get_logger().info(done_line(stats))
         if self.settings.summary_path:
-            path = Path(self.settings.summary_path)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(path.suffix + ".tmp")
-            tmp.write_text(json.dumps(st, indent=2))
-            tmp.replace(path)
+            write_summary(self.settings.summary_path, stats)
         if self.settings.shutdown_when_done:
             self.finish(e.code)
 
