@@ -70,6 +70,9 @@ env:
   reward:
     weight: 0.01                 # w_c
     overlap_form: one_minus_tau  # (1 - tau); "tau" is the paper's literal Eq. (reward)
+  normalize:                     # the networks' input (qmacn_ros.env.normalize)
+    state_order: canonical       # each UAV's c and q rows sorted: the state up to a relabelling of the
+                                 # users; the critics fit V so (scripts/critic_check.py, docs/training.md)
 actor:
   # Quantum actor (qmacn_ros.quantum, docs/quantum.md): 4 qubits, 3 re-uploading layers over the
   # 7-dim observation (2 chunks) = 6 blocks of U3 + CU3 ring: 144 parameters.

@@ -38,6 +38,8 @@ env:
   reward:
     weight: 0.01
     overlap_form: tau            # Eq. (reward) as printed
+  normalize:                     # the networks' input (qmacn_ros.env.normalize)
+    state_order: user            # the state as defined (users in drawn order)
 actor:
   # Quantum actor (qmacn_ros.quantum, docs/quantum.md): 4 qubits, 3 re-uploading layers over the
   # 7-dim observation (2 chunks) = 6 blocks of U3 + CU3 ring: 144 parameters.

@@ -25,8 +25,9 @@ def test_canonical_state_by_hand():
 
 
 def test_canonical_state_is_invariant_to_relabelling_the_users():
-    cfg = load_env_config(DEFAULT)
-    assert cfg.normalize.state_order == "user"
+    assert load_env_config(DEFAULT).normalize.state_order == "canonical"          # the default profile
+    assert load_env_config("config/paper.yaml").normalize.state_order == "user"  # the literal one
+    cfg = replace(load_env_config(DEFAULT), "env", normalize={"state_order": "user"})
     env = MobileAccessEnv(cfg, 4)
     out = env.reset(episode_seeds=[1, 2, 3, 4])
     rng = np.random.default_rng(0)

@@ -200,7 +200,7 @@ class NormalizeConfig:
     cannot change its value; it frees the critic from learning that invariance.
     """
 
-    state_order: Literal["user", "canonical"] = "user"
+    state_order: Literal["user", "canonical"] = "canonical"   # config/paper.yaml: "user"
 
 
 @dataclass(frozen=True)
