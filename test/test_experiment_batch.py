@@ -137,3 +137,21 @@ def test_interrupted_batch_checkpoint_rolls_back_or_forward(tmp_path: Path) -> N
     _recover_checkpoints(dirs)
     assert [(d / RESUME).read_text() for d in dirs] == ["new"] * 3
     assert not any((d / COMMIT).exists() or (d / RESUME_NEXT).exists() for d in dirs)
+
+
+def test_runs_resumed_at_different_episodes_catch_up_to_the_same_result(tmp_path: Path) -> None:
+    p = profile(4)
+    p = dataclasses.replace(p, training=replace(p.training, "training", checkpoint_every=2))
+    plan = specs("qmacn", 10)
+    ref, mixed = tmp_path / "ref", tmp_path / "mixed"
+    train_batch(p, plan, [s.directory(ref) for s in plan], evaluate_after=False)
+    dirs = [s.directory(mixed) for s in plan]
+    first = train_batch(p, plan, dirs, evaluate_after=False, stop_after_episodes=4)
+    assert [o.episodes_done for o in first] == [4] * 4
+    train_batch(p, plan[:2], dirs[:2], evaluate_after=False, stop_after_episodes=8)  # two runs ahead
+    train_batch(p, plan, dirs, evaluate_after=False)
+    for s in plan:
+        got, want = s.directory(mixed), s.directory(ref)
+        assert (got / "metrics.csv").read_bytes() == (want / "metrics.csv").read_bytes()
+        for a, b in zip(parameters(got / "final.pt"), parameters(want / "final.pt"), strict=True):
+            assert torch.allclose(a, b, rtol=0.0, atol=TOLERANCE)

@@ -14,6 +14,7 @@ import os
 from collections.abc import Sequence
 
 from qmacn_ros.config import ProjectConfig
+from qmacn_ros.experiments.plan import run_cost
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import batch_key, run_config
 
@@ -59,8 +60,7 @@ def plan_batches(project: ProjectConfig, specs: Sequence[RunSpec], batch_runs: i
         parts = math.ceil(len(members) / size)
         size = math.ceil(len(members) / parts)  # balanced parts
         batches += [members[i:i + size] for i in range(0, len(members), size)]
-    cost = {"qmacn": 0, "cmarl": 1, "random": 2}
-    return sorted(batches, key=lambda b: (cost[b[0].algo], -len(b)))
+    return sorted(batches, key=lambda b: (run_cost(b[0].algo), -len(b)))
 
 
 def batch_label(batch: Sequence[RunSpec]) -> str:

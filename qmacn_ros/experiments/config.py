@@ -6,9 +6,10 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from qmacn_ros.configuration import ConfigError, bounded
+from qmacn_ros.experiments.benchmarks import BENCHMARK_NAMES, MAIN_BENCHMARKS
 
-Benchmark = Literal["qmacn", "qmacn_state", "qmacn_action", "qmacn_dual", "cmarl", "random"]
-ALL_BENCHMARKS: tuple[str, ...] = ("qmacn", "qmacn_state", "qmacn_action", "qmacn_dual", "cmarl", "random")
+Benchmark = Literal[BENCHMARK_NAMES]  # type: ignore[valid-type]
+ALL_BENCHMARKS: tuple[str, ...] = MAIN_BENCHMARKS  # the default list: the paper's six
 
 
 @dataclass(frozen=True)

@@ -6,25 +6,9 @@ import dataclasses
 
 from qmacn_ros.config import ProjectConfig
 from qmacn_ros.configuration import replace
+from qmacn_ros.experiments.benchmarks import BENCHMARKS
 from qmacn_ros.experiments.runs import RunSpec
-
-# benchmark -> (algorithm, training noise) (paper Table "Comparative Analysis of QMACN")
-BENCHMARKS = {
-    "qmacn": ("qmacn", "none"),
-    "qmacn_state": ("qmacn", "state"),
-    "qmacn_action": ("qmacn", "action"),
-    "qmacn_dual": ("qmacn", "dual"),
-    "cmarl": ("cmarl", "none"),
-    "random": ("random", "none"),
-}
-LABELS = {
-    "qmacn": "QMACN",
-    "qmacn_state": "QMACN w/ state noise",
-    "qmacn_action": "QMACN w/ action noise",
-    "qmacn_dual": "QMACN w/ dual noise",
-    "cmarl": "CMARL",
-    "random": "Random walk",
-}
+from qmacn_ros.learning.networks import recipe
 
 
 def quick_profile(project: ProjectConfig) -> ProjectConfig:
@@ -70,12 +54,20 @@ def experiment_plan(project: ProjectConfig) -> list[RunSpec]:
     seeds = [ex.seed_base + k for k in range(ex.seeds)]
     specs: list[RunSpec] = []
     for name in ex.benchmarks:
-        algo, noise = BENCHMARKS[name]
-        specs += [RunSpec(name, algo, noise, s, ex.episodes) for s in seeds]  # type: ignore[arg-type]
+        b = BENCHMARKS[name]
+        specs += [RunSpec(name, b.algo, b.noise, s, ex.episodes, classical_hidden=b.classical_hidden,
+                          regime=b.regime) for s in seeds]
     for lr in ex.learning_rates:
         if lr != project.training.lr_actor:
             specs += [RunSpec(lr_name(lr), "qmacn", "none", s, ex.episodes, lr_actor=lr) for s in seeds]
     for h in ex.hidden_sweep:
         specs += [RunSpec(hidden_name(h), "cmarl", "none", s, ex.episodes, classical_hidden=h) for s in seeds]
-    cost = {"qmacn": 0, "cmarl": 1, "random": 2}
-    return sorted(specs, key=lambda s: (s.seed, cost[s.algo]))
+    return sorted(specs, key=lambda s: (s.seed, run_cost(s.algo)))
+
+
+def run_cost(algo: str) -> int:
+    """Order of expense: quantum critics, quantum actors, classical, the random walk."""
+    if algo == "random":
+        return 3
+    r = recipe(algo)
+    return 0 if r.critic == "quantum" else 1 if r.actor == "quantum" else 2

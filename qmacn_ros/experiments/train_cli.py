@@ -8,24 +8,26 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import get_args
 
 from qmacn_ros.config import load_config
 from qmacn_ros.configuration import ConfigError
+from qmacn_ros.env.config import NOISE_REGIMES, NoiseMode
 from qmacn_ros.experiments.arguments import non_negative_int, positive_float, positive_int
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import train
+from qmacn_ros.learning.networks import ALGORITHM_NAMES, recipe
 
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="qmacn-train", description=__doc__.split("\n")[0])
     p.add_argument("--config", required=True, help="profile YAML (e.g. config/default.yaml)")
-    p.add_argument("--algo", required=True, choices=("qmacn", "cmarl", "random"))
-    p.add_argument(
-        "--noise",
-        default="none",
-        choices=("none", "state", "action", "dual"),
-        help="noise of the training environment",
-    )
+    p.add_argument("--algo", required=True, choices=ALGORITHM_NAMES,
+                   help="qmacn, cmarl, a control (docs/training.md \"Controls\") or random")
+    p.add_argument("--noise", default="none", choices=get_args(NoiseMode),
+                   help="noise of the training environment")
+    p.add_argument("--regime", default=None, choices=NOISE_REGIMES,
+                   help="noise regime (default: the profile's env.noise.regime)")
     p.add_argument("--episodes", type=positive_int, default=None, help="default: experiment.episodes")
     p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--out", required=True, help="run folder (resumed if it holds an unfinished run)")
@@ -48,13 +50,15 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"qmacn-train: error: {exc}", file=sys.stderr)
         return 2
-    if args.hidden is not None and args.algo != "cmarl":
-        print("qmacn-train: error: --hidden applies to --algo cmarl only", file=sys.stderr)
+    if args.hidden is not None and (args.algo == "random" or (recipe(args.algo).actor == "quantum"
+                                    and recipe(args.algo).critic == "quantum")):
+        print("qmacn-train: error: --hidden applies to algorithms with MLPs only", file=sys.stderr)
         return 2
     episodes = args.episodes or project.experiment.episodes
     name = args.algo if args.noise == "none" else f"{args.algo}_{args.noise}"
     spec = RunSpec(
-        name, args.algo, args.noise, args.seed, episodes, lr_actor=args.lr_actor, classical_hidden=args.hidden
+        name, args.algo, args.noise, args.seed, episodes, lr_actor=args.lr_actor,
+        classical_hidden=args.hidden, regime=args.regime,
     )
     try:
         outcome = train(

@@ -54,7 +54,7 @@ from qmacn_ros.learning import (
     save_checkpoint,
     select_actions,
 )
-from qmacn_ros.learning.stacked import network_stack
+from qmacn_ros.learning.stacked import NetworkStack, network_stack
 
 CSV_COLUMNS = ("episode", *EPISODE_METRICS, "epsilon", "critic_loss", "actor_loss", "updates")
 
@@ -75,7 +75,7 @@ def run_config(project: ProjectConfig, spec: RunSpec) -> ProjectConfig:
     if spec.classical_hidden is not None:
         training = replace(training, "training", classical_hidden=spec.classical_hidden)
     return ProjectConfig(
-        env=with_noise(project.env, spec.noise),
+        env=with_noise(project.env, spec.noise, spec.regime),
         actor=project.actor,
         critic=project.critic,
         training=training,
@@ -158,18 +158,23 @@ class RunBatch:
             # every actor of every run, run-major (r * M + m), for the decentralized decisions
             self.actor_stack = network_stack([a for r in self.runs for a in r.actors])
 
-    def probabilities(self, obs: np.ndarray) -> np.ndarray:
-        """pi_theta_m(.|o_m) (R, n, M, A) of every run's actors; actor m of run r sees obs[r, :, m]."""
+    @staticmethod
+    def probabilities(obs: np.ndarray, stack: NetworkStack) -> np.ndarray:
+        """pi_theta_m(.|o_m) (R, n, M, A) of R runs' actors (``stack``: run-major, r * M + m); actor m
+        of run r sees obs[r, :, m] only."""
         r, n, m, d = obs.shape
         x = torch.from_numpy(np.ascontiguousarray(obs.transpose(0, 2, 1, 3).reshape(r * m, n, d)))
         with torch.no_grad():
-            probs = torch.softmax(self.actor_stack(x), dim=-1).double().numpy()
+            probs = torch.softmax(stack(x), dim=-1).double().numpy()
         return probs.reshape(r, m, n, -1).transpose(0, 2, 1, 3)
 
-    def train_chunk(self, first: int, n: int) -> list[list[dict[str, float]]]:
-        """Episodes first .. first+n-1 of every run side by side, then their update rounds; each run's
-        CSV rows."""
-        tc, runs = self.tc, self.runs
+    def train_chunk(self, first: int, n: int, members: Sequence[int] | None = None
+                    ) -> list[list[dict[str, float]]]:
+        """Episodes first .. first+n-1 of the runs ``members`` (default: all) side by side, then their
+        update rounds; each member's CSV rows."""
+        tc = self.tc
+        members = list(range(len(self.runs))) if members is None else list(members)
+        runs = [self.runs[i] for i in members]
         seeds = [r.spec.seed for r in runs]
         worlds = RunWorlds([r.cfg.env for r in runs], n)
         episode_seeds = np.array([[derive_seed(s, TRAIN_EPISODE, first + b) for b in range(n)]
@@ -178,10 +183,14 @@ class RunBatch:
         update_rngs = [np.random.default_rng(derive_seed(s, UPDATE, first)) for s in seeds]
         episodes = np.arange(first, first + n)
         m_count = self.sizes.n_uavs
+        stack = None
+        if self.actor_stack is not None:
+            stack = self.actor_stack if len(members) == len(self.runs) else network_stack(
+                [a for r in runs for a in r.actors])
 
         def policy(obs: np.ndarray, t: int) -> np.ndarray:
             eps = np.array([tc.epsilon(int(e), t, self.steps) for e in episodes])
-            probs = None if self.actor_stack is None else self.probabilities(obs)
+            probs = None if stack is None else self.probabilities(obs, stack)
             return np.stack([
                 select_actions(None if probs is None else probs[i], (n, m_count), eps, rng,
                                tc.action_selection, self.sizes.n_actions)
@@ -190,12 +199,12 @@ class RunBatch:
 
         def store(now, actions, nxt, no_bootstrap, active) -> None:
             if self.replay is not None:
-                self.replay.add(active, state=now.state, observations=now.observations, actions=actions,
-                                reward=nxt.reward, next_state=nxt.state,
+                self.replay.add(active, runs=members, state=now.state, observations=now.observations,
+                                actions=actions, reward=nxt.reward, next_state=nxt.state,
                                 next_observations=nxt.observations, terminal=no_bootstrap)
 
         metrics = run_batch_episodes(worlds, episode_seeds, policy, store, tc.bootstrap_on_truncation)
-        losses = self._update(n * tc.updates_per_episode, update_rngs)
+        losses = self._update(n * tc.updates_per_episode, update_rngs, members)
         rows = []
         for i, run in enumerate(runs):
             critic_loss = float(np.mean([x["critic_loss"] for x in losses[i]])) if losses[i] else math.nan
@@ -214,18 +223,21 @@ class RunBatch:
             ])
         return rows
 
-    def _update(self, rounds: int, rngs: list[np.random.Generator]) -> list[list[dict[str, float]]]:
-        """``rounds`` update rounds for every run whose buffer holds ``learning_starts`` transitions."""
-        out: list[list[dict[str, float]]] = [[] for _ in self.runs]
+    def _update(self, rounds: int, rngs: list[np.random.Generator], members: list[int]
+                ) -> list[list[dict[str, float]]]:
+        """``rounds`` update rounds for every member whose buffer holds ``learning_starts`` transitions
+        (``rngs[i]`` samples member i's mini-batches); each member's losses."""
+        out: list[list[dict[str, float]]] = [[] for _ in members]
         if self.replay is None or self.learner is None:
             return out
-        ready = [i for i in range(len(self.runs)) if self.replay.size[i] >= self.tc.learning_starts]
+        ready = [i for i, r in enumerate(members) if self.replay.size[r] >= self.tc.learning_starts]
         if not ready:
             return out
-        learner = self.learner if len(ready) == len(self.runs) else BatchedLearner(
-            [self.runs[i].learner for i in ready])
+        runs = [members[i] for i in ready]
+        learner = self.learner if len(runs) == len(self.runs) else BatchedLearner(
+            [self.runs[r].learner for r in runs])
         for _ in range(rounds):
-            batches = [self.replay.sample(self.tc.batch_size, [rngs[i] for i in ready], runs=ready)
+            batches = [self.replay.sample(self.tc.batch_size, [rngs[i] for i in ready], runs=runs)
                        for _ in range(learner.batches_per_update)]
             for i, loss in zip(ready, learner.update(batches), strict=True):
                 out[i].append(loss)
@@ -268,14 +280,15 @@ def _save_batch_checkpoint(batch: RunBatch, done: int) -> None:
     _recover_checkpoints([r.dir for r in batch.runs])
 
 
-def _progress_bar(specs: Sequence[RunSpec], start: int, position: int | None):
+def _progress_bar(specs: Sequence[RunSpec], initial: int, position: int | None):
+    """One bar of run-episodes for the batch (``initial``: the run-episodes already done)."""
     if position is None:
         return None
     from tqdm import tqdm
 
     first = specs[0]
     desc = f"{first.name} s{first.seed}" if len(specs) == 1 else f"{len(specs)} {first.algo} runs"
-    return tqdm(total=len(specs) * first.episodes, initial=len(specs) * start, position=position,
+    return tqdm(total=len(specs) * first.episodes, initial=initial, position=position,
                 leave=False, desc=desc, unit="run-ep", dynamic_ncols=True)
 
 
@@ -309,7 +322,8 @@ def train_batch(
     """Train (or resume, or skip when finished) the compatible runs ``specs`` as one batch.
 
     Each run writes the files of :func:`train` into its own directory. Finished runs (summary.json)
-    are skipped; the others resume from their common last checkpoint.
+    are skipped; the others resume from their last checkpoints (runs behind the others train alone
+    until they catch up; a run's results do not depend on its batch).
     """
     dirs = [Path(d) for d in directories]
     for d in dirs:
@@ -333,40 +347,45 @@ def train_batch(
             if batch.replay is not None:
                 batch.replay.load_run_state_dict(i, data["buffer"])
         starts.append(start)
-    if len(set(starts)) != 1:
-        raise ValueError(f"runs of a batch are at different episodes {starts}; resume them with their batch")
-    done = starts[0]
+    done = list(starts)  # runs resumed at different episodes catch up first, without checkpoints
     episodes, tc = specs_todo[0].episodes, batch.tc
     handles = []
-    for run in batch.runs:
+    for run, start in zip(batch.runs, starts, strict=True):
         csv_path = run.dir / "metrics.csv"
-        if done == 0:
+        if start == 0:
             csv_path.unlink(missing_ok=True)
-        _truncate_csv(csv_path, done)
+        _truncate_csv(csv_path, start)
         fh = csv_path.open("a", newline="")
         writer = csv.DictWriter(fh, fieldnames=CSV_COLUMNS, lineterminator="\n")
-        if done == 0:
+        if start == 0:
             writer.writeheader()
         handles.append((fh, writer))
-    bar = _progress_bar(specs_todo, done, progress_position)
+    bar = _progress_bar(specs_todo, sum(starts), progress_position)
     began = time.perf_counter()
     try:
-        while done < episodes:
-            n = min(tc.parallel_episodes, episodes - done)
-            rows = batch.train_chunk(done, n)
-            for (fh, writer), run_rows in zip(handles, rows, strict=True):
+        while min(done) < episodes:
+            low = min(done)
+            members = [i for i, d in enumerate(done) if d == low]
+            ahead = [d for d in done if d > low]
+            n = min(tc.parallel_episodes, episodes - low, *(d - low for d in ahead))
+            rows = batch.train_chunk(low, n, members)
+            for i, run_rows in zip(members, rows, strict=True):
+                fh, writer = handles[i]
                 writer.writerows({k: repr(v) if isinstance(v, float) else v for k, v in r.items()}
                                  for r in run_rows)
                 fh.flush()
-            before, done = done, done + n
+                done[i] = low + n
             if bar is not None:
-                bar.update(n * len(batch.runs))
-            stop = stop_after_episodes is not None and done >= stop_after_episodes and done < episodes
-            if stop or (done // tc.checkpoint_every > before // tc.checkpoint_every and done < episodes):
-                _save_batch_checkpoint(batch, done)
+                bar.update(n * len(members))
+            if len(set(done)) > 1:
+                continue
+            now = done[0]
+            stop = stop_after_episodes is not None and now >= stop_after_episodes and now < episodes
+            if stop or (now // tc.checkpoint_every > low // tc.checkpoint_every and now < episodes):
+                _save_batch_checkpoint(batch, now)
             if stop:
                 for i in todo:
-                    outcomes[i] = RunOutcome(dirs[i], False, done)
+                    outcomes[i] = RunOutcome(dirs[i], False, now)
                 return [outcomes[i] for i in range(len(specs))]
     finally:
         for fh, _w in handles:
@@ -375,8 +394,8 @@ def train_batch(
             bar.close()
     train_s = time.perf_counter() - began
     for i, run in zip(todo, batch.runs, strict=True):
-        _finish_run(project, run, done, train_s / len(batch.runs), len(batch.runs), evaluate_after)
-        outcomes[i] = RunOutcome(run.dir, True, done)
+        _finish_run(project, run, episodes, train_s / len(batch.runs), len(batch.runs), evaluate_after)
+        outcomes[i] = RunOutcome(run.dir, True, episodes)
     return [outcomes[i] for i in range(len(specs))]
 
 

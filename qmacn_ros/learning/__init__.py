@@ -6,10 +6,20 @@ from qmacn_ros.learning.checkpoint import checkpoint_dict, load_checkpoint, save
 from qmacn_ros.learning.classical import ClassicalActor, ClassicalCritic, matched_hidden, mlp_parameter_count
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.learning.ctde import CTDELearner
-from qmacn_ros.learning.networks import NetworkSizes, build_networks, parameter_counts
+from qmacn_ros.learning.networks import (
+    ALGORITHM_NAMES,
+    ALGORITHMS,
+    NetworkSizes,
+    build_actor,
+    build_critic,
+    build_networks,
+    parameter_counts,
+)
 from qmacn_ros.learning.replay import Batch, ReplayBuffer, RunReplay
 
 __all__ = [
+    "ALGORITHMS",
+    "ALGORITHM_NAMES",
     "Batch",
     "BatchedLearner",
     "CTDELearner",
@@ -20,6 +30,8 @@ __all__ = [
     "RunReplay",
     "TrainingConfig",
     "act",
+    "build_actor",
+    "build_critic",
     "build_networks",
     "checkpoint_dict",
     "load_checkpoint",

@@ -73,7 +73,25 @@ class ClassicalActor(_MLP):
         super().__init__("mlp-actor", input_dim, n_actions, hidden, layers)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(x)
+        return self.readout(self.net(x))
+
+    def readout(self, h: torch.Tensor) -> torch.Tensor:
+        """Logits from the last layer's output (..., n_actions)."""
+        return h
+
+
+class BoundedClassicalActor(ClassicalActor):
+    """A control: logits beta * tanh(MLP(o_m)) lie in [-beta, beta] like the quantum actor's beta_a <O_a>."""
+
+    def __init__(self, input_dim: int, n_actions: int, hidden: int, beta: float, layers: int = 1) -> None:
+        super().__init__(input_dim, n_actions, hidden, layers)
+        self.kind, self.beta = "mlp-bounded-actor", float(beta)
+
+    def readout(self, h: torch.Tensor) -> torch.Tensor:
+        return self.beta * torch.tanh(h)
+
+    def architecture(self) -> str:
+        return f"{super().architecture()},beta={self.beta:g}"
 
 
 class ClassicalCritic(_MLP):
@@ -83,7 +101,41 @@ class ClassicalCritic(_MLP):
         super().__init__("mlp-critic", input_dim, 1, hidden, layers)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(x).squeeze(-1)
+        return self.readout(self.net(x))
+
+    def readout(self, h: torch.Tensor) -> torch.Tensor:
+        """Values from the last layer's output (..., 1)."""
+        return h.squeeze(-1)
+
+
+class ConstantCritic(nn.Module):
+    """A control: V(s) = b, one learned constant (a baseline that ignores the state)."""
+
+    kind = "constant-critic"
+
+    def __init__(self, input_dim: int) -> None:
+        super().__init__()
+        self.input_dim = input_dim
+        self.value = nn.Parameter(torch.zeros(()))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.value.expand(x.shape[:-1])
+
+    def num_parameters(self) -> int:
+        return 1
+
+    def get_flat_parameters(self) -> torch.Tensor:
+        return self.value.detach().reshape(1).to(torch.float32).clone()
+
+    def set_flat_parameters(self, vector: torch.Tensor) -> None:
+        vector = torch.as_tensor(vector, dtype=torch.float32).reshape(-1)
+        if vector.numel() != 1:
+            raise ValueError(f"expected 1 parameter, got {vector.numel()}")
+        with torch.no_grad():
+            self.value.copy_(vector[0])
+
+    def architecture(self) -> str:
+        return f"{self.kind}:in={self.input_dim}"
 
 
 class MLPStack:
@@ -118,4 +170,4 @@ class MLPStack:
             h = torch.baddbmm(bias.unsqueeze(1), h, weight.transpose(1, 2))
             if i < depth - 1:
                 h = torch.relu(h)
-        return h.squeeze(-1) if isinstance(self.first, ClassicalCritic) else h
+        return self.first.readout(h)

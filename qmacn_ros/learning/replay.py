@@ -64,15 +64,17 @@ class RunReplay:
         self.size = np.zeros(r, np.int64)
         self.rngs = [np.random.default_rng(s) for s in seeds]
 
-    def add(self, active: np.ndarray, **values: np.ndarray) -> None:
-        """Enqueue, for every run r, the rows b of ``values[field][r, b]`` where ``active[r, b]``.
+    def add(self, active: np.ndarray, runs: Sequence[int] | None = None, **values: np.ndarray) -> None:
+        """Enqueue, for every run ``runs[i]`` (default: all), the rows b of ``values[field][i, b]``
+        where ``active[i, b]``.
 
-        ``values`` has every field of :attr:`FIELDS` with shape (R, B, ...). Raises ValueError naming
+        ``values`` has every field of :attr:`FIELDS` with shape (R', B, ...). Raises ValueError naming
         the field on a wrong shape, a non-finite value or an invalid action.
         """
+        runs = np.arange(self.runs) if runs is None else np.asarray(runs, dtype=np.int64)
         active = np.asarray(active, dtype=bool)
-        if active.ndim != 2 or active.shape[0] != self.runs:
-            raise ValueError(f"active: expected shape ({self.runs}, B), got {active.shape}")
+        if active.ndim != 2 or active.shape[0] != len(runs):
+            raise ValueError(f"active: expected shape ({len(runs)}, B), got {active.shape}")
         if set(values) != set(self.FIELDS):
             raise ValueError(f"add needs the fields {self.FIELDS}, got {sorted(values)}")
         rows = {}
@@ -91,13 +93,13 @@ class RunReplay:
         counts = active.sum(axis=1)
         rank = np.cumsum(active, axis=1)  # 1-based order of each active row within its run
         keep = active & (rank > (counts - self.capacity)[:, None])  # more than capacity: keep the tail
-        run_of = np.broadcast_to(np.arange(self.runs)[:, None], active.shape)[keep]
-        slot = ((self.pos[:, None] + rank - 1) % self.capacity)[keep]
+        run_of = np.broadcast_to(runs[:, None], active.shape)[keep]
+        slot = ((self.pos[runs][:, None] + rank - 1) % self.capacity)[keep]
         kept = keep[active]
         for name, arr in rows.items():
             self.data[name][run_of, slot] = arr[kept]
-        self.pos = (self.pos + counts) % self.capacity
-        self.size = np.minimum(self.capacity, self.size + counts)
+        self.pos[runs] = (self.pos[runs] + counts) % self.capacity
+        self.size[runs] = np.minimum(self.capacity, self.size[runs] + counts)
 
     def sample(self, n: int, rngs: Sequence[np.random.Generator] | None = None,
                runs: Sequence[int] | None = None) -> Batch:

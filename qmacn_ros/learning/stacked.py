@@ -35,6 +35,6 @@ def network_stack(nets: Sequence[nn.Module]) -> NetworkStack:
     """
     if all(isinstance(n, QuantumNetwork) for n in nets):
         return QuantumStack(nets)  # type: ignore[arg-type]
-    if all(isinstance(n, (ClassicalActor, ClassicalCritic)) for n in nets):
+    if all(isinstance(n, (ClassicalActor, ClassicalCritic)) for n in nets):  # incl. the bounded actor
         return MLPStack(list(nets))  # type: ignore[arg-type]
     return LoopStack(nets)
