@@ -1,0 +1,71 @@
+"""One learning path: the same profile, algorithm and seed give the same initial actors offline and on the
+fleet; action selection is one function for a batch and for one observation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from qmacn_ros.config import load_config
+from qmacn_ros.experiments.runs import RunSpec
+from qmacn_ros.experiments.trainer import _Run
+from qmacn_ros.fleet import networks as fleet_networks
+from qmacn_ros.fleet.parameters import checksum
+from qmacn_ros.learning import ALGORITHMS, act, build_networks, select_actions
+from qmacn_ros.learning.networks import NetworkSizes
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_offline_run_and_fleet_start_from_the_same_actors(tmp_path: Path) -> None:
+    project = load_config(ROOT / "config" / "default.yaml")
+    for seed in (0, 7):
+        offline = _Run(project, RunSpec("qmacn", "qmacn", "none", seed, 10), tmp_path)
+        sizes = offline.sizes
+        for m, actor in enumerate(offline.actors):
+            fleet = fleet_networks.build_actor(project.actor, sizes.obs_dim, sizes.n_actions, seed, m)
+            a, b = actor.get_flat_parameters().numpy(), fleet.get_flat_parameters().numpy()
+            assert np.array_equal(a, b) and checksum(a) == checksum(b)
+        fleet_critic = fleet_networks.build_critic(project.critic, sizes.state_dim, seed, sizes.n_uavs)
+        assert torch.equal(offline.learner.critic.weights, fleet_critic.weights)
+    other = _Run(project, RunSpec("qmacn", "qmacn", "none", 1, 10), tmp_path)
+    assert not torch.equal(other.actors[0].weights, offline.actors[0].weights)
+    assert not torch.equal(offline.actors[0].weights, offline.actors[1].weights)  # one seed per network
+
+
+def test_building_networks_leaves_the_global_rng_alone() -> None:
+    project = load_config(ROOT / "config" / "default.yaml")
+    sizes = NetworkSizes(4, 7, 200, 5)
+    for algo in ALGORITHMS:
+        torch.manual_seed(123)
+        expected = torch.rand(3)
+        torch.manual_seed(123)
+        actors, critic = build_networks(algo, project.actor, project.critic, project.training, sizes, seed=5)
+        assert torch.equal(torch.rand(3), expected)
+        again = build_networks(algo, project.actor, project.critic, project.training, sizes, seed=5)
+        for x, y in zip([*actors, critic], [*again[0], again[1]], strict=True):
+            assert all(torch.equal(p, q) for p, q in zip(x.parameters(), y.parameters(), strict=True))
+            assert x.architecture() == y.architecture()
+
+
+def test_single_observation_choice_is_the_batched_one() -> None:
+    probs = np.random.default_rng(0).dirichlet(np.ones(5), size=(6, 4))
+    for selection in ("argmax", "sample"):
+        batched = select_actions(probs, (6, 4), 0.3, np.random.default_rng(9), selection)
+        rng = np.random.default_rng(9)
+        # the same draws in the same order, one call per row: only the shape differs
+        explore, sample, random = rng.random((6, 4)), rng.random((6, 4)), rng.integers(0, 5, (6, 4))
+        for b in range(6):
+            cdf = np.cumsum(probs[b], -1)
+            pick = probs[b].argmax(-1) if selection == "argmax" else np.minimum(
+                (cdf < sample[b, :, None] * cdf[:, -1:]).sum(-1), 4)
+            assert np.array_equal(batched[b], np.where(explore[b] < 0.3, random[b], pick))
+    actors = [torch.nn.Linear(7, 5) for _ in range(4)]
+    obs = np.random.default_rng(1).random((3, 4, 7)).astype(np.float32)
+    with torch.no_grad():
+        p = np.stack([torch.softmax(actors[m](torch.from_numpy(obs[:, m])), -1).double().numpy()
+                      for m in range(4)], axis=1)
+    assert np.array_equal(act(actors, obs, 0.2, np.random.default_rng(4)),
+                          select_actions(p, (3, 4), 0.2, np.random.default_rng(4)))
