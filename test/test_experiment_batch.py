@@ -155,3 +155,34 @@ def test_runs_resumed_at_different_episodes_catch_up_to_the_same_result(tmp_path
         assert (got / "metrics.csv").read_bytes() == (want / "metrics.csv").read_bytes()
         for a, b in zip(parameters(got / "final.pt"), parameters(want / "final.pt"), strict=True):
             assert torch.allclose(a, b, rtol=0.0, atol=TOLERANCE)
+
+
+@pytest.mark.parametrize("name", ["mlp_bounded", "qmacn_mlp_critic", "cmarl_quantum_critic",
+                                  "qmacn_constant_critic", "cmarl_w64", "qmacn_dual_strong"])
+def test_controls_and_strong_benchmarks_train_batched_and_evaluate(tmp_path: Path, name: str) -> None:
+    from qmacn_ros.experiments.benchmarks import BENCHMARKS
+    from qmacn_ros.learning.networks import recipe
+
+    b = BENCHMARKS[name]
+    project = profile(4)
+    plan = [RunSpec(name, b.algo, b.noise, seed, 4, classical_hidden=b.classical_hidden, regime=b.regime)
+            for seed in (0, 1)]
+    outcomes = train_batch(project, plan, [s.directory(tmp_path) for s in plan])
+    assert all(o.completed for o in outcomes)
+    for s in plan:
+        d = s.directory(tmp_path)
+        for f in ("eval_noisy.npz", "eval_noisy_strong.npz", "eval_trained.npz", "eval_untrained.npz"):
+            assert (d / f).exists()
+        final, init = load_checkpoint(d / "final.pt"), load_checkpoint(d / "init.pt")
+        assert final["algo"] == b.algo and final["learner"]["updates"] > 0
+        trained, initial = parameters(d / "final.pt"), parameters(d / "init.pt")
+        assert any(not torch.equal(x, y) for x, y in zip(trained, initial, strict=True))
+        kinds = final["architecture"]["actors"][0], final["architecture"]["critic"]
+        r = recipe(b.algo)
+        assert kinds[0].startswith("quantum" if r.actor == "quantum" else "mlp")
+        assert kinds[1].startswith({"quantum": "quantum", "mlp": "mlp", "constant": "constant"}[r.critic])
+        if b.regime == "strong":
+            assert final["config"]["env"]["noise"]["regime"] == "strong"
+        if b.classical_hidden:
+            assert f"hidden={b.classical_hidden}" in kinds[0]
+        assert init["progress"]["episodes_done"] == 0

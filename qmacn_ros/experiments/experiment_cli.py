@@ -26,7 +26,7 @@ from qmacn_ros.experiments.batching import batch_label, plan_batches
 from qmacn_ros.experiments.plan import experiment_plan, quick_profile
 from qmacn_ros.experiments.report import write_report
 from qmacn_ros.experiments.runs import RunSpec
-from qmacn_ros.experiments.trainer import train_batch
+from qmacn_ros.experiments.trainer import complete_evaluations, train_batch
 
 BACKENDS = ("local", "ray")
 
@@ -164,6 +164,8 @@ def main(argv: list[str] | None = None) -> int:
             run_ray(project, batches, root, jobs, args.ray_address)
         else:
             run_local(project, batches, root, jobs, not args.no_progress)
+    for spec in specs:
+        complete_evaluations(project, spec, spec.directory(root))
     path = write_report(project, specs, root)
     print(f"wrote {path}", file=sys.stderr)
     return 0

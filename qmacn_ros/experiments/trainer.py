@@ -425,27 +425,38 @@ def _finish_run(project: ProjectConfig, run: _Run, done: int, train_s: float, ba
 
 
 def evaluate_run(project: ProjectConfig, spec: RunSpec, directory: Path, run: _Run) -> None:
-    """Greedy evaluations of a finished run (docs/training.md "Inference").
+    """Greedy evaluations of a finished run (docs/training.md "Inference"); existing files are kept.
 
     eval_noisy.npz: trained fleet in the experiment's inference noise (Table/Fig. inference);
+    eval_noisy_strong.npz: the same in the strong noise regime (the robustness table's second regime);
     eval_trained.npz / eval_untrained.npz: trained / initial fleet in the training env (Fig. energy).
     """
     ex, tc = project.experiment, run.cfg.training
     seeds = [derive_seed(spec.seed, EVAL_EPISODE, i) for i in range(ex.inference_episodes)]
     batch = max(1, min(tc.parallel_episodes * 4, len(seeds)))
-    noisy_env = with_noise(project.env, ex.inference_noise)
-    evaluate(noisy_env, run.actors, seeds, derive_seed(spec.seed, EVAL_ACTION, 0), batch).save(
-        str(directory / "eval_noisy.npz")
-    )
-    evaluate(run.cfg.env, run.actors, seeds, derive_seed(spec.seed, EVAL_ACTION, 1), batch).save(
-        str(directory / "eval_trained.npz")
-    )
+    jobs = [
+        ("eval_noisy.npz", with_noise(project.env, ex.inference_noise), run.actors, 0),
+        ("eval_noisy_strong.npz", with_noise(project.env, ex.inference_noise, "strong"), run.actors, 0),
+        ("eval_trained.npz", run.cfg.env, run.actors, 1),
+    ]
     untrained = None
     if run.learner is not None:
         fresh = _Run(project, spec, directory)
         assert fresh.learner is not None
         fresh.learner.load_state_dict(load_checkpoint(directory / "init.pt"))
         untrained = fresh.actors
-    evaluate(run.cfg.env, untrained, seeds, derive_seed(spec.seed, EVAL_ACTION, 1), batch).save(
-        str(directory / "eval_untrained.npz")
-    )
+    jobs.append(("eval_untrained.npz", run.cfg.env, untrained, 1))
+    for name, env, actors, stream in jobs:
+        if not (directory / name).exists():
+            evaluate(env, actors, seeds, derive_seed(spec.seed, EVAL_ACTION, stream), batch).save(
+                str(directory / name))
+
+
+def complete_evaluations(project: ProjectConfig, spec: RunSpec, directory: Path) -> None:
+    """Add the evaluations a finished run lacks (e.g. made before eval_noisy_strong existed)."""
+    if not (directory / "summary.json").exists() or not (directory / "final.pt").exists():
+        return
+    run = _Run(project, spec, directory)
+    if run.learner is not None:
+        run.learner.load_state_dict(load_checkpoint(directory / "final.pt"))
+    evaluate_run(project, spec, directory, run)
