@@ -153,11 +153,16 @@ def test_pynacl_signed_packet_accepted_by_agent(keys):
     assert agent.counts() == {}
 
 
-def test_experience_signature_checked_by_pynacl(keys):
+def test_experience_hmac_checked_by_cryptography(keys):
     _, sim, learner, _ = _guards(keys)
     e = sim.sign_experience(_experience())
-    nacl_signing.VerifyKey(_raw_public(keys / "sim.pub")).verify(auth.experience_bytes(e), e.signature)
+    key = bytes.fromhex((keys / "experience.key").read_text().strip())
+    assert e.signature == _crypto_hmac(key, auth.experience_bytes(e))
     assert learner.accept_experience(e)
+    other = copy.deepcopy(e)  # an agent's key is not the experience key
+    other.signature = _crypto_hmac(bytes.fromhex((keys / "uav_1.key").read_text().strip()),
+                                   auth.experience_bytes(e))
+    assert not learner.accept_experience(other)
 
 
 def test_move_and_observation_hmac_checked_by_cryptography(keys):
@@ -229,18 +234,18 @@ def test_tampered_bytes_of_signatures_rejected(keys):
     e = sim.sign_experience(_experience())
     p = learner.sign_parameters(_params())
     for i in range(0, 64, 7):
-        for msg, accept in ((e, learner.accept_experience), (p, agent.accept_parameters)):
+        bad = copy.deepcopy(p)
+        sig = bytearray(p.signature)
+        sig[i] ^= 0x01
+        bad.signature = bytes(sig)
+        assert not agent.accept_parameters(bad)
+    for i in range(32):
+        for msg, accept in ((m, sim.accept_move), (e, learner.accept_experience)):
             bad = copy.deepcopy(msg)
             sig = bytearray(msg.signature)
-            sig[i] ^= 0x01
+            sig[i] ^= 0x80
             bad.signature = bytes(sig)
             assert not accept(bad)
-    for i in range(32):
-        bad = copy.deepcopy(m)
-        sig = bytearray(m.signature)
-        sig[i] ^= 0x80
-        bad.signature = bytes(sig)
-        assert not sim.accept_move(bad)
 
 
 def test_tampered_experience_and_observation_rejected(keys):
@@ -297,19 +302,22 @@ def test_enabled_without_keys_is_a_config_error(tmp_path):
 
 def test_key_files_modes_and_manifest(keys):
     assert stat.S_IMODE(os.stat(keys).st_mode) == 0o700
-    private = ["learner.key", "sim.key"] + [f"uav_{m}.{x}" for m in range(N_UAVS) for x in ("key", "sign")]
+    private = ["learner.key", "experience.key"]
+    private += [f"uav_{m}.{x}" for m in range(N_UAVS) for x in ("key", "sign")]
     for name in private:
         assert stat.S_IMODE(os.stat(keys / name).st_mode) == 0o600, name
-    for name in ["learner.pub", "sim.pub"] + [f"uav_{m}.pub" for m in range(N_UAVS)]:
+    for name in ["learner.pub"] + [f"uav_{m}.pub" for m in range(N_UAVS)]:
         assert stat.S_IMODE(os.stat(keys / name).st_mode) == 0o644
     manifest = json.loads((keys / "fleet.json").read_text())
     assert manifest["n_uavs"] == N_UAVS
-    for role in ("learner", "sim"):
+    for role in ["learner"] + [f"uav_{m}" for m in range(N_UAVS)]:
         assert manifest["public_keys"][role]["sha256"] == hashlib.sha256(
             _raw_public(keys / f"{role}.pub")).hexdigest()
     hmac_keys = {(keys / f"uav_{m}.key").read_text() for m in range(N_UAVS)}
     assert len(hmac_keys) == N_UAVS  # one key per UAV
-    assert _raw_public(keys / "learner.pub") != _raw_public(keys / "sim.pub")
+    publics = {_raw_public(keys / f"uav_{m}.pub") for m in range(N_UAVS)}
+    publics.add(_raw_public(keys / "learner.pub"))
+    assert len(publics) == N_UAVS + 1
 
 
 def test_loose_private_key_refused(tmp_path):
@@ -326,8 +334,8 @@ def test_loose_private_key_refused(tmp_path):
 def test_qmacn_keys_cli(tmp_path, capsys):
     d = tmp_path / "run" / "keys"
     assert auth.main([str(d), "--uavs", "2"]) == 0
-    assert sorted(p.name for p in d.iterdir()) == ["fleet.json", "learner.key", "learner.pub", "sim.key",
-                                                   "sim.pub", "uav_0.key", "uav_0.pub", "uav_0.sign",
+    assert sorted(p.name for p in d.iterdir()) == ["experience.key", "fleet.json", "learner.key",
+                                                   "learner.pub", "uav_0.key", "uav_0.pub", "uav_0.sign",
                                                    "uav_1.key", "uav_1.pub", "uav_1.sign"]
     before = (d / "learner.key").read_bytes()
     assert auth.main([str(d), "--uavs", "2"]) == 1  # never overwrites silently

@@ -10,7 +10,7 @@ model" says what it protects against and what stays open.
 message                   from -> to          authenticated by                 key file(s)
 ========================  =================  ===============================  ======================
 ``ActorParameters``       learner -> agents   Ed25519, learner's key           ``learner.key`` / ``.pub``
-``Experience``            sim -> learner      Ed25519, sim's key               ``sim.key`` / ``sim.pub``
+``Experience``            sim -> learner      HMAC-SHA256, the experience key  ``experience.key``
 ``Move`` of UAV m         agent m -> sim      HMAC-SHA256, UAV m's key         ``uav_<m>.key``
 ``Observation`` of UAV m  sim -> agent m      HMAC-SHA256, UAV m's key         ``uav_<m>.key``
 UAV m's policy status     agent m -> sim,     Ed25519, agent m's key           ``uav_<m>.sign`` / ``.pub``
@@ -24,7 +24,11 @@ authenticated (the recorder holds no key): a forged one can delay the start or t
 decides what the bag holds, never what the fleet does.
 
 UAV m's HMAC key is shared by agent m and the sim only: an agent can speak only for its own UAV, and
-holds no key that lets it forge parameters or experiences (it has only the learner's public key).
+holds no key that lets it forge parameters or experiences (it has only the learner's public key). The
+experience key is shared by the sim and the learner only (both on the ground host). The messages of
+every step (moves, observations, experiences) use HMAC, a few microseconds each; Ed25519 (sign ~35 us,
+verify ~100-170 us here) is kept for what must be verifiable without the power to sign: parameter
+packets (every agent checks them, only the learner signs) and version claims.
 
 What is signed is a canonical byte string of every field that changes behaviour (``*_bytes``:
 a domain tag per message type, then each field little-endian, arrays and strings length-prefixed;
@@ -74,8 +78,7 @@ SIGNATURE_WORDS = ED25519_SIGNATURE_BYTES // 8  # a signature as uint64 words of
 
 LEARNER_KEY = "learner.key"
 LEARNER_PUB = "learner.pub"
-SIM_KEY = "sim.key"
-SIM_PUB = "sim.pub"
+EXPERIENCE_KEY = "experience.key"  # HMAC, shared by the sim and the learner
 MANIFEST = "fleet.json"
 
 
@@ -227,7 +230,7 @@ def make_keys(directory: str | os.PathLike, n_uavs: int, *, force: bool = False)
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     os.chmod(d, 0o700)
-    names = [LEARNER_KEY, LEARNER_PUB, SIM_KEY, SIM_PUB, MANIFEST]
+    names = [LEARNER_KEY, LEARNER_PUB, EXPERIENCE_KEY, MANIFEST]
     names += [f(m) for m in range(n_uavs) for f in (uav_key_name, uav_sign_name, uav_pub_name)]
     present = [n for n in names if (d / n).exists()]
     if present and not force:
@@ -235,7 +238,7 @@ def make_keys(directory: str | os.PathLike, n_uavs: int, *, force: bool = False)
     for n in present:
         (d / n).unlink()
     manifest: dict[str, Any] = {"format": 1, "n_uavs": int(n_uavs), "public_keys": {}}
-    roles = [("learner", LEARNER_KEY, LEARNER_PUB), ("sim", SIM_KEY, SIM_PUB)]
+    roles = [("learner", LEARNER_KEY, LEARNER_PUB)]
     roles += [(f"uav_{m}", uav_sign_name(m), uav_pub_name(m)) for m in range(n_uavs)]
     for role, key_name, pub_name in roles:
         private = Ed25519PrivateKey.generate()
@@ -246,8 +249,8 @@ def make_keys(directory: str | os.PathLike, n_uavs: int, *, force: bool = False)
                                                        serialization.PublicFormat.SubjectPublicKeyInfo))
         os.chmod(d / pub_name, 0o644)
         manifest["public_keys"][role] = {"file": pub_name, "sha256": fingerprint(public)}
-    for m in range(n_uavs):
-        _write_private(d / uav_key_name(m), (secrets.token_bytes(HMAC_KEY_BYTES).hex() + "\n").encode())
+    for name in [EXPERIENCE_KEY] + [uav_key_name(m) for m in range(n_uavs)]:
+        _write_private(d / name, (secrets.token_bytes(HMAC_KEY_BYTES).hex() + "\n").encode())
     (d / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
     return manifest
 
@@ -422,11 +425,11 @@ class AgentAuth(Guard):
 class SimAuth(Guard):
     """The sim: verifies UAV m's moves with UAV m's key only, signs observations and experiences."""
 
-    def __init__(self, uav_keys: list[bytes] | None, sim_private: Ed25519PrivateKey | None,
+    def __init__(self, uav_keys: list[bytes] | None, experience_key: bytes | None,
                  learner_public: Ed25519PublicKey | None = None,
                  uav_publics: list[Ed25519PublicKey] | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.uav_keys, self.sim_private = list(uav_keys or []), sim_private
+        self.uav_keys, self.experience_key = list(uav_keys or []), experience_key
         self.learner_public, self.uav_publics = learner_public, list(uav_publics or [])
 
     def accept_status(self, kind: str, data: Any, uav_id: int = -1) -> list[int] | None:
@@ -453,17 +456,17 @@ class SimAuth(Guard):
         return msg
 
     def sign_experience(self, msg: Any) -> Any:
-        msg.signature = self.sim_private.sign(experience_bytes(msg)) if self.enabled else b""
+        msg.signature = hmac_tag(self.experience_key, experience_bytes(msg)) if self.enabled else b""
         return msg
 
 
 class LearnerAuth(Guard):
     """The learner: signs parameter packets, accepts experiences only under the sim's key."""
 
-    def __init__(self, learner_private: Ed25519PrivateKey | None, sim_public: Ed25519PublicKey | None,
+    def __init__(self, learner_private: Ed25519PrivateKey | None, experience_key: bytes | None,
                  uav_publics: list[Ed25519PublicKey] | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.learner_private, self.sim_public = learner_private, sim_public
+        self.learner_private, self.experience_key = learner_private, experience_key
         self.uav_publics = list(uav_publics or [])
 
     def sign_status(self, words: Any) -> list[int]:
@@ -480,7 +483,7 @@ class LearnerAuth(Guard):
     def accept_experience(self, msg: Any) -> bool:
         if not self.enabled:
             return True
-        return self._check_ed25519(self.sim_public, experience_bytes(msg), msg.signature,
+        return self._check_hmac(self.experience_key, experience_bytes(msg), msg.signature,
                                    f"experience ({msg.episode}, {msg.step})")
 
     def sign_parameters(self, msg: Any) -> Any:
@@ -511,22 +514,23 @@ def agent_auth(enabled: bool, key_dir: str, uav_id: int, **kwargs: Any) -> Agent
 
 
 def sim_auth(enabled: bool, key_dir: str, n_uavs: int, **kwargs: Any) -> SimAuth:
-    """The sim's guard from ``key_dir`` (``sim.key``, ``learner.pub``, every ``uav_<m>.key`` and ``.pub``)."""
+    """The sim's guard (``experience.key``, ``learner.pub``, each ``uav_<m>.key`` and ``uav_<m>.pub``)."""
     d = _key_dir(enabled, key_dir, "sim")
     if d is None:
         return SimAuth(None, None, enabled=False, **kwargs)
     return SimAuth([load_hmac_key(d / uav_key_name(m), "sim.key_dir") for m in range(n_uavs)],
-                   load_private(d / SIM_KEY, "sim.key_dir"), load_public(d / LEARNER_PUB, "sim.key_dir"),
+                   load_hmac_key(d / EXPERIENCE_KEY, "sim.key_dir"),
+                   load_public(d / LEARNER_PUB, "sim.key_dir"),
                    [load_public(d / uav_pub_name(m), "sim.key_dir") for m in range(n_uavs)], **kwargs)
 
 
 def learner_auth(enabled: bool, key_dir: str, n_uavs: int = 0, **kwargs: Any) -> LearnerAuth:
-    """The learner's guard from ``key_dir`` (``learner.key``, ``sim.pub``, ``uav_<m>.pub`` for m < n_uavs)."""
+    """The learner's guard (``learner.key``, ``experience.key``, ``uav_<m>.pub`` for m < n_uavs)."""
     d = _key_dir(enabled, key_dir, "learner")
     if d is None:
         return LearnerAuth(None, None, enabled=False, **kwargs)
     what = "learner.key_dir"
-    return LearnerAuth(load_private(d / LEARNER_KEY, what), load_public(d / SIM_PUB, what),
+    return LearnerAuth(load_private(d / LEARNER_KEY, what), load_hmac_key(d / EXPERIENCE_KEY, what),
                        [load_public(d / uav_pub_name(m), what) for m in range(n_uavs)], **kwargs)
 
 
@@ -538,7 +542,8 @@ def main(argv: Iterable[str] | None = None) -> int:
     import argparse
 
     parser = argparse.ArgumentParser(prog="qmacn-keys", description=(
-        "Make a fleet's keys in DIR: learner.key/.pub and sim.key/.pub (Ed25519, PEM); per UAV, uav_<m>.key "
+        "Make a fleet's keys in DIR: learner.key/.pub (Ed25519, PEM), experience.key (HMAC-SHA256, hex, "
+        "shared by the sim and the learner); per UAV, uav_<m>.key "
         "(HMAC-SHA256, hex, shared by agent m and the sim) and uav_<m>.sign/.pub (Ed25519, agent m's "
         "status); fleet.json (public-key fingerprints). Private files mode 0600."))
     parser.add_argument("dir", help="folder to write the keys into (created, mode 0700)")
@@ -562,8 +567,8 @@ def main(argv: Iterable[str] | None = None) -> int:
         print(f"qmacn-keys: {exc}")
         return 1
     keys = manifest["public_keys"]
-    print(f"qmacn-keys: {n_uavs} UAVs' keys in {args.dir} (learner {keys['learner']['sha256'][:16]}, "
-          f"sim {keys['sim']['sha256'][:16]})")
+    print(f"qmacn-keys: {n_uavs} UAVs' keys in {args.dir} (learner's public key "
+          f"{keys['learner']['sha256'][:16]}...)")
     return 0
 
 
