@@ -1,127 +1,144 @@
-"""Training throughput of QMACN and CMARL at the paper's sizes (M=4, N=25, |B|=32).
+"""Training throughput of batched runs: one run alone vs R runs trained as one batch (trainer.RunBatch).
 
-Measures, per algorithm, side by side in one run:
-  rollout  environment steps/s (batched env of B episodes + decentralized actor forward passes),
-  update   update rounds/s (Algorithm 1 lines 13-17, per_agent scheme: M critic + M actor steps),
-and the projected wall time of a paper-scale run (10k episodes, T steps, 1 round per episode),
-split into its rollout and update parts. Prints a table and writes bench/results/train_throughput.json.
+For QMACN, CMARL and the random walk at the default profile's sizes (M=4, N=25, |B|=32, 8 episodes
+side by side per run), side by side in one process and one torch thread, it measures for R = 1, 4, 10,
+20 runs in a batch (QMACN's runs cycle through the four noise modes, so the batch also steps several
+environment groups):
+  rollout   seconds for one chunk (8 episodes of every run, epsilon-greedy, into the replay buffers),
+  round     seconds for one update round of every run (Algorithm 1 lines 13-17, per_agent),
+and derives the run-episodes per second with the paper's schedule (1 round per episode) and with 16
+rounds per episode, the ratio to one run alone, and the projected wall time of the paper's main
+experiment (6 benchmarks x 5 seeds x 10 000 episodes: 20 QMACN, 5 CMARL, 5 random-walk runs) with
+``--jobs 2`` as qmacn-experiment plans it (batches of 10 QMACN runs, 3 + 2 CMARL, 3 + 2 random), assuming
+each worker has a core to itself. Prints a table and writes bench/results/train_throughput.json.
 
-    python bench/train_throughput.py [--config config/default.yaml] [--seconds 3]
+    python bench/train_throughput.py [--config config/default.yaml] [--runs 1 4 10 20] [--rounds 3]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
+import resource
+import tempfile
 import time
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from qmacn_ros.config import load_config
-from qmacn_ros.env import MobileAccessEnv
-from qmacn_ros.experiments.rollout import network_inputs
-from qmacn_ros.learning import CTDELearner, NetworkSizes, ReplayBuffer, act, build_networks
+from qmacn_ros.experiments.runs import RunSpec
+from qmacn_ros.experiments.trainer import RunBatch
+
+NOISES = ("none", "state", "action", "dual")
 
 
-def timed(fn, seconds: float) -> tuple[float, int]:
-    """Call ``fn`` repeatedly for about ``seconds``; returns (seconds per call, calls)."""
-    fn()  # warm-up
-    n, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds or n < 3:
-        fn()
-        n += 1
-    return (time.perf_counter() - start) / n, n
-
-
-def measure(algo: str, project, seconds: float, episodes: int) -> dict:
-    """Rollout, environment and update rates of ``algo`` and the projected paper-scale run time."""
+def measure(project, algo: str, runs: int, rounds: int) -> dict:
+    """Seconds per rollout chunk and per update round of a batch of ``runs`` runs of ``algo``."""
     tc = project.training
-    B = tc.parallel_episodes
-    env = MobileAccessEnv(project.env, batch_size=B)
-    sizes = NetworkSizes(env.n_uavs, env.obs_dim, env.state_dim, env.n_actions)
-    actors, critic = build_networks(algo, project.actor, project.critic, tc, sizes, seed=0)
-    learner = CTDELearner(actors, critic, tc)
-    rng = np.random.default_rng(0)
-    out = env.reset(seed=0)
-    state = {"out": out, "t": 0}
+    noises = [NOISES[i % 4] if algo == "qmacn" else "none" for i in range(runs)]
+    specs = [RunSpec(algo, algo, noise, i, 10_000) for i, noise in enumerate(noises)]
+    with tempfile.TemporaryDirectory() as tmp:
+        batch = RunBatch(project, specs, [Path(tmp) / str(i) for i in range(runs)])
+        n = tc.parallel_episodes
+        batch.train_chunk(0, n)  # fills every buffer beyond learning_starts (8 x 180 > 1000)
+        start = time.process_time()
+        batch.train_chunk(n, n) if algo == "random" else _rollout_only(batch, n)
+        rollout_s = time.process_time() - start
+        round_s = 0.0
+        if algo != "random":
+            rngs = [np.random.default_rng(i) for i in range(runs)]
+            members = list(range(runs))
+            batch._update(1, rngs, members)  # warm-up
+            start = time.process_time()
+            batch._update(rounds, rngs, members)
+            round_s = (time.process_time() - start) / rounds
+    return {"algo": algo, "runs": runs, "rollout_chunk_s": rollout_s, "update_round_s": round_s,
+            "episodes_per_chunk": n}
 
-    def env_only():
-        if state["t"] >= env.steps_per_episode:
-            state["out"], state["t"] = env.reset(), 0
-        state["out"] = env.step(rng.integers(0, 5, (B, env.n_uavs)))
-        state["t"] += 1
 
-    def rollout_step():
-        if state["t"] >= env.steps_per_episode:
-            state["out"], state["t"] = env.reset(), 0
-        obs, _ = network_inputs(state["out"], project.env)
-        state["out"] = env.step(act(actors, obs, 0.1, rng))
-        state["t"] += 1
+def _rollout_only(batch: RunBatch, n: int) -> None:
+    """A chunk's rollout without its update rounds (updates_per_episode = 0 for this chunk)."""
+    saved = batch._update
+    batch._update = lambda rounds, rngs, members: [[] for _ in members]  # type: ignore[method-assign]
+    try:
+        batch.train_chunk(n, n)
+    finally:
+        batch._update = saved  # type: ignore[method-assign]
 
-    buf = ReplayBuffer(tc.buffer_capacity, sizes.state_dim, sizes.n_uavs, sizes.obs_dim, seed=0)
-    n = 2048
-    buf.add(
-        rng.random((n, sizes.state_dim)),
-        rng.random((n, sizes.n_uavs, sizes.obs_dim)),
-        rng.integers(0, 5, (n, sizes.n_uavs)),
-        rng.random(n),
-        rng.random((n, sizes.state_dim)),
-        rng.random((n, sizes.n_uavs, sizes.obs_dim)),
-        np.zeros(n, bool),
-    )
-    t_env, _ = timed(env_only, seconds)
-    t_roll, _ = timed(rollout_step, seconds)
-    t_upd, _ = timed(lambda: learner.update_from(buf, rng), seconds)
-    steps = env.steps_per_episode
-    rollout_s = episodes * steps / B * t_roll
-    update_s = episodes * tc.updates_per_episode * t_upd
-    return {
-        "algo": algo,
-        "parallel_episodes": B,
-        "steps_per_episode": steps,
-        "actor_params": actors[0].num_parameters(),
-        "critic_params": critic.num_parameters(),
-        "env_only_steps_per_s": B / t_env,
-        "rollout_steps_per_s": B / t_roll,
-        "update_rounds_per_s": 1.0 / t_upd,
-        "update_scheme": tc.update_scheme,
-        "projected_rollout_s": rollout_s,
-        "projected_update_s": update_s,
-        "projected_run_s": rollout_s + update_s,
-    }
+
+def rates(row: dict, rounds_per_episode: int) -> float:
+    """Run-episodes per second of the batch for a schedule of ``rounds_per_episode``."""
+    n, r = row["episodes_per_chunk"], row["runs"]
+    return n * r / (row["rollout_chunk_s"] + n * rounds_per_episode * row["update_round_s"])
+
+
+def projected_main_experiment_s(rows: list[dict], rounds_per_episode: int, jobs: int = 2) -> float:
+    """Wall time of 20 QMACN + 5 CMARL + 5 random 10k-episode runs in the batches qmacn-experiment plans
+    for ``jobs`` workers (2 x 10 QMACN, 3 + 2 CMARL, 3 + 2 random), packed longest first."""
+    def rate(algo: str, runs: int) -> float:
+        candidates = [r for r in rows if r["algo"] == algo]
+        best = min(candidates, key=lambda r: (abs(r["runs"] - runs), r["runs"]))
+        return rates(best, rounds_per_episode)
+
+    batches = [("qmacn", 10), ("qmacn", 10), ("cmarl", 3), ("cmarl", 2), ("random", 3), ("random", 2)]
+    durations = sorted((10_000 * k / rate(a, k) for a, k in batches), reverse=True)
+    workers = [0.0] * jobs
+    for d in durations:
+        workers[workers.index(min(workers))] += d
+    return max(workers)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--config", default="config/default.yaml")
-    ap.add_argument("--seconds", type=float, default=3.0, help="time budget per measurement")
-    ap.add_argument("--episodes", type=int, default=10_000)
+    ap.add_argument("--runs", type=int, nargs="+", default=[1, 4, 10, 20])
+    ap.add_argument("--rounds", type=int, default=3, help="timed update rounds per batch size")
     ap.add_argument("--out", default="bench/results/train_throughput.json")
     args = ap.parse_args()
     torch.set_num_threads(1)
     project = load_config(args.config)
-    tc = project.training
-    B = tc.parallel_episodes
-    rows = [measure(algo, project, args.seconds, args.episodes) for algo in ("qmacn", "cmarl")]
-    base = rows[1]
-    print(
-        f"{'algo':6} {'params a/c':>11} {'env st/s':>9} {'rollout st/s':>12} {'upd/s':>7} "
-        f"{'run: rollout':>13} {'+ updates':>10} {'= total':>9} {'x CMARL':>8}"
-    )
-    for r in rows:
-        print(
-            f"{r['algo']:6} {r['actor_params']:>5}/{r['critic_params']:<5} {r['env_only_steps_per_s']:9.0f} "
-            f"{r['rollout_steps_per_s']:12.0f} {r['update_rounds_per_s']:7.1f} "
-            f"{r['projected_rollout_s'] / 60:11.1f}mn {r['projected_update_s'] / 60:8.1f}mn "
-            f"{r['projected_run_s'] / 60:7.1f}mn {r['projected_run_s'] / base['projected_run_s']:8.2f}"
-        )
-    print(f"(projection: {args.episodes} episodes, B={B} episodes side by side, one process, 1 torch thread)")
+    rows = []
+    for algo in ("qmacn", "cmarl", "random"):
+        for runs in args.runs:
+            row = measure(project, algo, runs, args.rounds)
+            row["run_episodes_per_s"] = rates(row, 1)
+            row["run_episodes_per_s_16_rounds"] = rates(row, 16)
+            alone = next(r for r in [*rows, row] if r["algo"] == algo and r["runs"] == min(args.runs))
+            row["speedup_vs_alone"] = row["run_episodes_per_s"] / alone["run_episodes_per_s"]
+            row["speedup_vs_alone_16_rounds"] = (row["run_episodes_per_s_16_rounds"]
+                                                 / alone["run_episodes_per_s_16_rounds"])
+            rows.append(row)
+            print(f"{algo:7} R={runs:<3} rollout chunk {row['rollout_chunk_s']:7.2f} s  round "
+                  f"{row['update_round_s'] * 1e3:8.1f} ms  run-ep/s {row['run_episodes_per_s']:7.1f} "
+                  f"(x{row['speedup_vs_alone']:5.2f})  16 rounds: {row['run_episodes_per_s_16_rounds']:6.1f} "
+                  f"(x{row['speedup_vs_alone_16_rounds']:5.2f})", flush=True)
+    paper = projected_main_experiment_s(rows, 1)
+    sixteen = projected_main_experiment_s(rows, 16)
+    peak_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    buffer_bytes = 20 * project.training.buffer_capacity * (4 * (2 * 200 + 2 * 28 + 1) + 8 * 4 + 1)
+    print(f"\nmain experiment (20 QMACN + 5 CMARL + 5 random x 10 000 episodes, --jobs 2), projected: "
+          f"{paper / 60:.0f} min (1 round/episode), {sixteen / 3600:.1f} h (16 rounds/episode)")
+    print(f"peak RSS of this process {peak_rss / 2**30:.2f} GiB (buffers only partly filled); full replay "
+          f"buffers of a 20-run batch: {buffer_bytes / 2**30:.2f} GiB")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(
-        json.dumps({"config": args.config, "episodes": args.episodes, "rows": rows}, indent=2)
-    )
+    Path(args.out).write_text(json.dumps({
+        "bench": "train_throughput", "date_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
+                    "torch_threads": torch.get_num_threads(), "load_average": list(os.getloadavg())},
+        "versions": {"python": platform.python_version(), "torch": torch.__version__,
+                     "numpy": np.__version__},
+        "config": args.config, "notes": "process CPU seconds (time.process_time), one torch thread",
+        "rows": rows, "projected_main_experiment_s": {"paper_schedule": paper, "16_rounds": sixteen},
+        "peak_rss_bytes": peak_rss, "full_buffers_20_runs_bytes": buffer_bytes,
+        "goal_met": {"qmacn_R20_10x": next((r["speedup_vs_alone"] >= 10 for r in rows
+                                            if r["algo"] == "qmacn" and r["runs"] == 20), None),
+                     "main_le_60_min": paper <= 3600, "main_16_rounds_le_4_h": sixteen <= 4 * 3600},
+    }, indent=2))
 
 
 if __name__ == "__main__":
