@@ -1,0 +1,92 @@
+#!/usr/bin/env python
+"""The raw data of an experiment, committed, and the report rebuilt from it (docs/results.md).
+
+    python scripts/results_data.py pack EXPERIMENT_DIR docs/results/NAME   # after qmacn-experiment
+    python scripts/results_data.py rebuild docs/results/NAME               # tables + figures from raw.tar.xz
+
+``pack`` stores every run's per-episode metrics (metrics.csv), evaluations (eval_*.npz: per-step curves
+and per-episode metrics of the greedy inference episodes) and summary.json, plus experiment.json (the
+resolved profile), in NAME/raw.tar.xz (xz-compressed; no networks). ``rebuild`` unpacks that archive
+into a temporary experiment folder and runs the same report as ``qmacn-experiment --report-only``
+(qmacn_ros.experiments.report.write_report), writing NAME/results.md and NAME/figures/*.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
+
+from qmacn_ros.config import load_config
+from qmacn_ros.experiments.plan import experiment_plan
+from qmacn_ros.experiments.report import write_report
+
+RUN_FILES = ("metrics.csv", "summary.json", "eval_noisy.npz", "eval_noisy_strong.npz", "eval_trained.npz",
+             "eval_untrained.npz")
+ARCHIVE = "raw.tar.xz"
+
+
+def pack(experiment: Path, dest: Path) -> Path:
+    """Write dest/raw.tar.xz with experiment.json and the small files of every finished run."""
+    if not (experiment / "experiment.json").is_file():
+        raise SystemExit(f"{experiment} is not a qmacn-experiment folder (no experiment.json)")
+    dest.mkdir(parents=True, exist_ok=True)
+    archive = dest / ARCHIVE
+    runs = sorted(p.parent for p in experiment.glob("runs/*/seed*/summary.json"))
+    with tarfile.open(archive, "w:xz", preset=9) as tar:
+        tar.add(experiment / "experiment.json", arcname="experiment.json")
+        for run in runs:
+            for name in RUN_FILES:
+                if (run / name).is_file():
+                    tar.add(run / name, arcname=str((run / name).relative_to(experiment)))
+    print(f"packed {len(runs)} finished runs into {archive} ({archive.stat().st_size / 2**20:.1f} MiB)")
+    return archive
+
+
+def rebuild(dest: Path) -> Path:
+    """dest/results.md and dest/figures/ from dest/raw.tar.xz and dest/profile.yaml."""
+    archive, profile = dest / ARCHIVE, dest / "profile.yaml"
+    for needed in (archive, profile):
+        if not needed.is_file():
+            raise SystemExit(f"missing {needed}")
+    project = load_config(profile)
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        with tarfile.open(archive, "r:xz") as tar:
+            tar.extractall(root, filter="data")
+        stamp = json.loads((root / "experiment.json").read_text())["config"]
+        from qmacn_ros.config import config_dict
+
+        if json.loads(json.dumps(config_dict(project))) != stamp:
+            print(f"warning: {profile} differs from the profile the runs were made with", file=sys.stderr)
+        report = write_report(project, experiment_plan(project), root)
+        shutil.copy(report, dest / "results.md")
+        figures = dest / "figures"
+        shutil.rmtree(figures, ignore_errors=True)
+        shutil.copytree(root / "figures", figures)
+    print(f"wrote {dest / 'results.md'} and {figures}/")
+    return dest / "results.md"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("pack", help="store the raw data of an experiment folder")
+    p.add_argument("experiment", type=Path)
+    p.add_argument("dest", type=Path)
+    r = sub.add_parser("rebuild", help="rebuild results.md and figures/ from the stored raw data")
+    r.add_argument("dest", type=Path)
+    args = ap.parse_args(argv)
+    if args.command == "pack":
+        pack(args.experiment, args.dest)
+    else:
+        rebuild(args.dest)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

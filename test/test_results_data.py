@@ -1,0 +1,43 @@
+"""scripts/results_data.py: the committed raw data rebuild the same report."""
+
+from __future__ import annotations
+
+import importlib.util
+import shutil
+from pathlib import Path
+
+from test_experiment_backends import tiny_profile
+
+from qmacn_ros.experiments import experiment_cli
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_script():
+    spec = importlib.util.spec_from_file_location("results_data", ROOT / "scripts" / "results_data.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_pack_and_rebuild_give_the_same_report(tmp_path: Path) -> None:
+    results_data = load_script()
+    profile = tiny_profile(tmp_path)
+    exp = tmp_path / "exp"
+    assert experiment_cli.main(["--config", profile, "--quick", "--no-progress", "--out", str(exp),
+                                "--jobs", "1"]) == 0
+    dest = tmp_path / "docs" / "tiny"
+    archive = results_data.pack(exp, dest)
+    assert archive.stat().st_size > 0
+    (dest / "profile.yaml").write_text(Path(profile).read_text())
+    # --quick shrinks the profile: rebuild from the profile as the runs saw it
+    import yaml
+
+    from qmacn_ros.config import config_dict, load_config
+    from qmacn_ros.experiments.plan import quick_profile
+
+    (dest / "profile.yaml").write_text(yaml.safe_dump(config_dict(quick_profile(load_config(profile)))))
+    shutil.rmtree(exp / "figures")
+    rebuilt = results_data.rebuild(dest)
+    assert rebuilt.read_text() == (exp / "results.md").read_text()
+    assert {p.name for p in (dest / "figures").glob("*.png")} >= {"training.png", "inference.png"}
