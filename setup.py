@@ -14,6 +14,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+        (f"share/{PACKAGE}/policies", sorted(glob("policies/*.pt"))),  # fleet.sh --policy trained
     ],
     install_requires=["setuptools"],
     zip_safe=False,
@@ -30,7 +31,7 @@ setup(
             "recorder = qmacn_ros.nodes.recorder_node:main",
             # tools (also on PATH after sourcing scripts/env.sh)
             "qmacn-env-info = qmacn_ros.env.info:main",
-            "qmacn-qasm = qmacn_ros.quantum.qasm_cli:main",
+            "qmacn-qasm = qmacn_ros.experiments.qasm_cli:main",
             "qmacn-train = qmacn_ros.experiments.train_cli:main",
             "qmacn-experiment = qmacn_ros.experiments.experiment_cli:main",
             "qmacn-analyze = qmacn_ros.bag.analyze:main",

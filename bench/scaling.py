@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from qmacn_ros.config import load_config
 from qmacn_ros.configuration import replace
+from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.learning import Batch, CTDELearner, NetworkSizes, build_networks
 
 FLEETS = (2, 4, 8, 16)

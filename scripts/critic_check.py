@@ -7,10 +7,11 @@ The targets are scaled returns c * G_t, c = ``--reward-scale`` ("auto": beta_c (
 ``qmacn_ros.env.bounds``, so that the largest possible return maps onto beta_c; the learner's
 ``training.reward_scale: auto`` is the same number).
 
-Data. A fixed policy flies episodes of twice the profile's length from the map centre; the states of
-the first T steps (T = the profile's steps per episode) get G_t = sum_k gamma^k r_{t+k} over the rest of
-the long episode, so the truncation weighs at most gamma^T (2.6 % at gamma 0.98, T = 180): these are
-(nearly) the returns of the bootstrapped, untruncated process that the learner's V estimates. Policies:
+Data. A fixed policy flies episodes of twice the profile's length (and twice the battery, so that no
+UAV runs dry in the extension) from the map centre; the states of the first T steps (T = the profile's
+steps per episode) get G_t = sum_k gamma^k r_{t+k} over the rest of the long episode, so the truncation
+weighs at most gamma^T (2.6 % at gamma 0.98, T = 180): these are (nearly) the returns of the
+bootstrapped, untruncated process that the learner's V estimates. Policies:
 ``tiling`` (default): each UAV flies to its cell of the best user-blind tiling by station keeping on its
 GPS position, a uniformly random action with probability ``--epsilon`` (default ``training.epsilon_min``,
 0.01: the exploration of all but the first ~29 episodes of a training run); ``walk``: uniform random
@@ -42,12 +43,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np
 import torch
 
-from qmacn_ros.config import load_config
 from qmacn_ros.configuration import replace
 from qmacn_ros.env import MobileAccessEnv
 from qmacn_ros.env.bounds import return_upper_bound, reward_scale_for, reward_upper_bound
 from qmacn_ros.env.normalize import normalize_state
 from qmacn_ros.env.placement import best_tiling, station_keeping_actions
+from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.learning.networks import NetworkSizes, build_networks
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,8 +59,12 @@ def collect(env_cfg, gamma: float, policy: str, epsilon: float, episodes: int, s
     """Raw states (E, T, D) of the first T steps, their returns G (E, T) over the doubled episode, and the
     rewards (E, T) and next states (E, T, D) for TD."""
     steps = env_cfg.steps_per_episode
+    # twice the episode and twice the battery: no UAV runs dry in the extension, so the returns continue
+    # the dynamics of the first T steps (what a value bootstrapped through the time limit assumes; the
+    # state shows no energy, so deaths after T would be noise the critic cannot predict)
     long_cfg = replace(env_cfg, "env", world=replace(env_cfg.world, "env.world",
-                                                      episode_s=2.0 * env_cfg.world.episode_s))
+                                                      episode_s=2.0 * env_cfg.world.episode_s),
+                       uav=replace(env_cfg.uav, "env.uav", battery_mah=2.0 * env_cfg.uav.battery_mah))
     env = MobileAccessEnv(long_cfg, batch_size=episodes, seed=seed)
     rng = np.random.default_rng(seed)
     targets = best_tiling(env_cfg)["uav_xy"]

@@ -21,8 +21,8 @@ import tarfile
 import tempfile
 from pathlib import Path
 
-from qmacn_ros.config import load_config
 from qmacn_ros.experiments.plan import experiment_plan
+from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.report import write_report
 
 RUN_FILES = ("metrics.csv", "summary.json", "eval_noisy.npz", "eval_noisy_strong.npz", "eval_trained.npz",
@@ -59,7 +59,7 @@ def rebuild(dest: Path) -> Path:
         with tarfile.open(archive, "r:xz") as tar:
             tar.extractall(root, filter="data")
         stamp = json.loads((root / "experiment.json").read_text())["config"]
-        from qmacn_ros.config import config_dict
+        from qmacn_ros.experiments.profile import config_dict
 
         if json.loads(json.dumps(config_dict(project))) != stamp:
             print(f"warning: {profile} differs from the profile the runs were made with", file=sys.stderr)

@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from qmacn_ros.config import load_config
 from qmacn_ros.configuration import replace
 from qmacn_ros.experiments.plan import quick_profile
+from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import batch_key, train, train_batch
 from qmacn_ros.learning import load_checkpoint

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from qmacn_ros.config import load_config
 from qmacn_ros.experiments import experiment_cli
 from qmacn_ros.experiments.aggregate import Summary, moving_average, summarize
 from qmacn_ros.experiments.plan import experiment_plan
+from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.report import relative, verdict
 
 ROOT = Path(__file__).resolve().parents[1]

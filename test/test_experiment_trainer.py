@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 import torch
 
-from qmacn_ros.config import ProjectConfig, load_config
 from qmacn_ros.configuration import ConfigError, replace
 from qmacn_ros.env.energy import battery_energy_j
 from qmacn_ros.experiments import train_cli
 from qmacn_ros.experiments.aggregate import read_metrics
+from qmacn_ros.experiments.profile import ProjectConfig, load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import train
 

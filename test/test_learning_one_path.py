@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from qmacn_ros.config import load_config
+from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import _Run
 from qmacn_ros.fleet import networks as fleet_networks

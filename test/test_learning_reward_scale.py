@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from qmacn_ros.config import load_config
 from qmacn_ros.configuration import ConfigError, build, replace
 from qmacn_ros.env.bounds import reward_upper_bound
+from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.learning import Batch, CTDELearner, TrainingConfig
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,9 +11,9 @@ import pennylane as qml
 import pytest
 import torch
 
+from qmacn_ros.experiments.qasm_cli import main
 from qmacn_ros.quantum import QNNConfig, QuantumActor, QuantumCritic
 from qmacn_ros.quantum.qasm import exact_expectations, to_qasm
-from qmacn_ros.quantum.qasm_cli import main
 
 _GATES = {"rx": qml.RX, "ry": qml.RY, "rz": qml.RZ, "u3": qml.U3, "u1": qml.PhaseShift, "h": qml.Hadamard}
 _LINE = re.compile(r"^(\w+)(?:\(([^)]*)\))?\s+(q\[\d+\](?:,q\[\d+\])?);$")
@@ -90,7 +90,7 @@ def test_cli_with_checkpoint_prints_qasm_and_expectations(tmp_path: Path, capsys
 
     actor_cfg = load_section(cfg_path, "actor", QNNConfig)
     critic_cfg = load_section(cfg_path, "critic", QNNConfig)
-    from qmacn_ros.quantum.qasm_cli import network_dims
+    from qmacn_ros.experiments.qasm_cli import network_dims
 
     n_uavs, obs_dim, state_dim = network_dims(str(cfg_path))
     assert obs_dim == 2 + n_uavs + 1

@@ -33,8 +33,8 @@ def test_pack_and_rebuild_give_the_same_report(tmp_path: Path) -> None:
     # --quick shrinks the profile: rebuild from the profile as the runs saw it
     import yaml
 
-    from qmacn_ros.config import config_dict, load_config
     from qmacn_ros.experiments.plan import quick_profile
+    from qmacn_ros.experiments.profile import config_dict, load_config
 
     (dest / "profile.yaml").write_text(yaml.safe_dump(config_dict(quick_profile(load_config(profile)))))
     shutil.rmtree(exp / "figures")

@@ -13,8 +13,8 @@ import math
 import os
 from collections.abc import Sequence
 
-from qmacn_ros.config import ProjectConfig
 from qmacn_ros.experiments.plan import run_cost
+from qmacn_ros.experiments.profile import ProjectConfig
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import batch_key, run_config
 

@@ -19,11 +19,11 @@ import signal
 import sys
 from pathlib import Path
 
-from qmacn_ros.config import ProjectConfig, config_dict, load_config
 from qmacn_ros.configuration import ConfigError, replace
 from qmacn_ros.experiments.arguments import positive_int
 from qmacn_ros.experiments.batching import batch_label, plan_batches
 from qmacn_ros.experiments.plan import experiment_plan, quick_profile
+from qmacn_ros.experiments.profile import ProjectConfig, config_dict, load_config
 from qmacn_ros.experiments.report import write_report
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import complete_evaluations, train_batch

@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from qmacn_ros.config import ProjectConfig, config_dict
 from qmacn_ros.configuration import replace
 from qmacn_ros.env import MobileAccessEnv, with_noise
+from qmacn_ros.experiments.profile import ProjectConfig, config_dict
 from qmacn_ros.experiments.rollout import EPISODE_METRICS, RunWorlds, evaluate, run_batch_episodes
 from qmacn_ros.experiments.runs import (
     ACTION,
