@@ -17,7 +17,7 @@
     and multicast dropped by nftables in every host: discovery by unicast only, as on a radio network
     without multicast.
 * ``repair``: ``fast`` (the default) gives every process a Fast DDS profile
-  (``FASTRTPS_DEFAULT_PROFILES_FILE``) in which reliable writers send heartbeats every 20 ms and answer
+  (``FASTRTPS_DEFAULT_PROFILES_FILE``) in which reliable writers send heartbeats every 5 ms and answer
   NACKs at once, and participants announce themselves every 0.5 s: a lost datagram is repaired within tens
   of milliseconds instead of Fast DDS's default 3 s heartbeat period, which at 10 % loss turned a third of
   the steps into move timeouts (measured: docs/fleet.md "Hosts"). ``default`` keeps Fast DDS's timing.
@@ -55,7 +55,7 @@ FAST_REPAIR_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
   <profiles>
     <data_writer profile_name="qmacn_fast_repair_writer" is_default_profile="true">
       <times>
-        <heartbeatPeriod><sec>0</sec><nanosec>20000000</nanosec></heartbeatPeriod>
+        <heartbeatPeriod><sec>0</sec><nanosec>5000000</nanosec></heartbeatPeriod>
         <nackResponseDelay><sec>0</sec><nanosec>0</nanosec></nackResponseDelay>
       </times>
     </data_writer>
