@@ -44,6 +44,7 @@ learner:
     profile: ""
     seed: 0
     checkpoint_path: ""            # fleet.sh sets runs/<run>/learner.pt
+    policy_file: ""                # fly this policy file/checkpoint (fleet.sh --policy); "" = the seed's actors
     resume: true
     publish_every_updates: 1       # K
     checkpoint_every_updates: 1    # every training episode: a restarted learner loses nothing it trained

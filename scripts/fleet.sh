@@ -10,6 +10,9 @@
 #   --max-steps N       cut every episode to N steps (default 0: the profile's, 180 steps)
 #   --profile PATH      profile YAML (default: the embedded config/default.yaml)
 #   --seed S            seed of the environment and the networks (default 0)
+#   --policy P          the actors' first parameters: trained (the policy shipped in share/qmacn_ros/policies),
+#                       untrained (the seed's initial networks) or FILE (a policy file or checkpoint);
+#                       default: trained with --training 0 when a shipped policy exists, else untrained
 #   --move-timeout S    seconds to wait for a move before it hovers (default: config/fleet.yaml)
 #   --out DIR           run folder (default runs/fleet-<UTC time>)
 #   --domain-id ID      ROS_DOMAIN_ID (default: a random one in 101..200)
@@ -36,6 +39,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 MOVE_TIMEOUT="" OUT="" DOMAIN_ID=""
 TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS="" RESPAWN_DELAY=1 MAX_RESPAWNS=3 SYNC=episode
 HOSTS=0 DISCOVERY=subnet REPAIR=fast LOSS=0 FLAPS=() HOSTS_STATE=""
+POLICY="" POLICY_FILE=""  # --policy: qmacn_ros/fleet/policy_file.py
 
 say() { printf '\033[1m[fleet]\033[0m %s\n' "$*"; }
 die() { printf '[fleet] error: %s\n' "$*" >&2; exit 2; }
@@ -50,6 +54,7 @@ while (($#)); do
         --max-steps) MAX_STEPS="${2:-}"; shift 2 || die "--max-steps needs a value";;
         --profile) PROFILE="${2:-}"; shift 2 || die "--profile needs a value";;
         --seed) SEED="${2:-}"; shift 2 || die "--seed needs a value";;
+        --policy) POLICY="${2:-}"; shift 2 || die "--policy needs a value";;
         --move-timeout) MOVE_TIMEOUT="${2:-}"; shift 2 || die "--move-timeout needs a value";;
         --out) OUT="${2:-}"; shift 2 || die "--out needs a value";;
         --domain-id) DOMAIN_ID="${2:-}"; shift 2 || die "--domain-id needs a value";;
@@ -125,6 +130,10 @@ from qmacn_ros.env import load_env_config
 from qmacn_ros.fleet.profile import resolve_profile
 print(load_env_config(str(resolve_profile(sys.argv[1]))).world.n_uavs)' "$PROFILE")" || die "cannot read the profile"
 for spec in "${FLAPS[@]}"; do ((${spec%%:*} < N_UAVS)) || die "--link-flap UAV must be below $N_UAVS: '$spec'"; done
+policy_rc=0  # resolve --policy and load it into the profile's actors as the learner will: a bad file is exit 2
+POLICY_FILE="$(python -m qmacn_ros.fleet.policy_file check "${POLICY:-default}" --profile "$PROFILE" \
+    --training "$TRAINING" --write "$OUT/policy.json" 2> "$OUT/logs/policy.log")" || policy_rc=$?
+if ((policy_rc)); then cat "$OUT/logs/policy.log" >&2; die "cannot fly --policy ${POLICY:-default} (see above)"; fi
 AUTH_ARGS=(-p "authenticate:=false")  # authentication (qmacn_ros/fleet/auth.py): keys per run unless --keys
 if ((AUTH)); then
     if [[ -z "$KEYS" ]]; then
@@ -206,7 +215,23 @@ say "run folder $OUT; ROS_DOMAIN_ID=$ROS_DOMAIN_ID; $N_UAVS UAVs; $TRAINING trai
 say "executables: ${LAUNCH[*]:-$EXE_DIR}; authentication $( ((AUTH)) && echo "on, keys in $KEYS" || echo off)"
 COMMON=(-p "seed:=$SEED" "${AUTH_ARGS[@]}")
 [[ -n "$PROFILE" ]] && COMMON+=(-p "profile:=$PROFILE")  # else the nodes' embedded default
-start learner learner --ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "checkpoint_path:=$OUT/learner.pt"
+sed 's/^/[fleet] /' "$OUT/logs/policy.log"
+LEARNER_ARGS=()
+[[ -z "$POLICY_FILE" ]] || LEARNER_ARGS=(-p "policy_file:=$POLICY_FILE")
+start learner learner --ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "checkpoint_path:=$OUT/learner.pt" \
+    "${LEARNER_ARGS[@]}"
+if [[ -n "$POLICY_FILE" ]]; then  # the file's parameters are v1: published before any agent or the sim starts
+    until grep -q '\[learner\]: policy_file: ' "$OUT/logs/learner.log" 2>/dev/null; do
+        if ! alive "${PIDS[-1]}"; then
+            rc=0; wait "${PIDS[-1]}" || rc=$?
+            say "FAILED: the learner exited (status $rc) while loading $POLICY_FILE; last lines of its log:"
+            tail -n 15 "$OUT/logs/learner.log" >&2 || true
+            exit $((rc == 2 ? 2 : 1))
+        fi
+        ((SECONDS < TIMEOUT)) || { say "FAILED: the learner did not load $POLICY_FILE in $TIMEOUT s"; exit 124; }
+        sleep 0.2
+    done
+fi
 if ((RECORD)); then
     if [[ -x "$EXE_DIR/recorder" ]]; then
         start recorder recorder --ros-args -p "bag_path:=$OUT/bag" -p "n_uavs:=$N_UAVS"
@@ -290,6 +315,16 @@ for e in s["per_episode"]:
     print(f"[fleet] {e['episode']:>7} {e['mode']:>9} {e['total_reward']:>9.4f} {e['mean_support_rate']:>8.3f} "
           f"{e['mean_total_qos']:>8.3f} {sum(e['energy_consumed_j']) / 1e3:>9.1f} {'v' + str(e['policy_version']):>6}")
 EOF
+if [[ -n "$POLICY_FILE" ]]; then  # every episode flew the file's parameters (v1) or what was trained from them
+    python - "$OUT/summary.json" "$POLICY_FILE" <<'EOF' || exit 1
+import json, sys
+s = json.load(open(sys.argv[1]))
+v0 = [e["episode"] for e in s["per_episode"] if e["policy_version"] < 1]
+if v0:
+    sys.exit(f"[fleet] FAILED: episodes {v0} flew the seed's initial parameters (v0), not {sys.argv[2]}")
+print(f"[fleet] policy: every episode flew {sys.argv[2]} (v1) or parameters trained from it")
+EOF
+fi
 if [[ -s "$OUT/restarts" ]]; then
     say "restarts (process, exit status, UTC time; also in $OUT/restarts and the logs):"
     sed 's/^/[fleet]   /' "$OUT/restarts"

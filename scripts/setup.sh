@@ -65,7 +65,7 @@ export CMAKE_PREFIX_PATH="$VENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
 BUILD_STAMP="$ROOT/install/.qmacn-build.sha256"
 build_inputs=(msg_defs/CMakeLists.txt msg_defs/package.xml msg_defs/msg/*.msg
               setup.py setup.cfg package.xml resource/qmacn_ros requirements.txt)
-build_hash="$( (hash_of "${build_inputs[@]}"; ls config/*.yaml) | sha256sum | cut -d' ' -f1)"
+build_hash="$( (hash_of "${build_inputs[@]}"; ls config/*.yaml; ls policies/*.pt 2>/dev/null || true) | sha256sum | cut -d' ' -f1)"
 if [[ $FORCE == 1 || ! -f "$BUILD_STAMP" || "$(cat "$BUILD_STAMP")" != "$build_hash" ]]; then
     step "building qmacn_msgs and qmacn_ros with colcon (about 30 s)"
     mkdir -p log

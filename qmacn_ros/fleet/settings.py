@@ -84,6 +84,9 @@ class LearnerSettings(NodeSettings):
     seed: int = bounded(0, ge=0, doc="seed of the networks' initial parameters and of sampling")
     checkpoint_path: str = bounded("", doc="resume checkpoint (written every checkpoint_every_updates "
                                            "updates and on shutdown); empty = none")
+    policy_file: str = bounded("", doc="fly this policy: load the actors' parameters from this policy file "
+                                       "or checkpoint before publishing v1 (qmacn_ros/fleet/policy_file.py); "
+                                       "empty = the seed's initial actors")
     resume: bool = bounded(True, doc="resume from checkpoint_path at start if it exists")
     publish_every_updates: int = bounded(1, ge=1, doc="K: publish actor parameters every K updates")
     checkpoint_every_updates: int = bounded(10, ge=1, doc="write the checkpoint every this many updates")

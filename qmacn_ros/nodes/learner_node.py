@@ -21,7 +21,7 @@ from std_msgs.msg import UInt64MultiArray
 from qmacn_ros.configuration import load_section, load_yaml, replace
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.mobile_access import N_ACTIONS
-from qmacn_ros.fleet import auth
+from qmacn_ros.fleet import auth, policy_file
 from qmacn_ros.fleet.drops import MalformedError, StepOrder
 from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, PublishStatus, SaveCheckpoint
 from qmacn_ros.fleet.networks import build_actor, build_critic
@@ -57,6 +57,7 @@ class LearnerNode(FleetNode):
         critic_cfg = load_section(profile, "critic", QNNConfig)
         actors = [build_actor(actor_cfg, self.obs_dim, N_ACTIONS, s.seed, m) for m in range(self.n_uavs)]
         critic = build_critic(critic_cfg, self.state_dim, s.seed, self.n_uavs)
+        policy = policy_file.load_into(s.policy_file, actors, profile) if s.policy_file else None  # before v1
         self.training = self.training.resolved(self.env_config, critic_cfg.beta)  # reward_scale: auto
         self.learner = CTDELearner(actors, critic, self.training)
         self.buffer = ReplayBuffer(self.training.buffer_capacity, self.state_dim, self.n_uavs, self.obs_dim,
@@ -85,6 +86,11 @@ class LearnerNode(FleetNode):
             f"learning starts at {self.training.learning_starts}, "
             f"{self.training.updates_per_episode} update(s) per episode, "
             f"publishing every {s.publish_every_updates}, {self.learner.updates} updates so far")
+        if policy is not None:  # fleet/policy_file.py; a resume checkpoint's actors win over the file
+            self.get_logger().info(f"policy_file: {policy.describe()}"
+                                   + (" (superseded by the resume checkpoint)" if resumed else ""))
+            for warning in policy.warnings:
+                self.get_logger().warning(f"policy_file: {warning}")
 
     version = property(lambda self: self.loop.version)
     experiences = property(lambda self: self.loop.experiences)
