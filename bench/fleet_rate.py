@@ -283,6 +283,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=540, help="lockstep steps per row (default 540)")
     parser.add_argument("--no-training", action="store_true", help="skip the fleet-with-learner row")
     parser.add_argument("--repeat", type=int, default=3, help="interleaved repetitions; medians reported")
+    parser.add_argument("--rows", default="", help="comma-separated row kinds to run besides the echoes "
+                        "(inference, training, sim_echo, recorded, inference_auth, training_auth)")
+    parser.add_argument("--fleet-executor", choices=["events", "single_threaded"], default=None,
+                        help="only the fleet rows on this executor (the echoes run on both)")
     parser.add_argument("--before", type=Path, default=None,
                         help="source tree of the code before a change: its fleet rows run too, interleaved")
     parser.add_argument("--role", choices=["hub", "responder"], help=argparse.SUPPRESS)
@@ -302,6 +306,9 @@ def main(argv: list[str] | None = None) -> int:
     if not (EXE / "sim").exists():
         parser.error("not set up: run scripts/setup.sh and source scripts/env.sh")
     rows = [r for r in ROWS if not (args.no_training and r[1] in ("training", "recorded", "training_auth"))]
+    wanted = {k.strip() for k in args.rows.split(",") if k.strip()}
+    rows = [r for r in rows if r[1] == "echo" or ((not wanted or r[1] in wanted)
+                                                  and (args.fleet_executor is None or r[2] == args.fleet_executor))]
     if args.before is not None:
         if not (args.before / "qmacn_ros" / "nodes" / "sim_node.py").is_file():
             parser.error(f"--before {args.before}: no qmacn_ros/nodes/sim_node.py there")
@@ -315,7 +322,11 @@ def main(argv: list[str] | None = None) -> int:
             for i, (name, runner, kind) in enumerate(rows):
                 domain = base + len(rows) * (rep % 10) + i
                 code = args.before.resolve() if name.endswith(BEFORE) else ROOT
-                runs[(name, kind)].append(_run_row(runner, kind, args.steps, domain, Path(tmp), code))
+                try:
+                    runs[(name, kind)].append(_run_row(runner, kind, args.steps, domain, Path(tmp), code))
+                except (RuntimeError, subprocess.TimeoutExpired) as exc:  # one bad run: say so, go on
+                    print(f"{name} ({kind}) repeat {rep}: failed: {str(exc)[-300:]}", file=sys.stderr)
+    runs = {key: rs for key, rs in runs.items() if rs}
     medians = {key: _median(rs) for key, rs in runs.items()}
     baseline = medians[("bare echo", "single_threaded")]["steps_per_s"]
     header = ("row", "executor", "steps", "steps/s", "p50 ms", "p99 ms", "vs echo", "vs same", "timeouts")
@@ -333,12 +344,13 @@ def main(argv: list[str] | None = None) -> int:
                                "latency_p99_ms": r["latency_p99_ms"], "ratio_to_echo": ratio,
                                "ratio_to_same_executor_echo": same, "move_timeouts": r["move_timeouts"],
                                "steps_per_s_each_repeat": r["all_steps_per_s"]})
-    fleet = medians[("fleet inference", "events")]["steps_per_s"]
+    fleet = medians.get(("fleet inference", "events"), {}).get("steps_per_s")
     same_echo = medians[("bare echo", "events")]["steps_per_s"]
     for label, echo in (("the bare rclpy echo (single_threaded)", baseline),
                         ("the echo on the same executor (events)", same_echo)):
-        verdict = "met" if fleet >= 0.8 * echo else "NOT met"
-        print(f"goal: fleet inference (events) >= 80% of {label}: {verdict} ({fleet / echo:.0%})")
+        if fleet is not None:
+            verdict = "met" if fleet >= 0.8 * echo else "NOT met"
+            print(f"goal: fleet inference (events) >= 80% of {label}: {verdict} ({fleet / echo:.0%})")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(result, indent=2))
     print(f"wrote {RESULTS.relative_to(ROOT)}")
