@@ -111,3 +111,14 @@ def test_standardised_effect_interval_is_symmetric_in_the_sign():
     down = compare(summarize(B, SEEDS), summarize(A, SEEDS))
     assert down.std_effect == pytest.approx(-up.std_effect)
     assert down.std_ci == pytest.approx((-up.std_ci[1], -up.std_ci[0]))
+
+
+def test_huge_standardised_effects_use_the_large_sample_interval():
+    """d_z = 100 on 3 pairs (t = 173): dz +- 1.96 sqrt(1/3 + 100^2 / 4)."""
+    a = summarize([1.1, 1.2, 1.3], [0, 1, 2])
+    b = summarize([1.0 - 0.001, 1.1 + 0.001, 1.2], [0, 1, 2])   # differences 0.101, 0.099, 0.1
+    c = compare(a, b)
+    dz = c.std_effect
+    assert dz == pytest.approx(0.1 / 0.001, rel=1e-6)
+    half = 1.959963984540054 * math.sqrt(1 / 3 + dz**2 / 4)
+    assert c.std_ci == pytest.approx((dz - half, dz + half), rel=1e-9)

@@ -105,8 +105,12 @@ def _t_interval(mean: float, se: float, df: float) -> tuple[float, float]:
     return (mean - h, mean + h)
 
 
+_NCT_MAX_T = 30.0
+
+
 def _dz_interval(dz: float, n: int) -> tuple[float, float]:
-    """95 % CI of d_z = mean/sd of n differences: invert the noncentral t of t = d_z sqrt(n)."""
+    """95 % CI of d_z = mean/sd of n differences: invert the noncentral t of t = d_z sqrt(n); for t > 30,
+    the large-sample interval d_z +- 1.96 sqrt(1/n + d_z^2 / (2 (n - 1)))."""
     from scipy import optimize
 
     if not (math.isfinite(dz) and n >= 2):
@@ -115,6 +119,9 @@ def _dz_interval(dz: float, n: int) -> tuple[float, float]:
         lo, hi = _dz_interval(-dz, n)
         return (-hi, -lo)
     t, df, root_n = dz * math.sqrt(n), n - 1, math.sqrt(n)
+    if t > _NCT_MAX_T:   # far beyond any test's threshold: the large-sample interval (the nct is slow there)
+        se = math.sqrt(1.0 / n + dz * dz / (2.0 * df))
+        return (dz - 1.959963984540054 * se, dz + 1.959963984540054 * se)
 
     def solve(q: float) -> float:
         f = lambda nc: float(stats.nct.cdf(t, df, nc)) - q  # noqa: E731
@@ -216,6 +223,11 @@ def band(curves: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return mean, mean - hw, mean + hw
 
 
+#: evaluations a run folder may hold (eval_LABEL.npz): in the profile's inference noise (paper regime),
+#: in the strong dual regime (docs/environment.md "Noise regimes"), ideal env trained / untrained
+EVAL_LABELS = ("noisy", "noisy_strong", "trained", "untrained")
+
+
 class Results:
     """All finished runs of an experiment folder, grouped by run name."""
 
@@ -236,7 +248,7 @@ class Results:
             self.seeds.setdefault(spec.name, []).append(int(spec.seed))
             self.summaries.setdefault(spec.name, []).append(json.loads((d / "summary.json").read_text()))
             ev = self.evals.setdefault(spec.name, {})
-            for label in ("noisy", "trained", "untrained"):
+            for label in EVAL_LABELS:
                 path = d / f"eval_{label}.npz"
                 if path.exists():
                     ev.setdefault(label, []).append(Evaluation.load(str(path)))

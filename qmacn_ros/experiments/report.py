@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 
-from qmacn_ros.config import ProjectConfig
 from qmacn_ros.env import MobileAccessEnv
 from qmacn_ros.env.placement import placement_reference
 from qmacn_ros.experiments.aggregate import (
@@ -30,6 +29,7 @@ from qmacn_ros.experiments.aggregate import (
     summarize,
 )
 from qmacn_ros.experiments.plan import hidden_name, lr_name
+from qmacn_ros.experiments.profile import ProjectConfig
 
 try:   # the benchmark registry (experiments/benchmarks.py) holds the labels once it exists
     from qmacn_ros.experiments.benchmarks import LABELS
@@ -348,6 +348,22 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
             f"{pct(relative(q.mean, base_q.mean))} | {pq:+.2f} % | {fmt(sr)} | {fmt(q)} |"
         )
     lines.append(f"| {LABELS['qmacn']} (reference) | | | | | {fmt(base_sr)} | {fmt(base_q)} |")
+    strong_runs = [n for n in results.names() if results.evals.get(n, {}).get("noisy_strong")]
+    strong_base_sr = results.eval_value("qmacn", "noisy_strong", "support_rate")
+    if strong_runs:
+        lines += [
+            "",
+            "## Table inference, strong noise regime: every run in the strong dual-noise env (%)",
+            "",
+            "| run | avg support over ideal QMACN | avg QoS over ideal QMACN | support abs. | QoS abs. |",
+            "|---|---|---|---|---|",
+        ]
+        strong_base_q = results.eval_value("qmacn", "noisy_strong", "total_qos")
+        for v in strong_runs:
+            sr = results.eval_value(v, "noisy_strong", "support_rate")
+            q = results.eval_value(v, "noisy_strong", "total_qos")
+            lines.append(f"| {LABELS.get(v, v)} | {pct(relative(sr.mean, strong_base_sr.mean))} | "
+                         f"{pct(relative(q.mean, strong_base_q.mean))} | {fmt(sr)} | {fmt(q)} |")
     tr_avg = results.eval_value("qmacn", "trained", "energy_avg_j")
     un_avg = results.eval_value("qmacn", "untrained", "energy_avg_j")
     tr_fin = results.eval_value("qmacn", "trained", "energy_final_j")
@@ -387,6 +403,9 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
         claims.append((f"in the noisy env, QMACN w/ dual noise serves more users than {LABELS[v]}",
                        results.eval_value("qmacn_dual", "noisy", "support_rate"),
                        results.eval_value(v, "noisy", "support_rate")))
+    for v in (n for n in strong_runs if n.startswith("qmacn_") and n != "qmacn"):
+        claims.append((f"in the strong dual-noise env, {LABELS.get(v, v)} serves more users than ideal QMACN",
+                       results.eval_value(v, "noisy_strong", "support_rate"), strong_base_sr))
     claims.append(("trained fleets keep more energy than untrained ones (average residual)", tr_avg, un_avg))
     claims.append(("trained fleets keep more energy than untrained ones (final residual)", tr_fin, un_fin))
     base_lr = R("qmacn", reward, frac)

@@ -1,0 +1,50 @@
+"""write_report on a synthetic experiment folder: paired claims, the strong-regime table, the ceilings."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from qmacn_ros.configuration import replace
+from qmacn_ros.experiments.profile import load_config
+from qmacn_ros.experiments.report import write_report
+from qmacn_ros.experiments.rollout import Evaluation
+from qmacn_ros.experiments.runs import RunSpec
+
+COLUMNS = ("total_reward", "support_rate", "total_qos", "overlap", "energy_avg_j", "energy_final_j",
+           "epsilon", "critic_loss", "actor_loss", "updates")
+
+
+def _run(root, name: str, seed: int, level: float, strong_support: float) -> RunSpec:
+    spec = RunSpec(name, "qmacn", "none", seed, 20)
+    d = spec.directory(root)
+    d.mkdir(parents=True)
+    rng = np.random.default_rng(seed)
+    rows = [",".join(COLUMNS)] + [",".join(f"{level + 0.01 * rng.random():.6f}" for _ in COLUMNS)
+                                  for _ in range(20)]
+    (d / "metrics.csv").write_text("\n".join(rows) + "\n")
+    (d / "summary.json").write_text(json.dumps({"parameters": {"actor": 144, "critic": 1200}}))
+    for label, support in (("noisy", level), ("noisy_strong", strong_support), ("trained", level),
+                           ("untrained", level)):
+        episodes = {k: np.full(4, support) + 0.001 * rng.random(4)
+                    for k in ("support_rate", "total_qos", "energy_avg_j", "energy_final_j")}
+        curves = {k: np.full(6, support) for k in ("support_rate", "total_qos", "energy_total_j")}
+        Evaluation(curves, episodes).save(str(d / f"eval_{label}.npz"))
+    return spec
+
+
+def test_report_has_the_strong_table_paired_claims_and_the_tiling(tmp_path):
+    project = load_config("config/default.yaml")
+    project = replace(project, "", experiment=replace(project.experiment, "experiment", inference_episodes=4,
+                                                      benchmarks=["qmacn", "qmacn_dual_strong"]))
+    specs = []
+    for seed in (0, 1, 2):
+        specs.append(_run(tmp_path, "qmacn", seed, 0.3 + 0.05 * seed, 0.2 + 0.05 * seed))
+        specs.append(_run(tmp_path, "qmacn_dual_strong", seed, 0.3 + 0.05 * seed, 0.3 + 0.05 * seed))
+    text = write_report(project, specs, tmp_path).read_text()
+    assert "## Table inference, strong noise regime" in text
+    row = next(line for line in text.splitlines()
+               if line.startswith("| in the strong dual-noise env, QMACN w/ strong dual noise"))
+    assert "**holds**" in row and "paired t / Wilcoxon, 3 pairs" in row      # +0.1 on every seed
+    assert "best user-blind tiling" in text and "static k-means placement" in text
