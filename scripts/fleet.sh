@@ -249,7 +249,7 @@ SIM_ARGS=(--ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "training_episode
 start sim sim "${SIM_ARGS[@]}"
 SIM_PID="${PIDS[-1]}"
 for spec in "${FLAPS[@]}"; do  # each stays up (restoring the link when stopped) like the other children
-    python -m qmacn_ros.fleet.hosts flap --state "$HOSTS_STATE" --spec "$spec" --after-log "$OUT/logs/sim.log" \
+    "${PDEATH[@]}" python -m qmacn_ros.fleet.hosts flap --state "$HOSTS_STATE" --spec "$spec" --after-log "$OUT/logs/sim.log" \
         --pattern "every peer is up" > "$OUT/logs/flap_${spec%%:*}.log" 2>&1 &
     NAMES+=("flap_${spec%%:*}") PIDS+=("$!")
     echo "flap_${spec%%:*} $!" >> "$OUT/pids"

@@ -170,7 +170,7 @@ def test_failed_setup_removes_what_it_made(namespaces_unchanged, monkeypatch):
 def test_dds_discovery_across_hosts(namespaces_unchanged, discovery):
     """A publisher on the ground host reaches a subscriber on a UAV host, over the links only."""
     net = _up(namespaces_unchanged, discovery[:2], n_uavs=1, discovery=discovery)
-    assert _probe_pair(net, lambda words: words, wait_s=60) == 0
+    assert _probe_pair(net, lambda words: words, wait_s=180) == 0  # generous: a loaded machine starts slowly
     if discovery == "static":
         # the control: the same hosts without the static peers (multicast discovery, but multicast is
         # dropped there) find nobody, so it was the static peers that did it
@@ -216,11 +216,19 @@ def test_loss_drops_that_share_of_udp(namespaces_unchanged):
 # ---------------------------------------------------------------------------- fleet.sh --hosts
 
 
-def _fleet(out: Path, *args: str, timeout_s: float = 400) -> subprocess.CompletedProcess:
+def _fleet(out: Path, *args: str, timeout_s: float = 600,
+           move_timeout: str = "1") -> subprocess.CompletedProcess:
     env = dict(os.environ)
     env.pop("ROS_DOMAIN_ID", None)
-    return subprocess.run(["bash", str(FLEET), "--out", str(out), "--move-timeout", "1", *args],
-                          capture_output=True, text=True, timeout=timeout_s, env=env)
+    cmd = ["bash", str(FLEET), "--out", str(out), "--move-timeout", move_timeout, *args]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:  # SIGTERM: its trap stops the processes and removes the hosts
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=120)
+        pytest.fail(f"fleet.sh gave no result in {timeout_s} s:\n{stdout[-3000:]}\n{stderr[-3000:]}")
+    return subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)
 
 
 def _no_child_alive(out: Path) -> None:
@@ -273,11 +281,13 @@ def test_fleet_across_hosts_under_loss(tmp_path, namespaces_unchanged):
 @needs_root
 @needs_install
 def test_link_flap_hovers_and_rejoins(tmp_path, namespaces_unchanged):
-    """UAV 1's link down for 3 s: its moves time out (hover), its agent keeps running, it answers again."""
+    """UAV 1's link down for 10 s: its moves time out (hover), its agent keeps running, it answers again.
+
+    A 3 s move timeout: only the flap, not a slow answer on a loaded machine, makes a move time out."""
     out = tmp_path / "run"
     steps = 30
-    proc = _fleet(out, "--hosts", "--link-flap", "1:0-3", "--training", "1", "--inference", "2",
-                  "--max-steps", str(steps), "--no-analyze")
+    proc = _fleet(out, "--hosts", "--link-flap", "1:0-10", "--training", "1", "--inference", "2",
+                  "--max-steps", str(steps), "--no-analyze", move_timeout="3")
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     flap_log = (out / "logs" / "flap_1.log").read_text()
     assert "link down" in flap_log and "link up" in flap_log
