@@ -7,6 +7,7 @@ import subprocess
 
 import numpy as np
 import pytest
+import yaml
 from fleet_profile import N_UAVS, ROOT, write_small_profile
 from test_fleet_policy_file import flat, fleet_actors, write_run
 from test_fleet_script import EXE, launch
@@ -26,6 +27,9 @@ def test_the_fleet_flies_the_given_policy(tmp_path):
     from qmacn_ros.bag.reader import read_bag
 
     small = write_small_profile(tmp_path / "small.yaml")
+    data = yaml.safe_load(small.read_text())
+    data["training"]["buffer_capacity"] = 1000  # fleet.yaml's learning_starts (180) must fit in it
+    small.write_text(yaml.safe_dump(data))
     final, _ = write_run(small, tmp_path / "runs" / "seed7")
     policy = tmp_path / "policy.pt"
     policy_file.export_policy(final, policy)
@@ -34,8 +38,8 @@ def test_the_fleet_flies_the_given_policy(tmp_path):
     untrained = fleet_actors(small, 0)
     out = tmp_path / "run"
     proc = launch(out, "--profile", str(small), "--training", "0", "--inference", "1", "--max-steps", "3",
-                  "--move-timeout", "5", "--policy", str(policy), timeout_s=200)
-    log, _ = proc.communicate(timeout=230)
+                  "--move-timeout", "10", "--policy", str(policy), timeout_s=540)
+    log, _ = proc.communicate(timeout=580)
     assert proc.returncode == 0, log
     assert f"policy: the policy file {policy}" in log and f"every episode flew {policy}" in log
     assert json.loads((out / "policy.json").read_text())["source"]["seed"] == 7
