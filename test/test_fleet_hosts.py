@@ -246,7 +246,7 @@ def _bag_steps(bag: Path):
     counts = {}
     for m in contents.messages:
         counts[m.topic] = counts.get(m.topic, 0) + 1
-    return index_steps(contents.messages, contents.topics), counts
+    return index_steps(contents.messages), counts
 
 
 @needs_root
