@@ -307,8 +307,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("not set up: run scripts/setup.sh and source scripts/env.sh")
     rows = [r for r in ROWS if not (args.no_training and r[1] in ("training", "recorded", "training_auth"))]
     wanted = {k.strip() for k in args.rows.split(",") if k.strip()}
+    executor = args.fleet_executor
     rows = [r for r in rows if r[1] == "echo" or ((not wanted or r[1] in wanted)
-                                                  and (args.fleet_executor is None or r[2] == args.fleet_executor))]
+                                                  and (executor is None or r[2] == executor))]
     if args.before is not None:
         if not (args.before / "qmacn_ros" / "nodes" / "sim_node.py").is_file():
             parser.error(f"--before {args.before}: no qmacn_ros/nodes/sim_node.py there")
