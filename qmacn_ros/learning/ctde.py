@@ -78,10 +78,6 @@ class CTDELearner:
         n = self.config.batch_size
         return self.update([buffer.sample(n, rng) for _ in range(self.batches_per_update)])
 
-    def actor_flat_parameters(self, m: int) -> torch.Tensor:
-        """theta_m as a flat float32 vector (what the learner node ships to agent m)."""
-        return self.actors[m].get_flat_parameters()
-
     def actor_architecture(self, m: int) -> str:
         return self.actors[m].architecture()
 
