@@ -226,7 +226,12 @@ def _fleet(out: Path, *args: str, timeout_s: float = 600,
         stdout, stderr = proc.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:  # SIGTERM: its trap stops the processes and removes the hosts
         proc.send_signal(signal.SIGTERM)
-        stdout, stderr = proc.communicate(timeout=120)
+        try:
+            stdout, stderr = proc.communicate(timeout=180)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            stdout, stderr = proc.communicate()
+        hosts.down_run(f"f{proc.pid}")  # its run id: whatever the trap could not remove
         pytest.fail(f"fleet.sh gave no result in {timeout_s} s:\n{stdout[-3000:]}\n{stderr[-3000:]}")
     return subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)
 
