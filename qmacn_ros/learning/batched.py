@@ -59,8 +59,8 @@ class BatchedLearner:
 
     @property
     def batches_per_update(self) -> int:
-        """Mini-batches one :meth:`update` consumes: M (per_agent, Alg. 1 line 14 in the UAV loop) or 1."""
-        return self.n_agents if self.config.update_scheme == "per_agent" else 1
+        """Mini-batches one :meth:`update` consumes: that of every run (CTDELearner.batches_per_update)."""
+        return self.learners[0].batches_per_update
 
     def td_error(self, batch: Batch) -> torch.Tensor:
         """delta (R, n) = c r + gamma V(s') - V(s)  (Eq. delta), c = training.reward_scale.
