@@ -28,13 +28,9 @@ from qmacn_ros.experiments.aggregate import (
     moving_average,
     summarize,
 )
+from qmacn_ros.experiments.benchmarks import LABELS
 from qmacn_ros.experiments.plan import hidden_name, lr_name
 from qmacn_ros.experiments.profile import ProjectConfig
-
-try:   # the benchmark registry (experiments/benchmarks.py) holds the labels once it exists
-    from qmacn_ros.experiments.benchmarks import LABELS
-except ImportError:   # pragma: no cover - the tree before the registry
-    from qmacn_ros.experiments.plan import LABELS
 from qmacn_ros.experiments.runs import EVAL_EPISODE, RunSpec, derive_seed
 
 # The paper's Tables training and inference (unit %) and section 6-E (energy).
