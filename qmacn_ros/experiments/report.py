@@ -29,6 +29,7 @@ from qmacn_ros.experiments.aggregate import (
     summarize,
 )
 from qmacn_ros.experiments.benchmarks import LABELS
+from qmacn_ros.experiments.controls import ceiling_rows, ingredient_claims
 from qmacn_ros.experiments.plan import hidden_name, lr_name
 from qmacn_ros.experiments.profile import ProjectConfig
 from qmacn_ros.experiments.runs import EVAL_EPISODE, RunSpec, derive_seed
@@ -432,6 +433,16 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
         at_64 = f"64: {fmt(sweep[64])}." if 64 in sweep else "64 not run."
         lines += ["", "Hidden-width sweep (the paper: width 64 is the best CMARL width): best measured "
                       f"width {best} ({fmt(sweep[best])}); {at_64}"]
+    controls = ingredient_claims(results, frac)
+    if controls:
+        lines += ["", "## Controls: which ingredient explains a difference (final total reward)", "",
+                  "Each claim compares two runs that differ in one ingredient only (docs/training.md "
+                  f"\"Controls\"); Holm's correction over the {len(controls)} claims of this table.", "",
+                  *claims_table(controls)]
+    if static:
+        lines += ["", "## How close each run comes to the user-blind ceiling (greedy, ideal env)", "",
+                  *ceiling_rows(results, static.get("tiling", {}).get("support_rate"),
+                                static.get("kmeans", {}).get("support_rate"), fmt)]
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
     path = Path(root) / "results.md"
     path.write_text("\n".join(lines) + "\n")

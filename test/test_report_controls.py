@@ -1,0 +1,40 @@
+"""The report's controls table (one ingredient per claim, its own Holm correction) and ceiling table."""
+
+from __future__ import annotations
+
+from test_report_strong import _run
+
+from qmacn_ros.experiments.aggregate import Results
+from qmacn_ros.experiments.benchmarks import LABELS
+from qmacn_ros.experiments.controls import INGREDIENT_CLAIMS, ceiling_rows, ingredient_claims
+from qmacn_ros.experiments.report import claims_table, fmt
+
+
+def test_ingredient_claims_cover_only_finished_pairs_and_are_paired(tmp_path):
+    specs = []
+    for seed in (0, 1, 2):
+        specs.append(_run(tmp_path, "qmacn", seed, 0.5 + 0.05 * seed, 0.2))
+        specs.append(_run(tmp_path, "qmacn_constant_critic", seed, 0.3 + 0.05 * seed, 0.2))
+        specs.append(_run(tmp_path, "cmarl", seed, 0.3 + 0.04 * seed, 0.2))
+    results = Results(tmp_path, specs)
+    claims = ingredient_claims(results, 0.5)
+    # qmacn > constant critic is the only claim with both runs present (the others need controls not run)
+    assert [c[0] for c in claims] == [
+        f"a learned critic over a constant baseline, quantum actors ({LABELS['qmacn']} > "
+        f"{LABELS['qmacn_constant_critic']})"]
+    row = claims_table(claims)[2]
+    assert "**holds**" in row and "paired t / Wilcoxon, 3 pairs" in row     # +0.2 on every seed
+
+
+def test_every_ingredient_claim_names_benchmarks_that_exist():
+    for _, a, b in INGREDIENT_CLAIMS:
+        assert a in LABELS and b in LABELS and a != b
+
+
+def test_ceiling_rows_share_of_the_ceiling(tmp_path):
+    specs = [_run(tmp_path, "qmacn", seed, 0.4 + 0.1 * seed, 0.2) for seed in (0, 1)]
+    rows = ceiling_rows(Results(tmp_path, specs), 0.5, 0.7, fmt)
+    qmacn = next(r for r in rows if r.startswith(f"| {LABELS['qmacn']} |"))
+    cells = [c.strip() for c in qmacn.split("|")]
+    assert cells[3] == "90%" and cells[4] == "100%"            # mean 0.45 / 0.5; best seed 0.5 / 0.5
+    assert rows[-1].startswith("| k-means (an oracle), static | 0.7 | 140%")
