@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from test_report_strong import _run
 
 from qmacn_ros.experiments.aggregate import Results
@@ -38,3 +39,30 @@ def test_ceiling_rows_share_of_the_ceiling(tmp_path):
     cells = [c.strip() for c in qmacn.split("|")]
     assert cells[3] == "90%" and cells[4] == "100%"            # mean 0.45 / 0.5; best seed 0.5 / 0.5
     assert rows[-1].startswith("| k-means (an oracle), static | 0.7 | 140%")
+
+
+def test_noise_figure_draws_every_density_in_both_regimes():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from qmacn_ros.experiments.noise_figure import noise_figure
+    from qmacn_ros.experiments.profile import load_config
+
+    env = load_config("config/default.yaml").env
+    fig = noise_figure(env, 0)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles[:3] == ["gps_error_m", "wind_speed_mps", "wind_direction_rad"]
+    assert titles[3].startswith("wind drift per")
+    gps = fig.axes[0]
+    assert len(gps.lines) == 2                          # the paper and the strong regime's density
+    # the strong regime's GPS law is wider: less density at 0, more in the tails
+    paper, strong = (line.get_ydata() for line in gps.lines)
+    assert strong.max() < paper.max()
+    # the sampler's histogram (a density over all draws) lies on the density curve: wind speed panel
+    speed = fig.axes[1]
+    x, pdf = speed.lines[0].get_xdata(), speed.lines[0].get_ydata()
+    bars = speed.patches[:60]                           # the paper regime's histogram
+    centres = np.array([b.get_x() + b.get_width() / 2 for b in bars])
+    heights = np.array([b.get_height() for b in bars])
+    expected = np.interp(centres, x, pdf)
+    assert np.abs(heights - expected).sum() * bars[0].get_width() < 0.1     # L1 distance of the densities

@@ -28,8 +28,9 @@ from qmacn_ros.experiments.aggregate import (
     moving_average,
     summarize,
 )
-from qmacn_ros.experiments.benchmarks import LABELS
+from qmacn_ros.experiments.benchmarks import CONTROL_BENCHMARKS, LABELS, MAIN_BENCHMARKS, STRONG_BENCHMARKS
 from qmacn_ros.experiments.controls import ceiling_rows, ingredient_claims
+from qmacn_ros.experiments.noise_figure import noise_figure
 from qmacn_ros.experiments.plan import hidden_name, lr_name
 from qmacn_ros.experiments.profile import ProjectConfig
 from qmacn_ros.experiments.runs import EVAL_EPISODE, RunSpec, derive_seed
@@ -179,19 +180,28 @@ def make_figures(
         plt.close(fig)
         written.append(f"figures/{name}")
 
-    bench = [b for b in ex.benchmarks if b in results.metrics]
-    if bench:
+    groups = (  # the paper's benchmarks, then the strong-regime ones and the controls next to QMACN and CMARL
+        ("training.png", "Training (Fig. overall_result)",
+         [b for b in ex.benchmarks if b in MAIN_BENCHMARKS]),
+        ("training_strong.png", "Training in the strong noise regime",
+         [b for b in ("qmacn", *STRONG_BENCHMARKS) if b in ex.benchmarks]),
+        ("training_controls.png", "Training of the controls",
+         [b for b in ("qmacn", "cmarl", *CONTROL_BENCHMARKS) if b in ex.benchmarks]),
+    )
+    for name, title, bench in groups:
+        bench = [b for b in bench if b in results.metrics]
+        if not bench or (name != "training.png" and len(bench) <= 2):
+            continue
         fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-        for ax, (col, title) in zip(axes, TRAIN_COLUMNS, strict=True):
+        for ax, (col, col_title) in zip(axes, TRAIN_COLUMNS, strict=True):
             _plot_curves(ax, results, bench, col, w, LABELS)
             for (method, ref), style in zip((static or {}).items(), ("--", ":"), strict=False):
                 ax.axhline(ref[col], color="k", ls=style, lw=1, label=STATIC_LABELS[method])
-            ax.set_title(title)
+            ax.set_title(col_title)
         axes[0].legend(fontsize=7)
-        fig.suptitle(
-            f"Training (Fig. overall_result), moving average over {w} episodes, 95 % band over seeds"
-        )
-        save(fig, "training.png")
+        fig.suptitle(f"{title}, moving average over {w} episodes, 95 % band over seeds")
+        save(fig, name)
+    save(noise_figure(project.env, ex.seed_base), "noise.png")
     sweep = [hidden_name(h) for h in ex.hidden_sweep if hidden_name(h) in results.metrics]
     if sweep:
         fig, ax = plt.subplots(figsize=(7, 4.2))
