@@ -198,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{a.policy} policy: {a.episodes} episodes x {g.shape[1]} states; scale {scale:.4g}; "
           "scaled returns "
           f"mean {g.mean():.3f} std {g.std():.3f} min {g.min():.3f} max {g.max():.3f} (beta_c {beta_c:g})")
-    sizes = NetworkSizes(n_uavs=env_cfg.world.n_uavs, obs_dim=2 + env_cfg.world.n_uavs + 1,
+    sizes = NetworkSizes(n_uavs=env_cfg.world.n_uavs, obs_dim=env_cfg.obs_dim,
                          state_dim=raw["states"].shape[-1])
     rows, ridge = [], {}
     for order in a.state_orders:

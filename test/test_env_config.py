@@ -69,3 +69,14 @@ def test_with_noise():
     assert with_noise(with_noise(cfg, "dual"), "none") == cfg
     with pytest.raises(ConfigError, match="noise mode"):
         with_noise(cfg, "both")
+
+
+def test_obs_and_state_dims_come_from_the_config():
+    from qmacn_ros.env import MobileAccessEnv
+
+    cfg = build_env_config({"world": {"n_uavs": 3, "n_users": 7}})
+    assert (cfg.obs_dim, cfg.state_dim) == (2 + 3 + 1, 2 * 3 * 7)
+    env = MobileAccessEnv(cfg, batch_size=2)
+    out = env.reset(seed=0)
+    assert (env.obs_dim, env.state_dim) == (cfg.obs_dim, cfg.state_dim)
+    assert out.observations.shape == (2, 3, cfg.obs_dim) and out.state.shape == (2, cfg.state_dim)

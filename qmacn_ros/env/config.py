@@ -230,6 +230,16 @@ class EnvConfig:
         return round(self.world.episode_s / self.world.step_s)
 
     @property
+    def obs_dim(self) -> int:
+        """Length of one UAV's observation o_m = [x, y, d_m0..d_m(M-1), e_m]: 2 + M + 1."""
+        return 2 + self.world.n_uavs + 1
+
+    @property
+    def state_dim(self) -> int:
+        """Length of the global state s = {c_mn, q_mn}: 2 M N."""
+        return 2 * self.world.n_uavs * self.world.n_users
+
+    @property
     def noise_mode(self) -> NoiseMode:
         s, a = self.noise.state_noise, self.noise.action_noise
         return "dual" if s and a else "state" if s else "action" if a else "none"

@@ -90,8 +90,7 @@ class MobileAccessEnv:
         self.batch_size = int(batch_size)
         w = config.world
         self.n_uavs, self.n_users = w.n_uavs, w.n_users
-        self.obs_dim = 2 + self.n_uavs + 1
-        self.state_dim = 2 * self.n_uavs * self.n_users
+        self.obs_dim, self.state_dim = config.obs_dim, config.state_dim
         self.steps_per_episode = config.steps_per_episode
         self.battery_j = battery_energy_j(config.uav)
         self._links = LinkModel(config)

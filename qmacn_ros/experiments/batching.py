@@ -29,8 +29,7 @@ def run_bytes(project: ProjectConfig, spec: RunSpec) -> int:
     if spec.algo == "random":
         return RUN_OVERHEAD_BYTES
     cfg = run_config(project, spec)
-    w = cfg.env.world
-    obs_dim, state_dim = 2 + w.n_uavs + 1, 2 * w.n_uavs * w.n_users
+    w, obs_dim, state_dim = cfg.env.world, cfg.env.obs_dim, cfg.env.state_dim
     per_transition = 4 * (2 * state_dim + 2 * w.n_uavs * obs_dim + 1) + 8 * w.n_uavs + 1
     return cfg.training.buffer_capacity * per_transition + RUN_OVERHEAD_BYTES
 

@@ -31,11 +31,11 @@ class CliError(Exception):
 
 
 def network_dims(config_path: str) -> tuple[int, int, int]:
-    """(n_uavs, obs_dim, state_dim) from the profile's env section, through the env API."""
-    from qmacn_ros.env import EnvConfig, MobileAccessEnv
+    """(n_uavs, obs_dim, state_dim) from the profile's env section (``EnvConfig.obs_dim``/``state_dim``)."""
+    from qmacn_ros.env import EnvConfig
 
-    env = MobileAccessEnv(load_section(config_path, "env", EnvConfig))
-    return env.n_uavs, env.obs_dim, env.state_dim
+    env = load_section(config_path, "env", EnvConfig)
+    return env.world.n_uavs, env.obs_dim, env.state_dim
 
 
 def parse_input(text: str, width: int) -> torch.Tensor:

@@ -30,7 +30,7 @@ import numpy as np
 import torch
 
 from qmacn_ros.configuration import replace
-from qmacn_ros.env import MobileAccessEnv, with_noise
+from qmacn_ros.env import N_ACTIONS, with_noise
 from qmacn_ros.experiments.profile import ProjectConfig, config_dict
 from qmacn_ros.experiments.rollout import EPISODE_METRICS, RunWorlds, evaluate, run_batch_episodes
 from qmacn_ros.experiments.runs import (
@@ -90,9 +90,9 @@ class _Run:
         self.cfg = run_config(project, spec)
         self.spec, self.dir = spec, directory
         tc = self.cfg.training
-        probe = MobileAccessEnv(self.cfg.env, batch_size=1)
-        self.steps = probe.steps_per_episode
-        self.sizes = NetworkSizes(probe.n_uavs, probe.obs_dim, probe.state_dim, probe.n_actions)
+        env = self.cfg.env
+        self.steps = env.steps_per_episode
+        self.sizes = NetworkSizes(env.world.n_uavs, env.obs_dim, env.state_dim, N_ACTIONS)
         self.learner: CTDELearner | None = None
         if spec.algo != "random":
             actors, critic = build_networks(

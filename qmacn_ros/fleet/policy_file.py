@@ -306,9 +306,9 @@ def check(path: Path, profile: str) -> PolicyInfo:
     from qmacn_ros.quantum import QNNConfig
 
     resolved = resolve_profile(profile)
-    world = load_env_config(str(resolved)).world
+    env = load_env_config(str(resolved))
     actor_cfg = load_section(resolved, "actor", QNNConfig)
-    actors = [build_actor(actor_cfg, 2 + world.n_uavs + 1, N_ACTIONS, 0, m) for m in range(world.n_uavs)]
+    actors = [build_actor(actor_cfg, env.obs_dim, N_ACTIONS, 0, m) for m in range(env.world.n_uavs)]
     return load_into(path, actors, resolved)
 
 

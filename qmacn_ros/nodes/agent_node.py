@@ -46,7 +46,7 @@ class AgentNode(FleetNode):
             raise ConfigError("agent.uav_id", f"must be < the profile's {n_uavs} UAVs, got {self.uav_id}")
         torch.set_num_threads(self.settings.torch_threads)
         self.selection = load_section(profile, "training", TrainingConfig).action_selection
-        self.obs_dim = 2 + n_uavs + 1
+        self.obs_dim = self.env_config.obs_dim
         self.normalize = ObservationNormalizer(self.env_config)
         # The learner builds its actors with the same seed: version 0 is identical on both sides.
         self.actor = build_actor(load_section(profile, "actor", QNNConfig), self.obs_dim, N_ACTIONS,

@@ -51,8 +51,8 @@ class LearnerNode(FleetNode):
             overrides["learning_starts"] = max(overrides["learning_starts"], training.batch_size)
         self.training = replace(training, "training", **overrides) if overrides else training
         torch.set_num_threads(s.torch_threads)
-        w = self.env_config.world
-        self.n_uavs, self.obs_dim, self.state_dim = w.n_uavs, 2 + w.n_uavs + 1, 2 * w.n_uavs * w.n_users
+        e = self.env_config
+        self.n_uavs, self.obs_dim, self.state_dim = e.world.n_uavs, e.obs_dim, e.state_dim
         actor_cfg = load_section(profile, "actor", QNNConfig)
         critic_cfg = load_section(profile, "critic", QNNConfig)
         actors = [build_actor(actor_cfg, self.obs_dim, N_ACTIONS, s.seed, m) for m in range(self.n_uavs)]
