@@ -16,16 +16,17 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from qmacn_ros.experiments.rollout import Evaluation
+
 
 def seed_means(run_dir: Path, which: str, metric: str) -> list[float]:
-    """Per-seed mean of ``episode_<metric>`` over the greedy evaluation episodes ``which``."""
+    """Per-seed mean of episode metric ``metric`` over the greedy evaluation episodes ``which``."""
     values = []
     seed_dirs = [p for p in run_dir.glob("seed*") if p.name[4:].isdigit()]
     for seed_dir in sorted(seed_dirs, key=lambda p: int(p.name[4:])):
         path = seed_dir / f"eval_{which}.npz"
         if path.exists():
-            with np.load(path) as data:
-                values.append(float(data[f"episode_{metric}"].mean()))
+            values.append(float(Evaluation.load(str(path)).episodes[metric].mean()))
     return values
 
 
@@ -44,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     for run in runs:
         untrained = seed_means(run, "untrained", "total_reward")
         trained = seed_means(run, "trained", "total_reward")
-        support = seed_means(run, "trained", "support_rate")
+        support = seed_means(run, "trained", "mean_support_rate")
         if not trained or len(trained) != len(untrained):
             print(f"skipped {run.name}: {len(untrained)} untrained and {len(trained)} trained evaluations",
                   file=sys.stderr)

@@ -3,7 +3,7 @@
 :func:`synthetic_run` plays a tiny made-up world (random-walk UAVs, nearest-UAV association within a
 radius, random QoS, linear energy use) and returns the messages the sim would publish, built with
 rosbags' typestore, plus the live EpisodeMetrics computed independently of qmacn_ros.bag with the
-sim's own accumulator (qmacn_ros.fleet.metrics). :func:`legacy_store` and :func:`as_legacy` give the
+sim's own accumulator (qmacn_ros.env.episode_metrics). :func:`legacy_store` and :func:`as_legacy` give the
 same run as a bag recorded before ``UserStates`` had ``reward`` and ``overlap``.
 """
 
@@ -17,7 +17,8 @@ import numpy as np
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from qmacn_ros.bag.typestore import SOURCE_MSG_DIR, custom_types, fleet_typestore
-from qmacn_ros.fleet.metrics import EpisodeAccumulator
+from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
+from qmacn_ros.fleet.metrics import EpisodeSummary
 
 TOPIC_UAV = "/fleet/uav_states"
 TOPIC_USERS = "/fleet/users"
@@ -118,7 +119,7 @@ def synthetic_run(
         uav = rng.uniform(0, 100, size=(n_uavs, 2))
         energy = np.full(n_uavs, capacity) - rng.uniform(0, 50, size=n_uavs)
         users = rng.uniform(0, 100, size=(n_users, 2))
-        acc = EpisodeAccumulator(n_uavs)
+        acc = EpisodeAccumulator(1, n_uavs)
 
         def publish_state(k: int, reward: float, uav=uav, users=users, energy=energy, episode=episode):
             for m in range(n_uavs):
@@ -194,8 +195,9 @@ def synthetic_run(
                     ),
                 )
             support, qos_sum, overlap = publish_state(t + 1, reward)
-            acc.add(reward, support, qos_sum, overlap, used, energy.copy())
-        s = acc.summary(episode, mode, 0.1 if mode == "training" else 0.0)
+            acc.add(StepMetrics(*(np.array([v]) for v in (reward, support, qos_sum, overlap)), used[None],
+                                energy[None].copy()))
+        s = EpisodeSummary.of(acc, episode, mode, 0.1 if mode == "training" else 0.0)
         emit(
             TOPIC_METRICS,
             EpisodeMetrics(

@@ -44,7 +44,7 @@ def test_quick_experiment_writes_everything_and_resumes(tmp_path):
         with (path.parent / "metrics.csv").open() as fh:
             rows = list(csv.DictReader(fh))
         assert len(rows) == quick.episodes
-        support = np.array([float(r["support_rate"]) for r in rows])
+        support = np.array([float(r["mean_support_rate"]) for r in rows])
         assert np.all((support >= 0) & (support <= 1))
         assert not (path.parent / "resume.pt").exists() and (path.parent / "final.pt").exists()
     cmarl = json.loads((out / "runs" / "cmarl" / "seed0" / "summary.json").read_text())

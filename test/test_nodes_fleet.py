@@ -14,7 +14,8 @@ from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, wri
 from qmacn_msgs.msg import EpisodeMetrics, Experience, Move  # noqa: E402
 
 from qmacn_ros.env import MobileAccessEnv, load_env_config  # noqa: E402
-from qmacn_ros.fleet.metrics import EpisodeAccumulator  # noqa: E402
+from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics  # noqa: E402
+from qmacn_ros.fleet.metrics import EpisodeSummary  # noqa: E402
 from qmacn_ros.fleet.schedule import episode_seed  # noqa: E402
 from qmacn_ros.nodes import qos  # noqa: E402
 
@@ -42,14 +43,13 @@ def replay_offline(profile: Path, seed: int, episode: int, actions: list[np.ndar
     """The metrics of one episode replayed on a fresh offline environment with the fleet's actions."""
     env = MobileAccessEnv(load_env_config(str(profile)), batch_size=1, seed=0)
     env.reset(episode_seeds=[episode_seed(seed, episode)])
-    acc = EpisodeAccumulator(env.n_uavs)
+    acc = EpisodeAccumulator(1, env.n_uavs)
     rewards = []
     for a in actions:
         out = env.step(np.asarray(a)[None, :])
         rewards.append(float(out.reward[0]))
-        acc.add(out.reward[0], out.info.support_rate[0], out.info.total_qos[0], out.info.overlap[0],
-                out.info.energy_used_j[0], out.info.energy_j[0])
-    return {"summary": acc.summary(episode, "", 0.0), "rewards": rewards}
+        acc.add(StepMetrics.of(out))
+    return {"summary": EpisodeSummary.of(acc, episode, "", 0.0), "rewards": rewards}
 
 
 def test_fleet_in_one_process(ros, profile, tmp_path):

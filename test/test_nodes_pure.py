@@ -13,7 +13,6 @@ from qmacn_ros.configuration import ConfigError, build
 from qmacn_ros.fleet import lockstep as ls
 from qmacn_ros.fleet import parameters as pp
 from qmacn_ros.fleet.drops import DropCounter, MalformedError
-from qmacn_ros.fleet.metrics import EpisodeAccumulator
 from qmacn_ros.fleet.policy import choose
 from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings
 from qmacn_ros.learning.classical import ClassicalActor
@@ -157,28 +156,6 @@ def test_layout_from_inconsistent_fields():
         pp.layout_from_fields(["a", "b"], [1], [3])
     with pytest.raises(MalformedError, match="shape_dims"):
         pp.layout_from_fields(["a"], [2], [3])
-
-
-# --- metrics ----------------------------------------------------------------------------------
-
-
-def test_episode_accumulator_by_hand():
-    acc = EpisodeAccumulator(n_uavs=2)
-    acc.add(1.0, 0.5, 10.0, 0.2, np.array([100.0, 50.0]), np.array([900.0, 950.0]), 1, policy_version=3)
-    acc.add(2.0, 1.0, 20.0, 0.4, np.array([100.0, 150.0]), np.array([800.0, 800.0]), 0, policy_version=2)
-    s = acc.summary(episode=4, mode="training", epsilon=0.1)
-    assert s.steps == 2
-    assert s.total_reward == pytest.approx(3.0)
-    assert s.mean_support_rate == pytest.approx(0.75)
-    assert s.mean_total_qos == pytest.approx(15.0)
-    assert s.mean_overlap == pytest.approx(0.3)
-    assert s.energy_consumed_j == (200.0, 200.0)
-    assert s.final_residual_j == (800.0, 800.0)
-    assert s.mean_residual_j == pytest.approx((925.0 + 800.0) / 2)
-    assert s.move_timeouts == 1 and s.policy_version == 3
-    assert "episode 4 [training]" in s.one_line()
-    acc.reset()
-    assert acc.summary(5, "inference", 0.0).steps == 0
 
 
 # --- action choice ----------------------------------------------------------------------------

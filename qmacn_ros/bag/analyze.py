@@ -31,6 +31,7 @@ from qmacn_ros.bag.metrics import (
     rebuild,
 )
 from qmacn_ros.bag.reader import BagContents, BagReadError, read_bag
+from qmacn_ros.env.episode_metrics import EPISODE_COLUMNS
 
 _TYPES = {UAV_STATE, USER_STATES, EXPERIENCE, EPISODE_METRICS}
 MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
@@ -90,12 +91,7 @@ def write_csv(rows: list[EpisodeRow], path: Path) -> None:
         "episode",
         "mode",
         "steps",
-        "total_reward",
-        "mean_support_rate",
-        "mean_total_qos",
-        "mean_overlap",
-        "energy_consumed_j",
-        "mean_residual_j",
+        *EPISODE_COLUMNS,
         *uav_cols,
         "reward_source",
         *live_cols,
@@ -110,19 +106,14 @@ def write_csv(rows: list[EpisodeRow], path: Path) -> None:
             per_uav = []
             for values in (r.energy_consumed_j, r.final_residual_j):
                 per_uav += [_fmt(values[m]) if m < len(values) else "" for m in range(n_uavs)]
-            live = r.live or {}
+            live, columns = r.live or {}, r.columns()
             diffs = compare(r)
             out.writerow(
                 [
                     r.episode,
                     r.mode,
                     r.steps,
-                    _fmt(r.total_reward),
-                    _fmt(r.mean_support_rate),
-                    _fmt(r.mean_total_qos),
-                    _fmt(r.mean_overlap),
-                    _fmt(sum(r.energy_consumed_j)) if r.energy_consumed_j else "",
-                    _fmt(r.mean_residual_j),
+                    *(_fmt(columns[k]) for k in EPISODE_COLUMNS),
                     *per_uav,
                     r.reward_source,
                     *[live.get(c[5:], "") for c in live_cols],

@@ -28,6 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from qmacn_ros.env.episode_metrics import uav_mean
+
 UAV_STATE = "qmacn_msgs/msg/UavState"
 USER_STATES = "qmacn_msgs/msg/UserStates"
 EXPERIENCE = "qmacn_msgs/msg/Experience"
@@ -87,6 +89,19 @@ class EpisodeRow:
     reward_source: str  # where total_reward comes from: REWARD_FROM_USERS, REWARD_FROM_EXPERIENCE or ""
     reward_abs_sum: float = 0.0  # sum_k |r_k|, the scale of the float32 rounding of Experience rewards
     notes: tuple[str, ...] = ()  # how an older bag was read (not problems: the exit status ignores them)
+
+    def columns(self) -> dict[str, float]:
+        """The row's ``EPISODE_COLUMNS`` (qmacn_ros.env.episode_metrics); NaN where the bag has none."""
+        consumed, final = self.energy_consumed_j, self.final_residual_j
+        return {
+            "total_reward": self.total_reward,
+            "mean_support_rate": self.mean_support_rate,
+            "mean_total_qos": self.mean_total_qos,
+            "mean_overlap": self.mean_overlap,
+            "energy_consumed_j": sum(consumed) if consumed else math.nan,
+            "mean_residual_j": self.mean_residual_j,
+            "mean_final_residual_j": float(uav_mean(final)) if final else math.nan,
+        }
 
 
 def _invalid(msgtype: str, msg: object) -> str | None:

@@ -17,17 +17,18 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from qmacn_ros.env.episode_metrics import current_names
 from qmacn_ros.experiments.rollout import Evaluation
 from qmacn_ros.experiments.runs import RunSpec
 
 
 def read_metrics(path: Path) -> dict[str, np.ndarray]:
-    """metrics.csv as column arrays."""
+    """metrics.csv as column arrays (a header with the old column names is read as the current ones)."""
     with path.open(newline="") as fh:
         rows = list(csv.DictReader(fh))
     if not rows:
         return {}
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    return current_names({k: np.array([float(r[k]) for r in rows]) for k in rows[0]})
 
 
 def moving_average(x: np.ndarray, window: int) -> np.ndarray:

@@ -47,10 +47,10 @@ def ceiling_rows(results: Results, ceiling: float | None, oracle: float | None,
         "|---|---|---|---|---|",
     ]
     for name in results.names():
-        trained = results.eval_value(name, "trained", "support_rate")
+        trained = results.eval_value(name, "trained", "mean_support_rate")
         if trained.n == 0:
             continue
-        untrained = results.eval_value(name, "untrained", "support_rate")
+        untrained = results.eval_value(name, "untrained", "mean_support_rate")
         share = best = "n/a"
         if ceiling:
             share = f"{trained.mean / ceiling:.0%}"

@@ -224,6 +224,7 @@ def make_figures(
     variants = [v for v in (*QMACN_VARIANTS, "cmarl", "random") if results.evals.get(v, {}).get("noisy")]
     if variants:
         fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+        # key: the per-step curve; mean_<key>: its episode metric
         for col, key, title in ((0, "support_rate", "Support rate"), (1, "total_qos", "Total QoS")):
             ax = axes[0, col]
             for v in variants:
@@ -235,7 +236,7 @@ def make_figures(
             ax.set_xlabel("time step")
             ax.grid(alpha=0.3)
             ax = axes[1, col]
-            sums = [results.eval_value(v, "noisy", key) for v in variants]
+            sums = [results.eval_value(v, "noisy", f"mean_{key}") for v in variants]
             ax.bar(
                 range(len(variants)),
                 [s.mean for s in sums],
@@ -356,7 +357,7 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
         )
     lines.append(f"| {LABELS['qmacn']} (reference) | | | | | {fmt(base_sr)} | {fmt(base_q)} |")
     strong_runs = [n for n in results.names() if results.evals.get(n, {}).get("noisy_strong")]
-    strong_base_sr = results.eval_value("qmacn", "noisy_strong", "support_rate")
+    strong_base_sr = results.eval_value("qmacn", "noisy_strong", "mean_support_rate")
     if strong_runs:
         lines += [
             "",
@@ -365,16 +366,16 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
             "| run | avg support over ideal QMACN | avg QoS over ideal QMACN | support abs. | QoS abs. |",
             "|---|---|---|---|---|",
         ]
-        strong_base_q = results.eval_value("qmacn", "noisy_strong", "total_qos")
+        strong_base_q = results.eval_value("qmacn", "noisy_strong", "mean_total_qos")
         for v in strong_runs:
-            sr = results.eval_value(v, "noisy_strong", "support_rate")
-            q = results.eval_value(v, "noisy_strong", "total_qos")
+            sr = results.eval_value(v, "noisy_strong", "mean_support_rate")
+            q = results.eval_value(v, "noisy_strong", "mean_total_qos")
             lines.append(f"| {LABELS.get(v, v)} | {pct(relative(sr.mean, strong_base_sr.mean))} | "
                          f"{pct(relative(q.mean, strong_base_q.mean))} | {fmt(sr)} | {fmt(q)} |")
-    tr_avg = results.eval_value("qmacn", "trained", "energy_avg_j")
-    un_avg = results.eval_value("qmacn", "untrained", "energy_avg_j")
-    tr_fin = results.eval_value("qmacn", "trained", "energy_final_j")
-    un_fin = results.eval_value("qmacn", "untrained", "energy_final_j")
+    tr_avg = results.eval_value("qmacn", "trained", "mean_residual_j")
+    un_avg = results.eval_value("qmacn", "untrained", "mean_residual_j")
+    tr_fin = results.eval_value("qmacn", "trained", "mean_final_residual_j")
+    un_fin = results.eval_value("qmacn", "untrained", "mean_final_residual_j")
     lines += [
         "",
         "## Energy: trained vs untrained QMACN fleet (ideal env)",
@@ -405,14 +406,14 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
                        R(b, reward, frac)))
     for v in ("qmacn_dual", "qmacn_state", "qmacn_action"):
         claims.append((f"in the noisy env, {LABELS[v]} serves more users than ideal QMACN",
-                       results.eval_value(v, "noisy", "support_rate"), base_sr))
+                       results.eval_value(v, "noisy", "mean_support_rate"), base_sr))
     for v in ("qmacn_state", "qmacn_action"):
         claims.append((f"in the noisy env, QMACN w/ dual noise serves more users than {LABELS[v]}",
-                       results.eval_value("qmacn_dual", "noisy", "support_rate"),
-                       results.eval_value(v, "noisy", "support_rate")))
+                       results.eval_value("qmacn_dual", "noisy", "mean_support_rate"),
+                       results.eval_value(v, "noisy", "mean_support_rate")))
     for v in (n for n in strong_runs if n.startswith("qmacn_") and n != "qmacn"):
         claims.append((f"in the strong dual-noise env, {LABELS.get(v, v)} serves more users than ideal QMACN",
-                       results.eval_value(v, "noisy_strong", "support_rate"), strong_base_sr))
+                       results.eval_value(v, "noisy_strong", "mean_support_rate"), strong_base_sr))
     claims.append(("trained fleets keep more energy than untrained ones (average residual)", tr_avg, un_avg))
     claims.append(("trained fleets keep more energy than untrained ones (final residual)", tr_fin, un_fin))
     base_lr = R("qmacn", reward, frac)
@@ -451,8 +452,8 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
                   *claims_table(controls)]
     if static:
         lines += ["", "## How close each run comes to the user-blind ceiling (greedy, ideal env)", "",
-                  *ceiling_rows(results, static.get("tiling", {}).get("support_rate"),
-                                static.get("kmeans", {}).get("support_rate"), fmt)]
+                  *ceiling_rows(results, static.get("tiling", {}).get("mean_support_rate"),
+                                static.get("kmeans", {}).get("mean_support_rate"), fmt)]
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
     path = Path(root) / "results.md"
     path.write_text("\n".join(lines) + "\n")

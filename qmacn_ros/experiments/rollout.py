@@ -3,86 +3,20 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from torch import nn
 
 from qmacn_ros.env import EnvConfig, MobileAccessEnv, StepOutput
+from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics, current_names
 from qmacn_ros.env.normalize import normalize_observations, normalize_state
 from qmacn_ros.learning import act
-
-# Per-episode metrics of the training CSV (docs/training.md "Metrics").
-EPISODE_METRICS = (
-    "total_reward",
-    "support_rate",
-    "total_qos",
-    "overlap",
-    "energy_used_j",
-    "energy_avg_j",
-    "energy_final_j",
-)
 
 
 def network_inputs(out: StepOutput, config: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
     """(observations (B, M, obs_dim), state (B, state_dim)) normalised float32, as the networks see them."""
     return normalize_observations(out.observations, config), normalize_state(out.state, config)
-
-
-@dataclass(frozen=True)
-class StepMetrics:
-    """What the episode metrics need of one step (leading batch dim)."""
-
-    reward: np.ndarray          # (B,)
-    support_rate: np.ndarray    # (B,)
-    total_qos: np.ndarray       # (B,)
-    overlap: np.ndarray         # (B,)
-    energy_used_j: np.ndarray   # (B, M)
-    energy_j: np.ndarray        # (B, M)
-
-    @staticmethod
-    def of(out: StepOutput) -> StepMetrics:
-        i = out.info
-        return StepMetrics(out.reward, i.support_rate, i.total_qos, i.overlap, i.energy_used_j, i.energy_j)
-
-
-@dataclass
-class EpisodeAccumulator:
-    """Sums the per-step metrics of B episodes into the per-episode metrics (EPISODE_METRICS)."""
-
-    batch: int
-    sums: dict[str, np.ndarray] = field(init=False)
-    steps: np.ndarray = field(init=False)
-    energy_final_j: np.ndarray = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.sums = {k: np.zeros(self.batch) for k in EPISODE_METRICS[:-1]}
-        self.steps = np.zeros(self.batch)
-        self.energy_final_j = np.zeros(self.batch)
-
-    def add(self, step: StepMetrics, active: np.ndarray) -> None:
-        w = active.astype(float)
-        self.sums["total_reward"] += w * step.reward
-        self.sums["support_rate"] += w * step.support_rate
-        self.sums["total_qos"] += w * step.total_qos
-        self.sums["overlap"] += w * step.overlap
-        self.sums["energy_used_j"] += w * step.energy_used_j.sum(axis=1)
-        self.sums["energy_avg_j"] += w * step.energy_j.mean(axis=1)
-        self.steps += w
-        self.energy_final_j = np.where(active, step.energy_j.mean(axis=1), self.energy_final_j)
-
-    def result(self) -> dict[str, np.ndarray]:
-        """total_reward and energy_used_j are sums over the episode; the others per-step means."""
-        n = np.maximum(self.steps, 1.0)
-        return {
-            "total_reward": self.sums["total_reward"],
-            "support_rate": self.sums["support_rate"] / n,
-            "total_qos": self.sums["total_qos"] / n,
-            "overlap": self.sums["overlap"] / n,
-            "energy_used_j": self.sums["energy_used_j"],
-            "energy_avg_j": self.sums["energy_avg_j"] / n,
-            "energy_final_j": self.energy_final_j,
-        }
 
 
 @dataclass(frozen=True)
@@ -174,7 +108,7 @@ def run_batch_episodes(
     """
     now = worlds.reset(episode_seeds)
     r, n = worlds.runs, worlds.n
-    acc = EpisodeAccumulator(r * n)
+    acc = EpisodeAccumulator(r * n, worlds.n_uavs)
     active = np.ones((r, n), dtype=bool)
     for t in range(worlds.steps_per_episode):
         actions = policy(now.observations, t)
@@ -193,7 +127,7 @@ def run_batch_episodes(
         now = nxt
         if bool(nxt.done.all()):
             break
-    return {k: v.reshape(r, n) for k, v in acc.result().items()}
+    return {k: v.reshape(r, n) for k, v in acc.columns().items()}
 
 
 def run_episodes(
@@ -235,7 +169,7 @@ class Evaluation:
     def load(path: str) -> Evaluation:
         with np.load(path) as data:
             curves = {k[6:]: data[k] for k in data.files if k.startswith("curve_")}
-            episodes = {k[8:]: data[k] for k in data.files if k.startswith("episode_")}
+            episodes = current_names({k[8:]: data[k] for k in data.files if k.startswith("episode_")})
         return Evaluation(curves, episodes)
 
 

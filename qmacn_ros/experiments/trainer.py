@@ -31,8 +31,9 @@ import torch
 
 from qmacn_ros.configuration import replace
 from qmacn_ros.env import N_ACTIONS, with_noise
+from qmacn_ros.env.episode_metrics import EPISODE_COLUMNS
 from qmacn_ros.experiments.profile import ProjectConfig, config_dict
-from qmacn_ros.experiments.rollout import EPISODE_METRICS, RunWorlds, evaluate, run_batch_episodes
+from qmacn_ros.experiments.rollout import RunWorlds, evaluate, run_batch_episodes
 from qmacn_ros.experiments.runs import (
     ACTION,
     EVAL_ACTION,
@@ -56,7 +57,7 @@ from qmacn_ros.learning import (
 )
 from qmacn_ros.learning.stacked import NetworkStack, network_stack
 
-CSV_COLUMNS = ("episode", *EPISODE_METRICS, "epsilon", "critic_loss", "actor_loss", "updates")
+CSV_COLUMNS = ("episode", *EPISODE_COLUMNS, "epsilon", "critic_loss", "actor_loss", "updates")
 
 
 @dataclass(frozen=True)
@@ -213,7 +214,7 @@ class RunBatch:
             rows.append([
                 {
                     "episode": int(e),
-                    **{k: float(metrics[k][i, b]) for k in EPISODE_METRICS},
+                    **{k: float(metrics[k][i, b]) for k in EPISODE_COLUMNS},
                     "epsilon": tc.epsilon(int(e), 0, self.steps),
                     "critic_loss": critic_loss,
                     "actor_loss": actor_loss,

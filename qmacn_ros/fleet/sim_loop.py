@@ -32,9 +32,10 @@ from typing import Any
 import numpy as np
 
 from qmacn_ros.env import MobileAccessEnv, StepOutput
+from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
 from qmacn_ros.fleet.effects import Log
 from qmacn_ros.fleet.lockstep import Lockstep
-from qmacn_ros.fleet.metrics import EpisodeAccumulator, EpisodeSummary
+from qmacn_ros.fleet.metrics import EpisodeSummary
 from qmacn_ros.fleet.schedule import INFERENCE, TRAINING, episode_seed, mode_of
 from qmacn_ros.fleet.settings import SYNC_EPISODE, SimSettings
 from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
@@ -129,7 +130,7 @@ class SimLoop:
                                   if settings.max_steps_per_episode else env.steps_per_episode)
         self.total_episodes = settings.training_episodes + settings.inference_episodes
         self.lockstep = Lockstep(env.n_uavs, env.n_actions, settings.move_timeout_s)
-        self.accumulator = EpisodeAccumulator(env.n_uavs)
+        self.accumulator = EpisodeAccumulator(1, env.n_uavs)
         self.summaries: list[EpisodeSummary] = []
         self.stats = RunStats()
         self.newest_version = 0
@@ -377,10 +378,8 @@ class SimLoop:
             fx.append(ExperienceOut(self.episode, step, before.state[0], before.observations[0],
                                     closed.actions, float(after.reward[0]), after.state[0],
                                     after.observations[0], last, bool(after.terminal[0])))
-        info = after.info
-        self.accumulator.add(float(after.reward[0]), float(info.support_rate[0]), float(info.total_qos[0]),
-                             float(info.overlap[0]), info.energy_used_j[0], info.energy_j[0],
-                             len(closed.timed_out), max(version, 0))
+        self.accumulator.add(StepMetrics.of(after), timeouts=len(closed.timed_out),
+                             policy_version=max(version, 0))
         if last:
             self._end_episode(now, fx)
         elif not early:
@@ -391,7 +390,7 @@ class SimLoop:
     def _end_episode(self, now: float, fx: list) -> None:
         fx.append(Views(self.episode, self.step_index, self.current))  # the state after the last move
         self._states += 1
-        summary = self.accumulator.summary(self.episode, self.mode, self.epsilon())
+        summary = EpisodeSummary.of(self.accumulator, self.episode, self.mode, self.epsilon())
         self.summaries.append(summary)
         fx.append(MetricsOut(summary))
         fx.append(Log("info", summary.one_line()))
@@ -432,7 +431,7 @@ class SimLoop:
             "backpressure_wait_s": st.backpressure_wait_s,
             "backpressure_timeouts": st.backpressure_timeouts,
             "restarts_seen": dict(sorted(st.restarts_seen.items())),
-            "per_episode": [s.__dict__ for s in self.summaries],
+            "per_episode": [s.record() for s in self.summaries],
         }
 
 
