@@ -50,8 +50,8 @@ PAPER_TABLE_INFERENCE = {
 PAPER_ENERGY = (11.8, 47.8)
 TRAIN_COLUMNS = (
     ("total_reward", "Total reward"),
-    ("support_rate", "Average support rate"),
-    ("total_qos", "Average total QoS"),
+    ("mean_support_rate", "Average support rate"),
+    ("mean_total_qos", "Average total QoS"),
 )
 QMACN_VARIANTS = ("qmacn", "qmacn_state", "qmacn_action", "qmacn_dual")
 
@@ -155,8 +155,8 @@ def static_reference(project: ProjectConfig) -> dict[str, dict[str, float]]:
         ref = placement_reference(project.env, seeds, method, seed=ex.seed_base)
         out[method] = {
             "total_reward": float(ref["reward"].mean() * steps),
-            "support_rate": float(ref["support_rate"].mean()),
-            "total_qos": float(ref["total_qos"].mean()),
+            "mean_support_rate": float(ref["support_rate"].mean()),
+            "mean_total_qos": float(ref["total_qos"].mean()),
         }
     return out
 
@@ -262,8 +262,8 @@ def make_figures(
         axes[0].set_xlabel("time step")
         axes[0].legend()
         for ax, key, title in (
-            (axes[1], "energy_avg_j", "Average residual per UAV [kJ]"),
-            (axes[2], "energy_final_j", "Final residual per UAV [kJ]"),
+            (axes[1], "mean_residual_j", "Average residual per UAV [kJ]"),
+            (axes[2], "mean_final_residual_j", "Final residual per UAV [kJ]"),
         ):
             sums = [results.eval_value("qmacn", lab, key) for lab in ("untrained", "trained")]
             ax.bar(
@@ -318,7 +318,7 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
     for method, ref in (static or {}).items():
         lines.append(
             f"| {STATIC_LABELS[method]}, reference, not trained | {ref['total_reward']:.3g} | "
-            f"{ref['support_rate']:.3g} | {ref['total_qos']:.3g} |"
+            f"{ref['mean_support_rate']:.3g} | {ref['mean_total_qos']:.3g} |"
         )
     lines += [
         "",
@@ -346,10 +346,11 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
         "| benchmark | avg support (ours) | (paper) | avg QoS (ours) | (paper) | support abs. | QoS abs. |",
         "|---|---|---|---|---|---|---|",
     ]
-    base_sr = results.eval_value("qmacn", "noisy", "support_rate")
-    base_q = results.eval_value("qmacn", "noisy", "total_qos")
+    base_sr = results.eval_value("qmacn", "noisy", "mean_support_rate")
+    base_q = results.eval_value("qmacn", "noisy", "mean_total_qos")
     for v in ("qmacn_dual", "qmacn_state", "qmacn_action"):
-        sr, q = results.eval_value(v, "noisy", "support_rate"), results.eval_value(v, "noisy", "total_qos")
+        sr = results.eval_value(v, "noisy", "mean_support_rate")
+        q = results.eval_value(v, "noisy", "mean_total_qos")
         ps, pq = PAPER_TABLE_INFERENCE[v]
         lines.append(
             f"| {LABELS[v]} | {pct(relative(sr.mean, base_sr.mean))} | {ps:+.2f} % | "
