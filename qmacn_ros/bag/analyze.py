@@ -32,9 +32,10 @@ from qmacn_ros.bag.metrics import (
 )
 from qmacn_ros.bag.reader import BagContents, BagReadError, read_bag
 from qmacn_ros.env.episode_metrics import EPISODE_COLUMNS
+from qmacn_ros.fleet import topics
 
 _TYPES = {UAV_STATE, USER_STATES, EXPERIENCE, EPISODE_METRICS}
-MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+MARKER_ARRAY = topics.MARKERS.msgtype
 
 
 def coverage_radius_from_markers(contents: BagContents) -> float | None:

@@ -11,18 +11,17 @@ the episode had at least as many move timeouts (a move that never came is hovere
 
 from __future__ import annotations
 
-import re
 from collections import defaultdict
 from dataclasses import dataclass, field
 
 from qmacn_ros.bag.cdr import header_episode_step
 from qmacn_ros.bag.metrics import EpisodeTrace
 from qmacn_ros.bag.reader import RawMessage
+from qmacn_ros.fleet import topics
 
-OBSERVATION = "qmacn_msgs/msg/Observation"
-MOVE = "qmacn_msgs/msg/Move"
-EXPERIENCE = "qmacn_msgs/msg/Experience"
-_UAV_TOPIC = re.compile(r"/uav_(\d+)/(observation|move)$")
+OBSERVATION = topics.OBSERVATION.msgtype  # the message types of the fleet's topic table
+MOVE = topics.MOVE.msgtype
+EXPERIENCE = topics.EXPERIENCE.msgtype
 
 
 @dataclass
@@ -43,10 +42,11 @@ def index_steps(messages: list[RawMessage]) -> StepIndex:
         if message.msgtype == EXPERIENCE:
             kind, uav = "Experience", -1
         elif message.msgtype in (OBSERVATION, MOVE):
-            match = _UAV_TOPIC.search(message.topic)
-            if match is None:
+            row = topics.OBSERVATION if message.msgtype == OBSERVATION else topics.MOVE
+            uav = row.uav_of(message.topic)  # /<namespace>/uav_<m>/observation (or move)
+            if uav is None:
                 continue
-            kind, uav = ("Observation" if match.group(2) == "observation" else "Move"), int(match.group(1))
+            kind = "Observation" if row is topics.OBSERVATION else "Move"
         else:
             continue
         try:

@@ -29,11 +29,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from qmacn_ros.env.episode_metrics import uav_mean
+from qmacn_ros.fleet import topics
 
-UAV_STATE = "qmacn_msgs/msg/UavState"
-USER_STATES = "qmacn_msgs/msg/UserStates"
-EXPERIENCE = "qmacn_msgs/msg/Experience"
-EPISODE_METRICS = "qmacn_msgs/msg/EpisodeMetrics"
+UAV_STATE = topics.UAV_STATES.msgtype  # the message types of the fleet's topic table
+USER_STATES = topics.USERS.msgtype
+EXPERIENCE = topics.EXPERIENCE.msgtype
+EPISODE_METRICS = topics.EPISODE_METRICS.msgtype
 REWARD_FROM_USERS = "UserStates"  # EpisodeRow.reward_source values
 REWARD_FROM_EXPERIENCE = "Experience"
 

@@ -1,98 +1,84 @@
-"""QoS profiles of the fleet's topics (docs/architecture.md "Topics"; the reasons are in docs/fleet.md).
+"""rclpy QoS profiles of the fleet's topics, made from the table of :mod:`qmacn_ros.fleet.topics`.
 
-* reliable where a lost message would corrupt the lockstep or learning (observations, moves,
-  experiences, parameters, metrics),
-* transient local where a late joiner needs the latest value at once (actor parameters, metrics),
-* reliable with a deep history where the data is recorded and analysed (UAV and user states): a
-  reliable KEEP_LAST writer never blocks the sim, and with the sim's backpressure (``max_steps_ahead``,
-  docs/recording.md "Lossless recording") nothing the recorder has not taken is ever overwritten,
-* best effort where the data is only for viewing (markers).
-
-The recorder subscribes with :func:`recording_qos` so that it matches each publisher.
+The names, message types and QoS (and the reasons for them) are that table's; this module turns a
+row into a ``QoSProfile`` and keeps the names the nodes use. :func:`recording_qos` is the profile of
+a topic's publisher, which a subscriber (the recorder) must match.
 """
 
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-NAMESPACE = "/fleet"
-UAV_STATES = f"{NAMESPACE}/uav_states"
-USERS = f"{NAMESPACE}/users"
-EXPERIENCE = f"{NAMESPACE}/experience"
-ACTOR_PARAMETERS = f"{NAMESPACE}/actor_parameters"
-EPISODE_METRICS = f"{NAMESPACE}/episode_metrics"
-MARKERS = f"{NAMESPACE}/markers"
-LEARNER_STATUS = f"{NAMESPACE}/learner_status"  # std_msgs/UInt64MultiArray, qmacn_ros.fleet.status
-RECORDER_STATUS = f"{NAMESPACE}/recorder_status"
+from qmacn_ros.fleet import topics
+from qmacn_ros.fleet.topics import Qos
 
-# Writer history depths: the sim runs at most max_steps_ahead (<= 50) steps ahead of the recorder, so
-# every per-step topic keeps more than that many steps (UavState: one message per UAV and step).
-STEP_DEPTH = 100
-UAV_STATES_DEPTH = 1000
+NAMESPACE = topics.NAMESPACE
+STEP_DEPTH, UAV_STATES_DEPTH = topics.STEP_DEPTH, topics.UAV_STATES_DEPTH  # writer history depths
+
+UAV_STATES = topics.UAV_STATES.name()
+USERS = topics.USERS.name()
+EXPERIENCE = topics.EXPERIENCE.name()
+ACTOR_PARAMETERS = topics.ACTOR_PARAMETERS.name()
+EPISODE_METRICS = topics.EPISODE_METRICS.name()
+MARKERS = topics.MARKERS.name()
+LEARNER_STATUS = topics.LEARNER_STATUS.name()  # std_msgs/UInt64MultiArray, qmacn_ros.fleet.status
+RECORDER_STATUS = topics.RECORDER_STATUS.name()
 
 
 def observation_topic(uav_id: int) -> str:
-    return f"{NAMESPACE}/uav_{uav_id}/observation"
+    return topics.OBSERVATION.name(uav_id)
 
 
 def move_topic(uav_id: int) -> str:
-    return f"{NAMESPACE}/uav_{uav_id}/move"
+    return topics.MOVE.name(uav_id)
 
 
 def agent_status_topic(uav_id: int) -> str:
-    return f"{NAMESPACE}/uav_{uav_id}/policy_status"
+    return topics.AGENT_STATUS.name(uav_id)
 
 
-def check_steps_ahead(max_steps_ahead: int, n_uavs: int, limit: int) -> None:
-    """The writers' depths must hold ``max_steps_ahead`` steps (+ 2) of every per-step topic."""
-    from qmacn_ros.configuration import ConfigError
-
-    if max_steps_ahead > limit or (max_steps_ahead + 2) * n_uavs > UAV_STATES_DEPTH:
-        raise ConfigError("sim.max_steps_ahead", f"{max_steps_ahead} steps of {n_uavs} UavState messages do "
-                                                 f"not fit the writer history ({UAV_STATES_DEPTH})")
-
-
-def _profile(depth: int, reliable: bool, transient_local: bool = False) -> QoSProfile:
+def profile(qos: Qos) -> QoSProfile:
+    """The rclpy profile of a table row's QoS (history KEEP_LAST)."""
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient_local else DurabilityPolicy.VOLATILE,
+        depth=qos.depth,
+        reliability=ReliabilityPolicy.RELIABLE if qos.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if qos.transient_local else DurabilityPolicy.VOLATILE,
     )
 
 
 def uav_states_qos() -> QoSProfile:
-    return _profile(UAV_STATES_DEPTH, reliable=True)
+    return profile(topics.UAV_STATES.qos(0))
 
 
 def users_qos() -> QoSProfile:
-    return _profile(STEP_DEPTH, reliable=True)
+    return profile(topics.USERS.qos(0))
 
 
 def observation_qos() -> QoSProfile:
-    return _profile(STEP_DEPTH, reliable=True)
+    return profile(topics.OBSERVATION.qos(0))
 
 
 def move_qos() -> QoSProfile:
-    return _profile(STEP_DEPTH, reliable=True)
+    return profile(topics.MOVE.qos(0))
 
 
 def status_qos() -> QoSProfile:
     """Learner, agent and recorder status: the latest value, also for a late subscriber."""
-    return _profile(1, reliable=True, transient_local=True)
+    return profile(topics.LEARNER_STATUS.qos(0))
 
 
 def experience_qos() -> QoSProfile:
-    return _profile(1000, reliable=True)
+    return profile(topics.EXPERIENCE.qos(0))
 
 
 def actor_parameters_qos(n_uavs: int) -> QoSProfile:
     """Depth = M: the latest packet of every actor stays available to late-joining agents."""
-    return _profile(max(int(n_uavs), 1), reliable=True, transient_local=True)
+    return profile(topics.ACTOR_PARAMETERS.qos(n_uavs))
 
 
 def episode_metrics_qos() -> QoSProfile:
-    return _profile(100, reliable=True, transient_local=True)
+    return profile(topics.EPISODE_METRICS.qos(0))
 
 
 READER_DEPTH = 256
@@ -107,27 +93,10 @@ def reader_qos(profile: QoSProfile) -> QoSProfile:
 
 
 def markers_qos() -> QoSProfile:
-    return _profile(5, reliable=False)
+    return profile(topics.MARKERS.qos(0))
 
 
 def recording_qos(topic: str, n_uavs: int) -> QoSProfile:
     """A subscription QoS that matches the publisher of ``topic`` (best effort for viewing topics)."""
-    if topic == UAV_STATES:
-        return uav_states_qos()
-    if topic == USERS:
-        return users_qos()
-    if topic == MARKERS:
-        return markers_qos()
-    if topic == EXPERIENCE:
-        return experience_qos()
-    if topic == ACTOR_PARAMETERS:
-        return actor_parameters_qos(n_uavs)
-    if topic == EPISODE_METRICS:
-        return episode_metrics_qos()
-    if topic in (LEARNER_STATUS, RECORDER_STATUS) or topic.endswith("/policy_status"):
-        return status_qos()
-    if topic.endswith("/observation"):
-        return observation_qos()
-    if topic.endswith("/move"):
-        return move_qos()
-    raise ValueError(f"not a fleet topic: {topic}")
+    row, _ = topics.lookup(topic)
+    return profile(row.qos(n_uavs))

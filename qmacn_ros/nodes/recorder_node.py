@@ -4,8 +4,9 @@ Subscriptions are raw (``raw=True``): each message arrives as the CDR bytes the 
 written unchanged with :class:`qmacn_ros.bag.writer.BagWriter`, stamped with the recorder's receive
 time (like ``ros2 bag record``).
 
-* At start it subscribes the fleet's topics (docs/architecture.md "Topics", ``n_uavs`` per-UAV pairs)
-  with :func:`qmacn_ros.nodes.qos.recording_qos`, so nothing published after the recorder is up is missed.
+* At start it subscribes the recorded topics of the fleet's topic table (:mod:`qmacn_ros.fleet.topics`,
+  ``n_uavs`` per-UAV pairs) with the QoS their publishers offer, so nothing published after the recorder
+  is up is missed.
 * Every ``discovery_period_s`` it also subscribes any other topic under ``namespace`` that has a
   publisher, with a QoS adapted to the publishers (best effort if any offers best effort; transient
   local if all offer it).
@@ -32,18 +33,10 @@ from std_msgs.msg import UInt64MultiArray
 from qmacn_ros.bag.cdr import header_episode_step
 from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
 from qmacn_ros.configuration import ConfigError, bounded
+from qmacn_ros.fleet import topics
 from qmacn_ros.fleet.status import RecorderStatus, new_boot_id
 from qmacn_ros.nodes import qos as fleet_qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
-
-FLEET_TYPES = {
-    fleet_qos.UAV_STATES: "qmacn_msgs/msg/UavState",
-    fleet_qos.USERS: "qmacn_msgs/msg/UserStates",
-    fleet_qos.EXPERIENCE: "qmacn_msgs/msg/Experience",
-    fleet_qos.ACTOR_PARAMETERS: "qmacn_msgs/msg/ActorParameters",
-    fleet_qos.EPISODE_METRICS: "qmacn_msgs/msg/EpisodeMetrics",
-    fleet_qos.MARKERS: "visualization_msgs/msg/MarkerArray",
-}
 
 
 @dataclass(frozen=True)
@@ -52,7 +45,7 @@ class RecorderSettings(BagWriterConfig):
 
     bag_path: str = bounded("", doc="new bag directory; empty = bags/fleet_<UTC time>")
     append: bool = bounded(False, doc="continue bag_path in a new file if it exists (a restarted recorder)")
-    namespace: str = bounded(fleet_qos.NAMESPACE, doc="topics discovered under this namespace are recorded")
+    namespace: str = bounded(topics.NAMESPACE, doc="topics discovered under this namespace are recorded")
     topics: str = bounded("", doc="comma-separated topic names: record only these; empty = all fleet topics")
     n_uavs: int = bounded(4, ge=1, le=255, doc="number of UAVs (per-UAV observation/move topics)")
     discovery_period_s: float = bounded(0.5, gt=0.0, doc="period of the search for new topics, s")
@@ -127,7 +120,7 @@ class RecorderNode(FleetNode):
             self.get_logger().warning(f"continuing {path}: {line}")
         self.boot_id = new_boot_id()
         self._own_status = fleet_qos.RECORDER_STATUS
-        self._users_topic = s.namespace.rstrip("/") + fleet_qos.USERS[len(fleet_qos.NAMESPACE):]
+        self._users_topic = topics.USERS.name(namespace=s.namespace)
         self.status_pub = self.create_publisher(UInt64MultiArray, self._own_status, fleet_qos.status_qos())
         self._last_step: tuple[int, int] | None = None
         self._unreported = 0
@@ -139,9 +132,11 @@ class RecorderNode(FleetNode):
         self._started = time.monotonic()
         wanted = s.topic_list()
         self._wanted = set(wanted) if wanted else None
-        for topic, (msgtype, profile) in self._fleet_topics().items():
+        # the table's recorded topics (fleet/topics.py), with the QoS their publishers offer
+        for topic, (row, offered) in topics.fleet_topics(s.n_uavs, s.namespace, recorded_only=True).items():
             if self._wanted is None or topic in self._wanted:
-                self._subscribe(topic, msgtype, reader_qos(profile), bag_qos(profile))
+                self._subscribe(topic, row.msgtype, reader_qos(fleet_qos.profile(offered)),
+                                qos_profile(offered.reliability, offered.durability, offered.depth))
         self._discover()
         self.create_timer(s.discovery_period_s, self._discover)
         self.create_timer(min(s.flush_interval_s, 0.5), self._tick)
@@ -149,20 +144,6 @@ class RecorderNode(FleetNode):
         files = self.writer.earlier_files
         self.get_logger().info(f"recording {len(self._recorded_subs)} topics to {path}"
                                + (f" (continued after {files} earlier file(s))" if files else ""))
-
-    def _fleet_topics(self) -> dict[str, tuple[str, QoSProfile]]:
-        n = self.settings.n_uavs
-        topics = {t: (ty, fleet_qos.recording_qos(t, n)) for t, ty in FLEET_TYPES.items()}
-        for m in range(n):
-            topics[fleet_qos.observation_topic(m)] = (
-                "qmacn_msgs/msg/Observation",
-                fleet_qos.observation_qos(),
-            )
-            topics[fleet_qos.move_topic(m)] = ("qmacn_msgs/msg/Move", fleet_qos.move_qos())
-        ns = self.settings.namespace.rstrip("/")
-        if ns != fleet_qos.NAMESPACE:
-            topics = {ns + t[len(fleet_qos.NAMESPACE) :]: v for t, v in topics.items()}
-        return topics
 
     def _subscribe(self, topic: str, msgtype: str, profile: QoSProfile, offered: object) -> None:
         try:

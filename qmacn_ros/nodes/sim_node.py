@@ -17,7 +17,7 @@ from visualization_msgs.msg import MarkerArray
 
 from qmacn_ros.configuration import load_section
 from qmacn_ros.env import MobileAccessEnv, load_env_config
-from qmacn_ros.fleet import auth
+from qmacn_ros.fleet import auth, topics
 from qmacn_ros.fleet.drops import MalformedError
 from qmacn_ros.fleet.settings import MAX_STEPS_AHEAD, SimSettings
 from qmacn_ros.fleet.sim_loop import (
@@ -55,7 +55,7 @@ class SimNode(FleetNode):
         self.env = MobileAccessEnv(self.env_config, batch_size=1, seed=s.seed)
         self.loop = SimLoop(self.env, self.training, s)
         n = self.env.n_uavs
-        qos.check_steps_ahead(s.max_steps_ahead, n, MAX_STEPS_AHEAD)
+        topics.check_steps_ahead(s.max_steps_ahead, n, MAX_STEPS_AHEAD)
         self.auth = auth.sim_auth(s.authenticate, s.key_dir, n, drops=self.drops,
                                   log=self.get_logger().warning)  # fleet/auth.py
         self.coverage_m = coverage_radius_m(self.env_config)

@@ -1,0 +1,138 @@
+"""The fleet's topics: name, message type and QoS as plain data (docs/architecture.md "Topics").
+
+One table serves the nodes (:mod:`qmacn_ros.nodes.qos` turns a row's :class:`Qos` into an rclpy
+``QoSProfile``), the recorder (which topics it subscribes at start, with which QoS, stored as the
+topic's offered QoS in the bag) and the bag side (which message type a topic carries). No rclpy here.
+
+The reasons for each QoS (docs/fleet.md):
+
+* reliable where a lost message would corrupt the lockstep or learning (observations, moves,
+  experiences, parameters, metrics),
+* transient local where a late joiner needs the latest value at once (actor parameters, metrics, statuses),
+* reliable with a deep history where the data is recorded and analysed (UAV and user states): a
+  reliable KEEP_LAST writer never blocks the sim, and with the sim's backpressure (``max_steps_ahead``,
+  docs/recording.md "Lossless recording") nothing the recorder has not taken is ever overwritten,
+* best effort where the data is only for viewing (markers).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from qmacn_ros.configuration import ConfigError
+
+NAMESPACE = "/fleet"
+
+RELIABLE, BEST_EFFORT = "reliable", "best_effort"
+VOLATILE, TRANSIENT_LOCAL = "volatile", "transient_local"
+
+# Writer history depths: the sim runs at most max_steps_ahead (<= 50) steps ahead of the recorder, so
+# every per-step topic keeps more than that many steps (UavState: one message per UAV and step).
+STEP_DEPTH = 100
+UAV_STATES_DEPTH = 1000
+N_UAVS_DEPTH = None  # a depth of one sample per UAV (the latest packet of every actor)
+
+
+@dataclass(frozen=True)
+class Qos:
+    """A writer's QoS (history KEEP_LAST): the names are rosbag2's (``reliable``, ``transient_local``...)."""
+
+    reliability: str
+    durability: str
+    depth: int
+
+    @property
+    def reliable(self) -> bool:
+        return self.reliability == RELIABLE
+
+    @property
+    def transient_local(self) -> bool:
+        return self.durability == TRANSIENT_LOCAL
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One row of the table. ``relative`` is the name below the namespace; ``{m}`` marks a per-UAV topic."""
+
+    relative: str
+    msgtype: str  # "pkg/msg/Name", as rosbag2 stores it
+    reliability: str
+    durability: str
+    depth: int | None  # None: the number of UAVs (N_UAVS_DEPTH)
+    recorded: bool  # the recorder subscribes it at start (the others only when discovered)
+
+    @property
+    def per_uav(self) -> bool:
+        return "{m}" in self.relative
+
+    def name(self, uav_id: int | None = None, namespace: str = NAMESPACE) -> str:
+        """The topic's full name (``uav_id`` for a per-UAV topic)."""
+        if self.per_uav != (uav_id is not None):
+            raise ValueError(f"{self.relative}: a UAV id is {'needed' if self.per_uav else 'not taken'}")
+        relative = self.relative.format(m=int(uav_id)) if self.per_uav else self.relative
+        return f"{namespace.rstrip('/')}/{relative}"
+
+    def qos(self, n_uavs: int) -> Qos:
+        depth = max(int(n_uavs), 1) if self.depth is None else self.depth
+        return Qos(self.reliability, self.durability, depth)
+
+    def uav_of(self, topic: str) -> int | None:
+        """The UAV of ``topic`` if it is this per-UAV topic under any namespace, else None."""
+        if not self.per_uav:
+            return None
+        match = re.search("/" + re.escape(self.relative).replace(r"\{m\}", r"(\d+)") + "$", topic)
+        return int(match.group(1)) if match else None
+
+
+def _row(relative: str, msgtype: str, depth: int | None, reliable: bool = True, transient_local: bool = False,
+         recorded: bool = True) -> Topic:
+    return Topic(relative, msgtype, RELIABLE if reliable else BEST_EFFORT,
+                 TRANSIENT_LOCAL if transient_local else VOLATILE, depth, recorded)
+
+
+_STATUS = "std_msgs/msg/UInt64MultiArray"  # layouts: qmacn_ros.fleet.status
+UAV_STATES = _row("uav_states", "qmacn_msgs/msg/UavState", UAV_STATES_DEPTH)
+USERS = _row("users", "qmacn_msgs/msg/UserStates", STEP_DEPTH)
+OBSERVATION = _row("uav_{m}/observation", "qmacn_msgs/msg/Observation", STEP_DEPTH)
+MOVE = _row("uav_{m}/move", "qmacn_msgs/msg/Move", STEP_DEPTH)
+EXPERIENCE = _row("experience", "qmacn_msgs/msg/Experience", 1000)
+ACTOR_PARAMETERS = _row("actor_parameters", "qmacn_msgs/msg/ActorParameters", N_UAVS_DEPTH,
+                        transient_local=True)
+EPISODE_METRICS = _row("episode_metrics", "qmacn_msgs/msg/EpisodeMetrics", 100, transient_local=True)
+MARKERS = _row("markers", "visualization_msgs/msg/MarkerArray", 5, reliable=False)
+LEARNER_STATUS = _row("learner_status", _STATUS, 1, transient_local=True, recorded=False)
+AGENT_STATUS = _row("uav_{m}/policy_status", _STATUS, 1, transient_local=True, recorded=False)
+RECORDER_STATUS = _row("recorder_status", _STATUS, 1, transient_local=True, recorded=False)
+
+TOPICS: tuple[Topic, ...] = (UAV_STATES, USERS, EXPERIENCE, ACTOR_PARAMETERS, EPISODE_METRICS, MARKERS,
+                             LEARNER_STATUS, RECORDER_STATUS, OBSERVATION, MOVE, AGENT_STATUS)
+
+
+def lookup(topic: str, namespace: str = NAMESPACE) -> tuple[Topic, int | None]:
+    """The row of the full name ``topic`` and its UAV (None for a fleet-wide topic); ValueError if none."""
+    prefix = namespace.rstrip("/") + "/"
+    if topic.startswith(prefix):
+        for row in TOPICS:
+            uav = row.uav_of(topic)
+            if (uav is not None and row.name(uav, namespace) == topic) or (
+                    not row.per_uav and row.name(namespace=namespace) == topic):
+                return row, uav
+    raise ValueError(f"not a fleet topic: {topic}")
+
+
+def fleet_topics(n_uavs: int, namespace: str = NAMESPACE, recorded_only: bool = False
+                 ) -> dict[str, tuple[Topic, Qos]]:
+    """Every full topic name of a fleet of ``n_uavs`` UAVs, its row and QoS: the fleet-wide topics, then
+    UAV by UAV the per-UAV ones (the order the recorder subscribes them in)."""
+    rows = [row for row in TOPICS if row.recorded or not recorded_only]
+    names = [(row, None) for row in rows if not row.per_uav]
+    names += [(row, m) for m in range(n_uavs) for row in rows if row.per_uav]
+    return {row.name(uav, namespace): (row, row.qos(n_uavs)) for row, uav in names}
+
+
+def check_steps_ahead(max_steps_ahead: int, n_uavs: int, limit: int) -> None:
+    """The writers' depths must hold ``max_steps_ahead`` steps (+ 2) of every per-step topic."""
+    if max_steps_ahead > limit or (max_steps_ahead + 2) * n_uavs > UAV_STATES_DEPTH:
+        raise ConfigError("sim.max_steps_ahead", f"{max_steps_ahead} steps of {n_uavs} UavState messages do "
+                                                 f"not fit the writer history ({UAV_STATES_DEPTH})")
