@@ -58,8 +58,19 @@ def test_quick_experiment_writes_everything_and_resumes(tmp_path):
         == 0
     )
     assert before == {p: p.stat().st_mtime_ns for p in out.glob("runs/*/seed*/metrics.csv")}  # nothing re-run
-    # the same folder with another configuration is refused
-    assert experiment_cli.main(["--config", CONFIG, "--out", str(out), "--quick", "--seeds", "3"]) == 2
+    # the same folder with another configuration is refused; one that only adds runs is not
+    assert experiment_cli.main(["--config", CONFIG, "--out", str(out), "--quick", "--episodes", "5"]) == 2
+    stamp = json.loads((out / "experiment.json").read_text())["config"]
+    more = json.loads(json.dumps(stamp))
+    more["experiment"]["seeds"] += 1
+    more["experiment"]["learning_rates"] = [*more["experiment"]["learning_rates"], 0.5]
+    assert experiment_cli.extends(stamp, more) and not experiment_cli.extends(more, stamp)
+    fewer = json.loads(json.dumps(stamp))
+    fewer["experiment"]["benchmarks"] = fewer["experiment"]["benchmarks"][1:]
+    assert not experiment_cli.extends(stamp, fewer)
+    other = json.loads(json.dumps(stamp))
+    other["training"]["gamma"] = 0.5
+    assert not experiment_cli.extends(stamp, other)
 
 
 def test_plan_counts_runs():

@@ -131,14 +131,35 @@ def resolve(args: argparse.Namespace) -> ProjectConfig:
     return project
 
 
+#: experiment fields whose growth only adds runs to the plan (the runs already made stay the same runs)
+PLAN_LISTS = ("benchmarks", "hidden_sweep", "learning_rates")
+
+
+def extends(previous: dict, current: dict) -> bool:
+    """Whether profile ``current`` equals ``previous`` but for more runs in the plan: more benchmarks,
+    widths or learning rates (``PLAN_LISTS``, supersets) or more seeds from the same ``seed_base``."""
+    old, new = dict(previous.get("experiment", {})), dict(current.get("experiment", {}))
+    if {k: v for k, v in previous.items() if k != "experiment"} != \
+            {k: v for k, v in current.items() if k != "experiment"}:
+        return False
+    if not all(set(old.pop(k, [])) <= set(new.pop(k, [])) for k in PLAN_LISTS):
+        return False
+    if old.pop("seeds", 0) > new.pop("seeds", 0):
+        return False
+    return old == new
+
+
 def _check_folder(root: Path, project: ProjectConfig) -> None:
-    """An existing experiment folder must hold the same profile (else resuming would mix results)."""
+    """An existing experiment folder must hold the same profile, or one that this profile only extends
+    by more runs (:func:`extends`); anything else would mix results."""
     stamp = root / "experiment.json"
     current = json.loads(json.dumps(config_dict(project)))
     if stamp.exists():
         previous = json.loads(stamp.read_text()).get("config")
-        if previous is not None and previous != current:
+        if previous is not None and previous != current and not extends(previous, current):
             raise ConfigError("", f"{root} holds an experiment with another configuration; use a new --out")
+        if previous is not None and previous != current:
+            print(f"{root}: the plan grows (the runs already there are kept)", file=sys.stderr)
     root.mkdir(parents=True, exist_ok=True)
     stamp.write_text(json.dumps({"config": current}, indent=1))
 
