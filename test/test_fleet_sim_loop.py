@@ -251,7 +251,7 @@ def test_all_uavs_dead_advance_without_moves(profile):
 def test_done_line_and_summary_file(profile, tmp_path):
     import json
 
-    from qmacn_ros.fleet.sim_loop import done_line, write_summary
+    from qmacn_ros.fleet.sim_loop import done_line, report, write_summary
 
     loop, _ = started(profile, training_episodes=0, inference_episodes=1)
     for k in range(STEPS):
@@ -263,3 +263,32 @@ def test_done_line_and_summary_file(profile, tmp_path):
     write_summary(tmp_path / "sub" / "summary.json", stats)
     assert json.loads((tmp_path / "sub" / "summary.json").read_text())["steps"] == STEPS
     assert not list((tmp_path / "sub").glob("*.tmp"))
+    assert report(stats) == line and report(stats, tmp_path / "r.json") == line
+    assert json.loads((tmp_path / "r.json").read_text())["steps"] == STEPS
+
+
+def test_peers_judged_from_the_graph_counts(profile):
+    from qmacn_ros.fleet.sim_loop import PeerCounts
+
+    def counts(obs=1, exp=1, views=0, params=1, moves=1, agents=(1, 0, 1), learner=1):
+        return PeerCounts((obs,) * N_UAVS, exp, (views,) * 3, params, (moves,) * N_UAVS, agents, learner)
+
+    loop = make_loop(profile, wait_for_recorder=False)
+    assert loop.peers(counts()) == Peers(True, (True, False, True), True)
+    assert not loop.peers(counts(params=0)).ready and not loop.peers(counts(exp=0)).ready  # the learner
+    assert not loop.peers(counts(obs=0)).ready and not loop.peers(counts(moves=0)).ready  # an agent
+    assert loop.peers(counts(learner=0)).learner is False
+    untrained = make_loop(profile, wait_for_recorder=False, training_episodes=0)
+    assert untrained.peers(counts(params=0, exp=0)).ready
+    recorded = make_loop(profile, wait_for_recorder=True)
+    assert not recorded.peers(counts()).ready and not recorded.peers(counts(obs=2, exp=2)).ready
+    assert recorded.peers(counts(obs=2, exp=2, views=1)).ready
+    assert "3 UAVs, 8 users, 4 steps per episode, 1 training + 1 inference episodes" in loop.describe()
+
+
+def test_on_status_dispatches_by_type(profile):
+    loop = make_loop(profile, sync="episode")
+    loop.on_status(0.0, LearnerStatus(7, 1, 0), -1)
+    loop.on_status(0.0, AgentStatus(8, 1), 2)
+    loop.on_status(0.0, RecorderStatus(9, True, None))
+    assert loop.learner.boot_id == 7 and loop.agents[2].version == 1 and loop.recorder.boot_id == 9

@@ -42,7 +42,7 @@ from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
 
 WAITING, SYNCING, RUNNING, DONE = "waiting", "syncing", "running", "done"
 __all__ = ["DONE", "RUNNING", "SYNCING", "WAITING", "ExperienceOut", "Finish", "Log", "MetricsOut",
-           "OpenStep", "Peers", "SimLoop", "Views"]
+           "OpenStep", "PeerCounts", "Peers", "SimLoop", "Views", "report"]
 
 
 # --- effects ---------------------------------------------------------------------------------------
@@ -98,6 +98,19 @@ class Peers:
     ready: bool  # every agent, the learner and the recorder (as configured) matched the sim's topics
     agents: tuple[bool, ...] = ()  # agent m publishes a policy status (waited for at a sync point)
     learner: bool = True  # a learner status publisher exists (else a sync point does not wait for it)
+
+
+@dataclass(frozen=True)
+class PeerCounts:
+    """What the ROS graph shows of the sim's topics: the node counts, :meth:`SimLoop.peers` judges."""
+
+    observation_subs: tuple[int, ...]  # subscribers of each UAV's observation topic
+    experience_subs: int
+    view_subs: tuple[int, ...]  # of uav_states, users, episode_metrics (and markers when published)
+    parameter_pubs: int  # publishers of the actor parameters
+    move_pubs: tuple[int, ...]  # of each UAV's move topic
+    agent_status_pubs: tuple[int, ...]
+    learner_status_pubs: int
 
 
 @dataclass
@@ -166,6 +179,27 @@ class SimLoop:
         """The node should pass :class:`Peers` to :meth:`tick` (graph queries cost; only when needed)."""
         return self.phase in (WAITING, SYNCING)
 
+    def peers(self, c: PeerCounts) -> Peers:
+        """Every agent, the learner and the recorder (as configured) are matched on the sim's topics.
+
+        An agent: a subscriber of its observation topic and a publisher of its move topic. The learner:
+        the publisher of the actor parameters and a subscriber of the experiences (training only). The
+        recorder: one more subscriber of every topic the sim publishes (and its own status, _tick_waiting).
+        """
+        rec = int(self.s.wait_for_recorder)
+        learner = int(self.s.wait_for_learner and self.s.training_episodes > 0)
+        ready = ((not learner or c.parameter_pubs > 0)
+                 and all(k >= 1 + rec for k in c.observation_subs) and c.experience_subs >= learner + rec
+                 and all(k >= rec for k in c.view_subs) and all(k > 0 for k in c.move_pubs))
+        return Peers(ready, tuple(k > 0 for k in c.agent_status_pubs), c.learner_status_pubs > 0)
+
+    def describe(self) -> str:
+        """The run in one line (the sim's first log line)."""
+        s = self.s
+        return (f"{self.env.n_uavs} UAVs, {self.env.n_users} users, {self.steps_per_episode} steps per "
+                f"episode, {s.training_episodes} training + {s.inference_episodes} inference episodes, move "
+                f"timeout {s.move_timeout_s} s, sync {s.sync}")
+
     def epsilon(self) -> float:
         if self.mode == INFERENCE:
             return 0.0
@@ -197,6 +231,15 @@ class SimLoop:
         if reason is None and self.lockstep.complete:
             self._advance(now, fx)
         return reason, fx
+
+    def on_status(self, now: float, status: AgentStatus | LearnerStatus | RecorderStatus, uav_id: int = -1
+                  ) -> list:
+        """A peer's status: agent ``uav_id``'s, the learner's or the recorder's (by its type)."""
+        if isinstance(status, AgentStatus):
+            return self.on_agent_status(now, uav_id, status)
+        if isinstance(status, LearnerStatus):
+            return self.on_learner_status(now, status)
+        return self.on_recorder_status(now, status)
 
     def on_learner_status(self, now: float, status: LearnerStatus) -> list:
         if self.learner is not None and status.boot_id != self.learner.boot_id:
@@ -443,6 +486,13 @@ def done_line(st: dict[str, Any]) -> str:
             "moves, "
             f"sync waits {st['sync_wait_s']:.1f} s ({st['sync_timeouts']} timeouts), backpressure "
             f"{st['backpressure_wait_s']:.1f} s, restarts seen {st['restarts_seen'] or 'none'}")
+
+
+def report(stats: dict[str, Any], summary_path: str | Path = "") -> str:
+    """Write ``stats`` to ``summary_path`` (if given) and return the sim's last log line."""
+    if summary_path:
+        write_summary(summary_path, stats)
+    return done_line(stats)
 
 
 def write_summary(path: str | Path, stats: dict[str, Any]) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import sys
 from collections.abc import Callable
 from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
@@ -15,9 +16,11 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from qmacn_ros.configuration import ConfigError, build
-from qmacn_ros.fleet.drops import STALE_STEP, DropCounter, StepOrder
+from qmacn_ros.fleet.drops import STALE_STEP, DropCounter, MalformedError, StepOrder
 from qmacn_ros.fleet.profile import resolve_profile
 from qmacn_ros.fleet.settings import EVENTS, SINGLE_THREADED
+from qmacn_ros.fleet.topics import Topic
+from qmacn_ros.nodes import qos
 
 __all__ = ["EVENTS_POLL_S", "FleetNode", "declare_settings", "main_for", "make_executor",
            "parameter_descriptor", "resolve_profile", "spin_until_done"]
@@ -91,6 +94,12 @@ def declare_settings(node: Node, cls: type[T], section: str) -> T:
     return settings
 
 
+def message_class(type_name: str) -> type:
+    """The Python class of ``pkg/msg/Name`` (imported from ``pkg.msg``)."""
+    package, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
 class FleetNode(Node):
     """A node that can tell the executor it is done (``finished``) with an exit code.
 
@@ -110,6 +119,27 @@ class FleetNode(Node):
         """Count a rejected input under ``reason`` and log it (at most once a second)."""
         n = self.drops.add(reason)
         self.get_logger().warning(f"dropped {what}: {reason} ({n} so far)", throttle_duration_sec=1.0)
+
+    def publisher(self, row: Topic, uav_id: int | None = None, n_uavs: int = 0) -> Any:
+        """A publisher of the topic table's ``row`` (qmacn_ros/fleet/topics.py): its type, name and QoS."""
+        return self.create_publisher(message_class(row.msgtype), row.name(uav_id),
+                                     qos.profile(row.qos(n_uavs)))
+
+    def subscribe(self, row: Topic, callback: Callable, uav_id: int | None = None, n_uavs: int = 0,
+                  reader: bool = True) -> Any:
+        """A subscription of the table's ``row`` with its QoS; ``reader``: with the deep history of a reader
+        of authenticated messages (:func:`qmacn_ros.nodes.qos.reader_qos`)."""
+        profile = qos.profile(row.qos(n_uavs))
+        return self.create_subscription(message_class(row.msgtype), row.name(uav_id), callback,
+                                        qos.reader_qos(profile) if reader else profile)
+
+    def parsed(self, what: str, parse: Callable[[], T]) -> T | None:
+        """``parse()``, or None once the MalformedError it raised is dropped as ``what`` (counted, logged)."""
+        try:
+            return parse()
+        except MalformedError as exc:
+            self.drop(exc.reason, what)
+            return None
 
     def stale(self, order: StepOrder, key: tuple[int, int], what: str) -> bool:
         """True (dropped as ``stale_step``) when ``key`` is not newer than the last accepted one."""

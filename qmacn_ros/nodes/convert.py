@@ -29,6 +29,7 @@ from std_msgs.msg import Header
 from qmacn_ros.fleet.drops import MalformedError
 from qmacn_ros.fleet.metrics import EpisodeSummary
 from qmacn_ros.fleet.parameters import ParameterPacket, layout_from_fields
+from qmacn_ros.fleet.sim_loop import Views
 
 FRAME_ID = "map"
 SINR_NOT_SERVED_DB = -1000.0  # UserStates.sinr_db of a user nobody serves (-inf is not portable)
@@ -111,6 +112,21 @@ def users_msg(
         achieved_rate_mbps=f64(rate_mbps), shannon_rate_mbps=f64(shannon_mbps), sinr_db=f64(sinr),
         qos=f64(qos),
     )
+
+
+def uav_states_of(stamp: Time, views: Views, capacity_j: float) -> list[UavState]:
+    """The UavState messages of one :class:`~qmacn_ros.fleet.sim_loop.Views` effect."""
+    i = views.out.info
+    return uav_state_msgs(stamp, views.episode, views.step, i.uav_xy[0], i.gps_xy[0], i.altitude_m[0],
+                          i.energy_j[0], capacity_j, i.alive[0])
+
+
+def users_of(stamp: Time, views: Views) -> UserStates:
+    """The UserStates message of one :class:`~qmacn_ros.fleet.sim_loop.Views` effect."""
+    i = views.out.info
+    return users_msg(stamp, views.episode, views.step, views.out.reward[0], i.overlap[0], i.user_xy[0],
+                     i.traffic_class[0], i.requested_rate_mbps[0], i.serving_uav[0], i.rate_mbps[0],
+                     i.shannon_mbps[0], i.sinr_db[0], i.qos[0])
 
 
 def experience_msg(

@@ -23,7 +23,7 @@ from rosbags.interfaces import QosDurability
 
 from qmacn_ros.bag.reader import BagContents, BagReadError, RawMessage, read_bag
 from qmacn_ros.bag.timeline import PlaybackStats, Player, select, validate_rate
-from qmacn_ros.nodes.recorder_node import message_class
+from qmacn_ros.nodes.common import message_class
 
 
 def publisher_qos(offered: Sequence[object]) -> QoSProfile:

@@ -22,7 +22,6 @@ it leaves a bag readable up to its last flush (``flush_interval_s``; see docs/re
 
 from __future__ import annotations
 
-import importlib
 import time
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -36,7 +35,7 @@ from qmacn_ros.configuration import ConfigError, bounded
 from qmacn_ros.fleet import topics
 from qmacn_ros.fleet.status import RecorderStatus, new_boot_id
 from qmacn_ros.nodes import qos as fleet_qos
-from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
+from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, message_class
 
 
 @dataclass(frozen=True)
@@ -64,12 +63,6 @@ class RecorderSettings(BagWriterConfig):
 
     def writer_config(self) -> BagWriterConfig:
         return BagWriterConfig(**{f.name: getattr(self, f.name) for f in fields(BagWriterConfig)})
-
-
-def message_class(type_name: str) -> type:
-    """The Python class of ``pkg/msg/Name`` (imported from ``pkg.msg``)."""
-    package, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
 def bag_qos(profile: QoSProfile) -> object:
