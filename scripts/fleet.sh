@@ -10,6 +10,8 @@
 #   --max-steps N       cut every episode to N steps (default 0: the profile's, 180 steps)
 #   --profile PATH      profile YAML (default: the embedded config/default.yaml)
 #   --seed S            seed of the environment and the networks (default 0)
+#   --algo A            the algorithm the learner trains and the agents fly (default qmacn): any name of the
+#                       registry qmacn_ros/learning/networks.py ALGORITHMS (qmacn, cmarl, the controls)
 #   --policy P          the actors' first parameters: trained (the policy shipped in share/qmacn_ros/policies),
 #                       untrained (the seed's initial networks) or FILE (a policy file or checkpoint);
 #                       default: trained with --training 0 when a shipped policy exists, else untrained
@@ -40,6 +42,7 @@ TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 MOVE_TIMEOUT="" OUT="" DOMA
 TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS="" RESPAWN_DELAY=1 MAX_RESPAWNS=3 SYNC=episode
 HOSTS=0 DISCOVERY=subnet REPAIR=fast LOSS=0 FLAPS=() HOSTS_STATE=""
 POLICY="" POLICY_FILE=""  # --policy: qmacn_ros/fleet/policy_file.py
+ALGO=qmacn  # --algo: checked against the registry by the policy check below (it imports the registry anyway)
 
 say() { printf '\033[1m[fleet]\033[0m %s\n' "$*"; }
 die() { printf '[fleet] error: %s\n' "$*" >&2; exit 2; }
@@ -54,6 +57,7 @@ while (($#)); do
         --max-steps) MAX_STEPS="${2:-}"; shift 2 || die "--max-steps needs a value";;
         --profile) PROFILE="${2:-}"; shift 2 || die "--profile needs a value";;
         --seed) SEED="${2:-}"; shift 2 || die "--seed needs a value";;
+        --algo) ALGO="${2:-}"; shift 2 || die "--algo needs a value";;
         --policy) POLICY="${2:-}"; shift 2 || die "--policy needs a value";;
         --move-timeout) MOVE_TIMEOUT="${2:-}"; shift 2 || die "--move-timeout needs a value";;
         --out) OUT="${2:-}"; shift 2 || die "--out needs a value";;
@@ -130,10 +134,12 @@ from qmacn_ros.env import load_env_config
 from qmacn_ros.fleet.profile import resolve_profile
 print(load_env_config(str(resolve_profile(sys.argv[1]))).world.n_uavs)' "$PROFILE")" || die "cannot read the profile"
 for spec in "${FLAPS[@]}"; do ((${spec%%:*} < N_UAVS)) || die "--link-flap UAV must be below $N_UAVS: '$spec'"; done
-policy_rc=0  # resolve --policy and load it into the profile's actors as the learner will: a bad file is exit 2
+policy_rc=0  # check --algo, resolve --policy and load it into the algorithm's actors as the learner will: exit 2
 POLICY_FILE="$(python -m qmacn_ros.fleet.policy_file check "${POLICY:-default}" --profile "$PROFILE" \
-    --training "$TRAINING" --write "$OUT/policy.json" 2> "$OUT/logs/policy.log")" || policy_rc=$?
-if ((policy_rc)); then cat "$OUT/logs/policy.log" >&2; die "cannot fly --policy ${POLICY:-default} (see above)"; fi
+    --training "$TRAINING" --algo "$ALGO" --write "$OUT/policy.json" 2> "$OUT/logs/policy.log")" || policy_rc=$?
+if ((policy_rc)); then
+    cat "$OUT/logs/policy.log" >&2; die "cannot fly --policy ${POLICY:-default} with --algo $ALGO (see above)"
+fi
 AUTH_ARGS=(-p "authenticate:=false")  # authentication (qmacn_ros/fleet/auth.py): keys per run unless --keys
 if ((AUTH)); then
     if [[ -z "$KEYS" ]]; then
@@ -211,13 +217,13 @@ if ((HOSTS)); then
 fi
 
 # --- start the fleet -----------------------------------------------------------------------------
-say "run folder $OUT; ROS_DOMAIN_ID=$ROS_DOMAIN_ID; $N_UAVS UAVs; $TRAINING training + $INFERENCE inference episodes"
+say "run folder $OUT; ROS_DOMAIN_ID=$ROS_DOMAIN_ID; $N_UAVS UAVs; $ALGO; $TRAINING training + $INFERENCE inference episodes"
 say "executables: ${LAUNCH[*]:-$EXE_DIR}; authentication $( ((AUTH)) && echo "on, keys in $KEYS" || echo off)"
 COMMON=(-p "seed:=$SEED" "${AUTH_ARGS[@]}")
 [[ -n "$PROFILE" ]] && COMMON+=(-p "profile:=$PROFILE")  # else the nodes' embedded default
 sed 's/^/[fleet] /' "$OUT/logs/policy.log"
-LEARNER_ARGS=()
-[[ -z "$POLICY_FILE" ]] || LEARNER_ARGS=(-p "policy_file:=$POLICY_FILE")
+LEARNER_ARGS=(-p "algo:=$ALGO")
+[[ -z "$POLICY_FILE" ]] || LEARNER_ARGS+=(-p "policy_file:=$POLICY_FILE")
 start learner learner --ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "checkpoint_path:=$OUT/learner.pt" \
     "${LEARNER_ARGS[@]}"
 if [[ -n "$POLICY_FILE" ]]; then  # the file's parameters are v1: published before any agent or the sim starts
@@ -240,7 +246,8 @@ if ((RECORD)); then
     fi
 fi
 for ((m = 0; m < N_UAVS; m++)); do
-    start "agent_$m" agent --ros-args --params-file "$PARAMS" -r "__ns:=/fleet/uav_$m" "${COMMON[@]}" -p "uav_id:=$m"
+    start "agent_$m" agent --ros-args --params-file "$PARAMS" -r "__ns:=/fleet/uav_$m" "${COMMON[@]}" -p "uav_id:=$m" \
+        -p "algo:=$ALGO"
 done
 SIM_ARGS=(--ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "training_episodes:=$TRAINING"
           -p "inference_episodes:=$INFERENCE" -p "max_steps_per_episode:=$MAX_STEPS"

@@ -9,16 +9,14 @@ import numpy as np
 import pytest
 from fleet_profile import N_UAVS, STEPS, write_small_profile
 
-from qmacn_ros.configuration import ConfigError, build, load_section, load_yaml
-from qmacn_ros.env import load_env_config
+from qmacn_ros.configuration import ConfigError, build, load_yaml
+from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.fleet import parameters
 from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, PublishStatus, SaveCheckpoint
-from qmacn_ros.fleet.networks import build_actor, build_critic
 from qmacn_ros.fleet.settings import LearnerSettings
-from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.learning.ctde import CTDELearner
+from qmacn_ros.learning.networks import NetworkSizes, build_networks
 from qmacn_ros.learning.replay import ReplayBuffer
-from qmacn_ros.quantum import QNNConfig
 
 N_USERS = 8
 OBS_DIM = 2 + N_UAVS + 1
@@ -35,14 +33,13 @@ def make_loop(profile, checkpoint="", boot=7, **overrides) -> LearnerLoop:
                   checkpoint_every_updates=1)
     values.update(overrides)
     s = build(LearnerSettings, values, "learner")
-    actor_cfg, critic_cfg = load_section(profile, "actor", QNNConfig), load_section(profile, "critic",
-                                                                                   QNNConfig)
-    env_config = load_env_config(str(profile))
-    training = load_section(profile, "training", TrainingConfig).resolved(env_config, critic_cfg.beta)
-    actors = [build_actor(actor_cfg, OBS_DIM, 5, s.seed, m) for m in range(N_UAVS)]
-    learner = CTDELearner(actors, build_critic(critic_cfg, STATE_DIM, s.seed, N_UAVS), training)
+    p = load_config(profile)  # the networks as the learner node builds them (learning.networks)
+    training = p.training.resolved(p.env, p.critic.beta)
+    actors, critic = build_networks(s.algo, p.actor, p.critic, p.training,
+                                    NetworkSizes(N_UAVS, OBS_DIM, STATE_DIM), s.seed)
+    learner = CTDELearner(actors, critic, training)
     buffer = ReplayBuffer(training.buffer_capacity, STATE_DIM, N_UAVS, OBS_DIM, seed=s.seed, n_actions=5)
-    return LearnerLoop(learner, buffer, training, s, env_config, load_yaml(profile), boot)
+    return LearnerLoop(learner, buffer, training, s, p.env, load_yaml(profile), boot, s.algo)
 
 
 def transition(episode, step, done=False, terminal=False, seed=0):
@@ -132,6 +129,23 @@ def test_resume_restores_progress_and_a_bad_checkpoint_is_a_config_error(profile
     (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ConfigError, match=r"learner\.checkpoint_path"):
         make_loop(profile, tmp_path / "bad.pt").resume_if_possible()
+    with pytest.raises(ConfigError, match="it is a qmacn checkpoint, this learner trains cmarl"):
+        make_loop(profile, tmp_path / "l.pt", algo="cmarl").resume_if_possible()
+
+
+def test_a_cmarl_learner_trains_and_publishes_its_mlp_actors(profile, tmp_path):
+    loop = make_loop(profile, tmp_path / "c.pt", algo="cmarl")
+    fx = loop.start()
+    assert all(p.architecture.startswith("mlp-actor:") for p in fx[0].packets)
+    for e in range(2):
+        fx = episode(loop, e)
+    published = [e for e in fx if isinstance(e, PublishParameters)]
+    assert loop.learner.updates >= 1 and published and published[-1].version == loop.version
+    for m, packet in enumerate(published[-1].packets):
+        assert np.array_equal(packet.values, loop.learner.actors[m].get_flat_parameters().numpy())
+    loop.save()
+    resumed = make_loop(profile, tmp_path / "c.pt", algo="cmarl")
+    assert kinds(resumed.resume_if_possible()) == ["Log"] and resumed.version == loop.version
 
 
 def test_an_agent_ahead_of_a_restarted_learner_is_overtaken(profile):

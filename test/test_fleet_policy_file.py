@@ -10,36 +10,35 @@ import pytest
 import torch
 from fleet_profile import N_UAVS, ROOT, write_small_profile
 
-from qmacn_ros.configuration import ConfigError, load_section
-from qmacn_ros.env import load_env_config
+from qmacn_ros.configuration import ConfigError
 from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.experiments.profile import config_dict, load_config
 from qmacn_ros.fleet import parameters, policy_file
-from qmacn_ros.fleet.networks import build_actor, build_critic
 from qmacn_ros.learning.checkpoint import checkpoint_dict, save_checkpoint
-from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.learning.ctde import CTDELearner
-from qmacn_ros.quantum import QNNConfig
+from qmacn_ros.learning.networks import NetworkSizes, build_networks
 
 DEFAULT_PROFILE = ROOT / "config" / "default.yaml"
 
 
-def fleet_actors(profile, seed: int) -> list:
-    world = load_env_config(str(profile)).world
-    cfg = load_section(profile, "actor", QNNConfig)
-    return [build_actor(cfg, 2 + world.n_uavs + 1, N_ACTIONS, seed, m) for m in range(world.n_uavs)]
+def fleet_networks(profile, seed: int, algo: str = "qmacn") -> tuple[list, torch.nn.Module]:
+    """The networks the learner node builds for ``algo`` (learning.networks, the profile's sizes)."""
+    p = load_config(profile)
+    sizes = NetworkSizes(p.env.world.n_uavs, p.env.obs_dim, p.env.state_dim, N_ACTIONS)
+    return build_networks(algo, p.actor, p.critic, p.training, sizes, seed)
 
 
-def write_run(profile, run_dir, seed: int = 7):
+def fleet_actors(profile, seed: int, algo: str = "qmacn") -> list:
+    return fleet_networks(profile, seed, algo)[0]
+
+
+def write_run(profile, run_dir, seed: int = 7, algo: str = "qmacn"):
     """A run folder whose final.pt is a checkpoint of networks built with ``seed`` (what a run leaves)."""
-    world = load_env_config(str(profile)).world
-    actors = fleet_actors(profile, seed)
-    critic = build_critic(load_section(profile, "critic", QNNConfig), 2 * world.n_uavs * world.n_users, seed,
-                          world.n_uavs)
-    training = load_section(profile, "training", TrainingConfig).resolved(load_env_config(str(profile)), 10.0)
+    actors, critic = fleet_networks(profile, seed, algo)
+    training = load_config(profile).training.resolved(load_config(profile).env, 10.0)
     learner = CTDELearner(actors, critic, training)
-    progress = {"episodes_done": 4, "episodes": 4, "name": "qmacn", "noise": "none", "seed": seed}
-    body = checkpoint_dict("qmacn", learner, config_dict(load_config(profile)), progress, rng={})
+    progress = {"episodes_done": 4, "episodes": 4, "name": algo, "noise": "none", "seed": seed}
+    body = checkpoint_dict(algo, learner, config_dict(load_config(profile)), progress, rng={})
     run_dir.mkdir(parents=True)
     (run_dir / "summary.json").write_text(json.dumps({"name": "qmacn", "seed": seed, "episodes": 4}))
     return save_checkpoint(run_dir / "final.pt", body), actors
@@ -150,21 +149,47 @@ def test_bad_files_are_config_errors_naming_the_parameter_and_the_file(tmp_path,
 
 
 def test_resolve_trained_untrained_default_and_file(tmp_path, monkeypatch):
-    monkeypatch.setattr(policy_file, "shipped_policy", lambda: None)
+    monkeypatch.setattr(policy_file, "shipped_policy", lambda algo="qmacn": None)
     assert policy_file.resolve("untrained", 0)[0] is None
-    with pytest.raises(ValueError, match="no shipped policy"):
+    with pytest.raises(ValueError, match="no shipped qmacn policy"):
         policy_file.resolve("trained", 0)
     path, sentence = policy_file.resolve("default", 0)
-    assert path is None and "no shipped policy" in sentence
+    assert path is None and "no shipped qmacn policy" in sentence
     shipped = tmp_path / "qmacn_default.pt"
     shipped.write_bytes(b"x")
-    monkeypatch.setattr(policy_file, "shipped_policy", lambda: shipped)
+    monkeypatch.setattr(policy_file, "shipped_policy",
+                        lambda algo="qmacn": shipped if algo == "qmacn" else None)
     assert policy_file.resolve("trained", 5)[0] == shipped
     assert policy_file.resolve("default", 0) == (shipped, f"trained: the shipped policy {shipped} "
                                                           "(the default with --training 0)")
     assert policy_file.resolve("default", 3)[0] is None  # training runs start from the seed's networks
     assert policy_file.resolve(str(shipped), 0)[0] == shipped.resolve()
     assert policy_file.resolve(str(tmp_path / "nope.pt"), 0)[0] == tmp_path / "nope.pt"
+    # a CMARL fleet has no shipped policy: trained is an error, the default the seed's networks
+    with pytest.raises(ValueError, match=r"no shipped cmarl policy .*cmarl_default\.pt"):
+        policy_file.resolve("trained", 0, "cmarl")
+    assert policy_file.resolve("default", 0, "cmarl")[0] is None
+
+
+def test_a_policy_of_another_algorithm_is_refused(tmp_path, small, capsys):
+    """#10 item 2: a QMACN file never flies a CMARL fleet, nor a CMARL file a QMACN fleet."""
+    q_final, _ = write_run(small, tmp_path / "q")
+    c_final, c_trained = write_run(small, tmp_path / "c", algo="cmarl")
+    cmarl = fleet_actors(small, 0, "cmarl")
+    for path, actors, algo, other in ((q_final, cmarl, "cmarl", "qmacn"),
+                                      (c_final, fleet_actors(small, 0), "qmacn", "cmarl")):
+        with pytest.raises(ConfigError, match=f"is a '{other}' policy, the fleet flies '{algo}' "
+                                              f"\\(fleet.sh --algo {other} flies it\\)") as err:
+            policy_file.load_into(path, actors, small, algo=algo)
+        assert err.value.key == "learner.policy_file" and str(path) in str(err.value)
+        code, out, err_text = run_check(capsys, str(path), "--profile", str(small), "--algo", algo)
+        assert code == 2 and f"is a '{other}' policy" in err_text
+    info = policy_file.load_into(c_final, cmarl, small, algo="cmarl")  # its own algorithm flies
+    assert info.algo == "cmarl"
+    for a, b in zip(flat(cmarl), flat(c_trained), strict=True):
+        np.testing.assert_array_equal(a, b)
+    code, out, _ = run_check(capsys, str(c_final), "--profile", str(small), "--algo", "cmarl")
+    assert code == 0 and out.strip() == str(c_final.resolve())
 
 
 def test_shipped_policy_is_installed_where_setup_py_puts_it():

@@ -47,6 +47,15 @@ def launch(out: Path, *args: str, path_prefix: Path | None = None, timeout_s: in
                             start_new_session=True)
 
 
+def run_to_end(reaper: list, out: Path, *args: str, timeout_s: int = 150) -> str:
+    """Run the script to its end (exit 0 asserted) with a watchdog ``timeout_s``; its output."""
+    proc = launch(out, *args, timeout_s=timeout_s)
+    reaper.append(proc)
+    log, _ = proc.communicate(timeout=timeout_s + 20)
+    assert proc.returncode == 0, log
+    return log
+
+
 def wait_for_children(proc: subprocess.Popen, out: Path, n: int, timeout_s: float = 60.0) -> dict[str, int]:
     deadline = time.monotonic() + timeout_s
     while len(children(out)) < n:
@@ -152,11 +161,8 @@ def test_one_seed_gives_one_run_and_every_step_is_in_the_bag(tmp_path, reaper):
     results = []
     for run in ("a", "b"):
         out = tmp_path / run
-        proc = launch(out, "--training", "50", "--inference", "2", "--max-steps", "6", "--seed", "3",
-                      "--move-timeout", "5", timeout_s=280)
-        reaper.append(proc)
-        log, _ = proc.communicate(timeout=300)
-        assert proc.returncode == 0, log
+        log = run_to_end(reaper, out, "--training", "50", "--inference", "2", "--max-steps", "6",
+                         "--seed", "3", "--move-timeout", "5", timeout_s=280)
         assert "every step recorded, every episode matches the live metrics" in log
         report = (out / "analysis" / "report.txt").read_text()
         for kind, n in (("Observation", 52 * 6 * 4), ("Move", 52 * 6 * 4), ("UavState", 52 * 7 * 4),

@@ -6,33 +6,46 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
 
+from qmacn_ros.env import N_ACTIONS
 from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import _Run
-from qmacn_ros.fleet import networks as fleet_networks
 from qmacn_ros.fleet.parameters import checksum
+from qmacn_ros.fleet.policy import AgentPolicy
 from qmacn_ros.learning import ALGORITHMS, act, build_networks, select_actions
 from qmacn_ros.learning.networks import NetworkSizes
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_offline_run_and_fleet_start_from_the_same_actors(tmp_path: Path) -> None:
+def flat(network: torch.nn.Module) -> np.ndarray:
+    return network.get_flat_parameters().detach().numpy()
+
+
+@pytest.mark.parametrize("algo", ["qmacn", "cmarl"])
+def test_offline_run_and_fleet_start_from_the_same_actors(tmp_path: Path, algo: str) -> None:
+    """The learner node builds with build_networks from the profile's env sizes, each agent its version 0
+    with AgentPolicy: both equal the offline run's networks of the same algorithm and seed."""
     project = load_config(ROOT / "config" / "default.yaml")
+    env = project.env
+    fleet_sizes = NetworkSizes(env.world.n_uavs, env.obs_dim, env.state_dim, N_ACTIONS)  # the learner's
     for seed in (0, 7):
-        offline = _Run(project, RunSpec("qmacn", "qmacn", "none", seed, 10), tmp_path)
-        sizes = offline.sizes
+        offline = _Run(project, RunSpec(algo, algo, "none", seed, 10), tmp_path)
+        assert offline.sizes == fleet_sizes
+        actors, critic = build_networks(algo, project.actor, project.critic, project.training, fleet_sizes,
+                                        seed)
         for m, actor in enumerate(offline.actors):
-            fleet = fleet_networks.build_actor(project.actor, sizes.obs_dim, sizes.n_actions, seed, m)
-            a, b = actor.get_flat_parameters().numpy(), fleet.get_flat_parameters().numpy()
-            assert np.array_equal(a, b) and checksum(a) == checksum(b)
-        fleet_critic = fleet_networks.build_critic(project.critic, sizes.state_dim, seed, sizes.n_uavs)
-        assert torch.equal(offline.learner.critic.weights, fleet_critic.weights)
-    other = _Run(project, RunSpec("qmacn", "qmacn", "none", 1, 10), tmp_path)
-    assert not torch.equal(other.actors[0].weights, offline.actors[0].weights)
-    assert not torch.equal(offline.actors[0].weights, offline.actors[1].weights)  # one seed per network
+            agent = AgentPolicy(project, algo, seed, m).actor
+            assert agent.architecture() == actor.architecture() == actors[m].architecture()
+            a, b, c = flat(actor), flat(agent), flat(actors[m])
+            assert np.array_equal(a, b) and np.array_equal(a, c) and checksum(a) == checksum(b) == checksum(c)
+        assert np.array_equal(flat(offline.learner.critic), flat(critic))
+    other = _Run(project, RunSpec(algo, algo, "none", 1, 10), tmp_path)
+    assert not np.array_equal(flat(other.actors[0]), flat(offline.actors[0]))
+    assert not np.array_equal(flat(offline.actors[0]), flat(offline.actors[1]))  # one seed per network
 
 
 def test_building_networks_leaves_the_global_rng_alone() -> None:

@@ -19,6 +19,7 @@ from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 
 from qmacn_ros.configuration import ConfigError  # noqa: E402
 from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings  # noqa: E402
+from qmacn_ros.learning.networks import ALGORITHMS  # noqa: E402
 from qmacn_ros.nodes.recorder_node import RecorderSettings  # noqa: E402
 
 
@@ -65,9 +66,12 @@ def test_sim_parameters_are_typed_ranged_read_only_and_described(ros, profile):
 
 def test_agent_uav_id_range_and_every_field_has_a_description(ros, profile):
     make_agent(ros, profile, 2)
-    d, _ = describe(ros, "/fleet/uav_2/agent", ["uav_id", "seed", "torch_threads"])
+    d, _ = describe(ros, "/fleet/uav_2/agent", ["uav_id", "seed", "torch_threads", "algo"])
     (uav,) = d["uav_id"].integer_range
     assert (uav.from_value, uav.to_value) == (0, 255) and "which UAV" in d["uav_id"].description
+    # the algorithm's choices are the registry's (not a retyped Literal)
+    assert d["algo"].type == ParameterType.PARAMETER_STRING and d["algo"].read_only
+    assert d["algo"].additional_constraints == "one of: " + ", ".join(ALGORITHMS)
     for cls in (SimSettings, AgentSettings, LearnerSettings, RecorderSettings):
         undocumented = [f.name for f in dataclasses.fields(cls) if not f.metadata.get("doc")]
         assert set(undocumented) <= {"authenticate", "key_dir"}, (cls.__name__, undocumented)  # #13's
@@ -80,3 +84,5 @@ def test_a_value_out_of_range_names_the_parameter(ros, profile):
         make_sim(ros, profile, sync="sometimes")
     with pytest.raises(ConfigError, match=r"sim\.seed: expected an integer, got 1\.5"):
         make_sim(ros, profile, seed=1.5)
+    with pytest.raises(ConfigError, match=r"agent\.algo: must be one of \['qmacn', 'cmarl', .*got 'dqn'"):
+        make_agent(ros, profile, 0, algo="dqn")

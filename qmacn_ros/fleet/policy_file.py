@@ -16,16 +16,18 @@ version 1, so the agents fly that policy (it reaches them by the transient-local
                 "episodes", "commit", "profile_digest", "env_digest", "checkpoint_sha256",
                 "exported_utc", "note"}}
 
-Either way the file must hold exactly one actor per UAV of the fleet's profile and every actor's
-architecture string must equal the fleet's network's (``QuantumActor.architecture()``); otherwise, or
-when the file is missing or not loadable, :func:`load_into` raises
-:class:`~qmacn_ros.configuration.ConfigError` naming ``learner.policy_file`` (the node exits 2).
+Either way the file must be of the fleet's algorithm (its ``algo``, the learner's ``algo`` parameter),
+hold exactly one actor per UAV of the fleet's profile, and every actor's architecture string must equal
+the fleet's network's (``architecture()``); otherwise, or when the file is missing or not loadable,
+:func:`load_into` raises :class:`~qmacn_ros.configuration.ConfigError` naming ``learner.policy_file``
+(the node exits 2).
 
 ``scripts/fleet.sh --policy trained|untrained|FILE`` resolves its argument with :func:`resolve` and
 checks it with ``python -m qmacn_ros.fleet.policy_file check`` before it starts anything. ``trained`` is
-the policy shipped with the package: ``share/qmacn_ros/policies/qmacn_default.pt`` (installed by
-setup.py from the source tree's ``policies/qmacn_default.pt``; the source tree's file when the package is
-not installed). No rclpy here (tested in ``test/test_fleet_policy_file.py``).
+the policy shipped with the package for the fleet's algorithm: ``share/qmacn_ros/policies/<algo>_default.pt``
+(installed by setup.py from the source tree's ``policies/``; the source tree's file when the package is
+not installed). Only QMACN's, ``qmacn_default.pt``, is shipped. No rclpy here (tested in
+``test/test_fleet_policy_file.py``).
 """
 
 from __future__ import annotations
@@ -50,9 +52,13 @@ PARAMETER = "learner.policy_file"
 FORMAT = "qmacn_ros.policy"
 POLICY_FORMAT = 1
 TRAINED, UNTRAINED, DEFAULT = "trained", "untrained", "default"
-SHIPPED_NAME = "qmacn_default.pt"
+SHIPPED_NAME = "qmacn_default.pt"  # the shipped policy of algorithm A is A_default.pt (shipped_name)
 SOURCE_ROOT = Path(__file__).resolve().parents[2]
 SOURCE_POLICY = SOURCE_ROOT / "policies" / SHIPPED_NAME
+
+
+def shipped_name(algo: str) -> str:
+    return f"{algo}_default.pt"
 
 
 @dataclass(frozen=True)
@@ -131,9 +137,10 @@ def _source_of(data: dict, kind: str) -> dict:
 
 
 def load_into(path: str | Path, actors: Sequence[torch.nn.Module], profile: str | Path | None = None,
-              parameter: str = PARAMETER) -> PolicyInfo:
+              parameter: str = PARAMETER, algo: str | None = None) -> PolicyInfo:
     """Load the actors' parameters of ``path`` into ``actors`` (in place) after checking that the file
-    has one actor per network with the same architecture string and tensor shapes.
+    is of the fleet's ``algo`` (when given) and has one actor per network with the same architecture
+    string and tensor shapes.
 
     ``profile`` (the fleet's profile YAML, optional) is compared with the file's ``config``, both
     validated with their defaults filled in: a different ``env`` section is a warning in the result
@@ -145,6 +152,9 @@ def load_into(path: str | Path, actors: Sequence[torch.nn.Module], profile: str 
         data, kind = read_policy(path)
     except ValueError as exc:
         raise ConfigError(parameter, str(exc)) from exc
+    if algo is not None and data.get("algo") != algo:
+        raise ConfigError(parameter, f"{path} is a {data.get('algo')!r} policy, the fleet flies {algo!r} "
+                                     f"(fleet.sh --algo {data.get('algo')} flies it)")
     wanted = [a.architecture() for a in actors]
     have = list(data["architecture"]["actors"])
     if len(have) != len(wanted):
@@ -200,39 +210,42 @@ def _env_differs(theirs: Any, profile: str | Path) -> str:
 
 
 # ---------------------------------------------------------------------------------------- shipped file
-def shipped_policy() -> Path | None:
-    """The installed share/qmacn_ros/policies/qmacn_default.pt, else the source tree's; None if neither."""
+def shipped_policy(algo: str = "qmacn") -> Path | None:
+    """The installed share/qmacn_ros/policies/<algo>_default.pt, else the source tree's; None if neither."""
+    name = shipped_name(algo)
     candidates = []
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
         with contextlib.suppress(PackageNotFoundError):
-            candidates.append(Path(get_package_share_directory("qmacn_ros")) / "policies" / SHIPPED_NAME)
+            candidates.append(Path(get_package_share_directory("qmacn_ros")) / "policies" / name)
     except ImportError:
         pass
-    candidates.append(SOURCE_POLICY)
+    candidates.append(SOURCE_ROOT / "policies" / name)
     return next((p for p in candidates if p.is_file()), None)
 
 
-def resolve(spec: str, training_episodes: int) -> tuple[Path | None, str]:
+def resolve(spec: str, training_episodes: int, algo: str = "qmacn") -> tuple[Path | None, str]:
     """``fleet.sh --policy SPEC``: the file to load (None: the seed's initial networks) and a sentence.
 
-    ``trained``: the shipped file (an error when there is none); ``untrained``: none; ``default`` (no
-    ``--policy``): the shipped file with ``--training 0`` if it exists, else none; anything else: a path.
+    ``trained``: the shipped file of ``algo`` (an error when there is none); ``untrained``: none;
+    ``default`` (no ``--policy``): the shipped file with ``--training 0`` if it exists, else none;
+    anything else: a path.
     """
     if spec == UNTRAINED:
         return None, "untrained: the seed's initial networks"
     if spec in (TRAINED, DEFAULT, ""):
-        shipped = shipped_policy()
+        shipped = shipped_policy(algo)
         if spec == TRAINED and shipped is None:
-            raise ValueError(f"--policy trained: no shipped policy (share/qmacn_ros/policies/{SHIPPED_NAME} "
-                             f"or {SOURCE_POLICY}); export one with scripts/export_policy.py")
+            raise ValueError(f"--policy trained: no shipped {algo} policy (share/qmacn_ros/policies/"
+                             f"{shipped_name(algo)} or {SOURCE_ROOT / 'policies' / shipped_name(algo)}); "
+                             f"export one with scripts/export_policy.py")
         if spec == TRAINED:
             return shipped, f"trained: the shipped policy {shipped}"
         if training_episodes > 0:
             return None, "untrained: the seed's initial networks (training runs start from them)"
         if shipped is None:
-            return None, (f"untrained: the seed's initial networks (no shipped policy "
-                          f"share/qmacn_ros/policies/{SHIPPED_NAME} found)")
+            return None, (f"untrained: the seed's initial networks (no shipped {algo} policy "
+                          f"share/qmacn_ros/policies/{shipped_name(algo)} found)")
         return shipped, f"trained: the shipped policy {shipped} (the default with --training 0)"
     path = Path(spec).expanduser()
     return path.resolve() if path.exists() else path, f"the policy file {path}"
@@ -296,37 +309,38 @@ def export_policy(checkpoint_path: str | Path, out_path: str | Path, commit: str
 
 
 # ---------------------------------------------------------------------------------------- command line
-def check(path: Path, profile: str) -> PolicyInfo:
-    """Load ``path`` into the networks the fleet's ``profile`` builds (what the learner will do)."""
-    from qmacn_ros.configuration import load_section
-    from qmacn_ros.env import load_env_config
+def check(path: Path, profile: str, algo: str = "qmacn") -> PolicyInfo:
+    """Load ``path`` into the networks the fleet's ``profile`` builds for ``algo`` (what the learner does)."""
     from qmacn_ros.env.mobile_access import N_ACTIONS
-    from qmacn_ros.fleet.networks import build_actor
+    from qmacn_ros.experiments.profile import load_config
     from qmacn_ros.fleet.profile import resolve_profile
-    from qmacn_ros.quantum import QNNConfig
+    from qmacn_ros.learning.networks import NetworkSizes, build_networks
 
     resolved = resolve_profile(profile)
-    env = load_env_config(str(resolved))
-    actor_cfg = load_section(resolved, "actor", QNNConfig)
-    actors = [build_actor(actor_cfg, env.obs_dim, N_ACTIONS, 0, m) for m in range(env.world.n_uavs)]
-    return load_into(path, actors, resolved)
+    p = load_config(resolved)
+    sizes = NetworkSizes(p.env.world.n_uavs, p.env.obs_dim, p.env.state_dim, N_ACTIONS)
+    actors, _ = build_networks(algo, p.actor, p.critic, p.training, sizes, 0)
+    return load_into(path, actors, resolved, algo=algo)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m qmacn_ros.fleet.policy_file check SPEC [--profile P] [--training N] [--write J]``:
-    prints the file to load (empty line: none) on stdout, the sentence on stderr; exit 2 naming the
-    file when it cannot be flown."""
+    """``python -m qmacn_ros.fleet.policy_file check SPEC [--profile P] [--training N] [--algo A]
+    [--write J]``: prints the file to load (empty line: none) on stdout, the sentence on stderr; exit 2
+    naming the file when it cannot be flown."""
+    from qmacn_ros.fleet.settings import algorithms
+
     parser = argparse.ArgumentParser(prog="python -m qmacn_ros.fleet.policy_file")
     sub = parser.add_subparsers(dest="command", required=True)
     c = sub.add_parser("check", help="resolve and check fleet.sh's --policy")
     c.add_argument("spec")
     c.add_argument("--profile", default="")
     c.add_argument("--training", type=int, default=0)
+    c.add_argument("--algo", default="qmacn", choices=algorithms(), help="the fleet's algorithm (--algo)")
     c.add_argument("--write", default="", help="write what was resolved (JSON) here")
     args = parser.parse_args(argv)
     try:
-        path, sentence = resolve(args.spec, args.training)
-        info = check(path, args.profile) if path is not None else None
+        path, sentence = resolve(args.spec, args.training, args.algo)
+        info = check(path, args.profile, args.algo) if path is not None else None
     except (ValueError, ConfigError) as exc:
         print(f"policy: {exc}", file=sys.stderr)
         return 2

@@ -7,10 +7,11 @@ An empty ``profile`` means the embedded default profile (``share/qmacn_ros/confi
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Literal
 
-from qmacn_ros.configuration import bounded
+from qmacn_ros.configuration import ConfigError, bounded
 
 EVENTS = "events"
 SINGLE_THREADED = "single_threaded"
@@ -65,8 +66,32 @@ class SimSettings(NodeSettings):
     shutdown_when_done: bool = bounded(True, doc="exit (status 0) when the last episode is done")
 
 
+def algorithms() -> tuple[str, ...]:
+    """The algorithms a fleet can fly: those of the registry (``qmacn_ros.learning.networks.ALGORITHMS``)."""
+    from qmacn_ros.learning.networks import ALGORITHMS  # here: it loads torch, which the recorder needs not
+
+    return tuple(ALGORITHMS)
+
+
 @dataclass(frozen=True)
-class AgentSettings(NodeSettings):
+class NetworkSettings(NodeSettings):
+    """What the nodes with networks (agent, learner) share: the algorithm."""
+
+    # a string checked against the registry (a Literal would import it, and torch, into every node);
+    # nodes/common.parameter_descriptor lists the "choices" like a Literal's
+    algo: str = dataclasses.field(default="qmacn", metadata={
+        "bounds": {}, "choices": algorithms,
+        "doc": "the algorithm whose networks the node builds (qmacn_ros/learning/networks.py ALGORITHMS); "
+               "the same for the learner and the agents (an agent flies whatever architecture the "
+               "learner's packets name, but starts with this one's)"})
+
+    def __post_init__(self) -> None:
+        if self.algo not in algorithms():
+            raise ConfigError("algo", f"must be one of {list(algorithms())}, got {self.algo!r}")
+
+
+@dataclass(frozen=True)
+class AgentSettings(NetworkSettings):
     """Parameters of one ``agent`` node."""
 
     uav_id: int = bounded(-1, ge=0, le=255, doc="which UAV m this agent flies (required)")
@@ -77,7 +102,7 @@ class AgentSettings(NodeSettings):
 
 
 @dataclass(frozen=True)
-class LearnerSettings(NodeSettings):
+class LearnerSettings(NetworkSettings):
     """Parameters of the ``learner`` node."""
 
     profile: str = bounded("", doc="profile YAML; must be the sim's; empty = the embedded default")

@@ -25,13 +25,18 @@ def select_actions(probs: np.ndarray | None, shape: tuple[int, int], epsilon: fl
     ``selection`` "argmax" takes the most probable action, "sample" draws from pi. With probability
     epsilon (scalar or per row (B,)) the action is uniform.
     """
+    return epsilon_greedy(probs, shape, epsilon, rng, selection, n_actions)[0]
+
+
+def epsilon_greedy(probs: np.ndarray | None, shape: tuple[int, int], epsilon: float | np.ndarray,
+                   rng: np.random.Generator, selection: str = "argmax",
+                   n_actions: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`select_actions` and which of the actions were explored (uniform), both (B, M)."""
     if selection not in SELECTIONS:
         raise ValueError(f"selection: must be 'argmax' or 'sample', got {selection!r}")
-    explore_u = rng.random(shape)
-    sample_u = rng.random(shape)
-    random_actions = rng.integers(0, n_actions, size=shape).astype(np.int64)
+    explore_u, sample_u, random_actions = _draws(rng, shape, n_actions)
     if probs is None:
-        return random_actions
+        return random_actions, np.ones(shape, dtype=bool)
     if probs.shape[-1] != n_actions:
         raise ValueError(f"actors return {probs.shape[-1]} logits, expected n_actions={n_actions}")
     if selection == "argmax":
@@ -41,7 +46,17 @@ def select_actions(probs: np.ndarray | None, shape: tuple[int, int], epsilon: fl
         chosen = np.minimum((cdf < sample_u[..., None] * cdf[..., -1:]).sum(axis=-1), n_actions - 1)
     eps = np.asarray(epsilon, dtype=np.float64)
     eps = eps.reshape(-1, 1) if eps.ndim else eps
-    return np.where(explore_u < eps, random_actions, chosen).astype(np.int64)
+    explored = explore_u < eps
+    return np.where(explored, random_actions, chosen).astype(np.int64, copy=False), explored
+
+
+def _draws(rng: np.random.Generator, shape: tuple[int, int],
+           n_actions: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The exploration uniforms, the sampling uniforms and the random actions, in this order."""
+    if shape == (1, 1):  # one choice (the agent's): scalar draws are the same stream (tested), 5x cheaper
+        explore, sample, action = rng.random(), rng.random(), rng.integers(0, n_actions)
+        return np.array([[explore]]), np.array([[sample]]), np.array([[action]], dtype=np.int64)
+    return rng.random(shape), rng.random(shape), rng.integers(0, n_actions, size=shape, dtype=np.int64)
 
 
 def action_probabilities(actors: Sequence[nn.Module], observations: torch.Tensor) -> np.ndarray:
@@ -66,4 +81,4 @@ def act(actors: Sequence[nn.Module] | None, observations: np.ndarray | torch.Ten
     return select_actions(probs, tuple(obs.shape[:2]), epsilon, rng, selection, n_actions)
 
 
-__all__ = ["SELECTIONS", "act", "action_probabilities", "select_actions"]
+__all__ = ["SELECTIONS", "act", "action_probabilities", "epsilon_greedy", "select_actions"]

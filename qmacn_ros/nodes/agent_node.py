@@ -1,9 +1,10 @@
-"""``agent``: one UAV's decentralized quantum actor (``-p uav_id:=M``), see docs/fleet.md.
+"""``agent``: one UAV's decentralized actor (``-p uav_id:=M``, ``-p algo:=...``), see docs/fleet.md.
 
 Subscribes its own observation, answers it with a Move chosen by pi_theta_m (epsilon-greedy in
 training mode, greedy in inference mode) and the policy version used. Actor parameters arrive on a
-TRANSIENT_LOCAL topic (a late or restarted agent gets the latest at once); a valid packet is staged
-and swapped in before the next observation is answered, a bad one is dropped and counted.
+TRANSIENT_LOCAL topic (a late or restarted agent gets the latest at once); a valid packet, of whatever
+architecture the profile builds, is staged and swapped in before the next observation is answered, a bad
+one is dropped and counted (qmacn_ros/fleet/policy.py AgentPolicy).
 """
 
 from __future__ import annotations
@@ -15,20 +16,17 @@ import torch
 from qmacn_msgs.msg import ActorParameters, Move, Observation
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.configuration import ConfigError, load_section
-from qmacn_ros.env import load_env_config
-from qmacn_ros.env.mobile_access import N_ACTIONS
+from qmacn_ros.configuration import ConfigError
+from qmacn_ros.env.config import profile_digest
 from qmacn_ros.env.normalize import ObservationNormalizer
-from qmacn_ros.fleet import auth, parameters
+from qmacn_ros.experiments.profile import load_config
+from qmacn_ros.fleet import auth
 from qmacn_ros.fleet.drops import MalformedError, StepOrder
-from qmacn_ros.fleet.networks import build_actor
-from qmacn_ros.fleet.policy import choose
+from qmacn_ros.fleet.policy import AgentPolicy, choose
 from qmacn_ros.fleet.settings import AgentSettings
 from qmacn_ros.fleet.status import AgentStatus, new_boot_id
-from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.nodes import convert, qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
-from qmacn_ros.quantum import QNNConfig
 
 
 class AgentNode(FleetNode):
@@ -38,24 +36,19 @@ class AgentNode(FleetNode):
         super().__init__("agent", **kwargs)
         self.settings = declare_settings(self, AgentSettings, "agent")
         self.executor_kind = self.settings.executor
-        profile = resolve_profile(self.settings.profile)
-        self.env_config = load_env_config(str(profile))
+        project = load_config(resolve_profile(self.settings.profile))
+        self.env_config = project.env
         n_uavs = self.env_config.world.n_uavs
         self.uav_id = self.settings.uav_id
         if self.uav_id >= n_uavs:
             raise ConfigError("agent.uav_id", f"must be < the profile's {n_uavs} UAVs, got {self.uav_id}")
         torch.set_num_threads(self.settings.torch_threads)
-        self.selection = load_section(profile, "training", TrainingConfig).action_selection
-        self.obs_dim = self.env_config.obs_dim
+        self.selection = project.training.action_selection
+        self.obs_dim, self.digest = self.env_config.obs_dim, profile_digest(self.env_config)  # the sim's
         self.normalize = ObservationNormalizer(self.env_config)
-        # The learner builds its actors with the same seed: version 0 is identical on both sides.
-        self.actor = build_actor(load_section(profile, "actor", QNNConfig), self.obs_dim, N_ACTIONS,
-                                 self.settings.seed, self.uav_id)
-        self.actor.eval()
-        self.architecture = self.actor.architecture()
-        self.layout = parameters.layout_of(self.actor)
-        self.version = 0
-        self.staged: tuple[int, np.ndarray] | None = None
+        # The learner builds its actors with the same algorithm and seed: version 0 is the same on both sides.
+        self.policy = AgentPolicy(project, self.settings.algo, self.settings.seed, self.uav_id,
+                                  drops=self.drops, log=self.get_logger().warning)  # counts, logs drops
         self.rng = np.random.default_rng((self.settings.seed, self.uav_id))
         self.auth = auth.agent_auth(self.settings.authenticate, self.settings.key_dir, self.uav_id,
                                     drops=self.drops, log=self.get_logger().warning)  # fleet/auth.py
@@ -73,13 +66,13 @@ class AgentNode(FleetNode):
         self.status_pub = self.create_publisher(UInt64MultiArray, qos.agent_status_topic(self.uav_id),
                                                 qos.status_qos())
         self._publish_status()
-        self.get_logger().info(f"agent of UAV {self.uav_id}: {self.architecture}, "
-                               f"{self.layout.size} parameters, selection {self.selection}")
+        self.get_logger().info(f"agent of UAV {self.uav_id} ({self.settings.algo}): "
+                               f"{self.policy.architecture}, {self.policy.layout.size} parameters, "
+                               f"selection {self.selection}")
 
-    @property
-    def newest_version(self) -> int:
-        """The newest valid parameter version received (staged or in use)."""
-        return self.staged[0] if self.staged is not None else self.version
+    actor = property(lambda self: self.policy.actor)
+    version = property(lambda self: self.policy.version)
+    newest_version = property(lambda self: self.policy.newest_version)  # staged or in use
 
     def _publish_status(self) -> None:
         status = AgentStatus(self.boot_id, self.newest_version)
@@ -91,30 +84,23 @@ class AgentNode(FleetNode):
         if not self.auth.accept_parameters(msg):
             return  # not signed by the fleet's learner: dropped, counted, logged at a rate limit
         try:
-            packet = convert.parse_parameters(msg)
-            values = parameters.validate(packet, self.uav_id, self.architecture, self.layout)
+            packet = convert.parse_parameters(msg, self.digest)  # a learner of another profile: dropped
         except MalformedError as exc:
             self.drop(exc.reason, f"parameters v{msg.version}")
             return
-        newest = self.newest_version
-        if packet.version <= newest:
-            self.drop(parameters.OLD_VERSION, f"parameters v{packet.version} (have v{newest})")
-            return
-        self.staged = (packet.version, values)  # swapped in between steps, before the next answer
-        self._publish_status()
+        if self.policy.offer(packet):  # staged: swapped in between steps, before the next answer
+            self._publish_status()
 
     def _swap(self) -> None:
-        if self.staged is not None:
-            version, values = self.staged
-            parameters.apply(self.actor, values)
-            self.get_logger().info(f"using actor parameters v{version} (was v{self.version})")
-            self.version, self.staged = version, None
+        line = self.policy.swap()
+        if line is not None:
+            self.get_logger().info(line)
 
     def _on_observation(self, msg: Observation) -> None:
         if not self.auth.accept_observation(msg):
             return  # not from the sim
         try:
-            raw = convert.parse_observation(msg, self.uav_id, self.obs_dim)
+            raw = convert.parse_observation(msg, self.uav_id, self.obs_dim, self.digest)
         except MalformedError as exc:
             self.drop(exc.reason, f"observation ({msg.episode}, {msg.step})")
             return

@@ -48,9 +48,10 @@ def parameter_descriptor(f: dataclasses.Field, hint: Any) -> ParameterDescriptor
         sym = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
         doc += f" [{', '.join(f'{sym[k]} {v}' for k, v in bounds.items())}]"
     d = ParameterDescriptor(name=f.name, description=doc.strip(), read_only=True)
-    if get_origin(hint) is Literal:
+    choices = f.metadata.get("choices") if f.metadata else None  # a registry's names (settings.algo)
+    if get_origin(hint) is Literal or choices is not None:
         d.type = ParameterType.PARAMETER_STRING
-        d.additional_constraints = "one of: " + ", ".join(map(str, get_args(hint)))
+        d.additional_constraints = "one of: " + ", ".join(map(str, choices() if choices else get_args(hint)))
     elif hint is bool:
         d.type = ParameterType.PARAMETER_BOOL
     elif hint is int:

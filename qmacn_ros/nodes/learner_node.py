@@ -1,4 +1,7 @@
-"""``learner``: replay buffer, quantum centralized critic, CTDE training, versioned actor parameters.
+"""``learner``: replay buffer, centralized critic, CTDE training, versioned actor parameters.
+
+The networks are those of the ``algo`` parameter (any algorithm of
+``qmacn_ros.learning.networks.ALGORITHMS``, built there as the offline trainer builds them).
 
 Every Experience from the sim (validated, normalised like the offline trainer does) goes into the
 replay buffer D. At the end of each training episode (the experience with ``done``), once D holds
@@ -18,21 +21,19 @@ import torch
 from qmacn_msgs.msg import ActorParameters, Experience
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.configuration import load_section, load_yaml, replace
-from qmacn_ros.env import load_env_config
+from qmacn_ros.configuration import load_yaml, replace
 from qmacn_ros.env.mobile_access import N_ACTIONS
+from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.fleet import auth, policy_file
 from qmacn_ros.fleet.drops import MalformedError, StepOrder
 from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, PublishStatus, SaveCheckpoint
-from qmacn_ros.fleet.networks import build_actor, build_critic
 from qmacn_ros.fleet.settings import LearnerSettings
 from qmacn_ros.fleet.status import AgentStatus, new_boot_id
-from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.learning.ctde import CTDELearner
+from qmacn_ros.learning.networks import NetworkSizes, build_networks
 from qmacn_ros.learning.replay import ReplayBuffer
 from qmacn_ros.nodes import convert, qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
-from qmacn_ros.quantum import QNNConfig
 
 
 class LearnerNode(FleetNode):
@@ -44,8 +45,8 @@ class LearnerNode(FleetNode):
         self.executor_kind = s.executor
         profile = resolve_profile(s.profile)
         self.profile_dict = load_yaml(profile)
-        self.env_config = load_env_config(str(profile))
-        training = load_section(profile, "training", TrainingConfig)
+        project = load_config(profile)
+        self.env_config, training = project.env, project.training
         overrides = {k: getattr(s, k) for k in ("learning_starts", "updates_per_episode") if getattr(s, k)}
         if "learning_starts" in overrides:
             overrides["learning_starts"] = max(overrides["learning_starts"], training.batch_size)
@@ -53,12 +54,11 @@ class LearnerNode(FleetNode):
         torch.set_num_threads(s.torch_threads)
         e = self.env_config
         self.n_uavs, self.obs_dim, self.state_dim = e.world.n_uavs, e.obs_dim, e.state_dim
-        actor_cfg = load_section(profile, "actor", QNNConfig)
-        critic_cfg = load_section(profile, "critic", QNNConfig)
-        actors = [build_actor(actor_cfg, self.obs_dim, N_ACTIONS, s.seed, m) for m in range(self.n_uavs)]
-        critic = build_critic(critic_cfg, self.state_dim, s.seed, self.n_uavs)
-        policy = policy_file.load_into(s.policy_file, actors, profile) if s.policy_file else None  # before v1
-        self.training = self.training.resolved(self.env_config, critic_cfg.beta)  # reward_scale: auto
+        sizes = NetworkSizes(self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS)
+        actors, critic = build_networks(s.algo, project.actor, project.critic, training, sizes, s.seed)
+        policy = (policy_file.load_into(s.policy_file, actors, profile, algo=s.algo)  # before v1
+                  if s.policy_file else None)
+        self.training = self.training.resolved(self.env_config, project.critic.beta)  # reward_scale: auto
         self.learner = CTDELearner(actors, critic, self.training)
         self.buffer = ReplayBuffer(self.training.buffer_capacity, self.state_dim, self.n_uavs, self.obs_dim,
                                    seed=s.seed, n_actions=N_ACTIONS)
@@ -66,7 +66,7 @@ class LearnerNode(FleetNode):
                                       log=self.get_logger().warning)  # fleet/auth.py
         self.boot_id = new_boot_id()
         self.loop = LearnerLoop(self.learner, self.buffer, self.training, s, self.env_config,
-                                self.profile_dict, self.boot_id)
+                                self.profile_dict, self.boot_id, s.algo)
         self.order = StepOrder()
         resumed = self.loop.resume_if_possible()
 
@@ -81,7 +81,7 @@ class LearnerNode(FleetNode):
                           Log: self._do_log, SaveCheckpoint: lambda e: self.loop.save()}
         self._run(resumed + self.loop.start())
         self.get_logger().info(
-            f"learner: {self.n_uavs} actors ({actors[0].architecture()}), critic "
+            f"learner ({s.algo}): {self.n_uavs} actors ({actors[0].architecture()}), critic "
             f"({critic.architecture()}), buffer {len(self.buffer)}/{self.buffer.capacity}, "
             f"learning starts at {self.training.learning_starts}, "
             f"{self.training.updates_per_episode} update(s) per episode, "
@@ -136,7 +136,8 @@ class LearnerNode(FleetNode):
         if not self.auth.accept_experience(msg):
             return  # not signed by the sim: dropped, counted, logged at a rate limit
         try:
-            t = convert.parse_experience(msg, self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS)
+            t = convert.parse_experience(msg, self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS,
+                                         self.loop.profile_digest)  # from a sim of another profile: dropped
         except convert.MalformedError as exc:
             self.drop(exc.reason, f"experience ({msg.episode}, {msg.step})")
             return
