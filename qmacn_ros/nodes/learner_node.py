@@ -136,8 +136,7 @@ class LearnerNode(FleetNode):
         if not self.auth.accept_experience(msg):
             return  # not signed by the sim: dropped, counted, logged at a rate limit
         try:
-            t = convert.parse_experience(msg, self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS,
-                                         self.loop.profile_digest)  # from a sim of another profile: dropped
+            t = convert.parse_experience(msg, self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS)
         except convert.MalformedError as exc:
             self.drop(exc.reason, f"experience ({msg.episode}, {msg.step})")
             return
