@@ -4,16 +4,18 @@
     python scripts/results_data.py pack EXPERIMENT_DIR docs/results/NAME   # after qmacn-experiment
     python scripts/results_data.py rebuild docs/results/NAME               # tables + figures from raw.tar.xz
 
-``pack`` stores every run's per-episode metrics (metrics.csv), evaluations (eval_*.npz: per-step curves
-and per-episode metrics of the greedy inference episodes) and summary.json, plus experiment.json (the
-resolved profile), in NAME/raw.tar.xz (xz-compressed; no networks). ``rebuild`` unpacks that archive
-into a temporary experiment folder and runs the same report as ``qmacn-experiment --report-only``
-(qmacn_ros.experiments.report.write_report), writing NAME/results.md and NAME/figures/*.png.
+``pack`` stores every run's per-episode metrics (metrics.csv, to 7 significant digits), evaluations
+(eval_*.npz: per-step curves and per-episode metrics of the greedy inference episodes) and summary.json,
+plus experiment.json (the resolved profile), in NAME/raw.tar.xz (xz-compressed; no networks).
+``rebuild`` unpacks that archive into a temporary experiment folder and runs the same report as
+``qmacn-experiment --report-only`` (qmacn_ros.experiments.report.write_report), writing NAME/results.md
+and NAME/figures/*.png.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import shutil
 import sys
@@ -28,6 +30,24 @@ from qmacn_ros.experiments.report import write_report
 RUN_FILES = ("metrics.csv", "summary.json", "eval_noisy.npz", "eval_noisy_strong.npz", "eval_trained.npz",
              "eval_untrained.npz")
 ARCHIVE = "raw.tar.xz"
+#: metrics.csv is stored with this many significant digits (the tables print 3; about half the archive size)
+SIGNIFICANT_DIGITS = 7
+
+
+def rounded_csv(text: str, digits: int = SIGNIFICANT_DIGITS) -> str:
+    """``text`` (a CSV with a header) with every non-integer number to ``digits`` significant digits."""
+    def cell(x: str) -> str:
+        try:
+            int(x)
+            return x
+        except ValueError:
+            try:
+                return f"{float(x):.{digits}g}"
+            except ValueError:
+                return x
+
+    lines = text.splitlines()
+    return "\n".join([lines[0], *(",".join(cell(x) for x in line.split(",")) for line in lines[1:])]) + "\n"
 
 
 def pack(experiment: Path, dest: Path) -> Path:
@@ -41,8 +61,16 @@ def pack(experiment: Path, dest: Path) -> Path:
         tar.add(experiment / "experiment.json", arcname="experiment.json")
         for run in runs:
             for name in RUN_FILES:
-                if (run / name).is_file():
-                    tar.add(run / name, arcname=str((run / name).relative_to(experiment)))
+                if not (run / name).is_file():
+                    continue
+                arcname = str((run / name).relative_to(experiment))
+                if name == "metrics.csv":
+                    data = rounded_csv((run / name).read_text()).encode()
+                    info = tarfile.TarInfo(arcname)
+                    info.size, info.mtime = len(data), int((run / name).stat().st_mtime)
+                    tar.addfile(info, io.BytesIO(data))
+                else:
+                    tar.add(run / name, arcname=arcname)
     print(f"packed {len(runs)} finished runs into {archive} ({archive.stat().st_size / 2**20:.1f} MiB)")
     return archive
 

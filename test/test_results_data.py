@@ -41,3 +41,9 @@ def test_pack_and_rebuild_give_the_same_report(tmp_path: Path) -> None:
     rebuilt = results_data.rebuild(dest)
     assert rebuilt.read_text() == (exp / "results.md").read_text()
     assert {p.name for p in (dest / "figures").glob("*.png")} >= {"training.png", "inference.png"}
+
+
+def test_rounded_csv_keeps_integers_and_rounds_floats() -> None:
+    results_data = load_script()
+    text = "episode,total_reward,updates\n0,29.374932420662844,8\n1,1e-20,9\n"
+    assert results_data.rounded_csv(text) == "episode,total_reward,updates\n0,29.37493,8\n1,1e-20,9\n"
