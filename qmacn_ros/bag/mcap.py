@@ -85,11 +85,6 @@ class McapFile:
         self.closed = False
 
     @property
-    def size_bytes(self) -> int:
-        """Bytes written so far, including the chunk not yet flushed."""
-        return self._file.tell() + self._chunk.data.tell()
-
-    @property
     def pending_bytes(self) -> int:
         """Bytes of messages buffered since the last flush."""
         return self._chunk.data.tell()
@@ -238,9 +233,3 @@ class McapFile:
             os.fsync(self._file.fileno())
         self._file.close()
         self.closed = True
-
-    def abandon(self) -> None:
-        """Close the file handle without writing anything more (the file stays salvageable)."""
-        if not self.closed:
-            self._file.close()
-            self.closed = True

@@ -42,7 +42,6 @@ class LinkResult:
     sinr_db: np.ndarray         # (B, N) SINR of the associated link, -inf unassociated
     qos: np.ndarray             # (B, N) q of each user (0 unserved)
     overlap: np.ndarray         # (B,) tau
-    n_candidates: np.ndarray    # (B, N) number of closing links
 
 
 class LinkModel:
@@ -153,7 +152,7 @@ class LinkModel:
         return LinkResult(
             serving_uav=np.where(served_user, serving, -1), served=served, qos_mn=qos_mn, rate_mbps=rate,
             shannon_mbps=shannon, sinr_db=np.where(associated, sinr_db, -np.inf), qos=q_user,
-            overlap=overlap, n_candidates=n_cand,
+            overlap=overlap,
         )
 
     def _inverse_width(self, beam: np.ndarray, src: np.ndarray, users_t: np.ndarray,

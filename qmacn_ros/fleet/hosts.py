@@ -76,7 +76,6 @@ FAST_REPAIR_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
   </profiles>
 </dds>
 """
-GROUND_PROCESSES = ("sim", "learner", "recorder")
 
 
 class HostsError(RuntimeError):

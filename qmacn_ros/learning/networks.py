@@ -55,7 +55,6 @@ ALGORITHMS: dict[str, Recipe] = {
 }
 RANDOM = "random"
 ALGORITHM_NAMES: tuple[str, ...] = (*ALGORITHMS, RANDOM)
-Algo = Literal[ALGORITHM_NAMES]  # type: ignore[valid-type]
 
 
 @dataclass(frozen=True)
