@@ -10,6 +10,7 @@ import os
 import random
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -28,6 +29,40 @@ def cpu_seconds(pid: int) -> float:
     with open(f"/proc/{pid}/stat") as fh:
         fields = fh.read().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class SpinnerClock:
+    """A busy loop started beside a process under test (same niceness): its CPU time is the CPU a process
+    at that niceness could have had, the wall time on an idle machine and far less on a loaded one.
+
+    Windows and deadlines measured on it mean the same on any machine load, where a wall-clock window
+    lets a busy loop pass under load (it gets a small share of a core) and a slow idle node fail.
+    """
+
+    def __enter__(self) -> SpinnerClock:
+        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        self.zero = cpu_seconds(self.proc.pid)
+        return self
+
+    def __call__(self) -> float:
+        return cpu_seconds(self.proc.pid) - self.zero
+
+    def sleep(self, seconds: float) -> None:
+        """Return once ``seconds`` pass on this clock."""
+        end = self() + seconds
+        self.wait_for(lambda: self() >= end, 2 * seconds, f"{seconds} s")
+
+    def wait_for(self, condition, seconds: float, what: str, wall_limit_s: float = 600.0) -> None:
+        """Return once ``condition()`` holds; fail if ``seconds`` pass on this clock first."""
+        end, wall_end = self() + seconds, time.monotonic() + wall_limit_s
+        while not condition():
+            assert self() < end, f"{what} took over {seconds} s of a busy loop's CPU time"
+            assert time.monotonic() < wall_end, f"{what}: the busy loop starved for {wall_limit_s} s"
+            time.sleep(0.05)
+
+    def __exit__(self, *exc) -> None:
+        self.proc.kill()
+        self.proc.wait()
 
 
 def start_agent(executor: str) -> subprocess.Popen:
@@ -91,13 +126,14 @@ def test_an_idle_node_does_not_spin_the_cpu_and_stops_on_a_signal(executor, stop
     proc = start_agent(executor)
     try:
         assert f"spinning on the {executor} executor" in wait_until_spinning(proc)
-        before, t0 = cpu_seconds(proc.pid), time.monotonic()
-        time.sleep(2.0)
-        busy = (cpu_seconds(proc.pid) - before) / (time.monotonic() - t0)
-        assert busy < 0.5, f"an idle agent used {busy:.0%} of a core"  # a busy loop uses ~100 %
-        proc.send_signal(stop)
-        code = proc.wait(timeout=10.0)
-        assert code == 0, proc.stdout.read()
+        with SpinnerClock() as clock:
+            before, start = cpu_seconds(proc.pid), clock()
+            clock.sleep(2.0)
+            busy = (cpu_seconds(proc.pid) - before) / (clock() - start)
+            assert busy < 0.5, f"an idle agent used {busy:.0%} of what a busy loop got"  # a busy loop: ~100 %
+            proc.send_signal(stop)
+            clock.wait_for(lambda: proc.poll() is not None, 10.0, "stopping on the signal")
+        assert proc.returncode == 0, proc.stdout.read()
     finally:
         if proc.poll() is None:
             proc.kill()
