@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,7 @@ from qmacn_ros.experiments.aggregate import read_metrics
 from qmacn_ros.experiments.profile import ProjectConfig, load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import train
+from qmacn_ros.learning.checkpoint import load_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL_YAML = """
@@ -92,6 +92,23 @@ def test_random_walk_runs_without_networks(tmp_path):
     assert np.all(np.isnan(read_metrics(out.directory / "metrics.csv")["critic_loss"]))
 
 
+# qmacn-train that stops for good just before its second checkpoint (after episode 4), so that the test
+# kills it at the same point every time (a kill at a poll of resume.pt raced the end of the run)
+HANG_AT_SECOND_CHECKPOINT = """
+import sys, threading
+from qmacn_ros.experiments import train_cli, trainer
+save, calls = trainer._save_batch_checkpoint, []
+def save_or_hang(batch, done):
+    calls.append(done)
+    if len(calls) == 2:
+        print(f"hanging before the checkpoint of episode {done}", flush=True)
+        threading.Event().wait()
+    save(batch, done)
+trainer._save_batch_checkpoint = save_or_hang
+sys.exit(train_cli.main(sys.argv[1:]))
+"""
+
+
 def test_killed_run_resumes_to_the_same_result(tmp_path):
     cfg = tmp_path / "small.yaml"
     cfg.write_text(SMALL_YAML)
@@ -112,16 +129,22 @@ def test_killed_run_resumes_to_the_same_result(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     victim = tmp_path / "killed"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "qmacn_ros.experiments.train_cli", *args, "--out", str(victim)],
+        [sys.executable, "-c", HANG_AT_SECOND_CHECKPOINT, *args, "--out", str(victim)],
         env=env,
-        stdout=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
+        text=True,
     )
-    deadline = time.monotonic() + 120
-    while not (victim / "resume.pt").exists() and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.005)
-    proc.send_signal(signal.SIGKILL)
-    assert proc.wait() == -signal.SIGKILL, "the run finished before it could be killed"
+    try:   # wait for the victim to say it hangs (or for its end: EOF), then kill it there
+        said = next((line for line in proc.stdout if line.startswith("hanging")), None)
+        assert said == "hanging before the checkpoint of episode 4\n", f"the run ended first ({proc.wait()})"
+        # killed between checkpoints: resume.pt holds episode 2, metrics.csv has rows past it to drop
+        assert len((victim / "metrics.csv").read_text().splitlines()) == 1 + 4
+        assert load_checkpoint(victim / "resume.pt")["progress"]["episodes_done"] == 2
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.stdout.close()
+    assert proc.wait() == -signal.SIGKILL
     assert not (victim / "summary.json").exists()
     assert train_cli.main([*args, "--out", str(victim)]) == 0
     assert filecmp.cmp(tmp_path / "full" / "metrics.csv", victim / "metrics.csv", shallow=False)
