@@ -5,7 +5,10 @@ Circuits (shapes from the profile's actor/critic sections and env dims):
   actor   the QuantumActor (default: 4 qubits, 6 blocks with CU3 ring, 5 observables, input 7)
   critic  the QuantumCritic (default: 4 qubits, 50 blocks with CU3 ring, <Z0>, input 200)
 Simulators, forward (fwd) and forward+backward of sum(outputs) w.r.t. the weights (f+b):
-  fused       this package's fused engine, autograd (the default)
+  fused       this package's fused engine, autograd (the default: hand-written adjoint backward of the
+              state propagation and of the CU3 ring, qmacn_ros/quantum/fused_adjoint.py)
+  fused-plain the same fused engine differentiated by autograd through plain torch ops (adjoint=False;
+              the default before fused_adjoint.py), measured side by side
   numpy1      (B = 1 forward only) the numpy single-input path over the same cached block matrices
               (``expectations_numpy``, the fleet agents' inference; qmacn_ros/quantum/fast.py)
   fused-ps    this package's fused engine, parameter-shift gradient
@@ -21,6 +24,8 @@ process CPU time per call (robust against other load on a shared machine), media
 within a time budget. fused fwd is the inference path (no_grad, block matrices cached while the
 weights do not change); fused fwd1 is the first forward after a weight update (matrices rebuilt).
 Expensive PennyLane combinations are skipped where noted (recorded as null with a reason).
+"stacked": the critics of R = 20 runs in one QuantumStack call (R x 32 samples), fwd+bwd, fused vs
+fused-plain, with the floor of R x 32 samples, and one critic with R x 32 samples for comparison.
 Prints a table and writes bench/results/qnn_throughput.json (with versions).
 
     python bench/qnn_throughput.py [--config config/default.yaml] [--budget 0.5] [--quick]
@@ -29,6 +34,7 @@ Prints a table and writes bench/results/qnn_throughput.json (with versions).
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import os
 import platform
@@ -46,7 +52,9 @@ import torch
 from qmacn_ros.configuration import load_section
 from qmacn_ros.quantum import QNNConfig, QuantumActor, QuantumCritic
 from qmacn_ros.quantum.circuit import Ansatz, reference_probabilities
+from qmacn_ros.quantum.fused import FusedCircuit
 from qmacn_ros.quantum.networks import QuantumNetwork
+from qmacn_ros.quantum.stacked import QuantumStack
 
 BATCHES = (1, 32, 1024)
 
@@ -132,6 +140,40 @@ def ours_fn(net: QuantumNetwork, x: torch.Tensor, backward: bool, rebuild: bool 
     return run
 
 
+def plain_copy(net: QuantumNetwork) -> QuantumNetwork:
+    """The same network (same weights) on the fused engine without the hand-written backward."""
+    twin = copy.deepcopy(net)
+    twin.fused = FusedCircuit(twin.ansatz, twin.complex_dtype, adjoint=False)
+    return twin
+
+
+def stacked_rows(make: Callable[[QNNConfig], QuantumNetwork], cfg: QNNConfig, rate: float, budget: float,
+                 runs: int = 20, batch: int = 32) -> dict:
+    """fwd+bwd of ``runs`` critics in one QuantumStack call, fused vs fused-plain, and the floor."""
+    nets = [make(cfg) for _ in range(runs)]
+    plain = [plain_copy(n) for n in nets]
+    x = torch.rand(runs, batch, nets[0].input_dim) * 2 - 1
+
+    def fb(members: list[QuantumNetwork]):
+        stack = QuantumStack(members)
+
+        def run() -> None:
+            for n in members:
+                n.zero_grad()
+            stack(x).sum().backward()
+
+        return run
+
+    row = {"circuit": "critic-stack", "runs": runs, "batch_per_run": batch,
+           "floor_fb_s": 3 * flops_forward(nets[0].ansatz, runs * batch) / rate}
+    row["fused_fb_s"], _ = timed(fb(nets), budget)
+    row["fused-plain_fb_s"], _ = timed(fb(plain), budget)
+    flat = x.reshape(runs * batch, -1)
+    row["single_fused_fb_s"], _ = timed(ours_fn(nets[0], flat, True), budget)
+    row["single_fused-plain_fb_s"], _ = timed(ours_fn(plain[0], flat, True), budget)
+    return row
+
+
 def numpy_fn(net: QuantumNetwork, x: torch.Tensor):
     """The numpy single-input path (``expectations_numpy``, what the fleet's agents call), B = 1."""
     one = x[0].numpy()
@@ -212,14 +254,15 @@ def main(argv: list[str] | None = None) -> int:
     rate = gemm_rate()
     import pennylane as qml
 
-    sims = ["fused", "fused-ps", "gates", "pl-dq", "pl-dq-ps", "pl-lq-adj"]
+    sims = ["fused", "fused-plain", "fused-ps", "gates", "pl-dq", "pl-dq-ps", "pl-lq-adj"]
     if args.quick:
-        sims = ["fused", "gates", "pl-dq"]
+        sims = ["fused", "fused-plain", "gates", "pl-dq"]
     rows = []
     for cname, (make, cfg) in build_circuits(args.config).items():
         net = make(cfg)
         net_ps = make(QNNConfig(**{**cfg.__dict__, "gradient": "parameter_shift"}))
         net_ps.load_state_dict(net.state_dict())
+        net_plain = plain_copy(net)
         for batch in BATCHES:
             x = torch.rand(batch, net.input_dim) * 2 - 1
             flops = flops_forward(net.ansatz, batch)
@@ -242,6 +285,8 @@ def main(argv: list[str] | None = None) -> int:
                             row["fused_fwd1_s"], _ = timed(ours_fn(net, x, False, rebuild=True), args.budget)
                         if not backward and batch == 1:
                             row["numpy1_fwd_s"], _ = timed(numpy_fn(net, x), args.budget, max_reps=2000)
+                    elif sim == "fused-plain":
+                        fn = ours_fn(net_plain, x, backward)
                     elif sim == "fused-ps":
                         fn = ours_fn(net_ps, x, backward)
                     elif sim == "gates":
@@ -256,6 +301,10 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(row)
             print_row(row, sims)
             sys.stdout.flush()
+    make, cfg = build_circuits(args.config)["critic"]
+    stacked = stacked_rows(make, cfg, rate, args.budget)
+    print("\ncritic fwd+bwd, ms: " + ", ".join(f"{k[:-2]} {v * 1e3:.3g}" for k, v in stacked.items()
+                                              if k.endswith("_s")))
     from importlib.metadata import version
 
     result = {
@@ -268,8 +317,14 @@ def main(argv: list[str] | None = None) -> int:
                      "pennylane_lightning": version("pennylane_lightning")},
         "notes": "process CPU seconds per call (median), one thread; 'speedup' = pl-dq / fused (fwd: "
                  "pl-dq fwd / fused fwd1, i.e. both building the circuit); TorchQuantum not installed "
-                 "(its metadata would replace the pinned torch)",
+                 "(its metadata would replace the pinned torch); fused-plain = the fused engine without "
+                 "the hand-written backward (FusedCircuit(adjoint=False)); vs_floor = fb time / floor_fb",
         "rows": rows,
+        "stacked": stacked,
+        "vs_floor": [{"circuit": r["circuit"], "batch": r.get("batch", r.get("runs")),
+                      "fused_fb": r["fused_fb_s"] / r["floor_fb_s"],
+                      "fused-plain_fb": r["fused-plain_fb_s"] / r["floor_fb_s"]}
+                     for r in [*rows, stacked] if r.get("fused-plain_fb_s")],
         "speedup": [{"circuit": r["circuit"], "batch": r["batch"],
                      "fwd": r.get("pl-dq_fwd_s", 0) / r["fused_fwd1_s"],
                      "fb": r.get("pl-dq_fb_s", 0) / r["fused_fb_s"]} for r in rows if r.get("pl-dq_fb_s")],
@@ -289,7 +344,8 @@ def _ms(v: float | None) -> str:
 
 def print_row(row: dict, sims: list[str]) -> None:
     global _HEADER_DONE
-    cols = ["fused_fwd", "numpy1_fwd", "fused_fwd1", "fused_fb", "fused-ps_fb", "gates_fwd", "gates_fb",
+    cols = ["fused_fwd", "numpy1_fwd", "fused_fwd1", "fused_fb", "fused-plain_fwd", "fused-plain_fb",
+            "fused-ps_fb", "gates_fwd", "gates_fb",
             "pl-dq_fwd", "pl-dq_fb", "pl-dq-ps_fb", "pl-lq-adj_fb", "floor_fwd", "floor_fb"]
     cols = [c for c in cols if c.rsplit("_", 1)[0] in sims or c.startswith(("floor", "fused_fwd1", "numpy1"))]
     if not _HEADER_DONE:

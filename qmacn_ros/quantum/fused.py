@@ -21,6 +21,7 @@ from torch import Tensor
 
 from qmacn_ros.quantum import engine, gates
 from qmacn_ros.quantum.circuit import Ansatz, entangler_matrix
+from qmacn_ros.quantum.fused_adjoint import propagate, ring_rows
 
 
 def _kron_all(mat: Tensor, n: int) -> Tensor:
@@ -31,11 +32,18 @@ def _kron_all(mat: Tensor, n: int) -> Tensor:
 
 
 class FusedCircuit:
-    """Fused simulator of one :class:`Ansatz` at one complex precision."""
+    """Fused simulator of one :class:`Ansatz` at one complex precision.
 
-    def __init__(self, ansatz: Ansatz, dtype: torch.dtype) -> None:
+    ``adjoint`` (default True): differentiable calls use the hand-written backward passes of
+    fused_adjoint.py (adjoint-method state propagation, controlled-U3 ring by gathers); False: plain
+    torch ops throughout, differentiated by autograd (the same numbers to float rounding, slower; kept
+    as the reference and for the side-by-side bench).
+    """
+
+    def __init__(self, ansatz: Ansatz, dtype: torch.dtype, adjoint: bool = True) -> None:
         self.ansatz = ansatz
         self.dtype = dtype
+        self.adjoint = adjoint
         self.real_dtype = torch.float64 if dtype == torch.complex128 else torch.float32
         n = ansatz.qubits
         self.dim = 2**n
@@ -78,22 +86,37 @@ class FusedCircuit:
             f = ut[..., j, :, :]
             size = rows.shape[-1] * 2
             rows = (rows[..., :, None, :, None] * f[..., None, :, None, :]).reshape(*f.shape[:-2], size, size)
-        if a.pairs and a.entangler == "cu3":
+        if a.pairs and a.entangler == "cu3" and self.adjoint:
+            targets = gates.u3(w[..., n:, 0], w[..., n:, 1], w[..., n:, 2])  # (*S, K, pairs, 2, 2)
+            rows = ring_rows(rows, targets, a.pairs, n)
+        elif a.pairs and a.entangler == "cu3":
             ring = entangler_matrix(a, w[..., n:, :], self.dtype)  # (*S, K, pairs, 4, 4)
             for i, pair in enumerate(a.pairs):
                 rows = engine.apply_gate(rows, ring[..., i, :, :], pair, n)
         return rows @ self._right[blocks]
 
-    def phases(self, angles: Tensor) -> Tensor:
-        """Per-sample diagonals D (B, C, 2^q) = exp(-i/2 * sum_j a_j z_j(b))."""
-        theta = -0.5 * (angles.to(self.real_dtype) @ self._signs)
+    def phases(self, angles: Tensor, chunk_major: bool = False) -> Tensor:
+        """Per-sample diagonals D (*P, B, C, 2^q) = exp(-i/2 * sum_j a_j z_j(b)) from angles (*P, B, C, q);
+        ``chunk_major``: laid out (C, *P, B, 2^q) instead (contiguous per chunk)."""
+        angles = angles.to(self.real_dtype)
+        if chunk_major:
+            angles = angles.movedim(-2, 0)
+        theta = -0.5 * (angles @ self._signs)
         return torch.complex(torch.cos(theta), torch.sin(theta))  # (torch.polar is ~10x slower)
 
     def amplitudes(self, matrices: Tensor, angles: Tensor) -> Tensor:
         """Final state (*S, B, 2^q) from block matrices (*S, K, d, d) and angles (B, C, q) shared by
         every parameter set, or (*S, B, C, q) with one input batch per set (stacked runs)."""
-        phases = self.phases(angles)  # (*S?, B, C, d)
         chunks = self.ansatz.chunks
+        if self.adjoint:
+            phases = self.phases(angles, chunk_major=True)  # (C, *S?, B, d)
+            if torch.is_grad_enabled() and (matrices.requires_grad or phases.requires_grad):
+                return propagate(matrices, phases)
+            psi = (phases[0] * (1.0 / math.sqrt(self.dim))) @ matrices[..., 0, :, :]
+            for k in range(1, matrices.shape[-3]):
+                psi = psi.mul_(phases[k % chunks]) @ matrices[..., k, :, :]
+            return psi
+        phases = self.phases(angles)  # (*S?, B, C, d)
         lead = matrices.shape[:-3]
         first = phases[..., 0, :] * (1.0 / math.sqrt(self.dim))
         psi = first.expand(*lead, *first.shape[-2:]) @ matrices[..., 0, :, :]
