@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from qmacn_ros.env import MobileAccessEnv, load_env_config, with_noise
+from qmacn_ros.env import EnvConfig, MobileAccessEnv, StepInfo, load_env_config, with_noise
 from qmacn_ros.env.placement import (
     best_tiling,
     evaluate_placement,
@@ -38,18 +38,28 @@ def summary(values: np.ndarray) -> dict:
     return {"mean": float(v.mean()), "sem": float(v.std(ddof=1) / np.sqrt(len(v)))}
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def parse_args(argv: list[str] | None, description: str, out: Path) -> argparse.Namespace:
+    """--config, --episodes, --seed, --out (also bench/kmeans_placement.py's: the same episodes)."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--config", default=str(ROOT / "config" / "default.yaml"))
     parser.add_argument("--episodes", type=int, default=400)
     parser.add_argument("--seed", type=int, default=5)
-    parser.add_argument("--out", default=str(ROOT / "docs" / "results" / "placement_ceiling.json"))
-    args = parser.parse_args(argv)
-    start = time.time()
+    parser.add_argument("--out", default=str(out))
+    return parser.parse_args(argv)
+
+
+def episodes(args: argparse.Namespace) -> tuple[EnvConfig, np.ndarray, MobileAccessEnv, StepInfo]:
+    """The ideal profile, the episode seeds, a batched env over them and its reset's info (the users)."""
     cfg = with_noise(load_env_config(args.config), "none")
     seeds = np.random.default_rng(args.seed).integers(0, 2**63 - 1, size=args.episodes)
     env = MobileAccessEnv(cfg, len(seeds))
-    info = env.reset(episode_seeds=seeds).info
+    return cfg, seeds, env, env.reset(episode_seeds=seeds).info
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv, __doc__.splitlines()[0], ROOT / "docs" / "results" / "placement_ceiling.json")
+    start = time.time()
+    cfg, seeds, env, info = episodes(args)
     users = (info.user_xy, info.requested_rate_mbps, info.traffic_class)
     rows: dict[str, dict] = {}
 

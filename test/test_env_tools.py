@@ -101,6 +101,27 @@ def test_kmeans_finds_separated_clusters():
     assert np.all(dist < 40)
 
 
+def test_kmeans_is_a_converged_best_of_restarts_and_reproducible():
+    users = np.random.default_rng(3).random((25, 2)) * 3000.0
+    found = kmeans_placement(users, 4, np.random.default_rng(1))
+    label = ((users[:, None] - found[None]) ** 2).sum(-1).argmin(1)
+    # Lloyd converged: each centre is the mean of the users nearest to it
+    np.testing.assert_allclose(found, [users[label == j].mean(0) for j in range(4)], atol=1e-9)
+    np.testing.assert_array_equal(found, kmeans_placement(users, 4, np.random.default_rng(1)))
+    inertia = ((users[:, None] - found[None]) ** 2).sum(-1).min(1).sum()
+    once = [kmeans_placement(users, 4, np.random.default_rng(s), restarts=1) for s in range(20)]
+    assert inertia <= min(((users[:, None] - c[None]) ** 2).sum(-1).min(1).sum() for c in once) + 1e-6
+
+
+def test_kmeans_with_fewer_distinct_users_than_uavs_puts_a_uav_on_each():
+    users = np.array([[100.0, 200.0], [100.0, 200.0], [900.0, 50.0]])
+    found = kmeans_placement(users, 4, np.random.default_rng(0))
+    assert found.shape == (4, 2)
+    assert {tuple(c) for c in found} == {(100.0, 200.0), (900.0, 50.0)}
+    with pytest.raises(ValueError, match=r"\(N, 2\)"):
+        kmeans_placement(np.empty((0, 2)), 4, np.random.default_rng(0))
+
+
 def test_placement_above_every_user_serves_all():
     cfg = EnvConfig()
     users = np.array([[[300.0, 300.0], [2700.0, 300.0], [300.0, 2700.0], [2700.0, 2700.0]]])

@@ -6,9 +6,11 @@ station-keeping policies fly to such placements (``fly_to_targets``).
 
 from __future__ import annotations
 
+import warnings
 from typing import Literal
 
 import numpy as np
+from scipy.cluster.vq import kmeans2
 
 from qmacn_ros.env.config import EnvConfig
 from qmacn_ros.env.links import LinkModel
@@ -18,38 +20,25 @@ Method = Literal["kmeans", "random", "tiling"]
 
 def kmeans_placement(user_xy: np.ndarray, n_uavs: int, rng: np.random.Generator, *,
                      restarts: int = 8, iterations: int = 100) -> np.ndarray:
-    """Lloyd's k-means (k-means++ seeding, best of ``restarts``) of ``user_xy`` (N, 2) -> (n_uavs, 2)."""
+    """k-means of ``user_xy`` (N, 2) -> (n_uavs, 2): the lowest-inertia result of ``restarts`` runs of
+    SciPy's ``kmeans2`` (k-means++ seeding from ``rng``, ``iterations`` Lloyd steps; a centre that loses
+    every point stays where it was). Fewer distinct users than UAVs: the users themselves (inertia 0).
+    docs/environment.md "Static placement reference" has its check against the hand-written version."""
     pts = np.asarray(user_xy, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) == 0:
         raise ValueError(f"user_xy must be (N, 2) with N >= 1, got {pts.shape}")
+    distinct = np.unique(pts, axis=0)
+    if len(distinct) <= n_uavs:          # kmeans2's ++ seeding would divide by a zero total distance
+        return distinct[np.arange(n_uavs) % len(distinct)]
     best, best_inertia = None, np.inf
     for _ in range(restarts):
-        centres = _kmeans_pp(pts, n_uavs, rng)
-        for _ in range(iterations):
-            d2 = ((pts[:, None, :] - centres[None, :, :]) ** 2).sum(-1)
-            label = d2.argmin(1)
-            new = centres.copy()
-            for j in range(n_uavs):
-                members = pts[label == j]
-                if len(members):
-                    new[j] = members.mean(0)
-            if np.allclose(new, centres):
-                break
-            centres = new
+        with warnings.catch_warnings():  # an emptied cluster keeps its centre (kmeans2 warns each time)
+            warnings.filterwarnings("ignore", "One of the clusters is empty", UserWarning)
+            centres, _ = kmeans2(pts, n_uavs, iter=iterations, minit="++", rng=rng)
         inertia = ((pts[:, None, :] - centres[None]) ** 2).sum(-1).min(1).sum()
         if inertia < best_inertia:
             best, best_inertia = centres, inertia
     return best
-
-
-def _kmeans_pp(pts: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-    centres = [pts[rng.integers(len(pts))]]
-    for _ in range(1, k):
-        d2 = ((pts[:, None, :] - np.asarray(centres)[None]) ** 2).sum(-1).min(1)
-        total = d2.sum()
-        idx = rng.choice(len(pts), p=d2 / total) if total > 0 else rng.integers(len(pts))
-        centres.append(pts[idx])
-    return np.asarray(centres, dtype=float)
 
 
 def random_placement(config: EnvConfig, rng: np.random.Generator) -> np.ndarray:
