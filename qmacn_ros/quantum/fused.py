@@ -79,7 +79,11 @@ class FusedCircuit:
         """
         a, n = self.ansatz, self.ansatz.qubits
         w = weights.to(self.real_dtype)
-        u = gates.u3(w[..., :n, 0], w[..., :n, 1], w[..., :n, 2]) @ self._v1  # (*S, K, q, 2, 2)
+        if self.adjoint:  # one U3 build for the qubits' U3s and the CU3 targets: (*S, K, rows, 2, 2)
+            every = gates.u3(w[..., 0], w[..., 1], w[..., 2])
+            u = every[..., :n, :, :] @ self._v1
+        else:
+            u = gates.u3(w[..., :n, 0], w[..., :n, 1], w[..., :n, 2]) @ self._v1  # (*S, K, q, 2, 2)
         ut = u.transpose(-1, -2)
         rows = ut[..., 0, :, :]
         for j in range(1, n):
@@ -87,8 +91,7 @@ class FusedCircuit:
             size = rows.shape[-1] * 2
             rows = (rows[..., :, None, :, None] * f[..., None, :, None, :]).reshape(*f.shape[:-2], size, size)
         if a.pairs and a.entangler == "cu3" and self.adjoint:
-            targets = gates.u3(w[..., n:, 0], w[..., n:, 1], w[..., n:, 2])  # (*S, K, pairs, 2, 2)
-            rows = ring_rows(rows, targets, a.pairs, n)
+            rows = ring_rows(rows, every[..., n:, :, :], a.pairs, n)
         elif a.pairs and a.entangler == "cu3":
             ring = entangler_matrix(a, w[..., n:, :], self.dtype)  # (*S, K, pairs, 4, 4)
             for i, pair in enumerate(a.pairs):
