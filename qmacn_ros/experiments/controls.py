@@ -3,8 +3,9 @@
 Each control changes one ingredient of QMACN or CMARL (docs/training.md "Controls"); the ingredient
 claims below compare two runs that differ in that ingredient only, paired on their shared seeds, and are
 Holm-corrected together as one table (separately from the paper's claims). The ceiling table puts every
-run's greedy support in the ideal env next to the best user-blind static tiling (the most that actors
-which never see the users can serve) and the k-means oracle.
+run's greedy support in its training env (eval_trained: the ideal env but for the noise-trained
+benchmarks, which are evaluated in their own noise) next to the best user-blind static tiling (the
+most that actors which never see the users can serve) and the k-means oracle.
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ def ingredient_claims(results: Results, frac: float) -> list[tuple[str, Summary,
 
 def ceiling_rows(results: Results, ceiling: float | None, oracle: float | None,
                  fmt: Callable[[Summary], str]) -> list[str]:
-    """Markdown rows: every run's greedy support (ideal env, its trained networks) against the ceiling."""
+    """Markdown rows: every run's greedy support (its training env, its trained networks) against the ceiling
+    (ideal env)."""
     lines = [
         "| run | greedy support (trained) | share of the user-blind ceiling | best seed | untrained |",
         "|---|---|---|---|---|",

@@ -452,7 +452,10 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
                   f"\"Controls\"); Holm's correction over the {len(controls)} claims of this table.", "",
                   *claims_table(controls)]
     if static:
-        lines += ["", "## How close each run comes to the user-blind ceiling (greedy, ideal env)", "",
+        lines += ["", "## How close each run comes to the user-blind ceiling (greedy)", "",
+                  "Greedy support of the trained fleet in its training environment (the ideal env but for "
+                  "the noise-trained runs), 100 evaluation episodes per seed; the static references hover "
+                  "in the ideal env.", "",
                   *ceiling_rows(results, static.get("tiling", {}).get("mean_support_rate"),
                                 static.get("kmeans", {}).get("mean_support_rate"), fmt)]
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
