@@ -70,7 +70,7 @@ class Rogue:
                 uav_id=msg.uav_id, architecture=msg.architecture, values=array.array("f", values.tobytes()),
                 names=list(msg.names),
                 ranks=msg.ranks, shape_dims=msg.shape_dims, checksum=parameters.checksum(values),
-                signature=msg.signature)
+                profile_digest=msg.profile_digest, signature=msg.signature)  # the digest is no secret
             if own_signature:
                 forged.signature = self.own_key.sign(auth.parameters_bytes(forged))
             self.param_pub.publish(forged)
@@ -89,7 +89,7 @@ class Rogue:
         # an observation of a later step: an agent that took it would skip the real ones as stale
         self.obs_pubs[m].publish(Observation(episode=msg.episode, step=msg.step + 2, uav_id=m,
                                              values=msg.values, alive=True, explore=True, epsilon=1.0,
-                                             signature=ROGUE_MARK))
+                                             profile_digest=msg.profile_digest, signature=ROGUE_MARK))
         self.sent["observations"] += 1
 
     def _on_experience(self, msg):
@@ -101,7 +101,8 @@ class Rogue:
                                         obs_dim=msg.obs_dim, state=msg.state, observations=msg.observations,
                                         actions=msg.actions, reward=99.0, next_state=msg.next_state,
                                         next_observations=msg.next_observations, done=msg.done,
-                                        terminal=msg.terminal, signature=msg.signature))
+                                        terminal=msg.terminal, profile_digest=msg.profile_digest,
+                                        signature=msg.signature))
         self.sent["experiences"] += 1
 
 

@@ -40,7 +40,8 @@ def _params(version=3, uav_id=1, seed=0):
     values = np.random.default_rng(seed).normal(size=12).astype(np.float32)
     return SimpleNamespace(version=version, uav_id=uav_id, architecture="quantum-actor:qubits=3,layers=1",
                            values=values, names=["w", "b"], ranks=bytes([2, 1]), shape_dims=[2, 4, 4],
-                           checksum=zlib.crc32(values.astype("<f4").tobytes()), signature=b"")
+                           checksum=zlib.crc32(values.astype("<f4").tobytes()), profile_digest="0123abcd",
+                           signature=b"")
 
 
 def _move(uav_id=1, episode=2, step=7):
@@ -51,7 +52,7 @@ def _move(uav_id=1, episode=2, step=7):
 
 def _observation(uav_id=1):
     return SimpleNamespace(episode=2, step=7, uav_id=uav_id, values=np.arange(6, dtype=np.float32) * 10.5,
-                           alive=True, explore=True, epsilon=0.25, signature=b"")
+                           alive=True, explore=True, epsilon=0.25, profile_digest="0123abcd", signature=b"")
 
 
 def _experience(seed=0):
@@ -61,7 +62,7 @@ def _experience(seed=0):
                            observations=rng.random(18, dtype=np.float32),
                            actions=bytes([0, 4, 2]), reward=1.5, next_state=rng.random(12, dtype=np.float32),
                            next_observations=rng.random(18, dtype=np.float32), done=False, terminal=False,
-                           signature=b"")
+                           profile_digest="0123abcd", signature=b"")
 
 
 def _raw_private(path):
@@ -102,7 +103,8 @@ def test_move_bytes_field_by_field():
 def test_observation_bytes_field_by_field():
     o = _observation()
     expected = (b"qmacn/observation/1\0" + struct.pack("<IIB", 2, 7, 1) + struct.pack("<I", 6)
-                + (np.arange(6, dtype="<f4") * 10.5).tobytes() + b"\x01\x01" + struct.pack("<f", 0.25))
+                + (np.arange(6, dtype="<f4") * 10.5).tobytes() + b"\x01\x01" + struct.pack("<f", 0.25)
+                + struct.pack("<I", 8) + b"0123abcd")
     assert auth.observation_bytes(o) == expected
 
 
@@ -114,7 +116,7 @@ def test_parameters_bytes_field_by_field():
                 + struct.pack("<I", 12) + p.values.astype("<f4").tobytes()
                 + struct.pack("<I", 2) + s("w") + s("b")
                 + struct.pack("<I", 2) + bytes([2, 1]) + struct.pack("<I", 3) + struct.pack("<3I", 2, 4, 4)
-                + struct.pack("<I", p.checksum))
+                + struct.pack("<I", p.checksum) + s("0123abcd"))
     assert auth.parameters_bytes(p) == expected
 
 
@@ -251,7 +253,8 @@ def test_tampered_bytes_of_signatures_rejected(keys):
 def test_tampered_experience_and_observation_rejected(keys):
     agent, sim, learner, _ = _guards(keys)
     e = sim.sign_experience(_experience())
-    for field, value in (("reward", 9.0), ("step", 6), ("done", True), ("actions", bytes([1, 4, 2]))):
+    for field, value in (("reward", 9.0), ("step", 6), ("done", True), ("actions", bytes([1, 4, 2])),
+                         ("profile_digest", "ffff0000")):
         bad = copy.deepcopy(e)
         setattr(bad, field, value)
         assert not learner.accept_experience(bad), field
@@ -260,7 +263,7 @@ def test_tampered_experience_and_observation_rejected(keys):
     bad.next_state[3] += 1.0
     assert not learner.accept_experience(bad)
     o = sim.sign_observation(_observation())
-    for field, value in (("epsilon", 0.5), ("alive", False), ("step", 99)):
+    for field, value in (("epsilon", 0.5), ("alive", False), ("step", 99), ("profile_digest", "ffff0000")):
         bad = copy.deepcopy(o)
         setattr(bad, field, value)
         assert not agent.accept_observation(bad), field

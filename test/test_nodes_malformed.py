@@ -15,7 +15,9 @@ from fleet_helpers import N_UAVS, fleet_keys, make_agent, make_learner, make_sim
 from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noqa: E402
 
 from qmacn_ros.configuration import ConfigError  # noqa: E402
+from qmacn_ros.env.config import load_env_config, profile_digest  # noqa: E402
 from qmacn_ros.fleet import auth, lockstep, parameters  # noqa: E402
+from qmacn_ros.fleet.drops import PROFILE_MISMATCH  # noqa: E402
 from qmacn_ros.nodes import convert, qos  # noqa: E402
 
 OBS_DIM = 2 + N_UAVS + 1
@@ -79,9 +81,9 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
     assert ros.spin_until(lambda: obs_pub.get_subscription_count() and par_pub.get_subscription_count())
     good = np.array([1500.0, 1500.0, 0.0, -1.0, 300.0, 3e5])
 
-    def obs(values=good, uav_id=1, step=0, explore=True, epsilon=0.1):
+    def obs(values=good, uav_id=1, step=0, explore=True, epsilon=0.1, digest=agent.digest):
         msg = convert.observation_msg(tap.get_clock().now().to_msg(), 0, step, uav_id, values, True, explore,
-                                      epsilon)
+                                      epsilon, profile_digest=digest)
         msg.signature = auth.hmac_tag(SIM_SIGNER.uav_keys[1], auth.observation_bytes(msg))  # agent 1's key
         obs_pub.publish(msg)
 
@@ -89,7 +91,10 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
     obs(values=good[:-1])
     obs(values=np.where(np.arange(6) == 2, np.nan, good))
     obs(epsilon=2.0)
-    expected = {convert.WRONG_UAV: 1, convert.WRONG_SIZE: 1, convert.NOT_FINITE: 1, convert.OUT_OF_RANGE: 1}
+    obs(digest="another profile")  # a sim started with another profile
+    obs(digest="")
+    expected = {convert.WRONG_UAV: 1, convert.WRONG_SIZE: 1, convert.NOT_FINITE: 1, convert.OUT_OF_RANGE: 1,
+                PROFILE_MISMATCH: 2}
     assert ros.spin_until(lambda: agent.drops.as_dict() == expected), agent.drops.as_dict()
     assert agent.answered == 0
     obs(step=5)
@@ -97,7 +102,8 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
     assert ros.spin_until(lambda: agent.drops["stale_step"] == 1)
     assert agent.answered == 1
 
-    packet = parameters.pack(learner.learner.actors[1], uav_id=1, version=7)
+    assert agent.digest == learner.loop.profile_digest == profile_digest(load_env_config(profile))
+    packet = parameters.pack(learner.learner.actors[1], uav_id=1, version=7, profile_digest=agent.digest)
     msg = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
     bad_length = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
     bad_length.values = array.array("f", packet.values[:-1].tobytes())
@@ -113,9 +119,12 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
     bad_nan = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
     bad_nan.values = array.array("f", nan_values.tobytes())
     bad_nan.checksum = parameters.checksum(nan_values)
+    bad_profile = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
+    bad_profile.profile_digest = "another profile"  # a learner started with another profile
     reasons = [parameters.WRONG_LENGTH, parameters.WRONG_CHECKSUM, parameters.WRONG_ARCHITECTURE,
-               parameters.WRONG_SHAPE, parameters.NOT_FINITE]
-    for bad, reason in zip((bad_length, bad_checksum, bad_arch, bad_ranks, bad_nan), reasons, strict=True):
+               parameters.WRONG_SHAPE, parameters.NOT_FINITE, parameters.WRONG_PROFILE]
+    for bad, reason in zip((bad_length, bad_checksum, bad_arch, bad_ranks, bad_nan, bad_profile), reasons,
+                           strict=True):
         par_pub.publish(LEARNER_SIGNER.sign_parameters(bad))  # one at a time: the topic keeps the last M
         assert ros.spin_until(lambda reason=reason: agent.drops[reason] == 1), (reason, agent.drops.as_dict())
     obs(step=6)
@@ -138,10 +147,11 @@ def test_learner_drops_bad_experiences(ros, profile):
     state = rng.random(STATE_DIM)
     observations = rng.random((N_UAVS, OBS_DIM)) * 100
 
-    def exp(step=0, state=state, observations=observations, actions=(0, 1, 2), reward=0.5):
+    def exp(step=0, state=state, observations=observations, actions=(0, 1, 2), reward=0.5,
+            digest=learner.loop.profile_digest):
         pub.publish(SIM_SIGNER.sign_experience(convert.experience_msg(
             tap.get_clock().now().to_msg(), 0, step, state, observations, np.asarray(actions), reward, state,
-            observations, False, False)))
+            observations, False, False, profile_digest=digest)))
 
     exp(state=state[:-1])
     exp(observations=observations[:2])
@@ -149,7 +159,8 @@ def test_learner_drops_bad_experiences(ros, profile):
     exp(actions=(0, 9, 1))
     exp(reward=float("nan"))
     exp(state=np.where(np.arange(STATE_DIM) == 3, np.inf, state))
-    expected = {convert.WRONG_SIZE: 3, convert.OUT_OF_RANGE: 1, convert.NOT_FINITE: 2}
+    exp(digest="another profile")  # a sim started with another profile
+    expected = {convert.WRONG_SIZE: 3, convert.OUT_OF_RANGE: 1, convert.NOT_FINITE: 2, PROFILE_MISMATCH: 1}
     assert ros.spin_until(lambda: learner.drops.as_dict() == expected), learner.drops.as_dict()
     assert len(learner.buffer) == 0
     exp(step=2)

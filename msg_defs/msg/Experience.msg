@@ -15,4 +15,5 @@ float32[] next_state              # s'
 float32[] next_observations       # o'
 bool done                         # the episode ended with this transition (time limit or all batteries empty)
 bool terminal                     # the episode ended because no UAV is alive (no bootstrapping from s')
+string profile_digest             # the sim's env profile (qmacn_ros.env.config.profile_digest); a learner with another drops the experience
 uint8[] signature                 # HMAC-SHA256 (32 bytes) with the experience key, shared by the sim and the learner only, over every field above but the header (qmacn_ros/fleet/auth.py); empty when authentication is off

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import Counter
 
 STALE_STEP = "stale_step"  # an (episode, step) not newer than the last one accepted
+PROFILE_MISMATCH = "profile_mismatch"  # made under another env profile (qmacn_ros.env.config.profile_digest)
 
 
 class MalformedError(ValueError):
@@ -13,6 +14,14 @@ class MalformedError(ValueError):
     def __init__(self, reason: str, message: str) -> None:
         self.reason = reason
         super().__init__(f"{reason}: {message}")
+
+
+def check_profile(received: str, expected: str, what: str, reason: str = PROFILE_MISMATCH) -> None:
+    """Raise MalformedError(``reason``) unless ``received`` is this node's profile digest ``expected``: data
+    made under another env profile would be normalised with the wrong scales, so it is never used."""
+    if received != expected:
+        raise MalformedError(reason, f"{what} is from env profile {received or '(none)'}, this node runs "
+                                     f"{expected}: was it started with a different profile than the sim?")
 
 
 class DropCounter:

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from qmacn_ros.configuration import ConfigError
+from qmacn_ros.env.config import profile_digest
 from qmacn_ros.env.normalize import ObservationNormalizer, normalize_state
 from qmacn_ros.fleet import parameters
 from qmacn_ros.fleet.effects import Log
@@ -58,6 +59,7 @@ class LearnerLoop:
         self.learner, self.buffer, self.training, self.s = learner, buffer, training, settings
         self.env_config, self.profile_dict, self.boot_id, self.algo = env_config, profile_dict, boot_id, algo
         self.normalize_observations = ObservationNormalizer(env_config)
+        self.profile_digest = profile_digest(env_config)  # in every parameter packet; experiences must match
         self.rng = np.random.default_rng(settings.seed)
         self.version = 0
         self.experiences = 0
@@ -115,7 +117,8 @@ class LearnerLoop:
         """Every actor's parameters with the next version (saved with the next checkpoint)."""
         self.version += 1
         self.dirty = True
-        return PublishParameters(self.version, tuple(parameters.pack(actor, m, self.version)
+        digest = self.profile_digest
+        return PublishParameters(self.version, tuple(parameters.pack(actor, m, self.version, digest)
                                                       for m, actor in enumerate(self.learner.actors)))
 
     def start(self) -> list:

@@ -26,6 +26,7 @@ WRONG_LENGTH = "param_length"
 WRONG_CHECKSUM = "param_checksum"
 NOT_FINITE = "param_not_finite"
 OLD_VERSION = "param_old_version"
+WRONG_PROFILE = "param_profile"  # packed by a learner started with another env profile (drops.check_profile)
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,7 @@ class ParameterPacket:
     values: np.ndarray  # float32, flat
     layout: Layout
     checksum: int
+    profile_digest: str = ""  # the learner's env profile (qmacn_ros.env.config.profile_digest)
 
 
 def checksum(values: np.ndarray) -> int:
@@ -74,8 +76,8 @@ def layout_of(network: torch.nn.Module) -> Layout:
     return layout
 
 
-def pack(network: torch.nn.Module, uav_id: int, version: int) -> ParameterPacket:
-    """The packet of ``network``'s current parameters."""
+def pack(network: torch.nn.Module, uav_id: int, version: int, profile_digest: str = "") -> ParameterPacket:
+    """The packet of ``network``'s current parameters, made under the env profile ``profile_digest``."""
     values = network.get_flat_parameters().detach().cpu().numpy().astype(np.float32).reshape(-1)
     return ParameterPacket(
         version=int(version),
@@ -84,6 +86,7 @@ def pack(network: torch.nn.Module, uav_id: int, version: int) -> ParameterPacket
         values=values,
         layout=layout_of(network),
         checksum=checksum(values),
+        profile_digest=str(profile_digest),
     )
 
 

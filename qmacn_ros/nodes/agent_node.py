@@ -17,6 +17,7 @@ from qmacn_msgs.msg import ActorParameters, Move, Observation
 from std_msgs.msg import UInt64MultiArray
 
 from qmacn_ros.configuration import ConfigError
+from qmacn_ros.env.config import profile_digest
 from qmacn_ros.env.normalize import ObservationNormalizer
 from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.fleet import auth
@@ -43,7 +44,7 @@ class AgentNode(FleetNode):
             raise ConfigError("agent.uav_id", f"must be < the profile's {n_uavs} UAVs, got {self.uav_id}")
         torch.set_num_threads(self.settings.torch_threads)
         self.selection = project.training.action_selection
-        self.obs_dim = self.env_config.obs_dim
+        self.obs_dim, self.digest = self.env_config.obs_dim, profile_digest(self.env_config)  # the sim's
         self.normalize = ObservationNormalizer(self.env_config)
         # The learner builds its actors with the same algorithm and seed: version 0 is the same on both sides.
         self.policy = AgentPolicy(project, self.settings.algo, self.settings.seed, self.uav_id,
@@ -83,9 +84,9 @@ class AgentNode(FleetNode):
         if not self.auth.accept_parameters(msg):
             return  # not signed by the fleet's learner: dropped, counted, logged at a rate limit
         try:
-            packet = convert.parse_parameters(msg)
+            packet = convert.parse_parameters(msg, self.digest)  # a learner of another profile: dropped
         except MalformedError as exc:
-            self.drop(exc.reason, f"parameters v{msg.version}")
+            self.drop(exc.reason, f"parameters v{msg.version}", exc)
             return
         if self.policy.offer(packet):  # staged: swapped in between steps, before the next answer
             self._publish_status()
@@ -99,9 +100,9 @@ class AgentNode(FleetNode):
         if not self.auth.accept_observation(msg):
             return  # not from the sim
         try:
-            raw = convert.parse_observation(msg, self.uav_id, self.obs_dim)
+            raw = convert.parse_observation(msg, self.uav_id, self.obs_dim, self.digest)
         except MalformedError as exc:
-            self.drop(exc.reason, f"observation ({msg.episode}, {msg.step})")
+            self.drop(exc.reason, f"observation ({msg.episode}, {msg.step})", exc)
             return
         key = (int(msg.episode), int(msg.step))
         if self.stale(self.order, key, "observation"):

@@ -116,10 +116,10 @@ class FleetNode(Node):
         self.done = Future()
         self.drops = DropCounter()
 
-    def drop(self, reason: str, what: str) -> None:
-        """Count a rejected input under ``reason`` and log it (at most once a second)."""
+    def drop(self, reason: str, what: str, why: Exception | None = None) -> None:
+        """Count a rejected input under ``reason``; log it, and ``why`` if given, at most once a second."""
         n = self.drops.add(reason)
-        self.get_logger().warning(f"dropped {what}: {reason} ({n} so far)", throttle_duration_sec=1.0)
+        self.get_logger().warning(f"dropped {what}: {why or reason} ({n} so far)", throttle_duration_sec=1.0)
 
     def publisher(self, row: Topic, uav_id: int | None = None, n_uavs: int = 0) -> Any:
         """A publisher of the topic table's ``row`` (qmacn_ros/fleet/topics.py): its type, name and QoS."""
@@ -139,7 +139,7 @@ class FleetNode(Node):
         try:
             return parse()
         except MalformedError as exc:
-            self.drop(exc.reason, what)
+            self.drop(exc.reason, what, exc)
             return None
 
     def stale(self, order: StepOrder, key: tuple[int, int], what: str) -> bool:

@@ -136,9 +136,10 @@ class LearnerNode(FleetNode):
         if not self.auth.accept_experience(msg):
             return  # not signed by the sim: dropped, counted, logged at a rate limit
         try:
-            t = convert.parse_experience(msg, self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS)
+            t = convert.parse_experience(msg, self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS,
+                                         self.loop.profile_digest)  # from a sim of another profile: dropped
         except convert.MalformedError as exc:
-            self.drop(exc.reason, f"experience ({msg.episode}, {msg.step})")
+            self.drop(exc.reason, f"experience ({msg.episode}, {msg.step})", exc)
             return
         key = (t.episode, t.step)
         if self.stale(self.order, key, "experience"):

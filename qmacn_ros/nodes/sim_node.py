@@ -17,6 +17,7 @@ from std_msgs.msg import UInt64MultiArray
 
 from qmacn_ros.configuration import load_section
 from qmacn_ros.env import MobileAccessEnv, load_env_config
+from qmacn_ros.env.config import profile_digest
 from qmacn_ros.fleet import auth, sim_loop, topics
 from qmacn_ros.fleet.settings import MAX_STEPS_AHEAD, SimSettings
 from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
@@ -44,6 +45,7 @@ class SimNode(FleetNode):
         self.auth = auth.sim_auth(s.authenticate, s.key_dir, n, drops=self.drops,
                                   log=self.get_logger().warning)  # fleet/auth.py
         self.coverage_m = coverage_radius_m(self.env_config)
+        self.digest = profile_digest(self.env_config)  # with every observation and experience
         self.obs_pubs = [self.publisher(topics.OBSERVATION, m) for m in range(n)]
         self._obs_msgs = [Observation() for _ in range(n)]  # reused every step (observation_msg)
         for m in range(n):
@@ -125,7 +127,7 @@ class SimNode(FleetNode):
         for m, pub in enumerate(self.obs_pubs):
             pub.publish(self.auth.sign_observation(convert.observation_msg(
                 stamp, e.episode, e.step, m, e.observations[m], e.alive[m], e.explore, e.epsilon,
-                reuse=self._obs_msgs[m])))
+                reuse=self._obs_msgs[m], profile_digest=self.digest)))
 
     def _do_views(self, e: sim_loop.Views) -> None:
         """UAV states, users and markers; built only when someone subscribes (they are for viewing)."""
@@ -144,7 +146,8 @@ class SimNode(FleetNode):
 
     def _do_experience(self, e: sim_loop.ExperienceOut) -> None:
         self._stamp = self.get_clock().now().to_msg()
-        self.exp_pub.publish(self.auth.sign_experience(convert.experience_msg(self._stamp, **vars(e))))
+        self.exp_pub.publish(self.auth.sign_experience(convert.experience_msg(
+            self._stamp, **vars(e), profile_digest=self.digest)))
 
     def _do_metrics(self, e: sim_loop.MetricsOut) -> None:
         self.metrics_pub.publish(convert.metrics_msg(self.get_clock().now().to_msg(), e.summary))
