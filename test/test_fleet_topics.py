@@ -108,3 +108,36 @@ def test_every_topic_the_nodes_create_is_in_the_table(ros, tmp_path):
             # a writer keeps the table's depth; a reader may keep more (qos.reader_qos, the recorder's)
             assert got.depth == want.depth if is_writer else got.depth >= want.depth, name
     assert seen == set(topics.TOPICS)
+
+
+def test_marker_view_rate_limits_and_publishes_only_when_watched():
+    pytest.importorskip("visualization_msgs.msg", reason="ROS messages missing: source scripts/env.sh")
+    from types import SimpleNamespace
+
+    import numpy as np
+    from builtin_interfaces.msg import Time
+
+    from qmacn_ros.nodes.markers import MarkerView
+
+    class Pub:
+        subscribers, sent = 0, []
+
+        def get_subscription_count(self):
+            return self.subscribers
+
+        def publish(self, msg):
+            self.sent.append(msg)
+
+    clock = [10.0]
+    pub = Pub()
+    view = MarkerView(pub, 100.0, period_s=0.1, clock=lambda: clock[0])
+    info = SimpleNamespace(uav_xy=np.zeros((1, 2, 2)), altitude_m=np.ones((1, 2)),
+                           alive=np.ones((1, 2), bool), user_xy=np.zeros((1, 3, 2)),
+                           serving_uav=np.array([[0, -1, 1]]))
+    view.publish(Time(), info)
+    assert pub.sent == []  # nobody watches
+    pub.subscribers = 1
+    for t in (10.0, 10.05, 10.1, 10.15):
+        clock[0] = t
+        view.publish(Time(), info)
+    assert len(pub.sent) == 2 and len(pub.sent[0].markers) == 2 * 2 + 1

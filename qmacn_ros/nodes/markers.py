@@ -8,6 +8,9 @@ upper bound on where a UAV can serve (interference and the beam pattern shrink i
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -18,6 +21,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from qmacn_ros.env.channel import range_for_level_m
 from qmacn_ros.env.config import EnvConfig
 from qmacn_ros.nodes.convert import header
+
+MARKER_PERIOD_S = 0.1  # markers are for viewing: at most 10 per second
 
 _PALETTE = [(0.89, 0.10, 0.11), (0.22, 0.49, 0.72), (0.30, 0.69, 0.29), (0.60, 0.31, 0.64),
             (1.00, 0.50, 0.00), (0.65, 0.34, 0.16), (0.97, 0.51, 0.75), (0.10, 0.75, 0.81)]
@@ -62,3 +67,21 @@ def fleet_markers(stamp: Time, uav_xy: np.ndarray, altitude_m: np.ndarray, alive
     users.colors = [uav_color(int(s)) if s >= 0 else _UNSERVED for s in np.asarray(serving_uav)]
     markers.append(users)
     return MarkerArray(markers=markers)
+
+
+class MarkerView:
+    """The sim's markers on ``publisher``: at most one array per ``period_s``, only while subscribed."""
+
+    def __init__(self, publisher: Any, coverage_m: float, period_s: float = MARKER_PERIOD_S,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.publisher, self.coverage_m, self.period_s, self.clock = publisher, coverage_m, period_s, clock
+        self._last = -math.inf
+
+    def publish(self, stamp: Time, info: Any) -> None:
+        """The markers of a step's ``StepInfo`` (batch row 0), unless some were published less than
+        ``period_s`` ago or nobody subscribes."""
+        now = self.clock()
+        if now - self._last >= self.period_s and self.publisher.get_subscription_count():
+            self._last = now
+            self.publisher.publish(fleet_markers(stamp, info.uav_xy[0], info.altitude_m[0], info.alive[0],
+                                                 info.user_xy[0], info.serving_uav[0], self.coverage_m))

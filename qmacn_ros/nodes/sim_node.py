@@ -24,9 +24,7 @@ from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.nodes import convert, qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
-from qmacn_ros.nodes.markers import coverage_radius_m, fleet_markers
-
-MARKER_PERIOD_S = 0.1  # markers are for viewing: at most 10 per second
+from qmacn_ros.nodes.markers import MarkerView, coverage_radius_m
 
 
 class SimNode(FleetNode):
@@ -56,8 +54,8 @@ class SimNode(FleetNode):
         self.uav_pub, self.users_pub, self.exp_pub, self.metrics_pub = (self.publisher(row) for row in (
             topics.UAV_STATES, topics.USERS, topics.EXPERIENCE, topics.EPISODE_METRICS))
         self.marker_pub = self.publisher(topics.MARKERS) if s.publish_markers else None
+        self.markers = MarkerView(self.marker_pub, self.coverage_m) if self.marker_pub else None
         self._stamp = self.get_clock().now().to_msg()
-        self._last_markers = -1.0
         self._handlers = {sim_loop.OpenStep: self._do_open, sim_loop.Views: self._do_views,
                           sim_loop.ExperienceOut: self._do_experience, sim_loop.MetricsOut: self._do_metrics,
                           sim_loop.Log: self.log, sim_loop.Finish: self._do_finish}
@@ -131,18 +129,14 @@ class SimNode(FleetNode):
 
     def _do_views(self, e: sim_loop.Views) -> None:
         """UAV states, users and markers; built only when someone subscribes (they are for viewing)."""
-        info, stamp = e.out.info, self._stamp
+        stamp = self._stamp
         if self.uav_pub.get_subscription_count():
             for msg in convert.uav_states_of(stamp, e, self.env.battery_j):
                 self.uav_pub.publish(msg)
         if self.users_pub.get_subscription_count():
             self.users_pub.publish(convert.users_of(stamp, e))
-        now = time.monotonic()
-        if (self.marker_pub is not None and now - self._last_markers >= MARKER_PERIOD_S
-                and self.marker_pub.get_subscription_count()):
-            self._last_markers = now
-            self.marker_pub.publish(fleet_markers(stamp, info.uav_xy[0], info.altitude_m[0], info.alive[0],
-                                                  info.user_xy[0], info.serving_uav[0], self.coverage_m))
+        if self.markers is not None:
+            self.markers.publish(stamp, e.out.info)
 
     def _do_experience(self, e: sim_loop.ExperienceOut) -> None:
         self._stamp = self.get_clock().now().to_msg()
