@@ -19,6 +19,10 @@ from qmacn_ros.quantum.param_shift import ParameterShift, ShiftPlan, parameter_s
 
 #: Largest qubit count simulated with fused block matrices (their size grows as 4^q).
 FUSED_MAX_QUBITS = 8
+#: Fewest blocks for which the fused engine uses its hand-written backward (fused_adjoint.py): it saves
+#: per block, but costs a little more per call, so below this the plain-autograd path is as fast or
+#: faster (bench/qnn_throughput.py, B = 32: 6-block actor 2.9 vs 2.6 ms, 50-block critic 4.6 vs 5.5 ms).
+ADJOINT_MIN_BLOCKS = 12
 #: Upper bound on simulated entries per chunk of shifted circuits (gate-by-gate parameter shift).
 _SHIFT_CHUNK_ELEMENTS = 1 << 22
 
@@ -44,7 +48,8 @@ class QuantumNetwork(nn.Module):
         self.table = engine.z_product_table(config.qubits, list(self.ansatz.observables), self.real_dtype)
         #: fused blocks (2^q x 2^q matrices) up to FUSED_MAX_QUBITS, gate by gate (None) above
         fused = config.qubits <= FUSED_MAX_QUBITS
-        self.fused = FusedCircuit(self.ansatz, self.complex_dtype) if fused else None
+        adjoint = self.ansatz.blocks >= ADJOINT_MIN_BLOCKS
+        self.fused = FusedCircuit(self.ansatz, self.complex_dtype, adjoint) if fused else None
         init = torch.empty(self.ansatz.weight_shape).uniform_(-config.init_scale, config.init_scale)
         self.weights = nn.Parameter(init)
         self._plan: ShiftPlan | None = None
