@@ -5,8 +5,8 @@ Circuits (shapes from the profile's actor/critic sections and env dims):
   actor   the QuantumActor (default: 4 qubits, 6 blocks with CU3 ring, 5 observables, input 7)
   critic  the QuantumCritic (default: 4 qubits, 50 blocks with CU3 ring, <Z0>, input 200)
 Simulators, forward (fwd) and forward+backward of sum(outputs) w.r.t. the weights (f+b):
-  fused       this package's fused engine, autograd (the default: hand-written adjoint backward of the
-              state propagation and of the CU3 ring, qmacn_ros/quantum/fused_adjoint.py)
+  fused       this package's fused engine, autograd (the default; for circuits of >= 12 blocks, i.e. the
+              critic, with the hand-written backward of qmacn_ros/quantum/fused_adjoint.py)
   fused-plain the same fused engine differentiated by autograd through plain torch ops (adjoint=False;
               the default before fused_adjoint.py), measured side by side
   numpy1      (B = 1 forward only) the numpy single-input path over the same cached block matrices
