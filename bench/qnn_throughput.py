@@ -49,12 +49,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np
 import torch
 
-from qmacn_ros.configuration import load_section
 from qmacn_ros.quantum import QNNConfig, QuantumActor, QuantumCritic
 from qmacn_ros.quantum.circuit import Ansatz, reference_probabilities
 from qmacn_ros.quantum.fused import FusedCircuit
 from qmacn_ros.quantum.networks import QuantumNetwork
 from qmacn_ros.quantum.stacked import QuantumStack
+from qmacn_ros.schema import load_section
 
 BATCHES = (1, 32, 1024)
 

@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from qmacn_ros.configuration import replace
 from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.learning import Batch, CTDELearner, NetworkSizes, build_networks
+from qmacn_ros.schema import replace
 
 FLEETS = (2, 4, 8, 16)
 USERS = (25, 100, 400)

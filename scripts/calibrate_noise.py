@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from qmacn_ros.configuration import replace
 from qmacn_ros.env import load_env_config, with_noise
 from qmacn_ros.env.info import noise_figures
 from qmacn_ros.env.placement import fly_to_targets, placement_reference
+from qmacn_ros.schema import replace
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBES = {"static": {"feedback": False, "start": "targets"},

@@ -43,13 +43,13 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np
 import torch
 
-from qmacn_ros.configuration import replace
 from qmacn_ros.env import MobileAccessEnv
 from qmacn_ros.env.bounds import return_upper_bound, reward_scale_for, reward_upper_bound
 from qmacn_ros.env.normalize import normalize_state
 from qmacn_ros.env.placement import best_tiling, station_keeping_actions
 from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.learning.networks import NetworkSizes, build_networks
+from qmacn_ros.schema import replace
 
 ROOT = Path(__file__).resolve().parents[1]
 GOAL_R2 = 0.5

@@ -41,13 +41,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from qmacn_ros.configuration import load_section
 from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.env.normalize import normalize_state
 from qmacn_ros.learning.classical import ClassicalCritic, matched_hidden
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.quantum import QNNConfig
 from qmacn_ros.quantum.networks import QuantumNetwork
+from qmacn_ros.schema import load_section
 
 #: The critic section of experiments 1-2 (docs/results.md) differed from today's profiles only here.
 OLD = {"input_scale": math.pi}

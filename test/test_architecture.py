@@ -34,7 +34,7 @@ def test_import_scanner_sees_rclpy(tmp_path):
 
 
 # the core's layers, lowest first: a module may import its own layer and the ones before it
-LAYERS = ("configuration", "seeding", "env", "quantum", "learning", "experiments")
+LAYERS = ("schema", "seeding", "env", "quantum", "learning", "experiments")
 
 
 def _qmacn_imports(path: Path) -> set[str]:

@@ -235,7 +235,7 @@ def test_recorder_process_killed_keeps_all_it_flushed_and_sigterm_closes_the_bag
 
 
 def test_recorder_rejects_bad_parameters(ros, tmp_path):
-    from qmacn_ros.configuration import ConfigError
+    from qmacn_ros.schema import ConfigError
 
     (tmp_path / "exists").mkdir()
     with pytest.raises(ConfigError, match="bag_path"):

@@ -18,7 +18,7 @@ from qmacn_ros.bag.reader import read_bag
 from qmacn_ros.bag.salvage import salvage_mcap
 from qmacn_ros.bag.typestore import custom_types, fleet_typestore, normalize_type_name
 from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
-from qmacn_ros.configuration import ConfigError, build
+from qmacn_ros.schema import ConfigError, build
 
 
 def test_every_qmacn_msgs_type_is_registered():

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from qmacn_ros.configuration import replace
 from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.env.bounds import max_user_quality, return_upper_bound, reward_scale_for, reward_upper_bound
 from qmacn_ros.env.placement import evaluate_placement, placement_reference
+from qmacn_ros.schema import replace
 
 DEFAULT = "config/default.yaml"
 

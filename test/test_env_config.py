@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from qmacn_ros.configuration import ConfigError
 from qmacn_ros.env.config import EnvConfig, build_env_config, load_env_config, with_noise
+from qmacn_ros.schema import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 

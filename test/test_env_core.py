@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from qmacn_ros.configuration import replace
 from qmacn_ros.env import EnvConfig, MobileAccessEnv, with_noise
 from qmacn_ros.env.channel import antenna_gain_db
 from qmacn_ros.env.config import ChannelConfig
 from qmacn_ros.env.energy import hover_power, travel_power
+from qmacn_ros.schema import replace
 
 
 def short(config=None, **world):

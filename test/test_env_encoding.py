@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 import torch
 
-from qmacn_ros.configuration import load_section
 from qmacn_ros.env.config import load_env_config
 from qmacn_ros.env.energy import battery_energy_j
 from qmacn_ros.env.normalize import OUT_OF_RANGE, ObservationNormalizer
@@ -25,6 +24,7 @@ from qmacn_ros.quantum import gates
 from qmacn_ros.quantum.circuit import reference_probabilities
 from qmacn_ros.quantum.config import QNNConfig
 from qmacn_ros.quantum.networks import QuantumActor
+from qmacn_ros.schema import load_section
 
 ROOT = Path(__file__).resolve().parents[1]
 PROFILES = [ROOT / "config" / "default.yaml", ROOT / "config" / "paper.yaml"]

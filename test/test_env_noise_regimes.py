@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from qmacn_ros.configuration import ConfigError, replace
 from qmacn_ros.env import MobileAccessEnv, load_env_config, with_noise
 from qmacn_ros.env.config import EnvConfig
 from qmacn_ros.env.info import noise_figures
 from qmacn_ros.env.noise import NOISE_MODELS, NoiseModel, noise_model, register_noise_model, wind
 from qmacn_ros.env.placement import evaluate_placement, fly_to_targets, placement_reference
+from qmacn_ros.schema import ConfigError, replace
 
 DEFAULT = "config/default.yaml"
 

@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 
-from qmacn_ros.configuration import replace
 from qmacn_ros.env.channel import (
     antenna_gain_db,
     boresight_rx_dbm,
@@ -26,6 +25,7 @@ from qmacn_ros.env.energy import (
     travel_power,
 )
 from qmacn_ros.env.qos import GAMING, VIDEO, WEB, quality
+from qmacn_ros.schema import replace
 
 UAV = UavConfig()
 CH = ChannelConfig()

@@ -13,7 +13,6 @@ import math
 import numpy as np
 import pytest
 
-from qmacn_ros.configuration import replace
 from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.env.info import derived_figures
 from qmacn_ros.env.placement import (
@@ -25,6 +24,7 @@ from qmacn_ros.env.placement import (
     tiling_placement,
     tiling_shape,
 )
+from qmacn_ros.schema import replace
 
 DEFAULT = "config/default.yaml"
 R = math.sqrt(626.396**2 - 100.0**2)

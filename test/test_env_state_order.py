@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from qmacn_ros.configuration import ConfigError, replace
 from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.env.normalize import canonical_state, normalize_state
+from qmacn_ros.schema import ConfigError, replace
 
 DEFAULT = "config/default.yaml"
 

@@ -12,7 +12,6 @@ from bag_synthetic import TOPIC_METRICS, synthetic_run, write_run
 from fleet_profile import N_UAVS, STEPS, write_small_profile
 
 from qmacn_ros.bag.analyze import main as analyze
-from qmacn_ros.configuration import build, load_section
 from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.env.episode_metrics import (
     EPISODE_COLUMNS,
@@ -31,6 +30,7 @@ from qmacn_ros.fleet.schedule import episode_seed
 from qmacn_ros.fleet.settings import SimSettings
 from qmacn_ros.fleet.sim_loop import DONE, Peers, SimLoop, write_summary
 from qmacn_ros.learning.config import TrainingConfig
+from qmacn_ros.schema import build, load_section
 
 SEED = 3
 ACTIONS = np.array([[1, 2, 3], [3, 0, 4], [2, 2, 1], [0, 1, 3]])  # step t of every episode: ACTIONS[t]

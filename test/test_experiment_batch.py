@@ -13,12 +13,12 @@ from pathlib import Path
 import pytest
 import torch
 
-from qmacn_ros.configuration import replace
 from qmacn_ros.experiments.plan import quick_profile
 from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import batch_key, train, train_batch
 from qmacn_ros.learning import load_checkpoint
+from qmacn_ros.schema import replace
 
 ROOT = Path(__file__).resolve().parents[1]
 # Tolerance of "the same run": a batch evaluates R circuits with batched matrix products where a run
@@ -87,7 +87,7 @@ from qmacn_ros.experiments.trainer import train_batch
 plan = specs("qmacn", 12)
 p = profile(4)
 import dataclasses
-from qmacn_ros.configuration import replace
+from qmacn_ros.schema import replace
 p = dataclasses.replace(p, training=replace(p.training, "training", checkpoint_every=2))
 root = Path(sys.argv[1])
 train_batch(p, plan, [s.directory(root) for s in plan], evaluate_after=False)

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 import torch
 
-from qmacn_ros.configuration import ConfigError, replace
 from qmacn_ros.env.energy import battery_energy_j
 from qmacn_ros.experiments import train_cli
 from qmacn_ros.experiments.aggregate import read_metrics
@@ -20,6 +19,7 @@ from qmacn_ros.experiments.profile import ProjectConfig, load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import train
 from qmacn_ros.learning.checkpoint import load_checkpoint
+from qmacn_ros.schema import ConfigError, replace
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL_YAML = """

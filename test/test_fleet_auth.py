@@ -20,9 +20,9 @@ import pytest
 from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives import hmac as crypto_hmac
 
-from qmacn_ros.configuration import ConfigError
 from qmacn_ros.fleet import auth
 from qmacn_ros.fleet.drops import DropCounter
+from qmacn_ros.schema import ConfigError
 
 nacl_signing = pytest.importorskip("nacl.signing")
 

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from fleet_profile import N_UAVS, STEPS, write_small_profile
 
-from qmacn_ros.configuration import ConfigError, build, load_yaml
 from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.fleet import parameters
 from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, PublishStatus, SaveCheckpoint
@@ -17,6 +16,7 @@ from qmacn_ros.fleet.settings import LearnerSettings
 from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.networks import NetworkSizes, build_networks
 from qmacn_ros.learning.replay import ReplayBuffer
+from qmacn_ros.schema import ConfigError, build, load_yaml
 
 N_USERS = 8
 OBS_DIM = 2 + N_UAVS + 1

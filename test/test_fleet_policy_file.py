@@ -10,13 +10,13 @@ import pytest
 import torch
 from fleet_profile import N_UAVS, ROOT, write_small_profile
 
-from qmacn_ros.configuration import ConfigError
 from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.experiments.profile import config_dict, load_config
 from qmacn_ros.fleet import parameters, policy_file
 from qmacn_ros.learning.checkpoint import checkpoint_dict, save_checkpoint
 from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.networks import NetworkSizes, build_networks
+from qmacn_ros.schema import ConfigError
 
 DEFAULT_PROFILE = ROOT / "config" / "default.yaml"
 

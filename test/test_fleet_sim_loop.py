@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from fleet_profile import N_UAVS, STEPS, write_small_profile
 
-from qmacn_ros.configuration import build, load_section
 from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.fleet import lockstep
 from qmacn_ros.fleet.schedule import episode_seed
@@ -24,6 +23,7 @@ from qmacn_ros.fleet.sim_loop import (
 )
 from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
+from qmacn_ros.schema import build, load_section
 
 READY = Peers(True, (True,) * N_UAVS, True)
 

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 import torch
 
-from qmacn_ros.configuration import build
 from qmacn_ros.learning import (
     ClassicalActor,
     ClassicalCritic,
@@ -17,6 +16,7 @@ from qmacn_ros.learning import (
     mlp_parameter_count,
     save_checkpoint,
 )
+from qmacn_ros.schema import build
 
 
 def test_mlp_parameter_count_and_matching():

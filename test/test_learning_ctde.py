@@ -5,8 +5,8 @@ import pytest
 import torch
 from torch import nn
 
-from qmacn_ros.configuration import ConfigError, build
 from qmacn_ros.learning import Batch, CTDELearner, ReplayBuffer, TrainingConfig, act
+from qmacn_ros.schema import ConfigError, build
 
 
 class LinearCritic(nn.Module):

@@ -7,10 +7,10 @@ from pathlib import Path
 import pytest
 import torch
 
-from qmacn_ros.configuration import ConfigError, build, replace
 from qmacn_ros.env.bounds import reward_upper_bound
 from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.learning import Batch, CTDELearner, TrainingConfig
+from qmacn_ros.schema import ConfigError, build, replace
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from qmacn_ros.configuration import ConfigError, build
 from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings
+from qmacn_ros.schema import ConfigError, build
 
 ROOT = Path(__file__).resolve().parents[1]
 EXE = ROOT / "install" / "qmacn_ros" / "lib" / "qmacn_ros"

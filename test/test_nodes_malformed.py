@@ -14,11 +14,11 @@ pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/
 from fleet_helpers import N_UAVS, fleet_keys, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
 from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noqa: E402
 
-from qmacn_ros.configuration import ConfigError  # noqa: E402
 from qmacn_ros.env.config import load_env_config, profile_digest  # noqa: E402
 from qmacn_ros.fleet import auth, lockstep, parameters  # noqa: E402
 from qmacn_ros.fleet.drops import PROFILE_MISMATCH  # noqa: E402
 from qmacn_ros.nodes import convert, qos  # noqa: E402
+from qmacn_ros.schema import ConfigError  # noqa: E402
 
 OBS_DIM = 2 + N_UAVS + 1
 N_USERS = 8

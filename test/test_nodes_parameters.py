@@ -17,10 +17,10 @@ from rcl_interfaces.msg import ParameterType  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 
-from qmacn_ros.configuration import ConfigError  # noqa: E402
 from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings  # noqa: E402
 from qmacn_ros.learning.networks import ALGORITHMS  # noqa: E402
 from qmacn_ros.nodes.recorder_node import RecorderSettings  # noqa: E402
+from qmacn_ros.schema import ConfigError  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 import torch
 
-from qmacn_ros.configuration import ConfigError, build
 from qmacn_ros.fleet import lockstep as ls
 from qmacn_ros.fleet import parameters as pp
 from qmacn_ros.fleet.drops import DropCounter, MalformedError
@@ -17,6 +16,7 @@ from qmacn_ros.fleet.policy import choose
 from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings
 from qmacn_ros.learning.classical import ClassicalActor
 from qmacn_ros.learning.ctde import act
+from qmacn_ros.schema import ConfigError, build
 
 # --- lockstep ---------------------------------------------------------------------------------
 

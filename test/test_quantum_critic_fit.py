@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from qmacn_ros.configuration import load_section
 from qmacn_ros.quantum import QNNConfig, QuantumCritic
+from qmacn_ros.schema import load_section
 
 ROOT = Path(__file__).resolve().parents[1]
 STATE_DIM = 200  # default env: 2 M N with M = 4, N = 25

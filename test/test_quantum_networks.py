@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 import torch
 
-from qmacn_ros.configuration import ConfigError, build
 from qmacn_ros.quantum import QNNConfig, QuantumActor, QuantumCritic
 from qmacn_ros.quantum.circuit import Ansatz, reference_probabilities
 from qmacn_ros.quantum.fused import FusedCircuit
+from qmacn_ros.schema import ConfigError, build
 
 
 @pytest.fixture(autouse=True)

@@ -86,7 +86,7 @@ def write_checkpoint(path: Path, actors, critic, algo: str = "qmacn") -> None:
 
 def test_cli_with_checkpoint_prints_qasm_and_expectations(tmp_path: Path, capsys) -> None:
     cfg_path = Path(__file__).resolve().parents[1] / "config" / "default.yaml"
-    from qmacn_ros.configuration import load_section
+    from qmacn_ros.schema import load_section
 
     actor_cfg = load_section(cfg_path, "actor", QNNConfig)
     critic_cfg = load_section(cfg_path, "critic", QNNConfig)

@@ -38,7 +38,7 @@ from rosbags.typesys.store import Typestore
 from qmacn_ros.bag.mcap import McapFile
 from qmacn_ros.bag.salvage import SalvageResult, salvage_mcap
 from qmacn_ros.bag.typestore import fleet_typestore, message_definition, normalize_type_name
-from qmacn_ros.configuration import ConfigError, bounded
+from qmacn_ros.schema import ConfigError, bounded
 
 ROSBAG2_VERSION = 9
 

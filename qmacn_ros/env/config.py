@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from qmacn_ros.configuration import ConfigError, bounded, build, load_section, replace, to_dict
+from qmacn_ros.schema import ConfigError, bounded, build, load_section, replace, to_dict
 
 NoiseMode = Literal["none", "state", "action", "dual"]
 NoiseRegime = Literal["paper", "strong"]

@@ -9,13 +9,13 @@ import sys
 
 import numpy as np
 
-from qmacn_ros.configuration import ConfigError
 from qmacn_ros.env.channel import boresight_rx_dbm, noise_floor_dbm, range_for_level_m
 from qmacn_ros.env.config import EnvConfig, NoiseConfig, load_env_config
 from qmacn_ros.env.energy import battery_energy_j, hover_power, travel_power
 from qmacn_ros.env.mobile_access import MobileAccessEnv
 from qmacn_ros.env.noise import noise_model
 from qmacn_ros.env.placement import best_tiling, fly_to_targets, placement_reference
+from qmacn_ros.schema import ConfigError
 
 
 def noise_figures(noise: NoiseConfig) -> dict:

@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from qmacn_ros.configuration import ConfigError, bounded
 from qmacn_ros.experiments.benchmarks import BENCHMARK_NAMES, MAIN_BENCHMARKS
+from qmacn_ros.schema import ConfigError, bounded
 
 Benchmark = Literal[BENCHMARK_NAMES]  # type: ignore[valid-type]
 ALL_BENCHMARKS: tuple[str, ...] = MAIN_BENCHMARKS  # the default list: the paper's six

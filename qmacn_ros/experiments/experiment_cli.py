@@ -19,7 +19,6 @@ import signal
 import sys
 from pathlib import Path
 
-from qmacn_ros.configuration import ConfigError, replace
 from qmacn_ros.experiments.arguments import positive_int
 from qmacn_ros.experiments.batching import batch_label, plan_batches
 from qmacn_ros.experiments.plan import experiment_plan, quick_profile
@@ -27,6 +26,7 @@ from qmacn_ros.experiments.profile import ProjectConfig, config_dict, load_confi
 from qmacn_ros.experiments.report import write_report
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import complete_evaluations, train_batch
+from qmacn_ros.schema import ConfigError, replace
 
 BACKENDS = ("local", "ray")
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 
-from qmacn_ros.configuration import replace
 from qmacn_ros.experiments.benchmarks import BENCHMARKS
 from qmacn_ros.experiments.profile import ProjectConfig
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.learning.networks import recipe
+from qmacn_ros.schema import replace
 
 
 def quick_profile(project: ProjectConfig) -> ProjectConfig:

@@ -6,11 +6,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from qmacn_ros.configuration import build, load_yaml, to_dict
 from qmacn_ros.env.config import EnvConfig
 from qmacn_ros.experiments.config import ExperimentConfig
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.quantum.config import QNNConfig
+from qmacn_ros.schema import build, load_yaml, to_dict
 
 
 @dataclass(frozen=True)

@@ -20,10 +20,10 @@ from pathlib import Path
 
 import torch
 
-from qmacn_ros.configuration import ConfigError, load_section
 from qmacn_ros.quantum.config import QNNConfig
 from qmacn_ros.quantum.networks import QuantumActor, QuantumCritic, QuantumNetwork
 from qmacn_ros.quantum.qasm import exact_expectations, to_qasm
+from qmacn_ros.schema import ConfigError, load_section
 
 
 class CliError(Exception):

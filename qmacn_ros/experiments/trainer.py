@@ -29,7 +29,6 @@ from typing import Any
 import numpy as np
 import torch
 
-from qmacn_ros.configuration import replace
 from qmacn_ros.env import N_ACTIONS, with_noise
 from qmacn_ros.env.episode_metrics import EPISODE_COLUMNS
 from qmacn_ros.experiments.profile import ProjectConfig, config_dict
@@ -56,6 +55,7 @@ from qmacn_ros.learning import (
     select_actions,
 )
 from qmacn_ros.learning.stacked import NetworkStack, network_stack
+from qmacn_ros.schema import replace
 
 CSV_COLUMNS = ("episode", *EPISODE_COLUMNS, "epsilon", "critic_loss", "actor_loss", "updates")
 

@@ -61,8 +61,8 @@ from cryptography.exceptions import InvalidSignature
 from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
 
-from qmacn_ros.configuration import ConfigError
 from qmacn_ros.fleet.drops import DropCounter
+from qmacn_ros.schema import ConfigError
 
 ED25519_SIGNATURE_BYTES = 64
 HMAC_BYTES = 32

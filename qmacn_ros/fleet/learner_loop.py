@@ -24,13 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from qmacn_ros.configuration import ConfigError
 from qmacn_ros.env.config import profile_digest
 from qmacn_ros.env.normalize import ObservationNormalizer, normalize_state
 from qmacn_ros.fleet import parameters
 from qmacn_ros.fleet.effects import Log
 from qmacn_ros.fleet.status import LearnerStatus
 from qmacn_ros.learning.checkpoint import checkpoint_dict, load_checkpoint, save_checkpoint
+from qmacn_ros.schema import ConfigError
 
 __all__ = ["LearnerLoop", "Log", "PublishParameters", "PublishStatus", "SaveCheckpoint"]
 

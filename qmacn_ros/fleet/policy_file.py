@@ -19,7 +19,7 @@ version 1, so the agents fly that policy (it reaches them by the transient-local
 Either way the file must be of the fleet's algorithm (its ``algo``, the learner's ``algo`` parameter),
 hold exactly one actor per UAV of the fleet's profile, and every actor's architecture string must equal
 the fleet's network's (``architecture()``); otherwise, or when the file is missing or not loadable,
-:func:`load_into` raises :class:`~qmacn_ros.configuration.ConfigError` naming ``learner.policy_file``
+:func:`load_into` raises :class:`~qmacn_ros.schema.ConfigError` naming ``learner.policy_file``
 (the node exits 2).
 
 ``scripts/fleet.sh --policy trained|untrained|FILE`` resolves its argument with :func:`resolve` and
@@ -46,7 +46,7 @@ from typing import Any
 
 import torch
 
-from qmacn_ros.configuration import ConfigError
+from qmacn_ros.schema import ConfigError
 
 PARAMETER = "learner.policy_file"
 FORMAT = "qmacn_ros.policy"
@@ -197,7 +197,7 @@ def _env_digest_or_none(config: Any) -> str | None:
 
 
 def _env_differs(theirs: Any, profile: str | Path) -> str:
-    from qmacn_ros.configuration import load_yaml
+    from qmacn_ros.schema import load_yaml
 
     if not isinstance(theirs, Mapping):
         return "holds no profile: cannot tell whether it was trained on the fleet's world"

@@ -1,7 +1,7 @@
 """ROS parameters of the fleet's nodes (``config/fleet.yaml``), validated like the profile sections.
 
 Each node reads its declared parameters into a mapping and builds one of these dataclasses with
-:func:`qmacn_ros.configuration.build`, so a bad ``-p`` value is rejected naming ``<node>.<parameter>``.
+:func:`qmacn_ros.schema.build`, so a bad ``-p`` value is rejected naming ``<node>.<parameter>``.
 An empty ``profile`` means the embedded default profile (``share/qmacn_ros/config/default.yaml``).
 """
 
@@ -11,7 +11,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Literal
 
-from qmacn_ros.configuration import ConfigError, bounded
+from qmacn_ros.schema import ConfigError, bounded
 
 EVENTS = "events"
 SINGLE_THREADED = "single_threaded"

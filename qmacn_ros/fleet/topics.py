@@ -20,7 +20,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from qmacn_ros.configuration import ConfigError
+from qmacn_ros.schema import ConfigError
 
 NAMESPACE = "/fleet"
 

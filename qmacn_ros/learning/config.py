@@ -9,9 +9,9 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Literal
 
-from qmacn_ros.configuration import ConfigError, bounded
 from qmacn_ros.env.bounds import reward_scale_for
 from qmacn_ros.env.config import EnvConfig
+from qmacn_ros.schema import ConfigError, bounded
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,6 @@ import torch
 from qmacn_msgs.msg import ActorParameters, Move, Observation
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.configuration import ConfigError
 from qmacn_ros.env.config import profile_digest
 from qmacn_ros.env.normalize import ObservationNormalizer
 from qmacn_ros.experiments.profile import load_config
@@ -27,6 +26,7 @@ from qmacn_ros.fleet.settings import AgentSettings
 from qmacn_ros.fleet.status import AgentStatus, new_boot_id
 from qmacn_ros.nodes import convert, qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
+from qmacn_ros.schema import ConfigError
 
 
 class AgentNode(FleetNode):

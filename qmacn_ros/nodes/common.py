@@ -15,12 +15,12 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.task import Future
 
-from qmacn_ros.configuration import ConfigError, build
 from qmacn_ros.fleet.drops import STALE_STEP, DropCounter, MalformedError, StepOrder
 from qmacn_ros.fleet.profile import resolve_profile
 from qmacn_ros.fleet.settings import EVENTS, SINGLE_THREADED
 from qmacn_ros.fleet.topics import Topic
 from qmacn_ros.nodes import qos
+from qmacn_ros.schema import ConfigError, build
 
 __all__ = ["EVENTS_POLL_S", "FleetNode", "declare_settings", "main_for", "make_executor",
            "parameter_descriptor", "resolve_profile", "spin_until_done"]
@@ -40,7 +40,7 @@ def parameter_descriptor(f: dataclasses.Field, hint: Any) -> ParameterDescriptor
 
     Every fleet parameter is read once at start (no node reacts to a change at run time), hence
     ``read_only``. Ranges are inclusive in ROS; a strict bound (``gt``/``lt``) of a float is shown as the
-    range's end and enforced by :func:`qmacn_ros.configuration.build`, which the description names.
+    range's end and enforced by :func:`qmacn_ros.schema.build`, which the description names.
     """
     bounds = dict(f.metadata.get("bounds", {})) if f.metadata else {}
     doc = f.metadata.get("doc", "") if f.metadata else ""

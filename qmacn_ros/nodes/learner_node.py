@@ -21,7 +21,6 @@ import torch
 from qmacn_msgs.msg import ActorParameters, Experience
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.configuration import load_yaml, replace
 from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.fleet import auth, policy_file
@@ -34,6 +33,7 @@ from qmacn_ros.learning.networks import NetworkSizes, build_networks
 from qmacn_ros.learning.replay import ReplayBuffer
 from qmacn_ros.nodes import convert, qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
+from qmacn_ros.schema import load_yaml, replace
 
 
 class LearnerNode(FleetNode):

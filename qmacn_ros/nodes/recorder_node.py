@@ -31,11 +31,11 @@ from std_msgs.msg import UInt64MultiArray
 
 from qmacn_ros.bag.cdr import header_episode_step
 from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
-from qmacn_ros.configuration import ConfigError, bounded
 from qmacn_ros.fleet import topics
 from qmacn_ros.fleet.status import RecorderStatus, new_boot_id
 from qmacn_ros.nodes import qos as fleet_qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, message_class
+from qmacn_ros.schema import ConfigError, bounded
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,6 @@ from qmacn_msgs.msg import Move, Observation
 from rclpy.duration import Duration
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.configuration import load_section
 from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.env.config import profile_digest
 from qmacn_ros.fleet import auth, sim_loop, topics
@@ -25,6 +24,7 @@ from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.nodes import convert, qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
 from qmacn_ros.nodes.markers import MarkerView, coverage_radius_m
+from qmacn_ros.schema import load_section
 
 
 class SimNode(FleetNode):

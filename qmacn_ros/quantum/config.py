@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from qmacn_ros.configuration import ConfigError, bounded
+from qmacn_ros.schema import ConfigError, bounded
 
 MAX_QUBITS = 12
 #: Qubit limit of the density-matrix (noise) path: rho has 4**n entries per sample.

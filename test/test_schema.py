@@ -7,7 +7,7 @@ from typing import Literal
 
 import pytest
 
-from qmacn_ros.configuration import ConfigError, bounded, build, load_section, replace, to_dict
+from qmacn_ros.schema import ConfigError, bounded, build, load_section, replace, to_dict
 
 
 @dataclass(frozen=True)
