@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from test_fleet_script import interruptible
 
 from qmacn_ros.fleet import hosts
 
@@ -313,7 +314,7 @@ def test_ctrl_c_removes_the_hosts(tmp_path, namespaces_unchanged):
     env.pop("ROS_DOMAIN_ID", None)
     proc = subprocess.Popen(["bash", str(FLEET), "--out", str(out), "--hosts", "--training", "50"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=interruptible)
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:  # the sim is running

@@ -38,13 +38,21 @@ def alive(pid: int) -> bool:
         return False
 
 
+def interruptible() -> None:
+    """In the child before exec: SIGINT and SIGQUIT at their defaults. A job started in the background of a
+    non-interactive shell (``nohup cmd &``, some CI runners) inherits them ignored, and bash cannot trap a
+    signal that was ignored when it started: the script would then never see the test's Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGQUIT, signal.SIG_DFL)
+
+
 def launch(out: Path, *args: str, path_prefix: Path | None = None, timeout_s: int = 150) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if not k.startswith("ROS_")}
     if path_prefix is not None:
         env["PATH"] = f"{path_prefix}:{env['PATH']}"
     return subprocess.Popen(["bash", str(SCRIPT), "--out", str(out), "--timeout", str(timeout_s), *args],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=interruptible)
 
 
 def run_to_end(reaper: list, out: Path, *args: str, timeout_s: int = 150) -> str:

@@ -199,6 +199,21 @@ def test_sync_accepts_a_restarted_learner_and_skips_absent_peers(profile):
     assert loop.statistics(2.0)["restarts_seen"] == {"learner": 1}
 
 
+def test_inference_only_waits_for_the_learners_version(profile):
+    # a policy file is the learner's v1 before any agent starts: no step may fly v0 because the sim
+    # had not yet heard the learner's status (a fast machine raced that once)
+    loop, _ = started(profile, sync="episode", training_episodes=0, sync_timeout_s=30.0)
+    assert loop.phase == SYNCING and loop.sync_missing() == ["the learner's status", "agents [0, 1, 2] on v0"]
+    for m in range(N_UAVS):
+        assert loop.on_agent_status(0.1, m, AgentStatus(m, 0)) == []   # on v0: would have started before
+    assert loop.sync_missing() == ["the learner's status"]
+    assert loop.on_learner_status(0.2, LearnerStatus(11, 0, 1)) == []
+    assert loop.sync_missing() == ["agents [0, 1, 2] on v1"]
+    for m in range(N_UAVS):
+        fx = loop.on_agent_status(0.3, m, AgentStatus(m, 1))
+    assert "OpenStep" in kinds(fx) and loop.phase == RUNNING
+
+
 def test_sync_without_a_learner_and_sync_timeout(profile):
     loop = make_loop(profile, sync="episode", sync_timeout_s=3.0)
     loop.tick(0.0, Peers(True, (True,) * N_UAVS, False))  # no learner status publisher

@@ -316,13 +316,12 @@ class SimLoop:
         assert sync is not None
         missing = []
         learner = self.learner
-        if sync.needs_learner and (learner is not None or self._learner_present):
-            if learner is None:
+        if learner is None:
+            if self._learner_present:  # its status names the version the agents must hold (also inference)
                 missing.append("the learner's status")
-            elif (learner.episodes_through < sync.through and
-                  (sync.learner_boot is None or learner.boot_id == sync.learner_boot)):
-                missing.append(f"the learner (has episodes < {learner.episodes_through}, "
-                               f"needs < {sync.through})")
+        elif (sync.needs_learner and learner.episodes_through < sync.through and
+              (sync.learner_boot is None or learner.boot_id == sync.learner_boot)):
+            missing.append(f"the learner (has episodes < {learner.episodes_through}, needs < {sync.through})")
         required = learner.version if learner is not None else 0
         lagging = [m for m, a in enumerate(self.agents)
                    if self._present[m] and (a is None or a.version < required)]
