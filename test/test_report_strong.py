@@ -37,14 +37,19 @@ def _run(root, name: str, seed: int, level: float, strong_support: float) -> Run
 def test_report_has_the_strong_table_paired_claims_and_the_tiling(tmp_path):
     project = load_config("config/default.yaml")
     project = replace(project, "", experiment=replace(project.experiment, "experiment", inference_episodes=4,
-                                                      benchmarks=["qmacn", "qmacn_dual_strong"]))
+                                                      benchmarks=["qmacn", "qmacn_dual_strong",
+                                                                  "qmacn_mlp_critic"]))
     specs = []
     for seed in (0, 1, 2):
         specs.append(_run(tmp_path, "qmacn", seed, 0.3 + 0.05 * seed, 0.2 + 0.05 * seed))
         specs.append(_run(tmp_path, "qmacn_dual_strong", seed, 0.3 + 0.05 * seed, 0.3 + 0.05 * seed))
+        specs.append(_run(tmp_path, "qmacn_mlp_critic", seed, 0.3 + 0.05 * seed, 0.3 + 0.05 * seed))
     text = write_report(project, specs, tmp_path).read_text()
     assert "## Table inference, strong noise regime" in text
     row = next(line for line in text.splitlines()
                if line.startswith("| in the strong dual-noise env, QMACN w/ strong dual noise"))
     assert "**holds**" in row and "paired t / Wilcoxon, 3 pairs" in row      # +0.1 on every seed
+    # a control trains in the ideal env: not a robustness claim (only the noise-trained variants are)
+    lines = text.splitlines()
+    assert not any(line.startswith("| in the strong dual-noise env, QMACN actors") for line in lines)
     assert "best user-blind tiling" in text and "static k-means placement" in text

@@ -28,7 +28,13 @@ from qmacn_ros.experiments.aggregate import (
     moving_average,
     summarize,
 )
-from qmacn_ros.experiments.benchmarks import CONTROL_BENCHMARKS, LABELS, MAIN_BENCHMARKS, STRONG_BENCHMARKS
+from qmacn_ros.experiments.benchmarks import (
+    BENCHMARKS,
+    CONTROL_BENCHMARKS,
+    LABELS,
+    MAIN_BENCHMARKS,
+    STRONG_BENCHMARKS,
+)
 from qmacn_ros.experiments.controls import ceiling_rows, ingredient_claims
 from qmacn_ros.experiments.noise_figure import noise_figure
 from qmacn_ros.experiments.plan import hidden_name, lr_name
@@ -412,7 +418,9 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
         claims.append((f"in the noisy env, QMACN w/ dual noise serves more users than {LABELS[v]}",
                        results.eval_value("qmacn_dual", "noisy", "mean_support_rate"),
                        results.eval_value(v, "noisy", "mean_support_rate")))
-    for v in (n for n in strong_runs if n.startswith("qmacn_") and n != "qmacn"):
+    noise_trained = [n for n in strong_runs if n in BENCHMARKS and BENCHMARKS[n].algo == "qmacn"
+                     and BENCHMARKS[n].noise != "none"]   # not the controls, which train in the ideal env
+    for v in noise_trained:
         claims.append((f"in the strong dual-noise env, {LABELS.get(v, v)} serves more users than ideal QMACN",
                        results.eval_value(v, "noisy_strong", "mean_support_rate"), strong_base_sr))
     claims.append(("trained fleets keep more energy than untrained ones (average residual)", tr_avg, un_avg))
