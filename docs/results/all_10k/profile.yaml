@@ -1,5 +1,6 @@
 # Experiments 5-7 in one folder (2026-12-15): Experiment 5's profile (config/default.yaml at f688e88, seeds 100-104)
-# with every benchmark: the main six, the strong-regime three, the five controls, and a CMARL width sweep.
+# with every benchmark: the main six, the strong-regime three, the five controls, a CMARL width sweep and
+# the learning-rate study (its runs trained in a separate folder with the same profile and were copied in).
 # Runs of Experiments 5 and 6 were copied in finished (same profile, same seeds: the same runs).
 env:
   world:
@@ -150,7 +151,7 @@ experiment:
   - cmarl_quantum_critic
   - qmacn_constant_critic
   hidden_sweep: [2, 16, 128]
-  learning_rates: []
+  learning_rates: [0.01, 0.0001]
   inference_episodes: 100
   inference_noise: dual
   static_placement: true
