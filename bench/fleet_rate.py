@@ -71,7 +71,7 @@ def _echo_responder(uav_id: int, kind: str) -> None:
     from qmacn_msgs.msg import Move, Observation
 
     from qmacn_ros.nodes import qos
-    from qmacn_ros.nodes.common import EVENTS_POLL_S
+    from qmacn_ros.nodes.common import SPIN_POLL_S
 
     rclpy.init()
     node = rclpy.create_node(f"echo_{uav_id}")
@@ -86,7 +86,7 @@ def _echo_responder(uav_id: int, kind: str) -> None:
     try:
         if kind == "events":  # as nodes/common.spin_until_done: EventsExecutor.spin() busy-loops
             while rclpy.ok():
-                executor.spin_once(timeout_sec=EVENTS_POLL_S)
+                executor.spin_once(timeout_sec=SPIN_POLL_S)
         else:
             executor.spin()  # what rclpy.spin(node) does
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):

@@ -285,16 +285,22 @@ def test_done_line_and_summary_file(profile, tmp_path):
 def test_peers_judged_from_the_graph_counts(profile):
     from qmacn_ros.fleet.sim_loop import PeerCounts
 
-    def counts(obs=1, exp=1, views=0, params=1, moves=1, agents=(1, 0, 1), learner=1):
+    def counts(obs=1, exp=1, views=0, params=1, moves=1, agents=(1, 1, 1), learner=1):
         return PeerCounts((obs,) * N_UAVS, exp, (views,) * 3, params, (moves,) * N_UAVS, agents, learner)
 
     loop = make_loop(profile, wait_for_recorder=False)
-    assert loop.peers(counts()) == Peers(True, (True, False, True), True)
+    assert loop.peers(counts()) == Peers(True, (True, True, True), True)
     assert not loop.peers(counts(params=0)).ready and not loop.peers(counts(exp=0)).ready  # the learner
     assert not loop.peers(counts(obs=0)).ready and not loop.peers(counts(moves=0)).ready  # an agent
-    assert loop.peers(counts(learner=0)).learner is False
+    no_status = loop.peers(counts(agents=(1, 0, 1)))  # agent 1's status publisher not yet discovered
+    assert not no_status.ready and no_status.agents == (True, False, True)
+    assert not loop.peers(counts(learner=0)).ready and loop.peers(counts(learner=0)).learner is False
     untrained = make_loop(profile, wait_for_recorder=False, training_episodes=0)
-    assert untrained.peers(counts(params=0, exp=0)).ready
+    assert untrained.peers(counts(exp=0)).ready  # inference: no experience subscriber needed
+    assert not untrained.peers(counts(params=0, exp=0)).ready  # ... but the learner names the version
+    assert not untrained.peers(counts(exp=0, learner=0)).ready
+    alone = make_loop(profile, wait_for_recorder=False, training_episodes=0, wait_for_learner=False)
+    assert alone.peers(counts(params=0, exp=0, learner=0)).ready
     recorded = make_loop(profile, wait_for_recorder=True)
     assert not recorded.peers(counts()).ready and not recorded.peers(counts(obs=2, exp=2)).ready
     assert recorded.peers(counts(obs=2, exp=2, views=1)).ready

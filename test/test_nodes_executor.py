@@ -146,3 +146,16 @@ def test_a_bad_executor_value_is_a_configuration_error():
     out, _ = proc.communicate(timeout=60.0)
     assert proc.returncode == 2
     assert "agent.executor: must be one of ['events', 'single_threaded']" in out
+
+
+def test_a_hung_teardown_ends_the_process_with_the_nodes_exit_code():
+    pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
+    hung = ("import time\nfrom qmacn_ros.nodes.common import exit_if_teardown_hangs\n"
+            "exit_if_teardown_hangs(lambda: 3, limit_s=0.2)\ntime.sleep(60)\n")
+    proc = subprocess.run([sys.executable, "-c", hung], capture_output=True, text=True, timeout=50)
+    assert proc.returncode == 3
+    assert "teardown did not end within 0.2 s: exiting with status 3" in proc.stderr
+    ended = ("from qmacn_ros.nodes.common import exit_if_teardown_hangs\n"
+             "exit_if_teardown_hangs(lambda: 3, limit_s=30).cancel()\n")
+    proc = subprocess.run([sys.executable, "-c", ended], capture_output=True, text=True, timeout=50)
+    assert proc.returncode == 0 and "teardown" not in proc.stderr  # cancelled: the normal exit stands

@@ -45,8 +45,9 @@ class SimSettings(NodeSettings):
     move_timeout_s: float = bounded(1.0, gt=0.0, doc="wait for the moves of one step; missing ones hover, s")
     startup_timeout_s: float = bounded(60.0, ge=0.0, doc="wait this long for every peer before step 0, s")
     startup_settle_s: float = bounded(0.0, ge=0.0, doc="once every peer is seen, wait this long more, s")
-    wait_for_learner: bool = bounded(True, doc="wait for the learner before step 0 (training runs) and "
-                                               "for its acknowledgement at episode boundaries (sync)")
+    wait_for_learner: bool = bounded(True, doc="wait for the learner before step 0 (its status names "
+                                               "the version to fly, inference too) and for its "
+                                               "acknowledgement at episode boundaries (sync)")
     wait_for_recorder: bool = bounded(False, doc="wait until the recorder matched every topic before step 0")
     sync: Literal["episode", "async"] = bounded(
         SYNC_EPISODE, doc="'episode': episode e+1 starts when every agent runs the parameters the learner "

@@ -182,15 +182,20 @@ class SimLoop:
     def peers(self, c: PeerCounts) -> Peers:
         """Every agent, the learner and the recorder (as configured) are matched on the sim's topics.
 
-        An agent: a subscriber of its observation topic and a publisher of its move topic. The learner:
-        the publisher of the actor parameters and a subscriber of the experiences (training only). The
-        recorder: one more subscriber of every topic the sim publishes (and its own status, _tick_waiting).
+        An agent: a subscriber of its observation topic, a publisher of its move topic and of its policy
+        status (the first sync point waits for an agent only once its status publisher is seen). The
+        learner (``wait_for_learner``): the publisher of the actor parameters and of its status, in
+        inference runs too (its status names the version every agent must fly), and a subscriber of the
+        experiences (training only). The recorder: one more subscriber of every topic the sim publishes
+        (and its own status, _tick_waiting).
         """
         rec = int(self.s.wait_for_recorder)
-        learner = int(self.s.wait_for_learner and self.s.training_episodes > 0)
-        ready = ((not learner or c.parameter_pubs > 0)
-                 and all(k >= 1 + rec for k in c.observation_subs) and c.experience_subs >= learner + rec
-                 and all(k >= rec for k in c.view_subs) and all(k > 0 for k in c.move_pubs))
+        learner = self.s.wait_for_learner
+        trains = int(learner and self.s.training_episodes > 0)
+        ready = ((not learner or (c.parameter_pubs > 0 and c.learner_status_pubs > 0))
+                 and all(k >= 1 + rec for k in c.observation_subs) and c.experience_subs >= trains + rec
+                 and all(k >= rec for k in c.view_subs) and all(k > 0 for k in c.move_pubs)
+                 and all(k > 0 for k in c.agent_status_pubs))
         return Peers(ready, tuple(k > 0 for k in c.agent_status_pubs), c.learner_status_pubs > 0)
 
     def describe(self) -> str:

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import os
 import sys
+import threading
 from collections.abc import Callable
 from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
 
@@ -22,12 +24,16 @@ from qmacn_ros.fleet.topics import Topic
 from qmacn_ros.nodes import qos
 from qmacn_ros.schema import ConfigError, build
 
-__all__ = ["EVENTS_POLL_S", "FleetNode", "declare_settings", "main_for", "make_executor",
+__all__ = ["SPIN_POLL_S", "TEARDOWN_LIMIT_S", "FleetNode", "declare_settings", "main_for", "make_executor",
            "parameter_descriptor", "resolve_profile", "spin_until_done"]
 
-# EventsExecutor.spin_once returns at the latest after this; then the loop checks the node's ``done``
-# and Python runs pending signal handlers (SIGTERM, SIGINT).
-EVENTS_POLL_S = 0.5
+# spin_once returns at the latest after this; then the loop checks the context and the node's ``done``
+# and Python runs pending signal handlers (SIGTERM, SIGINT), so a wake-up lost on shutdown costs 0.5 s.
+SPIN_POLL_S = 0.5
+# Once the spin ends (finished, signal, shutdown) and the node closed, destroying the node, the executor
+# and the context must end within this or the process exits anyway (logged): a DDS participant's
+# teardown that hangs must not keep a stopped node alive.
+TEARDOWN_LIMIT_S = 5.0
 
 T = TypeVar("T")
 
@@ -190,19 +196,32 @@ def make_executor(kind: str, context: rclpy.Context | None = None) -> Executor:
     return EventsExecutor(context=context)
 
 
-def spin_until_done(executor: Executor, node: FleetNode, kind: str) -> None:
+def spin_until_done(executor: Executor, node: FleetNode) -> None:
     """Spin ``executor`` (holding ``node``) until the node finishes or the context shuts down.
 
     The node is added once and never re-added: ``rclpy.spin_once(node, timeout_sec=...)`` re-adds it and
     creates a timeout timer on every call, which costs more than a lockstep step's work. The
     EventsExecutor is driven by ``spin_once`` with a timeout because its ``spin()`` and
-    ``spin_until_future_complete()`` busy-loop at 100 % CPU in this rclpy (7.1.6), ignoring SIGTERM.
+    ``spin_until_future_complete()`` busy-loop at 100 % CPU in this rclpy (7.1.6), ignoring SIGTERM; the
+    single-threaded one the same way, so that the context is re-checked at least every ``SPIN_POLL_S``.
     """
-    if kind == EVENTS:
-        while node.context.ok() and not node.done.done():
-            executor.spin_once(timeout_sec=EVENTS_POLL_S)
-    else:
-        executor.spin_until_future_complete(node.done)
+    while node.context.ok() and not node.done.done():
+        executor.spin_once(timeout_sec=SPIN_POLL_S)
+
+
+def exit_if_teardown_hangs(exit_code: Callable[[], int],
+                           limit_s: float = TEARDOWN_LIMIT_S) -> threading.Timer:
+    """A daemon timer that ends the process with ``exit_code()`` if teardown takes over ``limit_s``."""
+    def give_up() -> None:
+        code = exit_code()
+        print(f"[WARN] teardown did not end within {limit_s:g} s: exiting with status {code}",
+              file=sys.stderr, flush=True)
+        os._exit(code)
+
+    timer = threading.Timer(limit_s, give_up)
+    timer.daemon = True
+    timer.start()
+    return timer
 
 
 def main_for(factory: Callable[[], FleetNode], argv: list[str] | None) -> int:
@@ -215,7 +234,7 @@ def main_for(factory: Callable[[], FleetNode], argv: list[str] | None) -> int:
         executor = make_executor(node.executor_kind)
         executor.add_node(node)
         node.get_logger().info(f"spinning on the {node.executor_kind} executor")
-        spin_until_done(executor, node, node.executor_kind)
+        spin_until_done(executor, node)
         return node.exit_code
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr)
@@ -224,10 +243,13 @@ def main_for(factory: Callable[[], FleetNode], argv: list[str] | None) -> int:
         return 0 if node is None else node.exit_code
     finally:
         if node is not None:
-            node.close()
+            node.close()  # the node's own flush (a checkpoint, the bag) is not timed
+        watchdog = exit_if_teardown_hangs(lambda: 0 if node is None else node.exit_code)
+        if node is not None:
             if executor is not None:
                 executor.remove_node(node)
             node.destroy_node()
         if executor is not None:
             executor.shutdown()
         rclpy.try_shutdown()
+        watchdog.cancel()
