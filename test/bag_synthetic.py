@@ -98,8 +98,12 @@ def synthetic_run(
     inference_from: int | None = None,
     t0_ns: int = 1_000_000_000,
     dt_ns: int = 10_000_000,
+    fed: list[list[StepMetrics]] | None = None,
 ) -> list[Recorded]:
-    """Messages of ``n_episodes`` episodes in publication order, stamped ``dt_ns`` apart."""
+    """Messages of ``n_episodes`` episodes in publication order, stamped ``dt_ns`` apart.
+
+    ``fed``: if given, gets one list per episode of the steps given to its live accumulator.
+    """
     Header, Time, Point, UavState, UserStates, Experience, EpisodeMetrics = _types()
     fields = {f.name for f in dataclasses.fields(Experience)}  # Experience.signature: newer definitions
     rng = np.random.default_rng(seed)
@@ -120,6 +124,8 @@ def synthetic_run(
         energy = np.full(n_uavs, capacity) - rng.uniform(0, 50, size=n_uavs)
         users = rng.uniform(0, 100, size=(n_users, 2))
         acc = EpisodeAccumulator(1, n_uavs)
+        if fed is not None:
+            fed.append([])
 
         def publish_state(k: int, reward: float, uav=uav, users=users, energy=energy, episode=episode):
             for m in range(n_uavs):
@@ -196,8 +202,11 @@ def synthetic_run(
                     ),
                 )
             support, qos_sum, overlap = publish_state(t + 1, reward)
-            acc.add(StepMetrics(*(np.array([v]) for v in (reward, support, qos_sum, overlap)), used[None],
-                                energy[None].copy()))
+            step = StepMetrics(*(np.array([v]) for v in (reward, support, qos_sum, overlap)), used[None],
+                               energy[None].copy())
+            acc.add(step)
+            if fed is not None:
+                fed[-1].append(step)
         s = EpisodeSummary.of(acc, episode, mode, 0.1 if mode == "training" else 0.0)
         emit(
             TOPIC_METRICS,

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
-from bag_synthetic import TOPIC_METRICS, synthetic_run, write_run
+from bag_synthetic import TOPIC_METRICS, TOPIC_USERS, synthetic_run, write_run
 from fleet_profile import N_UAVS, STEPS, write_small_profile
 
 from qmacn_ros.bag.analyze import main as analyze
@@ -166,6 +167,52 @@ def test_the_bag_rebuilds_the_accumulators_values(outputs):
         live["mean_final_residual_j"] = float(np.mean(msg.final_residual_j))
         for k in EPISODE_COLUMNS:
             assert float(row[k]) == pytest.approx(float(live[k]), rel=1e-9), k
+
+
+def accumulated(steps: list[StepMetrics], n_uavs: int) -> dict[str, float]:
+    """episodes.csv's metric columns as the accumulator gives them for ``steps`` (one episode)."""
+    acc = EpisodeAccumulator(1, n_uavs)
+    for step in steps:
+        acc.add(step)
+    fields = acc.fields()
+    per_uav = {f"{name}_uav{m}": v for name in ("energy_consumed_j", "final_residual_j")
+               for m, v in enumerate(fields[name])}
+    return {**{k: float(v[0]) for k, v in acc.columns().items()}, **per_uav}
+
+
+def without_step(steps: list[StepMetrics], k: int) -> list[StepMetrics]:
+    """``steps`` with step ``k`` (1-based) lost: its energy is used in step k + 1 (bag/metrics.py)."""
+    lost, after = steps[k - 1], steps[k]
+    merged = dataclasses.replace(after, energy_used_j=lost.energy_used_j + after.energy_used_j)
+    return [*steps[:k - 1], merged, *steps[k + 1:]]
+
+
+@pytest.mark.parametrize("lost", [None, 3])
+def test_episodes_csv_is_the_accumulator_of_the_bags_steps(tmp_path, lost):
+    """Each row of qmacn-analyze's episodes.csv holds what EpisodeAccumulator gives for the steps the bag
+    holds (every EPISODE_COLUMNS value and per-UAV energy); with the UserStates of a step lost, for the
+    steps left, which differ from the whole episode's (so the comparison can fail)."""
+    fed: list[list[StepMetrics]] = []
+    run = synthetic_run(n_episodes=3, steps=6, n_uavs=3, n_users=7, seed=5, inference_from=2, fed=fed)
+    expected = [accumulated(steps, 3) for steps in fed]
+    if lost is not None:
+        (i,) = [i for i, r in enumerate(run)
+                if r.topic == TOPIC_USERS and (r.msg.episode, r.msg.step) == (1, lost)]
+        run.pop(i)
+        expected[1] = accumulated(without_step(fed[1], lost), 3)
+        whole = accumulated(fed[1], 3)
+        changed = {k for k, v in whole.items() if v != pytest.approx(expected[1][k], rel=1e-6)}
+        assert {"total_reward", "mean_total_qos", "mean_residual_j"} <= changed
+    write_run(tmp_path / "bag", run)
+    assert analyze([str(tmp_path / "bag"), "--out", str(tmp_path / "out")]) == (0 if lost is None else 3)
+    with (tmp_path / "out" / "episodes.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == len(expected) == 3
+    for row, values in zip(rows, expected, strict=True):
+        assert len(values) == len(EPISODE_COLUMNS) + 2 * 3
+        for name, value in values.items():
+            assert float(row[name]) == pytest.approx(value, rel=1e-12, abs=1e-9), (row["episode"], name)
+    assert len({row["mean_total_qos"] for row in rows}) == 3  # values that vary: a constant would not test
 
 
 def test_the_message_names_the_columns():

@@ -107,7 +107,7 @@ def write_csv(rows: list[EpisodeRow], path: Path) -> None:
             per_uav = []
             for values in (r.energy_consumed_j, r.final_residual_j):
                 per_uav += [_fmt(values[m]) if m < len(values) else "" for m in range(n_uavs)]
-            live, columns = r.live or {}, r.columns()
+            live, columns = r.live or {}, r.columns
             diffs = compare(r)
             out.writerow(
                 [

@@ -1,23 +1,26 @@
-"""Per-episode metrics rebuilt from recorded messages, the same definitions as the sim's live ones.
+"""Per-episode metrics rebuilt from recorded messages by the sim's own accumulator.
 
 Recording contract (docs/architecture.md "Recording"): ``UavState`` and ``UserStates`` with
 ``step = k`` describe the world after ``k`` moves, ``k = 0`` (after reset) .. ``T`` (after the last
-move); episode numbers are unique over a run.  With them, over the steps ``k = 1..T``
-(as :mod:`qmacn_ros.fleet.metrics` defines the live ``EpisodeMetrics``):
+move); episode numbers are unique over a run.  :func:`rebuild` feeds the steps ``k = 1..T`` to
+:class:`qmacn_ros.env.episode_metrics.EpisodeAccumulator`, the one that sums the sim's live
+``EpisodeMetrics`` and the offline rollouts' metrics, each step as :func:`_step_metrics` reads it:
 
-* ``total_reward``      sum_k of ``UserStates.reward`` (r of the move that led to step k, float64), in
-  training and inference alike
-* ``mean_support_rate`` mean_k of the share of users with ``serving_uav != NO_UAV``
-* ``mean_total_qos``    mean_k of sum_n ``qos[n]`` over served users (= sum_mn c_mn q_mn)
-* ``mean_overlap``      mean_k of ``UserStates.overlap`` (tau)
-* ``energy_consumed_j`` per UAV, residual at ``k = 0`` minus residual at ``k = T``
-* ``final_residual_j``  per UAV, residual at ``k = T``
-* ``mean_residual_j``   mean over UAVs and ``k = 1..T`` of the residual
+* reward        ``UserStates.reward`` of step k (r of the move that led to it, float64), in training and
+  inference alike
+* support rate  the share of users with ``serving_uav != NO_UAV``
+* total QoS     sum_n ``qos[n]`` over served users (= sum_mn c_mn q_mn)
+* overlap       ``UserStates.overlap`` (tau)
+* energy        per UAV, the residual ``UavState.residual_energy_j`` after step k, and the energy used
+  in step k as the residual's drop since step k - 1
 
-Bags recorded before ``UserStates`` had ``reward`` and ``overlap`` are still read: the reward is then
-the sum of ``Experience.reward`` (float32 on the wire, training only; NaN without experiences), the overlap
-is NaN, and the row's ``notes`` say so.  Steps missing from the recording (best-effort topics may drop
-messages) are reported per episode; the sums and means are then over the steps present.
+Bags recorded before ``UserStates`` had ``reward`` and ``overlap`` are still read: the reward of step k is
+then ``Experience.reward`` of move k - 1 (float32 on the wire, training only; a lost one adds nothing;
+NaN without experiences), the overlap is NaN, and the row's ``notes`` say so.  Steps missing from the
+recording (best-effort topics may drop messages) are reported per episode; the accumulator then gets the
+steps whose ``UserStates`` is present, a UAV's residual is its last one recorded, and the energy used
+since the previous step given counts in the next one given (so ``energy_consumed_j`` stays the drop
+from the reset to the last step).
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from qmacn_ros.env.episode_metrics import uav_mean
+from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
 from qmacn_ros.fleet import topics
 
 UAV_STATE = topics.UAV_STATES.msgtype  # the message types of the fleet's topic table
@@ -85,24 +88,12 @@ class EpisodeRow:
     energy_consumed_j: tuple[float, ...]
     final_residual_j: tuple[float, ...]
     mean_residual_j: float
+    columns: dict[str, float]  # the accumulator's EPISODE_COLUMNS (episodes.csv); NaN where the bag has none
     live: dict[str, object] | None
     problems: tuple[str, ...]
     reward_source: str  # where total_reward comes from: REWARD_FROM_USERS, REWARD_FROM_EXPERIENCE or ""
     reward_abs_sum: float = 0.0  # sum_k |r_k|, the scale of the float32 rounding of Experience rewards
     notes: tuple[str, ...] = ()  # how an older bag was read (not problems: the exit status ignores them)
-
-    def columns(self) -> dict[str, float]:
-        """The row's ``EPISODE_COLUMNS`` (qmacn_ros.env.episode_metrics); NaN where the bag has none."""
-        consumed, final = self.energy_consumed_j, self.final_residual_j
-        return {
-            "total_reward": self.total_reward,
-            "mean_support_rate": self.mean_support_rate,
-            "mean_total_qos": self.mean_total_qos,
-            "mean_overlap": self.mean_overlap,
-            "energy_consumed_j": sum(consumed) if consumed else math.nan,
-            "mean_residual_j": self.mean_residual_j,
-            "mean_final_residual_j": float(uav_mean(final)) if final else math.nan,
-        }
 
 
 def _invalid(msgtype: str, msg: object) -> str | None:
@@ -216,7 +207,7 @@ def _missing(name: str, present: Iterable[int], expected: range) -> list[str]:
 
 
 def rebuild(trace: EpisodeTrace) -> EpisodeRow:
-    """The metrics of one episode from its trace (see the module docstring)."""
+    """The metrics of one episode from its trace, summed by the accumulator (see the module docstring)."""
     live = _live_dict(trace.live) if trace.live is not None else None
     recorded_steps = max([*trace.users, *trace.uav], default=0)
     steps = int(live["steps"]) if live else recorded_steps
@@ -227,22 +218,13 @@ def rebuild(trace: EpisodeTrace) -> EpisodeRow:
         problems.append("no EpisodeMetrics recorded (episode unfinished or message lost)")
     elif recorded_steps != steps:
         problems.append(f"states recorded up to step {recorded_steps}, EpisodeMetrics says {steps} steps")
-    played = range(1, steps + 1)
-    problems += _missing("UserStates", trace.users, played)
+    problems += _missing("UserStates", trace.users, range(1, steps + 1))
     n_uavs = trace.n_uavs()
     uav_steps = [k for k, per in trace.uav.items() if len(per) == n_uavs]
     problems += _missing("UavState", uav_steps, range(0, steps + 1))
 
-    support, qos = [], []
-    for k in played:
-        if k in trace.users:
-            sample = trace.users[k]
-            served = sample.serving >= 0
-            support.append(float(served.sum()) / max(served.size, 1))
-            qos.append(float(sample.qos[served].sum()))
-
     mode = str(live["mode"]) if live else ("training" if trace.rewards else "unknown")
-    reward, source, overlap, notes = _reward_and_overlap(trace, played)
+    reward_of, source, notes = _reward_source(trace)
     if mode == "training" and trace.rewards:
         problems += _missing("Experience", trace.rewards, range(0, steps))
         if source == REWARD_FROM_USERS:
@@ -250,50 +232,82 @@ def rebuild(trace: EpisodeTrace) -> EpisodeRow:
     elif mode == "training" and source != REWARD_FROM_USERS:
         problems.append("no Experience recorded: reward unknown")
 
-    residual = {k: np.array([trace.uav[k][m][2] for m in range(n_uavs)]) for k in uav_steps}
-    first = residual.get(0)
-    last = residual.get(steps)
-    consumed = tuple(float(v) for v in (first - last)) if first is not None and last is not None else ()
-    final = tuple(float(v) for v in last) if last is not None else ()
-    residual_means = [float(residual[k].mean()) for k in played if k in residual]
-
+    acc = _accumulate(trace, steps, reward_of)
+    fields, columns = _row_values(acc)
     return EpisodeRow(
         episode=trace.episode,
         mode=mode,
         steps=steps,
-        total_reward=reward,
-        mean_support_rate=_mean(support),
-        mean_total_qos=_mean(qos),
-        mean_overlap=overlap,
-        energy_consumed_j=consumed,
-        final_residual_j=final,
-        mean_residual_j=_mean(residual_means),
+        **fields,
+        columns=columns,
         live=live,
         problems=tuple(problems),
-        reward_source=source,
+        reward_source=source if acc.steps[0] else "",
         reward_abs_sum=float(sum(abs(r) for r in trace.rewards.values())),
         notes=tuple(notes),
     )
 
 
-def _reward_and_overlap(trace: EpisodeTrace, played: range) -> tuple[float, str, float, list[str]]:
-    """(total reward, where it came from, mean overlap, notes) over the steps ``played``.
+def _step_metrics(users: UsersSample, reward: float, before: np.ndarray, after: np.ndarray) -> StepMetrics:
+    """One recorded step as the accumulator takes it (a batch of one episode).
 
-    From ``UserStates.reward``/``overlap`` when the bag's UserStates have them; otherwise (a bag from
-    before those fields) the reward is summed from the float32 ``Experience.reward`` and tau is unknown.
+    ``users``: the step's UserStates; ``reward``: its r; ``before``, ``after``: (M,) residual energies at
+    the step given before it (the reset at first) and after it.
+    """
+    served = users.serving >= 0
+    overlap = math.nan if users.overlap is None else users.overlap
+    team = (reward, float(served.sum()) / max(served.size, 1), float(users.qos[served].sum()), overlap)
+    return StepMetrics(*(np.array([v], dtype=np.float64) for v in team), (before - after)[None], after[None])
+
+
+def _accumulate(trace: EpisodeTrace, steps: int, reward_of: Callable[[int], float]) -> EpisodeAccumulator:
+    """An accumulator given the steps ``1..steps`` of ``trace`` whose UserStates the bag holds.
+
+    ``reward_of(k)`` is the reward of step k; a UAV's residual is its last recorded one (NaN before any).
+    """
+    acc = EpisodeAccumulator(1, trace.n_uavs())
+    residual = given = np.full(trace.n_uavs(), math.nan)
+    for k in range(steps + 1):
+        residual = residual.copy()
+        for m, state in trace.uav.get(k, {}).items():
+            residual[m] = state[2]
+        if k > 0 and k in trace.users:
+            acc.add(_step_metrics(trace.users[k], reward_of(k), given, residual))
+        if k == 0 or k in trace.users:
+            given = residual
+    return acc
+
+
+ROW_FIELDS = ("total_reward", "mean_support_rate", "mean_total_qos", "mean_overlap", "energy_consumed_j",
+              "final_residual_j", "mean_residual_j")  # the EpisodeMetrics fields an EpisodeRow rebuilds
+
+
+def _row_values(acc: EpisodeAccumulator) -> tuple[dict[str, object], dict[str, float]]:
+    """The :data:`ROW_FIELDS` and the ``EPISODE_COLUMNS`` of the accumulator's episode; NaN (no per-UAV
+    energies) when it was given no step."""
+    fields = {k: v for k, v in acc.fields().items() if k in ROW_FIELDS}
+    columns = {k: float(v[0]) for k, v in acc.columns().items()}
+    if acc.steps[0]:
+        return fields, columns
+    return ({k: () if isinstance(v, tuple) else math.nan for k, v in fields.items()},
+            dict.fromkeys(columns, math.nan))
+
+
+def _reward_source(trace: EpisodeTrace) -> tuple[Callable[[int], float], str, list[str]]:
+    """(the reward of step k, where it comes from, notes).
+
+    ``UserStates.reward`` when the bag's UserStates have it; otherwise (a bag from before the field) the
+    float32 ``Experience.reward`` of move k - 1 (a lost one adds nothing), and NaN without experiences.
     """
     if any(s.reward is not None for s in trace.users.values()):
-        samples = [trace.users[k] for k in played if k in trace.users]
-        rewards = [s.reward for s in samples if s.reward is not None]
-        overlaps = [s.overlap for s in samples if s.overlap is not None]
-        return (_total(rewards) if rewards else math.nan), REWARD_FROM_USERS, _mean(overlaps), []
+        return (lambda k: math.nan if trace.users[k].reward is None else trace.users[k].reward,
+                REWARD_FROM_USERS, [])
     old = "UserStates without reward and overlap (recorded before they were added)"
     if trace.rewards:
-        reward = _total([trace.rewards[k] for k in sorted(trace.rewards)])
         notes = [f"{old}: reward from Experience (float32), overlap not rebuilt"] if trace.users else []
-        return reward, REWARD_FROM_EXPERIENCE, math.nan, notes
+        return (lambda k: trace.rewards.get(k - 1, 0.0)), REWARD_FROM_EXPERIENCE, notes
     notes = [f"{old}: reward and overlap not rebuilt"] if trace.users else []
-    return math.nan, "", math.nan, notes
+    return (lambda k: math.nan), "", notes
 
 
 def _experience_disagreements(trace: EpisodeTrace) -> list[str]:
@@ -306,18 +320,6 @@ def _experience_disagreements(trace: EpisodeTrace) -> list[str]:
     if not bad:
         return []
     return [f"Experience reward differs from UserStates reward at {len(bad)} step(s), first step {bad[0]}"]
-
-
-def _total(values: list[float]) -> float:
-    """Sum in step order, as the sim's accumulator adds them."""
-    total = 0.0
-    for v in values:
-        total += v
-    return total
-
-
-def _mean(values: list[float]) -> float:
-    return _total(values) / len(values) if values else math.nan
 
 
 def compare(row: EpisodeRow, rel_tol: float = 1e-9) -> list[str]:

@@ -19,26 +19,22 @@ _MODES = {"training": ("tab:blue", "o"), "inference": ("tab:orange", "s")}
 
 def plot_metric_curves(rows: list[EpisodeRow], path: Path) -> None:
     """Reward, support rate, total QoS, overlap and consumed energy per episode; live values as crosses."""
-    panels = [
-        ("total_reward", "total reward", lambda r: r.total_reward),
-        ("mean_support_rate", "mean support rate", lambda r: r.mean_support_rate),
-        ("mean_total_qos", "mean total QoS", lambda r: r.mean_total_qos),
-        ("mean_overlap", "mean overlap rate tau", lambda r: r.mean_overlap),
-        (
-            "energy_consumed_j",
-            "energy consumed (all UAVs), J",
-            lambda r: sum(r.energy_consumed_j) if r.energy_consumed_j else math.nan,
-        ),
+    panels = [  # EPISODE_COLUMNS of the rows
+        ("total_reward", "total reward"),
+        ("mean_support_rate", "mean support rate"),
+        ("mean_total_qos", "mean total QoS"),
+        ("mean_overlap", "mean overlap rate tau"),
+        ("energy_consumed_j", "energy consumed (all UAVs), J"),
     ]
     fig, axes = plt.subplots(3, 2, figsize=(11, 9.5), sharex=True)
     axes.flat[-1].set_visible(False)
-    for ax, (key, label, value) in zip(axes.flat, panels, strict=False):
+    for ax, (key, label) in zip(axes.flat, panels, strict=False):
         for mode in sorted({r.mode for r in rows}):
             sel = [r for r in rows if r.mode == mode]
             colour, marker = _MODES.get(mode, ("tab:gray", "^"))
             ax.plot(
                 [r.episode for r in sel],
-                [value(r) for r in sel],
+                [r.columns[key] for r in sel],
                 marker=marker,
                 color=colour,
                 label=f"{mode} (rebuilt)",
