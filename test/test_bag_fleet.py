@@ -34,7 +34,7 @@ def test_recorded_fleet_run_analyzes_to_the_live_metrics(ros, tmp_path):
         make_agent(ros, profile, m)
     sim = make_sim(ros, profile, wait_for_recorder=True)
     assert ros.spin_until(lambda: sim.finished, timeout_s=60.0), sim.statistics()
-    live = sim.summaries
+    live = sim.loop.summaries
     assert len(live) == 3
     expected = {
         "/fleet/uav_states": 3 * (STEPS + 1) * N_UAVS,

@@ -48,8 +48,8 @@ def test_rogue_changes_nothing_and_is_counted(ros, profile):
         ros.nodes.remove(node)
         node.destroy_node()
     sim, agents, learner, rogue = run_fleet(ros, profile, rogue=True)
-    expected = [s.__dict__ for s in ref.summaries]
-    assert [s.__dict__ for s in sim.summaries] == expected
+    expected = [s.__dict__ for s in ref.loop.summaries]
+    assert [s.__dict__ for s in sim.loop.summaries] == expected
     assert len(expected) == 3 and all(e["steps"] == STEPS for e in expected)
     assert ref.statistics()["move_timeouts"] == sim.statistics()["move_timeouts"] == 0
     assert learner.version == ref_learner.version and learner.experiences == ref_learner.experiences

@@ -9,7 +9,10 @@ import pytest
 from fleet_profile import N_UAVS, STEPS, write_small_profile
 
 from qmacn_ros.env import MobileAccessEnv, load_env_config
-from qmacn_ros.fleet import lockstep
+from qmacn_ros.env.config import profile_digest
+from qmacn_ros.fleet import lockstep, topics
+from qmacn_ros.fleet.auth import Guard
+from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.schedule import episode_seed
 from qmacn_ros.fleet.settings import SimSettings
 from qmacn_ros.fleet.sim_loop import (
@@ -23,7 +26,7 @@ from qmacn_ros.fleet.sim_loop import (
 )
 from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
-from qmacn_ros.schema import build, load_section
+from qmacn_ros.schema import ConfigError, build, load_section
 
 READY = Peers(True, (True,) * N_UAVS, True)
 
@@ -271,7 +274,13 @@ def test_done_line_and_summary_file(profile, tmp_path):
     loop, _ = started(profile, training_episodes=0, inference_episodes=1)
     for k in range(STEPS):
         answer(loop, 0.1 * (k + 1))
-    stats = loop.statistics(1.0) | {"dropped_moves": {"stale_step": 2}}
+    drops, guard = DropCounter(), Guard(enabled=False)
+    for _ in range(2):
+        drops.add("stale_step")
+    stats = loop.statistics(1.0, drops, guard)  # with the node's drops and authentication, after the rest
+    assert list(stats)[-3:] == ["dropped_moves", "authenticated", "auth_rejections"]
+    assert stats["dropped_moves"] == {"stale_step": 2} and stats["authenticated"] is False
+    assert stats["auth_rejections"] == {} and "dropped_moves" not in loop.statistics(1.0)
     line = done_line(stats)
     assert line.startswith(f"done: 1 episodes, {STEPS} steps") and "2 dropped moves" in line
     assert "restarts seen none" in line
@@ -280,6 +289,20 @@ def test_done_line_and_summary_file(profile, tmp_path):
     assert not list((tmp_path / "sub").glob("*.tmp"))
     assert report(stats) == line and report(stats, tmp_path / "r.json") == line
     assert json.loads((tmp_path / "r.json").read_text())["steps"] == STEPS
+
+
+def test_from_profile_builds_the_env_the_training_section_and_checks_the_depths(profile, monkeypatch):
+    values = dict(seed=3, training_episodes=1, inference_episodes=1, move_timeout_s=1.0,
+                  startup_timeout_s=10.0, sync="async")
+    loop, ref = SimLoop.from_profile(profile, build(SimSettings, values, "sim")), make_loop(profile)
+    assert loop.env.config == ref.env.config and loop.training == ref.training
+    first, again = (x.env.reset(episode_seeds=[5]).observations for x in (loop, ref))
+    np.testing.assert_array_equal(first, again)
+    assert loop.profile_digest == profile_digest(load_env_config(str(profile)))
+    assert loop.tick_period_s == 0.05 and make_loop(profile, move_timeout_s=0.1).tick_period_s == 0.025
+    monkeypatch.setattr(topics, "UAV_STATES_DEPTH", 100)  # 52 steps of 3 UAVs do not fit
+    with pytest.raises(ConfigError, match=r"sim\.max_steps_ahead: 50 steps of 3 UavState"):
+        SimLoop.from_profile(profile, build(SimSettings, {**values, "max_steps_ahead": 50}, "sim"))
 
 
 def test_peers_judged_from_the_graph_counts(profile):

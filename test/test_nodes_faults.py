@@ -31,8 +31,8 @@ def test_agent_stopped_hovers_and_restarted_gets_latest_parameters(ros, profile,
     assert ros.spin_until(lambda: learner.version >= 2 and agents[1].version >= 2, timeout_s=30.0)
 
     stop(ros, agents[1])  # the fleet goes on: UAV 1 hovers after each timeout
-    before = sim.lockstep.timeouts_per_uav[1]
-    assert ros.spin_until(lambda: sim.lockstep.timeouts_per_uav[1] >= before + 2, timeout_s=30.0)
+    before = sim.loop.lockstep.timeouts_per_uav[1]
+    assert ros.spin_until(lambda: sim.loop.lockstep.timeouts_per_uav[1] >= before + 2, timeout_s=30.0)
     assert not sim.finished
 
     seen = len(moves)

@@ -41,7 +41,7 @@ def test_sim_drops_bad_moves_and_waits_for_good_ones(ros, profile):
     sim = make_sim(ros, profile, startup_timeout_s=0.0, move_timeout_s=60.0, training_episodes=1)
     tap = ros.make_node("tap")
     pubs = [tap.create_publisher(Move, qos.move_topic(m), qos.move_qos()) for m in range(N_UAVS)]
-    assert ros.spin_until(lambda: sim.lockstep.key == (0, 0), timeout_s=10.0)
+    assert ros.spin_until(lambda: sim.loop.lockstep.key == (0, 0), timeout_s=10.0)
     assert ros.spin_until(lambda: all(sim.count_subscribers(qos.move_topic(m)) for m in range(N_UAVS)))
 
     def move(uav_id=0, episode=0, step=0, action=1, probs=(), topic=0):
@@ -58,17 +58,17 @@ def test_sim_drops_bad_moves_and_waits_for_good_ones(ros, profile):
     expected = {auth.Reason.UNKNOWN_SIGNER: 1, lockstep.ACTION_OUT_OF_RANGE: 1, lockstep.FUTURE_STEP: 2,
                 convert.NOT_FINITE: 1, convert.WRONG_SIZE: 1}
     assert ros.spin_until(lambda: sim.drops.as_dict() == expected), sim.drops.as_dict()
-    assert sim.steps_done == 0 and sim.lockstep.missing() == (0, 1, 2)
+    assert sim.loop.stats.steps_done == 0 and sim.loop.lockstep.missing() == (0, 1, 2)
 
     for m in range(N_UAVS):
         move(uav_id=m, topic=m, action=m + 1)
-    assert ros.spin_until(lambda: sim.steps_done == 1)
+    assert ros.spin_until(lambda: sim.loop.stats.steps_done == 1)
     move(uav_id=0, step=0)  # the step is over: stale
     move(uav_id=1, step=1, action=2)
     move(uav_id=1, step=1, action=3)  # duplicate
     assert ros.spin_until(lambda: sim.drops[lockstep.STALE_STEP] == 1 and sim.drops[lockstep.DUPLICATE] == 1)
-    assert sim.lockstep.missing() == (0, 2)
-    assert sim.current.info.step[0] == 1
+    assert sim.loop.lockstep.missing() == (0, 2)
+    assert sim.loop.current.info.step[0] == 1
 
 
 def test_agent_drops_bad_observations_and_parameters(ros, profile):

@@ -31,14 +31,20 @@ from typing import Any
 
 import numpy as np
 
-from qmacn_ros.env import MobileAccessEnv, StepOutput
+from qmacn_ros.env import MobileAccessEnv, StepOutput, load_env_config
+from qmacn_ros.env.config import profile_digest
 from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
+from qmacn_ros.fleet import topics
+from qmacn_ros.fleet.auth import Guard
+from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.effects import Log
 from qmacn_ros.fleet.lockstep import Lockstep
 from qmacn_ros.fleet.metrics import EpisodeSummary
 from qmacn_ros.fleet.schedule import INFERENCE, TRAINING, episode_seed, mode_of
-from qmacn_ros.fleet.settings import SYNC_EPISODE, SimSettings
+from qmacn_ros.fleet.settings import MAX_STEPS_AHEAD, SYNC_EPISODE, SimSettings
 from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
+from qmacn_ros.learning.config import TrainingConfig
+from qmacn_ros.schema import load_section
 
 WAITING, SYNCING, RUNNING, DONE = "waiting", "syncing", "running", "done"
 __all__ = ["DONE", "RUNNING", "SYNCING", "WAITING", "ExperienceOut", "Finish", "Log", "MetricsOut",
@@ -143,6 +149,8 @@ class SimLoop:
                                   if settings.max_steps_per_episode else env.steps_per_episode)
         self.total_episodes = settings.training_episodes + settings.inference_episodes
         self.lockstep = Lockstep(env.n_uavs, env.n_actions, settings.move_timeout_s)
+        self.tick_period_s = min(0.05, settings.move_timeout_s / 4.0)  # the timer: the timeouts' resolution
+        self.profile_digest = profile_digest(env.config)  # with every observation and experience
         self.accumulator = EpisodeAccumulator(1, env.n_uavs)
         self.summaries: list[EpisodeSummary] = []
         self.stats = RunStats()
@@ -168,6 +176,15 @@ class SimLoop:
         self._states = 0  # global index of the next state to open
         self.run_started: float | None = None
         self.run_wall = 0.0
+
+    @classmethod
+    def from_profile(cls, profile: str | Path, settings: SimSettings) -> SimLoop:
+        """The loop on a fresh environment of ``profile`` (batch 1, seeded ``settings.seed``) with its
+        training section; ``settings.max_steps_ahead`` must fit the per-step topics' depths."""
+        env = MobileAccessEnv(load_env_config(str(profile)), batch_size=1, seed=settings.seed)
+        loop = cls(env, load_section(profile, "training", TrainingConfig), settings)
+        topics.check_steps_ahead(settings.max_steps_ahead, env.n_uavs, MAX_STEPS_AHEAD)
+        return loop
 
     # ------------------------------------------------------------------ queries
     @property
@@ -455,11 +472,16 @@ class SimLoop:
         fx.append(Finish(0))
 
     # ------------------------------------------------------------------ statistics
-    def statistics(self, now: float) -> dict[str, Any]:
-        """Run statistics and per-episode metrics (the summary file's content)."""
+    def statistics(self, now: float, drops: DropCounter | None = None, auth: Guard | None = None
+                   ) -> dict[str, Any]:
+        """Run statistics and per-episode metrics (the summary file's content); with the node's moves
+        dropped (``drops``) and its authentication (``auth``) when given."""
         st = self.stats
         lat = np.asarray(st.latencies) * 1e3
         wall = self.run_wall if self.phase == DONE or self.run_started is None else now - self.run_started
+        node = {} if drops is None else {"dropped_moves": drops.as_dict()}
+        if auth is not None:  # forged/unsigned moves (also in dropped_moves)
+            node.update(authenticated=auth.enabled, auth_rejections=auth.counts())
         return {
             "episodes": len(self.summaries),
             "steps": st.steps_done,
@@ -479,6 +501,7 @@ class SimLoop:
             "backpressure_timeouts": st.backpressure_timeouts,
             "restarts_seen": dict(sorted(st.restarts_seen.items())),
             "per_episode": [s.record() for s in self.summaries],
+            **node,
         }
 
 

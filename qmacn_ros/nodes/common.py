@@ -7,7 +7,7 @@ import importlib
 import os
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
 
 import rclpy
@@ -18,6 +18,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from qmacn_ros.fleet.drops import STALE_STEP, DropCounter, MalformedError, StepOrder
+from qmacn_ros.fleet.effects import Log
 from qmacn_ros.fleet.profile import resolve_profile
 from qmacn_ros.fleet.settings import EVENTS, SINGLE_THREADED
 from qmacn_ros.fleet.topics import Topic
@@ -111,7 +112,8 @@ class FleetNode(Node):
     """A node that can tell the executor it is done (``finished``) with an exit code.
 
     It also holds the node's :class:`DropCounter` and the one way to drop an input (:meth:`drop`) and to
-    drop an out-of-order one (:meth:`stale`).
+    drop an out-of-order one (:meth:`stale`), and carries out the effects of a pure loop (qmacn_ros/fleet)
+    by their ``handlers`` (:meth:`carry_out`).
     """
 
     def __init__(self, name: str, **kwargs: Any) -> None:
@@ -121,6 +123,12 @@ class FleetNode(Node):
         self.exit_code = 0
         self.done = Future()
         self.drops = DropCounter()
+        self.handlers: dict[type, Callable[[Any], object]] = {Log: self.log}  # effect type -> handler
+
+    def carry_out(self, effects: Iterable[Any]) -> None:
+        """Carry out a loop's effects in order, each by the handler of its type."""
+        for effect in effects:
+            self.handlers[type(effect)](effect)
 
     def drop(self, reason: str, what: str, why: Exception | None = None) -> None:
         """Count a rejected input under ``reason``; log it, and ``why`` if given, at most once a second."""

@@ -25,7 +25,7 @@ from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.fleet import auth, policy_file
 from qmacn_ros.fleet.drops import MalformedError, StepOrder
-from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, PublishStatus, SaveCheckpoint
+from qmacn_ros.fleet.learner_loop import LearnerLoop, PublishParameters, PublishStatus, SaveCheckpoint
 from qmacn_ros.fleet.settings import LearnerSettings
 from qmacn_ros.fleet.status import AgentStatus, new_boot_id
 from qmacn_ros.learning.ctde import CTDELearner
@@ -77,9 +77,9 @@ class LearnerNode(FleetNode):
         for m in range(self.n_uavs):  # versions go on increasing after a restart (on_agent_version)
             self.create_subscription(UInt64MultiArray, qos.agent_status_topic(m), self._on_agent_status,
                                      qos.reader_qos(qos.status_qos()))
-        self._handlers = {PublishParameters: self._do_parameters, PublishStatus: self._do_status,
-                          Log: self._do_log, SaveCheckpoint: lambda e: self.loop.save()}
-        self._run(resumed + self.loop.start())
+        self.handlers.update({PublishParameters: self._do_parameters, PublishStatus: self._do_status,
+                              SaveCheckpoint: lambda e: self.loop.save()})
+        self.carry_out(resumed + self.loop.start())
         self.get_logger().info(
             f"learner ({s.algo}): {self.n_uavs} actors ({actors[0].architecture()}), critic "
             f"({critic.architecture()}), buffer {len(self.buffer)}/{self.buffer.capacity}, "
@@ -106,10 +106,6 @@ class LearnerNode(FleetNode):
             except Exception as exc:  # never lose the shutdown over a full disk; say so
                 self.log_late(f"could not write the checkpoint: {exc!r}", error=True)
 
-    def _run(self, effects: list) -> None:
-        for effect in effects:
-            self._handlers[type(effect)](effect)
-
     def _do_parameters(self, e: PublishParameters) -> None:
         stamp = self.get_clock().now().to_msg()
         for packet in e.packets:
@@ -117,9 +113,6 @@ class LearnerNode(FleetNode):
 
     def _do_status(self, e: PublishStatus) -> None:
         self.status_pub.publish(UInt64MultiArray(data=self.auth.sign_status(e.status.encode())))
-
-    def _do_log(self, e: Log) -> None:
-        self.log(e)
 
     def _on_agent_status(self, msg: UInt64MultiArray) -> None:
         data = self.auth.accept_agent_status(msg.data)  # signed by one of the fleet's agents (fleet/auth.py)
@@ -130,7 +123,7 @@ class LearnerNode(FleetNode):
         except MalformedError as exc:
             self.drop(exc.reason, "agent status")
             return
-        self._run(self.loop.on_agent_version(status.version))
+        self.carry_out(self.loop.on_agent_version(status.version))
 
     def _on_experience(self, msg: Experience) -> None:
         if not self.auth.accept_experience(msg):
@@ -145,7 +138,7 @@ class LearnerNode(FleetNode):
         if self.stale(self.order, key, "experience"):
             return
         self.order.accept(key)
-        self._run(self.loop.on_transition(t))
+        self.carry_out(self.loop.on_transition(t))
 
 
 def main(argv: list[str] | None = None) -> int:

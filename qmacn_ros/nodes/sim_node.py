@@ -15,16 +15,12 @@ from qmacn_msgs.msg import Move, Observation
 from rclpy.duration import Duration
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.env import MobileAccessEnv, load_env_config
-from qmacn_ros.env.config import profile_digest
 from qmacn_ros.fleet import auth, sim_loop, topics
-from qmacn_ros.fleet.settings import MAX_STEPS_AHEAD, SimSettings
+from qmacn_ros.fleet.settings import SimSettings
 from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
-from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.nodes import convert, qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
 from qmacn_ros.nodes.markers import MarkerView, coverage_radius_m
-from qmacn_ros.schema import load_section
 
 
 class SimNode(FleetNode):
@@ -35,15 +31,12 @@ class SimNode(FleetNode):
         s = self.settings = declare_settings(self, SimSettings, "sim")
         self.executor_kind = s.executor
         profile = resolve_profile(s.profile)
-        self.env_config = load_env_config(str(profile))
-        self.env = MobileAccessEnv(self.env_config, batch_size=1, seed=s.seed)
-        self.loop = sim_loop.SimLoop(self.env, load_section(profile, "training", TrainingConfig), s)
+        self.loop = sim_loop.SimLoop.from_profile(profile, s)  # the env, its profile's training section
+        self.env = self.loop.env
         n = self.env.n_uavs
-        topics.check_steps_ahead(s.max_steps_ahead, n, MAX_STEPS_AHEAD)
         self.auth = auth.sim_auth(s.authenticate, s.key_dir, n, drops=self.drops,
                                   log=self.get_logger().warning)  # fleet/auth.py
-        self.coverage_m = coverage_radius_m(self.env_config)
-        self.digest = profile_digest(self.env_config)  # with every observation and experience
+        self.coverage_m = coverage_radius_m(self.env.config)
         self.obs_pubs = [self.publisher(topics.OBSERVATION, m) for m in range(n)]
         self._obs_msgs = [Observation() for _ in range(n)]  # reused every step (observation_msg)
         for m in range(n):
@@ -56,17 +49,11 @@ class SimNode(FleetNode):
         self.marker_pub = self.publisher(topics.MARKERS) if s.publish_markers else None
         self.markers = MarkerView(self.marker_pub, self.coverage_m) if self.marker_pub else None
         self._stamp = self.get_clock().now().to_msg()
-        self._handlers = {sim_loop.OpenStep: self._do_open, sim_loop.Views: self._do_views,
-                          sim_loop.ExperienceOut: self._do_experience, sim_loop.MetricsOut: self._do_metrics,
-                          sim_loop.Log: self.log, sim_loop.Finish: self._do_finish}
-        self.timer = self.create_timer(min(0.05, s.move_timeout_s / 4.0), self._on_tick)  # timeout resolution
+        self.handlers.update({sim_loop.OpenStep: self._do_open, sim_loop.Views: self._do_views,
+                              sim_loop.ExperienceOut: self._do_experience,
+                              sim_loop.MetricsOut: self._do_metrics, sim_loop.Finish: self._do_finish})
+        self.timer = self.create_timer(self.loop.tick_period_s, self._on_tick)
         self.get_logger().info(f"profile {profile}: {self.loop.describe()}")
-
-    # what tests and tools read
-    lockstep = property(lambda self: self.loop.lockstep)
-    current = property(lambda self: self.loop.current)
-    steps_done = property(lambda self: self.loop.stats.steps_done)
-    summaries = property(lambda self: self.loop.summaries)
 
     def peers(self) -> sim_loop.Peers:
         """What the graph shows of the sim's topics, judged by :meth:`SimLoop.peers`."""
@@ -112,8 +99,7 @@ class SimNode(FleetNode):
         if self.finished:
             return
         try:
-            for effect in step(time.monotonic()):
-                self._handlers[type(effect)](effect)
+            self.carry_out(step(time.monotonic()))
         except Exception as exc:
             self.get_logger().error(f"simulation failed: {exc!r}")
             self.loop.phase = sim_loop.DONE
@@ -125,7 +111,7 @@ class SimNode(FleetNode):
         for m, pub in enumerate(self.obs_pubs):
             pub.publish(self.auth.sign_observation(convert.observation_msg(
                 stamp, e.episode, e.step, m, e.observations[m], e.alive[m], e.explore, e.epsilon,
-                reuse=self._obs_msgs[m], profile_digest=self.digest)))
+                reuse=self._obs_msgs[m], profile_digest=self.loop.profile_digest)))
 
     def _do_views(self, e: sim_loop.Views) -> None:
         """UAV states, users and markers; built only when someone subscribes (they are for viewing)."""
@@ -141,7 +127,7 @@ class SimNode(FleetNode):
     def _do_experience(self, e: sim_loop.ExperienceOut) -> None:
         self._stamp = self.get_clock().now().to_msg()
         self.exp_pub.publish(self.auth.sign_experience(convert.experience_msg(
-            self._stamp, **vars(e), profile_digest=self.digest)))
+            self._stamp, **vars(e), profile_digest=self.loop.profile_digest)))
 
     def _do_metrics(self, e: sim_loop.MetricsOut) -> None:
         self.metrics_pub.publish(convert.metrics_msg(self.get_clock().now().to_msg(), e.summary))
@@ -155,9 +141,7 @@ class SimNode(FleetNode):
 
     def statistics(self) -> dict[str, Any]:
         """Run statistics and per-episode metrics (the summary file's content), with the node's drops."""
-        return {**self.loop.statistics(time.monotonic()), "dropped_moves": self.drops.as_dict(),
-                "authenticated": self.auth.enabled,
-                "auth_rejections": self.auth.counts()}  # forged/unsigned moves (also in dropped_moves)
+        return self.loop.statistics(time.monotonic(), self.drops, self.auth)
 
 
 def main(argv: list[str] | None = None) -> int:
