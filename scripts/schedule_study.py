@@ -1,0 +1,126 @@
+#!/usr/bin/env python
+"""The update-schedule study (#14): which ``updates_per_episode`` to run at full scale, chosen on seeds
+that are not reported elsewhere.
+
+    python scripts/schedule_study.py docs/results/schedule     # -> results.md + schedule.json there
+
+The folder holds one subfolder per schedule (``u1``, ``u4``, ...), each with the ``profile.yaml`` and the
+``raw.tar.xz`` that ``scripts/results_data.py pack`` wrote from one ``qmacn-experiment`` folder. All
+schedules share their seeds, so each run is paired with the same seed's run under the baseline schedule
+(same training and evaluation episodes). Per algorithm and schedule: the final training total reward
+(last ``experiment.final_fraction`` of the episodes, the headline of docs/results.md), the greedy
+support rate of the trained fleet on the shared evaluation episodes, and each schedule against the
+baseline (paired t / Wilcoxon, Holm over the table). The selection rule, fixed before the runs: the
+schedule with the highest mean final total reward of QMACN.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import tarfile
+import tempfile
+from pathlib import Path
+
+from qmacn_ros.experiments.aggregate import Results, Summary
+from qmacn_ros.experiments.plan import experiment_plan
+from qmacn_ros.experiments.profile import load_config
+from qmacn_ros.experiments.report import claims_table, fmt
+
+ARCHIVE = "raw.tar.xz"
+SELECTED_ALGO = "qmacn"
+
+
+def schedule_folders(study: Path) -> list[tuple[int, Path]]:
+    """(updates per episode, folder) of every ``uN`` subfolder, sorted by N."""
+    found = []
+    for d in study.iterdir():
+        m = re.fullmatch(r"u(\d+)", d.name)
+        if m and (d / ARCHIVE).is_file() and (d / "profile.yaml").is_file():
+            found.append((int(m.group(1)), d))
+    if not found:
+        raise SystemExit(f"{study}: no uN/ folder with {ARCHIVE} and profile.yaml")
+    return sorted(found)
+
+
+def load_schedule(folder: Path, tmp: Path) -> tuple[int, dict[str, dict[str, Summary]], dict]:
+    """Unpack one schedule's runs; per run name the final total reward and greedy support summaries."""
+    project = load_config(folder / "profile.yaml")
+    root = tmp / folder.name
+    with tarfile.open(folder / ARCHIVE, "r:xz") as tar:
+        tar.extractall(root, filter="data")
+    results = Results(root, experiment_plan(project))
+    fraction = project.experiment.final_fraction
+    table = {name: {"final_total_reward": results.final(name, "total_reward", fraction),
+                    "greedy_support": results.eval_value(name, "trained", "mean_support_rate")}
+             for name in results.names()}
+    setting = {"episodes": project.experiment.episodes, "seeds": sorted(results.seeds.get(SELECTED_ALGO, []))}
+    return project.training.updates_per_episode, table, setting
+
+
+def _summary_json(s: Summary) -> dict:
+    return {"mean": s.mean, "ci95_half_width": s.half_width, "n": s.n, "values": list(s.values),
+            "seeds": list(s.keys)}
+
+
+def _table(loaded: list) -> list[str]:
+    rows = ["| algorithm | updates per episode | final total reward | greedy support rate |",
+            "|---|---|---|---|"]
+    for algo in sorted({name for _, table, _ in loaded for name in table}):
+        rows += [f"| {algo} | {u} | {fmt(t[algo]['final_total_reward'])} | {fmt(t[algo]['greedy_support'])} |"
+                 for u, t, _ in loaded if algo in t]
+    return rows
+
+
+def _claims(loaded: list) -> list[tuple[str, Summary, Summary]]:
+    """Each schedule > the baseline (the first) per run name and metric; QMACN > CMARL per schedule."""
+    base_u, base, _ = loaded[0]
+    claims = []
+    for algo in sorted(base):
+        for u, table, _ in loaded[1:]:
+            for key, label in (("final_total_reward", "final reward"), ("greedy_support", "greedy support")):
+                if algo in table:
+                    text = f"{algo} {label}: {u} > {base_u} rounds"
+                    claims.append((text, table[algo][key], base[algo][key]))
+    for u, table, _ in loaded:
+        if "qmacn" in table and "cmarl" in table:
+            claims.append((f"final reward at {u} rounds: qmacn > cmarl", table["qmacn"]["final_total_reward"],
+                           table["cmarl"]["final_total_reward"]))
+    return claims
+
+
+def build(study: Path) -> Path:
+    """study/results.md and study/schedule.json from every schedule's archive."""
+    with tempfile.TemporaryDirectory() as tmp:
+        loaded = [load_schedule(d, Path(tmp)) for _, d in schedule_folders(study)]
+    means = {u: t[SELECTED_ALGO]["final_total_reward"].mean for u, t, _ in loaded if SELECTED_ALGO in t}
+    chosen = max(means, key=means.get)
+    settings = ", ".join(f"u{u}: {s['episodes']} episodes, seeds {s['seeds']}" for u, _, s in loaded)
+    lines = [f"# Update-schedule study ({', '.join(str(u) for u, _, _ in loaded)} update rounds per episode)",
+             "", f"Generated by `python scripts/schedule_study.py {study}` from the `uN/raw.tar.xz` "
+             f"archives. {settings}.", "", *_table(loaded), "",
+             "Each schedule against the baseline and QMACN against CMARL at each schedule (paired by seed; "
+             "Holm over this table):", "", *claims_table(_claims(loaded)), "",
+             f"**Selected** (highest mean final total reward of {SELECTED_ALGO}): "
+             f"**{chosen} update rounds per episode**."]
+    out = study / "results.md"
+    out.write_text("\n".join(lines) + "\n")
+    data = {"selected_updates_per_episode": chosen, "rule": f"max mean final total reward of {SELECTED_ALGO}",
+            "schedules": {str(u): {"setting": s, "runs": {n: {k: _summary_json(v) for k, v in r.items()}
+                                                         for n, r in table.items()}}
+                          for u, table, s in loaded}}
+    (study / "schedule.json").write_text(json.dumps(data, indent=1) + "\n")
+    print(f"wrote {out} and {study / 'schedule.json'}: selected {chosen} rounds per episode")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("study", type=Path, help="folder with one uN/ subfolder per schedule")
+    build(ap.parse_args(argv).study)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
