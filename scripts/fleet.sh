@@ -16,6 +16,7 @@
 #                       untrained (the seed's initial networks) or FILE (a policy file or checkpoint);
 #                       default: trained with --training 0 when a shipped policy exists, else untrained
 #   --move-timeout S    seconds to wait for a move before it hovers (default: config/fleet.yaml)
+#   --step-period S     at least S seconds of wall time per step (default 0: as fast as the agents answer)
 #   --out DIR           run folder (default runs/fleet-<UTC time>)
 #   --domain-id ID      ROS_DOMAIN_ID (default: a random one in 101..200)
 #   --timeout S         give up (exit 124) after S seconds of wall time (default 900)
@@ -38,7 +39,7 @@
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 MOVE_TIMEOUT="" OUT="" DOMAIN_ID=""
+TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 MOVE_TIMEOUT="" STEP_PERIOD="" OUT="" DOMAIN_ID=""
 TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS="" RESPAWN_DELAY=1 MAX_RESPAWNS=3 SYNC=episode
 HOSTS=0 DISCOVERY=subnet REPAIR=fast LOSS=0 FLAPS=() HOSTS_STATE=""
 POLICY="" POLICY_FILE=""  # --policy: qmacn_ros/fleet/policy_file.py
@@ -60,6 +61,7 @@ while (($#)); do
         --algo) ALGO="${2:-}"; shift 2 || die "--algo needs a value";;
         --policy) POLICY="${2:-}"; shift 2 || die "--policy needs a value";;
         --move-timeout) MOVE_TIMEOUT="${2:-}"; shift 2 || die "--move-timeout needs a value";;
+        --step-period) STEP_PERIOD="${2:-}"; shift 2 || die "--step-period needs a value";;
         --out) OUT="${2:-}"; shift 2 || die "--out needs a value";;
         --domain-id) DOMAIN_ID="${2:-}"; shift 2 || die "--domain-id needs a value";;
         --timeout) TIMEOUT="${2:-}"; shift 2 || die "--timeout needs a value";;
@@ -89,6 +91,7 @@ is_uint "$RESPAWN_DELAY" || die "--respawn-delay must be a whole number of secon
 [[ "$SYNC" == episode || "$SYNC" == async ]] || die "--sync must be episode or async, got '$SYNC'"
 is_uint "$MAX_RESPAWNS" || die "--max-respawns must be a whole number, got '$MAX_RESPAWNS'"
 [[ -z "$MOVE_TIMEOUT" ]] || is_number "$MOVE_TIMEOUT" || die "--move-timeout must be a number, got '$MOVE_TIMEOUT'"
+[[ -z "$STEP_PERIOD" ]] || is_number "$STEP_PERIOD" || die "--step-period must be a number, got '$STEP_PERIOD'"
 if [[ -n "$DOMAIN_ID" ]]; then
     is_uint "$DOMAIN_ID" && ((DOMAIN_ID <= 232)) || die "--domain-id must be in 0..232, got '$DOMAIN_ID'"
 else
@@ -253,6 +256,7 @@ SIM_ARGS=(--ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "training_episode
           -p "inference_episodes:=$INFERENCE" -p "max_steps_per_episode:=$MAX_STEPS"
           -p "summary_path:=$OUT/summary.json" -p "sync:=$SYNC" -p "wait_for_recorder:=$([[ $RECORD == 1 ]] && echo true || echo false)")
 [[ -n "$MOVE_TIMEOUT" ]] && SIM_ARGS+=(-p "move_timeout_s:=$MOVE_TIMEOUT")
+[[ -n "$STEP_PERIOD" ]] && SIM_ARGS+=(-p "step_period_s:=$STEP_PERIOD")
 start sim sim "${SIM_ARGS[@]}"
 SIM_PID="${PIDS[-1]}"
 for spec in "${FLAPS[@]}"; do  # each stays up (restoring the link when stopped) like the other children

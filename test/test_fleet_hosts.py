@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -217,15 +219,19 @@ def test_loss_drops_that_share_of_udp(namespaces_unchanged):
 # ---------------------------------------------------------------------------- fleet.sh --hosts
 
 
-def _fleet(out: Path, *args: str, timeout_s: float = 600,
-           move_timeout: str = "1") -> subprocess.CompletedProcess:
+def _fleet(out: Path, *args: str, timeout_s: float = 600, move_timeout: str = "1",
+           during: Callable[[subprocess.Popen], None] | None = None) -> subprocess.CompletedProcess:
+    """Run fleet.sh to its end; ``during(proc)``, if given, runs while it does (its output waits in the
+    pipes meanwhile: fleet.sh prints a few lines before the sim's progress)."""
     env = dict(os.environ)
     env.pop("ROS_DOMAIN_ID", None)
     cmd = ["bash", str(FLEET), "--out", str(out), "--move-timeout", move_timeout, *args]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
+        if during is not None:
+            during(proc)
         stdout, stderr = proc.communicate(timeout=timeout_s)
-    except subprocess.TimeoutExpired:  # SIGTERM: its trap stops the processes and removes the hosts
+    except BaseException as exc:  # SIGTERM: its trap stops the processes and removes the hosts
         proc.send_signal(signal.SIGTERM)
         try:
             stdout, stderr = proc.communicate(timeout=180)
@@ -233,6 +239,8 @@ def _fleet(out: Path, *args: str, timeout_s: float = 600,
             proc.kill()
             stdout, stderr = proc.communicate()
         hosts.down_run(f"f{proc.pid}")  # its run id: whatever the trap could not remove
+        if not isinstance(exc, subprocess.TimeoutExpired):
+            raise
         pytest.fail(f"fleet.sh gave no result in {timeout_s} s:\n{stdout[-3000:]}\n{stderr[-3000:]}")
     return subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)
 
@@ -270,6 +278,15 @@ def test_fleet_across_hosts_under_loss(tmp_path, namespaces_unchanged):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["episodes"] == episodes and summary["steps"] == episodes * steps
     assert summary["authenticated"] and summary["auth_rejections"] == {}
+    _assert_every_step_recorded(out, summary, episodes, steps, n_uavs, training=2)
+    assert (out / "analysis" / "episodes.csv").is_file()
+
+
+def _assert_every_step_recorded(out: Path, summary: dict, episodes: int, steps: int, n_uavs: int,
+                                training: int) -> dict[str, int]:
+    """The reliable topics in the bag: every step's observations, a move or a counted timeout for every
+    UAV and step, the training episodes' experiences, the UAV and user states once each. The bag's
+    message count per topic."""
     index, counts = _bag_steps(out / "bag")
     timeouts = summary["move_timeouts_per_uav"]
     for m in range(n_uavs):
@@ -277,11 +294,114 @@ def test_fleet_across_hosts_under_loss(tmp_path, namespaces_unchanged):
             assert index.steps["Observation"][m][e] == set(range(steps)), (m, e)
         moves = sum(len(index.steps["Move"][m][e]) for e in range(episodes))
         assert moves + timeouts[m] >= episodes * steps  # every step: a recorded move or a counted timeout
-    for e in range(2):
+    for e in range(training):
         assert index.steps["Experience"][-1][e] == set(range(steps))
     assert counts["/fleet/users"] == episodes * (steps + 1)
     assert counts["/fleet/uav_states"] == episodes * (steps + 1) * n_uavs
-    assert (out / "analysis" / "episodes.csv").is_file()
+    return counts
+
+
+def _started_hosts(out: Path, proc: subprocess.Popen, timeout_s: float = 180) -> hosts.Network:
+    """The hosts of the fleet.sh run ``proc`` writes to ``out``, once they are up (its first process
+    started)."""
+    deadline = time.monotonic() + timeout_s
+    while not (out / "logs" / "learner.log").exists():
+        assert proc.poll() is None, "fleet.sh ended before it started the fleet"
+        assert time.monotonic() < deadline, "fleet.sh made no hosts"
+        time.sleep(0.1)
+    return hosts.Network.from_json((out / "hosts.json").read_text())
+
+
+def _probe_lines(path: Path) -> dict[str, set[tuple[int, ...]]]:
+    """What the ``views`` probe received: reader -> the keys of its messages (repeats collapse)."""
+    got: dict[str, set[tuple[int, ...]]] = {}
+    for line in path.read_text().splitlines():
+        _time, reader, *key = line.split()
+        got.setdefault(reader, set()).add(tuple(int(k) for k in key))
+    return got
+
+
+def _bag_marker_stamps(bag: Path) -> list[tuple[int, int]]:
+    """The stamps of the MarkerArrays in the bag (the first marker's header), in order."""
+    from qmacn_ros.bag.reader import read_bag
+
+    contents = read_bag(bag, topics=["/fleet/markers"])
+    stamps = []
+    for raw in contents.messages:
+        markers = contents.decode(raw).markers
+        stamps.append((int(markers[0].header.stamp.sec), int(markers[0].header.stamp.nanosec)) if markers
+                      else (0, 0))
+    return stamps
+
+
+def _from_first(received: set[tuple[int, ...]], published: list[tuple[int, ...]]) -> tuple[int, int]:
+    """(received, published) counted from the first message ``received`` on: a subscription that matched
+    late does not count as one that lost what came before it."""
+    if not received:
+        return 0, 0
+    first = min(received)
+    return len(received), sum(1 for key in published if key >= first)
+
+
+@needs_root
+@needs_install
+def test_under_loss_best_effort_views_thin_out_and_reliable_topics_deliver(tmp_path, namespaces_unchanged):
+    """--hosts --loss 20, with a viewer on UAV 0's (lossy) host: its best-effort subscriptions of the
+    viewing topics miss messages, its reliable one of the same topic misses none, and the reliable
+    topics are complete in the bag.
+
+    The sim publishes the UAV and user states reliably (they are recorded) and the markers best effort
+    (only for viewing); a viewer such as RViz subscribes best effort, so what thins out is a best-effort
+    subscription, of a reliable or a best-effort writer (test/hosts_probe.py ``views``: all three, and
+    the user states once more reliably). Discovery over a lossy link takes seconds (a lost endpoint
+    announcement waits for its repair: 0.2-4 s measured at 20 % loss), so each subscription is judged from
+    its own first message on, and ``--step-period 0.1`` keeps the lockstep going for 12 s. At 20 % loss a
+    best-effort reader keeps about 80 % (less for the markers, which span two IP fragments)."""
+    out, seen = tmp_path / "run", tmp_path / "probe.txt"
+    steps, episodes, n_uavs = 40, 3, 4
+    probe: list[subprocess.Popen] = []
+
+    def start_probe(proc: subprocess.Popen) -> None:
+        net = _started_hosts(out, proc)
+        env = dict(os.environ, ROS_DOMAIN_ID="177")
+        probe.append(subprocess.Popen(_in_host(net, "agent_0", sys.executable, str(PROBE), "views", str(seen),
+                                               "600"), env=env, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL))
+
+    try:
+        proc = _fleet(out, "--hosts", "--loss", "20", "--training", "2", "--inference", "1", "--max-steps",
+                      str(steps), "--step-period", "0.1", "--domain-id", "177", "--no-analyze",
+                      move_timeout="3", during=start_probe)
+    finally:
+        for p in probe:
+            p.send_signal(signal.SIGINT)
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["episodes"] == episodes and summary["steps"] == episodes * steps
+    _assert_every_step_recorded(out, summary, episodes, steps, n_uavs, training=2)
+    _no_child_alive(out)
+
+    got = _probe_lines(seen)
+    users = [(e, k, 0) for e in range(episodes) for k in range(steps + 1)]
+    uav_states = [(e, k, m) for e, k, _ in users for m in range(n_uavs)]
+    counted = {"users_reliable": _from_first(got.get("users_reliable", set()), users),
+               "users_best_effort": _from_first(got.get("users_best_effort", set()), users),
+               "uav_states_best_effort": _from_first(got.get("uav_states_best_effort", set()), uav_states),
+               "markers": _from_first(got.get("markers", set()), _bag_marker_stamps(out / "bag"))}
+    # the control: the reliable subscription on the same lossy host has every state from its first on
+    received, published = counted["users_reliable"]
+    assert received == published >= 20, counted
+    for reader in ("users_best_effort", "uav_states_best_effort", "markers"):
+        received, published = counted[reader]
+        assert published >= 20, (reader, counted)  # it was there for at least 20 messages
+        # fewer, and not nothing: thinned out (the markers are counted against the recorder's, on the
+        # lossless ground host)
+        assert 0 < received < published, (reader, counted)
 
 
 @needs_root
@@ -304,6 +424,79 @@ def test_link_flap_hovers_and_rejoins(tmp_path, namespaces_unchanged):
     index, _ = _bag_steps(out / "bag")
     assert index.steps["Move"][1][2] == set(range(steps))
     _no_child_alive(out)
+
+
+def _log_times(log: Path, pattern: str) -> list[tuple[float, re.Match]]:
+    """(wall time, match) of every line of a ROS log (``[INFO] [<time>] [<node>]: ...``) that matches
+    ``pattern``."""
+    found = []
+    for line in log.read_text(errors="replace").splitlines():
+        stamp, match = re.match(r"\[\w+\] \[(\d+\.\d+)\]", line), re.search(pattern, line)
+        if stamp and match:
+            found.append((float(stamp.group(1)), match))
+    return found
+
+
+def _moves_of(bag: Path, uav: int) -> list[tuple[int, int, int, float]]:
+    """UAV ``uav``'s recorded moves as (episode, step, policy version, stamp in s), in step order."""
+    from qmacn_ros.bag.reader import read_bag
+
+    contents = read_bag(bag, topics=[f"/fleet/uav_{uav}/move"])
+    moves = [contents.decode(raw) for raw in contents.messages]
+    return sorted((int(m.episode), int(m.step), int(m.policy_version),
+                   m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) for m in moves)
+
+
+@needs_root
+@needs_install
+def test_link_flap_rejoins_with_the_newest_parameters(tmp_path, namespaces_unchanged):
+    """UAV 1's link is down while the learner publishes v2; when it returns, agent 1 gets v2 (the
+    learner's transient-local packets) and flies it: its moves after rejoining carry the newest version.
+
+    ``--link-flap 1:0-600`` takes the link down before step 0; the test brings it back itself as soon as
+    the learner's log says it published v2 (fleet.yaml's learning_starts is 180: after the first training
+    episode of 180 steps), so the order does not depend on the machine's speed. Every step of that
+    episode waits the 0.15 s move timeout for UAV 1: the link is down for over 27 s, longer than Fast DDS's
+    20 s participant lease, so the ground host's participants forget agent 1's and match it anew on its
+    return, and v2 reaches it as a late joiner's transient-local history."""
+    out = tmp_path / "run"
+    raised: list[float] = []
+
+    def rejoin_after_v2(proc: subprocess.Popen) -> None:
+        net = _started_hosts(out, proc)
+        deadline = time.monotonic() + 400
+        while not _log_times(out / "logs" / "learner.log", r"published v2\b"):
+            assert proc.poll() is None, "fleet.sh ended before the learner published v2"
+            assert time.monotonic() < deadline, "the learner published no v2"
+            time.sleep(0.2)
+        raised.append(time.time())  # before: nothing can reach agent 1 until the link is up
+        hosts.set_link(net, 1, True)
+
+    proc = _fleet(out, "--hosts", "--link-flap", "1:0-600", "--training", "1", "--inference", "1",
+                  "--no-analyze", move_timeout="0.15", during=rejoin_after_v2)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert "link down" in (out / "logs" / "flap_1.log").read_text()
+    assert not (out / "restarts").exists()  # agent 1 kept running through the flap
+    _no_child_alive(out)
+    summary = json.loads((out / "summary.json").read_text())
+    steps = summary["steps"] // 2
+    assert summary["move_timeouts_per_uav"][1] >= steps  # UAV 1 hovered through the training episode
+    published = [(t, int(m.group(1)))
+                 for t, m in _log_times(out / "logs" / "learner.log", r"published v(\d+)")]
+    assert [v for _, v in published] == [2], published  # one training round (v1 is published at start)
+    moves = _moves_of(out / "bag", 1)
+    assert moves and all(e == 1 for e, *_ in moves), moves[:3]  # no move while its link was down
+    *_, version, stamp = moves[0]  # its first move after rejoining
+    newest = max([1] + [v for t, v in published if t <= stamp])
+    assert version == newest == 2, (moves[0], published)
+    assert {v for *_, v, _ in moves} == {2}  # and every move after it
+    others = {v for m in (0, 2, 3) for e, _, v, _ in _moves_of(out / "bag", m) if e == 1}
+    assert others == {2}  # the version the rest of the fleet flew in that episode
+    # its log: v2 swapped in once the link was back (from v1, or v0 when v1 was only staged: it answered
+    # no observation between v1's arrival and the link going down)
+    swaps = [(t, int(m.group(1))) for t, m in _log_times(out / "logs" / "agent_1.log",
+                                                          r"using actor parameters v(\d+) \(was v[01]\)")]
+    assert [v for t, v in swaps if t > raised[0]] == [2] and swaps[-1][1] == 2, (swaps, raised)
 
 
 @needs_root
