@@ -473,8 +473,11 @@ def test_link_flap_rejoins_with_the_newest_parameters(tmp_path, namespaces_uncha
         hosts.set_link(net, 1, True)
 
     proc = _fleet(out, "--hosts", "--link-flap", "1:0-600", "--training", "1", "--inference", "1",
-                  "--no-analyze", move_timeout="0.15", during=rejoin_after_v2)
+                  move_timeout="0.15", during=rejoin_after_v2)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    # the bag holds every step, the timeouts counted, also the moves the sim took before the recorder
+    # matched agent 1 again (fleet.sh's qmacn-analyze: its status 3 would fail the run)
+    assert "every step recorded, every episode matches the live metrics" in proc.stdout
     assert "link down" in (out / "logs" / "flap_1.log").read_text()
     assert not (out / "restarts").exists()  # agent 1 kept running through the flap
     _no_child_alive(out)
@@ -486,17 +489,25 @@ def test_link_flap_rejoins_with_the_newest_parameters(tmp_path, namespaces_uncha
     assert [v for _, v in published] == [2], published  # one training round (v1 is published at start)
     moves = _moves_of(out / "bag", 1)
     assert moves and all(e == 1 for e, *_ in moves), moves[:3]  # no move while its link was down
-    *_, version, stamp = moves[0]  # its first move after rejoining
+    # an answer made before v2 reached it (the observations may arrive first) is dropped by the sim
+    # (old_parameters, or stale_step once its step timed out): UAV 1 hovers instead
+    old = [mv for mv in moves if mv[2] < 2]
+    drops = summary["dropped_moves"]
+    assert len(old) <= drops.get("old_parameters", 0) + drops.get("stale_step", 0), (old, drops)
+    flown = [mv for mv in moves if mv[2] >= 2]
+    assert flown, moves
+    *_, version, stamp = flown[0]  # the first move it flew after rejoining
     newest = max([1] + [v for t, v in published if t <= stamp])
-    assert version == newest == 2, (moves[0], published)
-    assert {v for *_, v, _ in moves} == {2}  # and every move after it
+    assert version == newest == 2, (flown[0], published)
+    assert {v for *_, v, _ in flown} == {2}  # and every one after it
     others = {v for m in (0, 2, 3) for e, _, v, _ in _moves_of(out / "bag", m) if e == 1}
     assert others == {2}  # the version the rest of the fleet flew in that episode
-    # its log: v2 swapped in once the link was back (from v1, or v0 when v1 was only staged: it answered
-    # no observation between v1's arrival and the link going down)
+    # its log: v2 swapped in once the link was back (from v0 or v1: v1 arrived before the link went down
+    # but may be only staged, as it answered no observation with it)
     swaps = [(t, int(m.group(1))) for t, m in _log_times(out / "logs" / "agent_1.log",
-                                                          r"using actor parameters v(\d+) \(was v[01]\)")]
-    assert [v for t, v in swaps if t > raised[0]] == [2] and swaps[-1][1] == 2, (swaps, raised)
+                                                          r"using actor parameters v(\d+) \(was v\d+\)")]
+    assert [v for t, v in swaps if t <= raised[0]] in ([], [1]), (swaps, raised)
+    assert swaps[-1][1] == 2 and swaps[-1][0] > raised[0], (swaps, raised)
 
 
 @needs_root

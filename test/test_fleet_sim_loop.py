@@ -186,6 +186,27 @@ def test_sync_waits_for_the_learner_and_every_agent(profile):
     assert stats["restarts_seen"] == {}
 
 
+def test_sync_drops_moves_of_older_parameters_and_async_takes_them(profile):
+    """An agent that rejoins (link flap, restart) may answer before the episode's packets reach it: with
+    sync its move is dropped and the UAV hovers, so the episode is played by one version."""
+    loop, _ = started(profile, sync="episode", training_episodes=2, sync_timeout_s=30.0)
+    loop.on_learner_status(0.0, LearnerStatus(11, 0, 1))
+    for m in range(N_UAVS - 1):
+        loop.on_agent_status(0.0, m, AgentStatus(m, 1))
+    loop.tick(0.0, Peers(True, (True, True, False), True))  # agent 2 absent: not waited for
+    assert loop.phase == RUNNING and loop.lockstep.min_version == 1
+    episode, step = loop.lockstep.key
+    assert loop.on_move(0.1, 2, episode, step, 1, 0) == (lockstep.OLD_PARAMETERS, [])
+    for m in range(N_UAVS - 1):
+        loop.on_move(0.1, m, episode, step, 1, 1)
+    fx = loop.tick(1.1)  # UAV 2 hovers: a timeout
+    assert "OpenStep" in kinds(fx) and loop.lockstep.timeouts_per_uav.tolist() == [0, 0, 1]
+    loose, _ = started(profile, sync="async")
+    loose.on_learner_status(0.0, LearnerStatus(11, 0, 3))
+    assert loose.lockstep.min_version == 0
+    assert loose.on_move(0.1, 0, *loose.lockstep.key, 1, 0)[0] is None
+
+
 def test_sync_accepts_a_restarted_learner_and_skips_absent_peers(profile):
     loop, _ = started(profile, sync="episode", training_episodes=2)
     loop.on_learner_status(0.0, LearnerStatus(11, 0, 1))

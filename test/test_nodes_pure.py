@@ -82,6 +82,17 @@ def test_lockstep_duplicate_keeps_the_first_move_and_no_step_open():
     assert lock.close(0.1).actions.tolist() == [1]
 
 
+def test_lockstep_drops_a_move_of_parameters_older_than_min_version():
+    lock = ls.Lockstep(n_uavs=2, n_actions=5, timeout_s=1.0)
+    lock.min_version = 3
+    lock.open(0, 0, alive=[True, True], now=0.0)
+    assert lock.offer(0, 0, 0, 1, policy_version=2) == ls.OLD_PARAMETERS
+    assert lock.offer(1, 0, 0, 2, policy_version=4) is None  # newer is taken (a learner's republish)
+    assert lock.missing() == (0,)
+    assert lock.offer(0, 0, 0, 1, policy_version=3) is None  # the same UAV, now on the version
+    assert lock.close(0.1).actions.tolist() == [1, 2]
+
+
 def test_drop_counter():
     drops = DropCounter()
     assert drops.add("a") == 1

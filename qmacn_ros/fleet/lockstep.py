@@ -5,6 +5,8 @@ received move to :meth:`Lockstep.offer`, and closes the step as soon as every li
 (:attr:`Lockstep.complete`) or the move timeout expired (:meth:`Lockstep.expired`). Closing
 returns the joint action; a live UAV whose move did not arrive in time plays hover
 (action 0) and is counted as a timeout, so the fleet never stalls on a dead or slow agent.
+A move made with parameters older than :attr:`Lockstep.min_version` is dropped too (the UAV hovers):
+the sim sets it to the version an episode's synchronisation point established.
 Time is passed in explicitly (seconds, any monotonic clock), which keeps this class pure.
 """
 
@@ -25,6 +27,7 @@ FUTURE_STEP = "future_step"
 DUPLICATE = "duplicate_move"
 DEAD_UAV = "dead_uav"
 NO_STEP_OPEN = "no_step_open"
+OLD_PARAMETERS = "old_parameters"  # made with a version older than min_version
 
 
 @dataclass(frozen=True)
@@ -51,6 +54,7 @@ class Lockstep:
         self.n_actions = n_actions
         self.timeout_s = float(timeout_s)
         self.total_timeouts = 0
+        self.min_version = 0  # a move of an older parameter version is dropped (OLD_PARAMETERS)
         self.timeouts_per_uav = np.zeros(n_uavs, dtype=np.int64)
         self._key: tuple[int, int] | None = None
         self._opened_at = 0.0
@@ -99,6 +103,8 @@ class Lockstep:
             return DEAD_UAV
         if self._received[uav_id]:
             return DUPLICATE
+        if policy_version < self.min_version:
+            return OLD_PARAMETERS
         self._received[uav_id] = True
         self._actions[uav_id] = action
         self._versions[uav_id] = policy_version

@@ -16,7 +16,10 @@ backpressure / pacing / a pause) -> ... -> ``done``.
   e``; a learner that restarted meanwhile counts as done with it) and every agent that publishes a
   status runs the learner's newest version. Then which parameters play which step does not depend on
   timing, and one seed gives one run. Waiting longer than ``sync_timeout_s`` starts the episode anyway
-  (logged, counted). ``sync: async`` starts at once (parameters arrive whenever they arrive).
+  (logged, counted). A move made with an older version than the one the episode started on is dropped
+  (``old_parameters``; the UAV hovers): an agent that rejoins after a link flap or a restart may answer
+  its first observation before the learner's packets reach it. ``sync: async`` starts at once
+  (parameters arrive whenever they arrive) and takes any version.
 * **Recorder backpressure**: while a recorder reports its progress, the next step is not opened while it
   is more than ``max_steps_ahead`` states ahead of the last ``UserStates`` the recorder wrote, unless
   the recorder has been silent for ``recorder_timeout_s`` (a dead recorder does not stop the fleet).
@@ -369,6 +372,8 @@ class SimLoop:
     def _start_running(self, now: float, fx: list) -> None:
         self.phase = RUNNING
         self._episode_learner_boot = self.learner.boot_id if self.learner is not None else None
+        if self.s.sync == SYNC_EPISODE:  # the version the episode is played with, at least
+            self.lockstep.min_version = self.learner.version if self.learner is not None else 0
         self._try_open(now, fx)
 
     # ------------------------------------------------------------------ steps

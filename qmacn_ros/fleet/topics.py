@@ -9,6 +9,9 @@ The reasons for each QoS (docs/fleet.md):
 * reliable where a lost message would corrupt the lockstep or learning (observations, moves,
   experiences, parameters, metrics),
 * transient local where a late joiner needs the latest value at once (actor parameters, metrics, statuses),
+  and on the moves: an agent's last moves reach a reader that matches it anew (the recorder, when the
+  agent's link returns after longer than the DDS participant lease, could otherwise miss the moves the
+  sim took before the recorder matched again),
 * reliable with a deep history where the data is recorded and analysed (UAV and user states): a
   reliable KEEP_LAST writer never blocks the sim, and with the sim's backpressure (``max_steps_ahead``,
   docs/recording.md "Lossless recording") nothing the recorder has not taken is ever overwritten,
@@ -95,7 +98,7 @@ _STATUS = "std_msgs/msg/UInt64MultiArray"  # layouts: qmacn_ros.fleet.status
 UAV_STATES = _row("uav_states", "qmacn_msgs/msg/UavState", UAV_STATES_DEPTH)
 USERS = _row("users", "qmacn_msgs/msg/UserStates", STEP_DEPTH)
 OBSERVATION = _row("uav_{m}/observation", "qmacn_msgs/msg/Observation", STEP_DEPTH)
-MOVE = _row("uav_{m}/move", "qmacn_msgs/msg/Move", STEP_DEPTH)
+MOVE = _row("uav_{m}/move", "qmacn_msgs/msg/Move", STEP_DEPTH, transient_local=True)
 EXPERIENCE = _row("experience", "qmacn_msgs/msg/Experience", 1000)
 ACTOR_PARAMETERS = _row("actor_parameters", "qmacn_msgs/msg/ActorParameters", N_UAVS_DEPTH,
                         transient_local=True)
