@@ -14,6 +14,7 @@ from collections.abc import Callable
 
 from qmacn_ros.experiments.aggregate import Results, Summary
 from qmacn_ros.experiments.benchmarks import LABELS
+from qmacn_ros.experiments.plan import run_label
 
 #: (ingredient, a, b): "a > b in final total reward" isolates the ingredient (a and b differ in it only)
 INGREDIENT_CLAIMS: tuple[tuple[str, str, str], ...] = (
@@ -57,7 +58,7 @@ def ceiling_rows(results: Results, ceiling: float | None, oracle: float | None,
         if ceiling:
             share = f"{trained.mean / ceiling:.0%}"
             best = f"{max(trained.values) / ceiling:.0%}"
-        lines.append(f"| {LABELS.get(name, name)} | {fmt(trained)} | {share} | {best} | "
+        lines.append(f"| {run_label(name)} | {fmt(trained)} | {share} | {best} | "
                      f"{fmt(untrained) if untrained.n else '-'} |")
     for label, value in (("best user-blind tiling (the ceiling)", ceiling), ("k-means (an oracle)", oracle)):
         if value is not None:

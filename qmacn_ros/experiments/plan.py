@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from qmacn_ros.experiments.benchmarks import BENCHMARKS
+from qmacn_ros.experiments.benchmarks import BENCHMARKS, LABELS
 from qmacn_ros.experiments.profile import ProjectConfig
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.learning.networks import recipe
@@ -41,6 +41,16 @@ def hidden_name(h: int) -> str:
 
 def lr_name(lr: float) -> str:
     return f"qmacn_lr{lr:g}"
+
+
+def run_label(name: str) -> str:
+    """The report's label of a run name: a benchmark's label, or the study a width / lr run belongs to."""
+    if name in LABELS:
+        return LABELS[name]
+    for prefix, label in (("cmarl_h", "CMARL, hidden width {}"), ("qmacn_lr", "QMACN, actor lr {}")):
+        if name.startswith(prefix):
+            return label.format(name[len(prefix):])
+    return name
 
 
 def experiment_plan(project: ProjectConfig) -> list[RunSpec]:
