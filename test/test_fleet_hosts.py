@@ -428,9 +428,9 @@ def test_link_flap_hovers_and_rejoins(tmp_path, namespaces_unchanged):
 
 def _log_times(log: Path, pattern: str) -> list[tuple[float, re.Match]]:
     """(wall time, match) of every line of a ROS log (``[INFO] [<time>] [<node>]: ...``) that matches
-    ``pattern``."""
+    ``pattern`` (none while the log does not exist)."""
     found = []
-    for line in log.read_text(errors="replace").splitlines():
+    for line in (log.read_text(errors="replace") if log.exists() else "").splitlines():
         stamp, match = re.match(r"\[\w+\] \[(\d+\.\d+)\]", line), re.search(pattern, line)
         if stamp and match:
             found.append((float(stamp.group(1)), match))
@@ -451,63 +451,68 @@ def _moves_of(bag: Path, uav: int) -> list[tuple[int, int, int, float]]:
 @needs_install
 def test_link_flap_rejoins_with_the_newest_parameters(tmp_path, namespaces_unchanged):
     """UAV 1's link is down while the learner publishes v2; when it returns, agent 1 gets v2 (the
-    learner's transient-local packets) and flies it: its moves after rejoining carry the newest version.
+    learner's transient-local packets) and flies it, and the bag holds every step.
 
-    ``--link-flap 1:0-600`` takes the link down before step 0; the test brings it back itself as soon as
-    the learner's log says it published v2 (fleet.yaml's learning_starts is 180: after the first training
-    episode of 180 steps), so the order does not depend on the machine's speed. Every step of that
-    episode waits the 0.15 s move timeout for UAV 1: the link is down for over 27 s, longer than Fast DDS's
-    20 s participant lease, so the ground host's participants forget agent 1's and match it anew on its
-    return, and v2 reaches it as a late joiner's transient-local history."""
+    3 training + 1 inference episodes of 90 steps (fleet.yaml's learning_starts is 180: the learner
+    publishes v2 after episode 1, v3 after episode 2). The test takes the link down itself when the sim
+    logs the end of episode 0 and brings it back when the learner logs v2, so the order does not depend
+    on the machine's speed (``--link-flap``'s own timing: the test above). Most of episode 1 waits the
+    0.5 s move timeout for UAV 1: the link is down for longer than Fast DDS's 20 s participant lease, so
+    the ground host's participants forget agent 1's and match it anew on its return."""
     out = tmp_path / "run"
-    raised: list[float] = []
+    down, up = [], []  # wall times
 
-    def rejoin_after_v2(proc: subprocess.Popen) -> None:
+    def flap_around_v2(proc: subprocess.Popen) -> None:
         net = _started_hosts(out, proc)
-        deadline = time.monotonic() + 400
-        while not _log_times(out / "logs" / "learner.log", r"published v2\b"):
-            assert proc.poll() is None, "fleet.sh ended before the learner published v2"
-            assert time.monotonic() < deadline, "the learner published no v2"
-            time.sleep(0.2)
-        raised.append(time.time())  # before: nothing can reach agent 1 until the link is up
-        hosts.set_link(net, 1, True)
+        deadline = time.monotonic() + 480
+        for log, pattern, is_up, times in (("sim", r"episode 0 \[", False, down),
+                                           ("learner", r"published v2\b", True, up)):
+            while not _log_times(out / "logs" / f"{log}.log", pattern):
+                assert proc.poll() is None, f"fleet.sh ended before {pattern!r} in {log}.log"
+                assert time.monotonic() < deadline, f"no {pattern!r} in {log}.log"
+                time.sleep(0.05)
+            if is_up:
+                times.append(time.time())  # before: nothing can reach agent 1 until the link is up
+            hosts.set_link(net, 1, is_up)
+            if not is_up:
+                times.append(time.time())  # after: agent 1 is cut off from here on
 
-    proc = _fleet(out, "--hosts", "--link-flap", "1:0-600", "--training", "1", "--inference", "1",
-                  move_timeout="0.15", during=rejoin_after_v2)
+    steps = 90
+    proc = _fleet(out, "--hosts", "--training", "3", "--inference", "1", "--max-steps", str(steps),
+                  move_timeout="0.5", during=flap_around_v2, timeout_s=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     # the bag holds every step, the timeouts counted, also the moves the sim took before the recorder
     # matched agent 1 again (fleet.sh's qmacn-analyze: its status 3 would fail the run)
     assert "every step recorded, every episode matches the live metrics" in proc.stdout
-    assert "link down" in (out / "logs" / "flap_1.log").read_text()
     assert not (out / "restarts").exists()  # agent 1 kept running through the flap
     _no_child_alive(out)
     summary = json.loads((out / "summary.json").read_text())
-    steps = summary["steps"] // 2
-    assert summary["move_timeouts_per_uav"][1] >= steps  # UAV 1 hovered through the training episode
+    assert summary["move_timeouts_per_uav"][1] >= 20  # UAV 1 hovered while its link was down
     published = [(t, int(m.group(1)))
                  for t, m in _log_times(out / "logs" / "learner.log", r"published v(\d+)")]
-    assert [v for _, v in published] == [2], published  # one training round (v1 is published at start)
+    assert [v for _, v in published] == [2, 3], published  # after episodes 1 and 2 (v1 at start)
+    assert down[0] < published[0][0] < up[0]  # v2 came out while the link was down
     moves = _moves_of(out / "bag", 1)
-    assert moves and all(e == 1 for e, *_ in moves), moves[:3]  # no move while its link was down
-    # an answer made before v2 reached it (the observations may arrive first) is dropped by the sim
-    # (old_parameters, or stale_step once its step timed out): UAV 1 hovers instead
-    old = [mv for mv in moves if mv[2] < 2]
+    assert len(moves) == len({(e, k) for e, k, *_ in moves})  # re-sent moves were written once
+    after = [mv for mv in moves if mv[3] > up[0]]
+    # an answer made before v2 reached it (the observations may come first) is dropped by the sim
+    # (old_parameters: UAV 1 hovers); every one it flew after rejoining is the newest version
     drops = summary["dropped_moves"]
+    old = [mv for mv in after if mv[2] < 2]
     assert len(old) <= drops.get("old_parameters", 0) + drops.get("stale_step", 0), (old, drops)
-    flown = [mv for mv in moves if mv[2] >= 2]
-    assert flown, moves
+    flown = [mv for mv in after if mv[2] >= 2]
+    assert flown, moves[-3:]
     *_, version, stamp = flown[0]  # the first move it flew after rejoining
-    newest = max([1] + [v for t, v in published if t <= stamp])
-    assert version == newest == 2, (flown[0], published)
-    assert {v for *_, v, _ in flown} == {2}  # and every one after it
-    others = {v for m in (0, 2, 3) for e, _, v, _ in _moves_of(out / "bag", m) if e == 1}
-    assert others == {2}  # the version the rest of the fleet flew in that episode
-    # its log: v2 swapped in once the link was back (from v0 or v1: v1 arrived before the link went down
-    # but may be only staged, as it answered no observation with it)
+    newest = max(v for t, v in published if t <= stamp)
+    assert version == newest == 2 and flown[0][0] == 2, (flown[0], published)
+    for e, _, v, t in flown:  # then episode by episode the fleet's version (v3 from episode 3 on)
+        assert v == max(x for t_pub, x in published if t_pub <= t) == (2 if e == 2 else 3), (e, v)
+    others = {(e, v) for m in (0, 2, 3) for e, _, v, _ in _moves_of(out / "bag", m) if e >= 2}
+    assert others == {(2, 2), (3, 3)}  # the versions the rest of the fleet flew
+    # its log: v2 swapped in once the link was back (straight from v1: it never flew anything else)
     swaps = [(t, int(m.group(1))) for t, m in _log_times(out / "logs" / "agent_1.log",
                                                           r"using actor parameters v(\d+) \(was v\d+\)")]
-    assert [v for t, v in swaps if t <= raised[0]] in ([], [1]), (swaps, raised)
-    assert swaps[-1][1] == 2 and swaps[-1][0] > raised[0], (swaps, raised)
+    assert [v for t, v in swaps if t > up[0]] == [2, 3] and [v for t, v in swaps if t < up[0]] == [1]
 
 
 @needs_root

@@ -15,7 +15,7 @@ TABLE = {  # topic: (publisher profile, reliability, durability, depth)
     qos.UAV_STATES: (qos.uav_states_qos(), R.RELIABLE, D.VOLATILE, 1000),
     qos.USERS: (qos.users_qos(), R.RELIABLE, D.VOLATILE, 100),
     qos.observation_topic(2): (qos.observation_qos(), R.RELIABLE, D.VOLATILE, 100),
-    qos.move_topic(2): (qos.move_qos(), R.RELIABLE, D.VOLATILE, 100),
+    qos.move_topic(2): (qos.move_qos(), R.RELIABLE, D.TRANSIENT_LOCAL, 100),
     qos.EXPERIENCE: (qos.experience_qos(), R.RELIABLE, D.VOLATILE, 1000),
     qos.ACTOR_PARAMETERS: (qos.actor_parameters_qos(4), R.RELIABLE, D.TRANSIENT_LOCAL, 4),
     qos.EPISODE_METRICS: (qos.episode_metrics_qos(), R.RELIABLE, D.TRANSIENT_LOCAL, 100),

@@ -15,9 +15,6 @@ time (like ``ros2 bag record``).
   per-UAV move subscription has matched a publisher (the sim waits for that before step 0), and the
   ``(episode, step)`` of the last ``UserStates`` written (the sim's backpressure).
 * ``append``: continue an existing bag in a new file (a restarted recorder, ``scripts/fleet.sh``).
-* A transient-local writer re-sends its history to a reader that matches it anew (an agent's moves when
-  its link returns after longer than the DDS participant lease): what the recorder wrote already is not
-  written twice (:class:`ReplayFilter`).
 
 It closes the bag (``metadata.yaml``) on Ctrl-C, SIGTERM or after ``max_duration_s``; killed with SIGKILL
 it leaves a bag readable up to its last flush (``flush_interval_s``; see docs/recording.md).
@@ -25,9 +22,7 @@ it leaves a bag readable up to its last flush (``flush_interval_s``; see docs/re
 
 from __future__ import annotations
 
-import hashlib
 import time
-from collections import deque
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -82,32 +77,6 @@ STATUS_PERIOD_S = 0.05
 RECORDER_DEPTH = 1000  # reader history: a recorder busy for a moment must not overwrite what it received
 
 
-REPLAY_WINDOW = 1000  # per transient-local topic: the last samples a re-sent history is checked against
-
-
-class ReplayFilter:
-    """Digests of the last ``window`` samples taken on each topic: a transient-local writer re-sends its
-    history (up to its depth) to a reader that matches it anew, and those samples are taken once."""
-
-    def __init__(self, window: int = REPLAY_WINDOW) -> None:
-        self.window = window
-        self.replays: dict[str, int] = {}
-        self._seen: dict[str, tuple[deque[bytes], set[bytes]]] = {}
-
-    def seen(self, topic: str, data: bytes) -> bool:
-        """True (and counted) if ``data`` was taken on ``topic`` within the window; else remember it."""
-        digest = hashlib.blake2b(data, digest_size=16).digest()
-        order, known = self._seen.setdefault(topic, (deque(), set()))
-        if digest in known:
-            self.replays[topic] = self.replays.get(topic, 0) + 1
-            return True
-        order.append(digest)
-        known.add(digest)
-        if len(order) > self.window:
-            known.discard(order.popleft())
-        return False
-
-
 def reader_qos(profile: QoSProfile) -> QoSProfile:
     """``profile``'s reliability and durability with a history of at least RECORDER_DEPTH."""
     return QoSProfile(
@@ -153,8 +122,6 @@ class RecorderNode(FleetNode):
         self.dropped: dict[str, str] = {}
         self.write_errors: dict[str, int] = {}
         self._recorded_subs: dict[str, object] = {}
-        self.replayed = ReplayFilter()  # re-sent histories of transient-local writers, taken once
-        self._transient: set[str] = set()
         self._started = time.monotonic()
         wanted = s.topic_list()
         self._wanted = set(wanted) if wanted else None
@@ -181,8 +148,6 @@ class RecorderNode(FleetNode):
             self.dropped[topic] = str(exc)
             return
         self.counts[topic] = 0
-        if profile.durability == DurabilityPolicy.TRANSIENT_LOCAL:
-            self._transient.add(topic)
         self._recorded_subs[topic] = self.create_subscription(
             cls, topic, lambda data, t=topic: self._on_message(t, data), profile, raw=True
         )
@@ -190,8 +155,6 @@ class RecorderNode(FleetNode):
     def _on_message(self, topic: str, data: bytes) -> None:
         if self.writer.closed:  # a callback still queued while the node shuts down
             return
-        if topic in self._transient and self.replayed.seen(topic, data):
-            return  # re-sent to this recorder by a new match: written already
         try:
             self.writer.write(topic, self.get_clock().now().nanoseconds, data)
         except OSError as exc:  # disk full, bag removed...: keep running, say so once per topic
@@ -263,11 +226,8 @@ class RecorderNode(FleetNode):
         if not self.writer.closed:
             self.writer.close()
             total = sum(self.counts.values())
-            replays = self.replayed.replays
-            again = (f"; re-sent and taken once: {', '.join(f'{t} {n}' for t, n in sorted(replays.items()))}"
-                     if replays else "")
             self.get_logger().info(
-                f"bag {self.writer.path} closed: {total} messages on {len(self.counts)} topics{again}"
+                f"bag {self.writer.path} closed: {total} messages on {len(self.counts)} topics"
             )
 
 
