@@ -437,14 +437,17 @@ def _log_times(log: Path, pattern: str) -> list[tuple[float, re.Match]]:
     return found
 
 
-def _moves_of(bag: Path, uav: int) -> list[tuple[int, int, int, float]]:
-    """UAV ``uav``'s recorded moves as (episode, step, policy version, stamp in s), in step order."""
+def _moves(bag: Path, n_uavs: int) -> dict[int, list[tuple[int, int, int, float]]]:
+    """Each UAV's recorded moves as (episode, step, policy version, stamp in s), in step order."""
     from qmacn_ros.bag.reader import read_bag
 
-    contents = read_bag(bag, topics=[f"/fleet/uav_{uav}/move"])
-    moves = [contents.decode(raw) for raw in contents.messages]
-    return sorted((int(m.episode), int(m.step), int(m.policy_version),
-                   m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) for m in moves)
+    contents = read_bag(bag, topics=[f"/fleet/uav_{m}/move" for m in range(n_uavs)])
+    moves: dict[int, list[tuple[int, int, int, float]]] = {m: [] for m in range(n_uavs)}
+    for raw in contents.messages:
+        mv = contents.decode(raw)
+        moves[int(mv.uav_id)].append((int(mv.episode), int(mv.step), int(mv.policy_version),
+                                      mv.header.stamp.sec + mv.header.stamp.nanosec * 1e-9))
+    return {m: sorted(found) for m, found in moves.items()}
 
 
 @needs_root
@@ -479,20 +482,21 @@ def test_link_flap_rejoins_with_the_newest_parameters(tmp_path, namespaces_uncha
 
     steps = 90
     proc = _fleet(out, "--hosts", "--training", "3", "--inference", "1", "--max-steps", str(steps),
-                  move_timeout="0.5", during=flap_around_v2, timeout_s=300)
+                  "--no-analyze", move_timeout="0.5", during=flap_around_v2, timeout_s=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    # the bag holds every step, the timeouts counted, also the moves the sim took before the recorder
-    # matched agent 1 again (fleet.sh's qmacn-analyze: its status 3 would fail the run)
-    assert "every step recorded, every episode matches the live metrics" in proc.stdout
     assert not (out / "restarts").exists()  # agent 1 kept running through the flap
     _no_child_alive(out)
     summary = json.loads((out / "summary.json").read_text())
+    # the bag holds every step, the timeouts counted, also the moves the sim took before the recorder
+    # matched agent 1 again (missing before the moves were transient local: qmacn-analyze failed the run)
+    _assert_every_step_recorded(out, summary, 4, steps, 4, training=3)
     assert summary["move_timeouts_per_uav"][1] >= 20  # UAV 1 hovered while its link was down
     published = [(t, int(m.group(1)))
                  for t, m in _log_times(out / "logs" / "learner.log", r"published v(\d+)")]
     assert [v for _, v in published] == [2, 3], published  # after episodes 1 and 2 (v1 at start)
     assert down[0] < published[0][0] < up[0]  # v2 came out while the link was down
-    moves = _moves_of(out / "bag", 1)
+    every = _moves(out / "bag", 4)
+    moves = every[1]
     assert len(moves) == len({(e, k) for e, k, *_ in moves})  # re-sent moves were written once
     after = [mv for mv in moves if mv[3] > up[0]]
     # an answer made before v2 reached it (the observations may come first) is dropped by the sim
@@ -507,7 +511,7 @@ def test_link_flap_rejoins_with_the_newest_parameters(tmp_path, namespaces_uncha
     assert version == newest == 2 and flown[0][0] == 2, (flown[0], published)
     for e, _, v, t in flown:  # then episode by episode the fleet's version (v3 from episode 3 on)
         assert v == max(x for t_pub, x in published if t_pub <= t) == (2 if e == 2 else 3), (e, v)
-    others = {(e, v) for m in (0, 2, 3) for e, _, v, _ in _moves_of(out / "bag", m) if e >= 2}
+    others = {(e, v) for m in (0, 2, 3) for e, _, v, _ in every[m] if e >= 2}
     assert others == {(2, 2), (3, 3)}  # the versions the rest of the fleet flew
     # its log: v2 swapped in once the link was back (straight from v1: it never flew anything else)
     swaps = [(t, int(m.group(1))) for t, m in _log_times(out / "logs" / "agent_1.log",
