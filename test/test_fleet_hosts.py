@@ -463,7 +463,8 @@ def test_link_flap_rejoins_with_the_newest_parameters(tmp_path, namespaces_uncha
     0.5 s move timeout for UAV 1: the link is down for longer than Fast DDS's 20 s participant lease, so
     the ground host's participants forget agent 1's and match it anew on its return."""
     out = tmp_path / "run"
-    down, up = [], []  # wall times
+    down: list[float] = []  # wall times: the link cut, and restored
+    up: list[float] = []
 
     def flap_around_v2(proc: subprocess.Popen) -> None:
         net = _started_hosts(out, proc)
