@@ -32,21 +32,21 @@ ARCHIVE = "raw.tar.xz"
 SELECTED_ALGO = "qmacn"
 
 
-def schedule_folders(study: Path) -> list[tuple[int, Path]]:
-    """(updates per episode, folder) of every ``uN`` subfolder, sorted by N."""
-    found = []
-    for d in study.iterdir():
-        m = re.fullmatch(r"u(\d+)", d.name)
-        if m and (d / ARCHIVE).is_file() and (d / "profile.yaml").is_file():
-            found.append((int(m.group(1)), d))
+def schedule_folders(study: Path) -> list[Path]:
+    """Every ``uN`` subfolder holding an archive and its profile."""
+    found = [d for d in study.iterdir() if re.fullmatch(r"u\d+", d.name)
+             and (d / ARCHIVE).is_file() and (d / "profile.yaml").is_file()]
     if not found:
         raise SystemExit(f"{study}: no uN/ folder with {ARCHIVE} and profile.yaml")
-    return sorted(found)
+    return found
 
 
 def load_schedule(folder: Path, tmp: Path) -> tuple[int, dict[str, dict[str, Summary]], dict]:
     """Unpack one schedule's runs; per run name the final total reward and greedy support summaries."""
     project = load_config(folder / "profile.yaml")
+    rounds = project.training.updates_per_episode
+    if folder.name != f"u{rounds}":
+        raise SystemExit(f"{folder}: its profile has updates_per_episode {rounds}, the folder says otherwise")
     root = tmp / folder.name
     with tarfile.open(folder / ARCHIVE, "r:xz") as tar:
         tar.extractall(root, filter="data")
@@ -56,7 +56,7 @@ def load_schedule(folder: Path, tmp: Path) -> tuple[int, dict[str, dict[str, Sum
                     "greedy_support": results.eval_value(name, "trained", "mean_support_rate")}
              for name in results.names()}
     setting = {"episodes": project.experiment.episodes, "seeds": sorted(results.seeds.get(SELECTED_ALGO, []))}
-    return project.training.updates_per_episode, table, setting
+    return rounds, table, setting
 
 
 def _summary_json(s: Summary) -> dict:
@@ -93,7 +93,7 @@ def _claims(loaded: list) -> list[tuple[str, Summary, Summary]]:
 def build(study: Path) -> Path:
     """study/results.md and study/schedule.json from every schedule's archive."""
     with tempfile.TemporaryDirectory() as tmp:
-        loaded = [load_schedule(d, Path(tmp)) for _, d in schedule_folders(study)]
+        loaded = sorted((load_schedule(d, Path(tmp)) for d in schedule_folders(study)), key=lambda x: x[0])
     means = {u: t[SELECTED_ALGO]["final_total_reward"].mean for u, t, _ in loaded if SELECTED_ALGO in t}
     chosen = max(means, key=means.get)
     settings = ", ".join(f"u{u}: {s['episodes']} episodes, seeds {s['seeds']}" for u, _, s in loaded)

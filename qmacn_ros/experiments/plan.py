@@ -35,19 +35,22 @@ def quick_profile(project: ProjectConfig) -> ProjectConfig:
     return dataclasses.replace(project, env=env, training=training, experiment=experiment)
 
 
+HIDDEN_PREFIX, LR_PREFIX = "cmarl_h", "qmacn_lr"  # the run names of the width sweep and the lr study
+
+
 def hidden_name(h: int) -> str:
-    return f"cmarl_h{h}"
+    return f"{HIDDEN_PREFIX}{h}"
 
 
 def lr_name(lr: float) -> str:
-    return f"qmacn_lr{lr:g}"
+    return f"{LR_PREFIX}{lr:g}"
 
 
 def run_label(name: str) -> str:
     """The report's label of a run name: a benchmark's label, or the study a width / lr run belongs to."""
     if name in LABELS:
         return LABELS[name]
-    for prefix, label in (("cmarl_h", "CMARL, hidden width {}"), ("qmacn_lr", "QMACN, actor lr {}")):
+    for prefix, label in ((HIDDEN_PREFIX, "CMARL, hidden width {}"), (LR_PREFIX, "QMACN, actor lr {}")):
         if name.startswith(prefix):
             return label.format(name[len(prefix):])
     return name

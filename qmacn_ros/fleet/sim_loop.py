@@ -30,7 +30,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,8 +38,6 @@ from qmacn_ros.env import MobileAccessEnv, StepOutput, load_env_config
 from qmacn_ros.env.config import profile_digest
 from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
 from qmacn_ros.fleet import topics
-from qmacn_ros.fleet.auth import Guard
-from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.effects import Log
 from qmacn_ros.fleet.lockstep import Lockstep
 from qmacn_ros.fleet.metrics import EpisodeSummary
@@ -48,6 +46,10 @@ from qmacn_ros.fleet.settings import MAX_STEPS_AHEAD, SYNC_EPISODE, SimSettings
 from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import load_section
+
+if TYPE_CHECKING:  # only annotated: the loop itself never signs, checks or counts messages
+    from qmacn_ros.fleet.auth import Guard
+    from qmacn_ros.fleet.drops import DropCounter
 
 WAITING, SYNCING, RUNNING, DONE = "waiting", "syncing", "running", "done"
 __all__ = ["DONE", "RUNNING", "SYNCING", "WAITING", "ExperienceOut", "Finish", "Log", "MetricsOut",
