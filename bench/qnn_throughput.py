@@ -5,8 +5,10 @@ Circuits (shapes from the profile's actor/critic sections and env dims):
   actor   the QuantumActor (default: 4 qubits, 6 blocks with CU3 ring, 5 observables, input 7)
   critic  the QuantumCritic (default: 4 qubits, 50 blocks with CU3 ring, <Z0>, input 200)
 Simulators, forward (fwd) and forward+backward of sum(outputs) w.r.t. the weights (f+b):
-  fused       this package's fused engine, autograd (the default; for circuits of >= 12 blocks, i.e. the
-              critic, with the hand-written backward of qmacn_ros/quantum/fused_adjoint.py)
+  native      this package's native C kernel (qmacn_ros/quantum/native; ``kernel: native``, the default
+              where gcc builds it): gate by gate, LANES samples at a time, adjoint backward
+  fused       this package's fused torch engine (``kernel: torch``), autograd (for circuits of >= 12
+              blocks, i.e. the critic, with the hand-written backward of qmacn_ros/quantum/fused_adjoint.py)
   fused-plain the same fused engine differentiated by autograd through plain torch ops (adjoint=False;
               the default before fused_adjoint.py), measured side by side
   numpy1      (B = 1 forward only) the numpy single-input path over the same cached block matrices
@@ -24,8 +26,8 @@ process CPU time per call (robust against other load on a shared machine), media
 within a time budget. fused fwd is the inference path (no_grad, block matrices cached while the
 weights do not change); fused fwd1 is the first forward after a weight update (matrices rebuilt).
 Expensive PennyLane combinations are skipped where noted (recorded as null with a reason).
-"stacked": the critics of R = 20 runs in one QuantumStack call (R x 32 samples), fwd+bwd, fused vs
-fused-plain, with the floor of R x 32 samples, and one critic with R x 32 samples for comparison.
+"stacked": the critics of R = 20 runs in one QuantumStack call (R x 32 samples), fwd+bwd, native,
+fused and fused-plain, with the floor of R x 32 samples, and one critic with R x 32 samples for comparison.
 Prints a table and writes bench/results/qnn_throughput.json (with versions).
 
     python bench/qnn_throughput.py [--config config/default.yaml] [--budget 0.5] [--quick]
@@ -35,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import dataclasses
 import json
 import os
 import platform
@@ -147,11 +150,23 @@ def plain_copy(net: QuantumNetwork) -> QuantumNetwork:
     return twin
 
 
+def on_kernel(cfg: QNNConfig, kernel: str) -> QNNConfig:
+    return dataclasses.replace(cfg, kernel=kernel)
+
+
+def native_copy(net: QuantumNetwork, make: Callable[[QNNConfig], QuantumNetwork]) -> QuantumNetwork:
+    """The same network (same weights) on the native kernel."""
+    twin = make(on_kernel(net.config, "native"))
+    twin.load_state_dict(net.state_dict())
+    return twin
+
+
 def stacked_rows(make: Callable[[QNNConfig], QuantumNetwork], cfg: QNNConfig, rate: float, budget: float,
                  runs: int = 20, batch: int = 32) -> dict:
-    """fwd+bwd of ``runs`` critics in one QuantumStack call, fused vs fused-plain, and the floor."""
-    nets = [make(cfg) for _ in range(runs)]
+    """fwd+bwd of ``runs`` critics in one QuantumStack call, native, fused and fused-plain, and the floor."""
+    nets = [make(on_kernel(cfg, "torch")) for _ in range(runs)]
     plain = [plain_copy(n) for n in nets]
+    native = [native_copy(n, make) for n in nets]
     x = torch.rand(runs, batch, nets[0].input_dim) * 2 - 1
 
     def fb(members: list[QuantumNetwork]):
@@ -166,9 +181,11 @@ def stacked_rows(make: Callable[[QNNConfig], QuantumNetwork], cfg: QNNConfig, ra
 
     row = {"circuit": "critic-stack", "runs": runs, "batch_per_run": batch,
            "floor_fb_s": 3 * flops_forward(nets[0].ansatz, runs * batch) / rate}
+    row["native_fb_s"], _ = timed(fb(native), budget)
     row["fused_fb_s"], _ = timed(fb(nets), budget)
     row["fused-plain_fb_s"], _ = timed(fb(plain), budget)
     flat = x.reshape(runs * batch, -1)
+    row["single_native_fb_s"], _ = timed(ours_fn(native[0], flat, True), budget)
     row["single_fused_fb_s"], _ = timed(ours_fn(nets[0], flat, True), budget)
     row["single_fused-plain_fb_s"], _ = timed(ours_fn(plain[0], flat, True), budget)
     return row
@@ -254,15 +271,16 @@ def main(argv: list[str] | None = None) -> int:
     rate = gemm_rate()
     import pennylane as qml
 
-    sims = ["fused", "fused-plain", "fused-ps", "gates", "pl-dq", "pl-dq-ps", "pl-lq-adj"]
+    sims = ["native", "fused", "fused-plain", "fused-ps", "gates", "pl-dq", "pl-dq-ps", "pl-lq-adj"]
     if args.quick:
-        sims = ["fused", "fused-plain", "gates", "pl-dq"]
+        sims = ["native", "fused", "fused-plain", "gates", "pl-dq"]
     rows = []
     for cname, (make, cfg) in build_circuits(args.config).items():
-        net = make(cfg)
-        net_ps = make(QNNConfig(**{**cfg.__dict__, "gradient": "parameter_shift"}))
+        net = make(on_kernel(cfg, "torch"))
+        net_ps = make(QNNConfig(**{**net.config.__dict__, "gradient": "parameter_shift"}))
         net_ps.load_state_dict(net.state_dict())
         net_plain = plain_copy(net)
+        net_native = native_copy(net, make)
         for batch in BATCHES:
             x = torch.rand(batch, net.input_dim) * 2 - 1
             flops = flops_forward(net.ansatz, batch)
@@ -279,7 +297,9 @@ def main(argv: list[str] | None = None) -> int:
                         row[key] = None
                         row[f"{sim}_skipped"] = reason
                         continue
-                    if sim == "fused":
+                    if sim == "native":
+                        fn = ours_fn(net_native, x, backward)
+                    elif sim == "fused":
                         fn = ours_fn(net, x, backward)
                         if not backward:
                             row["fused_fwd1_s"], _ = timed(ours_fn(net, x, False, rebuild=True), args.budget)
@@ -317,14 +337,16 @@ def main(argv: list[str] | None = None) -> int:
                      "pennylane_lightning": version("pennylane_lightning")},
         "notes": "process CPU seconds per call (median), one thread; 'speedup' = pl-dq / fused (fwd: "
                  "pl-dq fwd / fused fwd1, i.e. both building the circuit); TorchQuantum not installed "
-                 "(its metadata would replace the pinned torch); fused-plain = the fused engine without "
+                 "(its metadata would replace the pinned torch); native = the C kernel (kernel: native); "
+                 "fused = the torch engine (kernel: torch); fused-plain = the fused engine without "
                  "the hand-written backward (FusedCircuit(adjoint=False)); vs_floor = fb time / floor_fb",
         "rows": rows,
         "stacked": stacked,
         "vs_floor": [{"circuit": r["circuit"], "batch": r.get("batch", r.get("runs")),
+                      "native_fb": r["native_fb_s"] / r["floor_fb_s"],
                       "fused_fb": r["fused_fb_s"] / r["floor_fb_s"],
                       "fused-plain_fb": r["fused-plain_fb_s"] / r["floor_fb_s"]}
-                     for r in [*rows, stacked] if r.get("fused-plain_fb_s")],
+                     for r in [*rows, stacked] if r.get("fused-plain_fb_s") and r.get("native_fb_s")],
         "speedup": [{"circuit": r["circuit"], "batch": r["batch"],
                      "fwd": r.get("pl-dq_fwd_s", 0) / r["fused_fwd1_s"],
                      "fb": r.get("pl-dq_fb_s", 0) / r["fused_fb_s"]} for r in rows if r.get("pl-dq_fb_s")],
@@ -344,7 +366,8 @@ def _ms(v: float | None) -> str:
 
 def print_row(row: dict, sims: list[str]) -> None:
     global _HEADER_DONE
-    cols = ["fused_fwd", "numpy1_fwd", "fused_fwd1", "fused_fb", "fused-plain_fwd", "fused-plain_fb",
+    cols = ["native_fwd", "native_fb", "fused_fwd", "numpy1_fwd", "fused_fwd1", "fused_fb",
+            "fused-plain_fwd", "fused-plain_fb",
             "fused-ps_fb", "gates_fwd", "gates_fb",
             "pl-dq_fwd", "pl-dq_fb", "pl-dq-ps_fb", "pl-lq-adj_fb", "floor_fwd", "floor_fb"]
     cols = [c for c in cols if c.rsplit("_", 1)[0] in sims or c.startswith(("floor", "fused_fwd1", "numpy1"))]

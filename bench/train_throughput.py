@@ -10,14 +10,19 @@ and derives the run-episodes per second with the paper's schedule (1 round per e
 rounds per episode, the ratio to one run alone, and the projected wall time of the paper's main
 experiment (6 benchmarks x 5 seeds x 10 000 episodes: 20 QMACN, 5 CMARL, 5 random-walk runs) with
 ``--jobs 2`` as qmacn-experiment plans it (batches of 10 QMACN runs, 3 + 2 CMARL, 3 + 2 random), assuming
-each worker has a core to itself. Prints a table and writes bench/results/train_throughput.json.
+each worker has a core to itself. QMACN is measured with each quantum simulator of ``--kernels``
+(``native``: the C kernel, ``torch``: the fused torch engine), side by side in the same process; CMARL
+and the random walk have no quantum network and are measured once. Prints a table and writes
+bench/results/train_throughput.json.
 
     python bench/train_throughput.py [--config config/default.yaml] [--runs 1 4 10 20] [--rounds 3]
+                                     [--kernels torch native]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -77,6 +82,12 @@ def rates(row: dict, rounds_per_episode: int) -> float:
     return n * r / (row["rollout_chunk_s"] + n * rounds_per_episode * row["update_round_s"])
 
 
+def with_kernel(project, kernel: str):
+    """``project`` with both quantum networks on simulator ``kernel``."""
+    return dataclasses.replace(project, actor=dataclasses.replace(project.actor, kernel=kernel),
+                               critic=dataclasses.replace(project.critic, kernel=kernel))
+
+
 def projected_main_experiment_s(rows: list[dict], rounds_per_episode: int, jobs: int = 2) -> float:
     """Wall time of 20 QMACN + 5 CMARL + 5 random 10k-episode runs in the batches qmacn-experiment plans
     for ``jobs`` workers (2 x 10 QMACN, 3 + 2 CMARL, 3 + 2 random), packed longest first."""
@@ -98,31 +109,51 @@ def main() -> None:
     ap.add_argument("--config", default="config/default.yaml")
     ap.add_argument("--runs", type=int, nargs="+", default=[1, 4, 10, 20])
     ap.add_argument("--rounds", type=int, default=3, help="timed update rounds per batch size")
+    ap.add_argument("--kernels", nargs="+", default=["torch", "native"], choices=["torch", "native"],
+                    help="quantum simulators to measure QMACN with, side by side")
     ap.add_argument("--out", default="bench/results/train_throughput.json")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    project = load_config(args.config)
+    base = load_config(args.config)
     rows = []
-    for algo in ("qmacn", "cmarl", "random"):
+    plans = [("qmacn", k) for k in args.kernels] + [("cmarl", None), ("random", None)]
+    for algo, kernel in plans:
+        project = with_kernel(base, kernel) if kernel else base
         for runs in args.runs:
             row = measure(project, algo, runs, args.rounds)
+            row["kernel"] = kernel
             row["run_episodes_per_s"] = rates(row, 1)
             row["run_episodes_per_s_16_rounds"] = rates(row, 16)
-            alone = next(r for r in [*rows, row] if r["algo"] == algo and r["runs"] == min(args.runs))
+            alone = next(r for r in [*rows, row]
+                         if r["algo"] == algo and r["kernel"] == kernel and r["runs"] == min(args.runs))
             row["speedup_vs_alone"] = row["run_episodes_per_s"] / alone["run_episodes_per_s"]
             row["speedup_vs_alone_16_rounds"] = (row["run_episodes_per_s_16_rounds"]
                                                  / alone["run_episodes_per_s_16_rounds"])
             rows.append(row)
-            print(f"{algo:7} R={runs:<3} rollout chunk {row['rollout_chunk_s']:7.2f} s  round "
+            label = f"{algo}/{kernel}" if kernel else algo
+            print(f"{label:14} R={runs:<3} rollout chunk {row['rollout_chunk_s']:7.2f} s  round "
                   f"{row['update_round_s'] * 1e3:8.1f} ms  run-ep/s {row['run_episodes_per_s']:7.1f} "
                   f"(x{row['speedup_vs_alone']:5.2f})  16 rounds: {row['run_episodes_per_s_16_rounds']:6.1f} "
                   f"(x{row['speedup_vs_alone_16_rounds']:5.2f})", flush=True)
-    paper = projected_main_experiment_s(rows, 1)
-    sixteen = projected_main_experiment_s(rows, 16)
+    projections = {}
+    for kernel in args.kernels:
+        mine = [r for r in rows if r["algo"] != "qmacn" or r["kernel"] == kernel]
+        projections[kernel] = {"paper_schedule": projected_main_experiment_s(mine, 1),
+                               "16_rounds": projected_main_experiment_s(mine, 16)}
+        p = projections[kernel]
+        print(f"\nQMACN on {kernel}: main experiment (20 QMACN + 5 CMARL + 5 random x 10 000 episodes, "
+              f"--jobs 2), projected: {p['paper_schedule'] / 60:.0f} min (1 round/episode), "
+              f"{p['16_rounds'] / 3600:.1f} h (16 rounds/episode)")
+    for runs in args.runs:
+        by_kernel = {r["kernel"]: r for r in rows if r["algo"] == "qmacn" and r["runs"] == runs}
+        if {"torch", "native"} <= by_kernel.keys():
+            t, n = by_kernel["torch"], by_kernel["native"]
+            rounds_x = t["update_round_s"] / n["update_round_s"]
+            rollout_x = t["rollout_chunk_s"] / n["rollout_chunk_s"]
+            print(f"QMACN R={runs:<3} native / torch: update round x{rounds_x:.2f} faster, rollout "
+                  f"x{rollout_x:.2f}, run-ep/s x{n['run_episodes_per_s'] / t['run_episodes_per_s']:.2f}")
     peak_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     buffer_bytes = 20 * project.training.buffer_capacity * (4 * (2 * 200 + 2 * 28 + 1) + 8 * 4 + 1)
-    print(f"\nmain experiment (20 QMACN + 5 CMARL + 5 random x 10 000 episodes, --jobs 2), projected: "
-          f"{paper / 60:.0f} min (1 round/episode), {sixteen / 3600:.1f} h (16 rounds/episode)")
     print(f"peak RSS of this process {peak_rss / 2**30:.2f} GiB (buffers only partly filled); full replay "
           f"buffers of a 20-run batch: {buffer_bytes / 2**30:.2f} GiB")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
@@ -133,11 +164,14 @@ def main() -> None:
         "versions": {"python": platform.python_version(), "torch": torch.__version__,
                      "numpy": np.__version__},
         "config": args.config, "notes": "process CPU seconds (time.process_time), one torch thread",
-        "rows": rows, "projected_main_experiment_s": {"paper_schedule": paper, "16_rounds": sixteen},
+        "rows": rows, "projected_main_experiment_s": projections,
         "peak_rss_bytes": peak_rss, "full_buffers_20_runs_bytes": buffer_bytes,
-        "goal_met": {"qmacn_R20_10x": next((r["speedup_vs_alone"] >= 10 for r in rows
-                                            if r["algo"] == "qmacn" and r["runs"] == 20), None),
-                     "main_le_60_min": paper <= 3600, "main_16_rounds_le_4_h": sixteen <= 4 * 3600},
+        "goal_met": {kernel: {
+            "qmacn_R20_10x": next((r["speedup_vs_alone"] >= 10 for r in rows if r["algo"] == "qmacn"
+                                   and r["kernel"] == kernel and r["runs"] == 20), None),
+            "main_le_60_min": p["paper_schedule"] <= 3600,
+            "main_16_rounds_le_4_h": p["16_rounds"] <= 4 * 3600}
+            for kernel, p in projections.items()},
     }, indent=2))
 
 

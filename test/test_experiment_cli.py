@@ -107,3 +107,26 @@ def test_experiment_cli_rejects_bad_input(tmp_path, capsys):
         with pytest.raises(SystemExit) as exc:
             experiment_cli.main(["--config", CONFIG, "--out", str(tmp_path / "o"), *argv])
         assert exc.value.code == 2
+
+
+def test_the_recorded_profile_names_the_engine_and_old_folders_count_as_torch(tmp_path):
+    """``kernel: auto`` is recorded as the engine that runs; a folder written before the key existed
+    ran the torch engine, so it resumes with ``kernel: torch`` and is refused with the native kernel."""
+    from qmacn_ros.quantum.native import build
+
+    args = experiment_cli.parser().parse_args(["--config", CONFIG, "--out", str(tmp_path), "--quick"])
+    project = experiment_cli.resolve(args)
+    engine = "native" if build.load() is not None else "torch"
+    assert project.actor.kernel == project.critic.kernel == engine
+    old = json.loads(json.dumps(experiment_cli.config_dict(project)))
+    for section in ("actor", "critic"):
+        del old[section]["kernel"]
+    (tmp_path / "experiment.json").write_text(json.dumps({"config": old}))
+    torch_profile = experiment_cli.dataclasses.replace(
+        project, actor=experiment_cli.dataclasses.replace(project.actor, kernel="torch"),
+        critic=experiment_cli.dataclasses.replace(project.critic, kernel="torch"))
+    experiment_cli._check_folder(tmp_path, torch_profile)  # accepted (and re-stamped with the key)
+    assert json.loads((tmp_path / "experiment.json").read_text())["config"]["critic"]["kernel"] == "torch"
+    if engine == "native":
+        with pytest.raises(experiment_cli.ConfigError, match="another configuration"):
+            experiment_cli._check_folder(tmp_path, project)

@@ -126,7 +126,7 @@ CONFIGS = [
 @pytest.mark.parametrize("cfg", CONFIGS)
 def test_networks_equal_plain_autograd(precision: str, cfg: dict) -> None:
     torch.manual_seed(3)
-    config = QNNConfig(**cfg, precision=precision)
+    config = QNNConfig(**cfg, precision=precision, kernel="torch")  # the fused engine's two paths
     dtype = torch.complex128 if precision == "complex128" else torch.complex64
     for net, width in ((QuantumCritic(config, 22), 22), (QuantumActor(config, 7, 2), 7)):
         x = torch.rand(9, width) * 2 - 1
@@ -139,7 +139,8 @@ def test_networks_equal_plain_autograd(precision: str, cfg: dict) -> None:
 @pytest.mark.parametrize("precision", ["complex64", "complex128"])
 def test_stack_equals_plain_autograd(precision: str) -> None:
     torch.manual_seed(4)
-    config = QNNConfig(qubits=4, layers=1, entangler="cu3", input_scale=0.1, precision=precision)
+    config = QNNConfig(qubits=4, layers=1, entangler="cu3", input_scale=0.1, precision=precision,
+                       kernel="torch")
     dtype = torch.complex128 if precision == "complex128" else torch.complex64
     nets = [QuantumCritic(config, 40) for _ in range(3)]
     x = torch.rand(3, 6, 40) * 2 - 1

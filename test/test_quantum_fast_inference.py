@@ -19,6 +19,12 @@ def _torch_probabilities(actor: QuantumActor, x: np.ndarray) -> np.ndarray:
         return torch.softmax(logits, dim=-1).double().numpy()[0]
 
 
+#: float32 outputs; the numpy path multiplies fused block matrices, the torch path runs the native
+#: gate-by-gate kernel where it builds: both are within complex64's error of the exact value (<= 1.9e-6
+#: for the actor, docs/quantum.md "complex64 error"), so they agree to about twice that
+TOL = 4e-6
+
+
 def _inputs(seed: int, n: int, dim: int) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-1.5, 1.5, size=(n, dim)).astype(np.float32)
 
@@ -38,7 +44,7 @@ def test_numpy_path_equals_the_torch_forward(config, input_dim, n_actions):
     actor = QuantumActor(config, input_dim, n_actions)
     assert actor.fast_inference
     xs = _inputs(2, 16, input_dim)
-    tol = 1e-6  # float32 outputs (as the torch path's)
+    tol = TOL
     with torch.no_grad():
         expected = actor.expectations(torch.from_numpy(xs)).double().numpy()
     for x, e in zip(xs, expected, strict=True):
@@ -71,19 +77,19 @@ def test_weight_changes_refresh_the_cached_matrices():
     actor.set_flat_parameters(torch.rand(actor.num_parameters()) * 6 - 3)
     after_set = actor.action_probabilities(x)
     assert np.abs(after_set - before).max() > 1e-3
-    np.testing.assert_allclose(after_set, _torch_probabilities(actor, x), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(after_set, _torch_probabilities(actor, x), rtol=0, atol=TOL)
     # load_state_dict (a checkpoint)
     other = QuantumActor(QNNConfig(), 7, 5)
     actor.load_state_dict(other.state_dict())
     loaded = actor.action_probabilities(x)
-    np.testing.assert_allclose(loaded, _torch_probabilities(other, x), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(loaded, _torch_probabilities(other, x), rtol=0, atol=TOL)
     # an optimizer step (in place)
     opt = torch.optim.SGD(actor.parameters(), lr=0.5)
     actor(torch.from_numpy(x)).sum().backward()
     opt.step()
     stepped = actor.action_probabilities(x)
     assert np.abs(stepped - _torch_probabilities(other, x)).max() > 1e-4
-    np.testing.assert_allclose(stepped, _torch_probabilities(actor, x), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(stepped, _torch_probabilities(actor, x), rtol=0, atol=TOL)
 
 
 @pytest.mark.parametrize("config", [QNNConfig(qubits=2, layers=1, shots=64),
@@ -140,4 +146,4 @@ def test_agent_choice_on_the_numpy_path_agrees_with_the_offline_act(selection):
     for x in obs:
         c = choose(actor, x, 0.3, rng_a, selection)
         assert c.action == act([actor], x[None, None], 0.3, rng_b, selection)[0, 0]
-        np.testing.assert_allclose(c.probabilities, _torch_probabilities(actor, x), rtol=0, atol=1e-6)
+        np.testing.assert_allclose(c.probabilities, _torch_probabilities(actor, x), rtol=0, atol=TOL)

@@ -26,6 +26,7 @@ from qmacn_ros.experiments.profile import ProjectConfig, config_dict, load_confi
 from qmacn_ros.experiments.report import write_report
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import complete_evaluations, train_batch
+from qmacn_ros.quantum.native import resolve_kernel
 from qmacn_ros.schema import ConfigError, replace
 
 BACKENDS = ("local", "ray")
@@ -128,7 +129,9 @@ def resolve(args: argparse.Namespace) -> ProjectConfig:
         project = dataclasses.replace(
             project, experiment=replace(project.experiment, "experiment", **changes)
         )
-    return project
+    # the recorded profile names the engine that runs (auto differs between machines)
+    return dataclasses.replace(project, actor=resolve_kernel(project.actor),
+                               critic=resolve_kernel(project.critic))
 
 
 #: experiment fields whose growth only adds runs to the plan (the runs already made stay the same runs)
@@ -149,13 +152,21 @@ def extends(previous: dict, current: dict) -> bool:
     return old == new
 
 
+def _engine_of_old_folders(previous: dict | None) -> dict | None:
+    """Folders written before the networks' ``kernel`` key existed ran the torch engine."""
+    if previous is None:
+        return None
+    return {k: ({"kernel": "torch", **v} if k in ("actor", "critic") and isinstance(v, dict) else v)
+            for k, v in previous.items()}
+
+
 def _check_folder(root: Path, project: ProjectConfig) -> None:
     """An existing experiment folder must hold the same profile, or one that this profile only extends
     by more runs (:func:`extends`); anything else would mix results."""
     stamp = root / "experiment.json"
     current = json.loads(json.dumps(config_dict(project)))
     if stamp.exists():
-        previous = json.loads(stamp.read_text()).get("config")
+        previous = _engine_of_old_folders(json.loads(stamp.read_text()).get("config"))
         if previous is not None and previous != current and not extends(previous, current):
             raise ConfigError("", f"{root} holds an experiment with another configuration; use a new --out")
         if previous is not None and previous != current:

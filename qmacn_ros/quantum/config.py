@@ -16,6 +16,7 @@ Encoding = Literal["rx", "ry", "rz"]
 Entangler = Literal["cu3", "cnot", "cz"]
 GradientMethod = Literal["autograd", "parameter_shift"]
 Precision = Literal["complex64", "complex128"]
+Kernel = Literal["auto", "native", "torch"]
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,9 @@ class QNNConfig:
     depolarizing: float = bounded(0.0, ge=0.0, le=0.75, doc="depolarizing probability after every gate")
     amplitude_damping: float = bounded(0.0, ge=0.0, le=1.0, doc="damping gamma after every gate")
     init_scale: float = bounded(math.pi, gt=0.0, doc="initial angles uniform in [-init_scale, init_scale]")
+    #: noise-free simulator: "native" the C kernel (quantum/native, built with gcc at first use), "torch"
+    #: the fused torch engine, "auto" native where it builds, else torch (docs/quantum.md "Native kernel")
+    kernel: Kernel = "auto"
 
     def __post_init__(self) -> None:
         if self.noisy and self.qubits > MAX_NOISY_QUBITS:

@@ -98,6 +98,10 @@ class FusedCircuit:
                 rows = engine.apply_gate(rows, ring[..., i, :, :], pair, n)
         return rows @ self._right[blocks]
 
+    def prepare(self, weights: Tensor) -> Tensor:
+        """What :meth:`probabilities` takes as its prepared form of ``weights``: the block matrices."""
+        return self.block_matrices(weights)
+
     def phases(self, angles: Tensor, chunk_major: bool = False) -> Tensor:
         """Per-sample diagonals D (*P, B, C, 2^q) = exp(-i/2 * sum_j a_j z_j(b)) from angles (*P, B, C, q);
         ``chunk_major``: laid out (C, *P, B, 2^q) instead (contiguous per chunk)."""

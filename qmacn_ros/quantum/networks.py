@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import torch
@@ -15,7 +16,10 @@ from qmacn_ros.quantum.config import QNNConfig
 from qmacn_ros.quantum.fast import FastForward, softmax
 from qmacn_ros.quantum.fused import FusedCircuit
 from qmacn_ros.quantum.fused_shift import fused_shift_grad
+from qmacn_ros.quantum.native import build as native_build
+from qmacn_ros.quantum.native.circuit import NativeCircuit
 from qmacn_ros.quantum.param_shift import ParameterShift, ShiftPlan, parameter_shift_grad
+from qmacn_ros.schema import ConfigError
 
 #: Largest qubit count simulated with fused block matrices (their size grows as 4^q).
 FUSED_MAX_QUBITS = 8
@@ -23,6 +27,34 @@ FUSED_MAX_QUBITS = 8
 #: per block, but costs a little more per call, so below this the plain-autograd path is as fast or
 #: faster (bench/qnn_throughput.py, B = 32: 6-block actor 2.9 vs 2.6 ms, 50-block critic 4.6 vs 5.5 ms).
 ADJOINT_MIN_BLOCKS = 12
+_warned_native = False
+
+
+def native_circuit(config: QNNConfig, ansatz: Ansatz, dtype: torch.dtype) -> NativeCircuit | None:
+    """The native kernel for a noise-free network of ``config.kernel`` native/auto, where it builds.
+
+    ``auto`` falls back to the torch engine with one warning per process; ``native`` raises.
+    """
+    global _warned_native
+    if config.kernel == "torch" or config.noisy or ansatz.qubits > FUSED_MAX_QUBITS:
+        return None
+    if native_build.load() is None:
+        reason = native_build.unavailable_reason()
+        if config.kernel == "native":
+            raise ConfigError("kernel", f"the native QNN kernel is unavailable: {reason}")
+        if not _warned_native:
+            warnings.warn(f"qmacn_ros: native QNN kernel unavailable ({reason}); using the torch engine",
+                          RuntimeWarning, stacklevel=2)
+            _warned_native = True
+        return None
+    return NativeCircuit(ansatz, dtype)
+
+
+def detach_prepared(prepared: Tensor | tuple[Tensor, ...]) -> Tensor | tuple[Tensor, ...]:
+    """A simulator's prepared weights (one tensor or a tuple) without their autograd graph."""
+    return tuple(t.detach() for t in prepared) if isinstance(prepared, tuple) else prepared.detach()
+
+
 #: Upper bound on simulated entries per chunk of shifted circuits (gate-by-gate parameter shift).
 _SHIFT_CHUNK_ELEMENTS = 1 << 22
 
@@ -50,41 +82,58 @@ class QuantumNetwork(nn.Module):
         fused = config.qubits <= FUSED_MAX_QUBITS
         adjoint = self.ansatz.blocks >= ADJOINT_MIN_BLOCKS
         self.fused = FusedCircuit(self.ansatz, self.complex_dtype, adjoint) if fused else None
+        self.native = native_circuit(config, self.ansatz, self.complex_dtype)
         init = torch.empty(self.ansatz.weight_shape).uniform_(-config.init_scale, config.init_scale)
         self.weights = nn.Parameter(init)
         self._plan: ShiftPlan | None = None
-        self._cache_key: tuple[int, int] | None = None
-        self._cache: Tensor | None = None
+        self._caches: dict[str, tuple[tuple[int, int], object]] = {}
         self._fast_key: tuple[int, int] | None = None
         self._fast: FastForward | None = None
 
     # --- simulation -------------------------------------------------------------------------------
+    @property
+    def simulator(self) -> NativeCircuit | FusedCircuit | None:
+        """The noise-free engine of batched calls: the native kernel where enabled, else the fused one."""
+        return self.native if self.native is not None else self.fused
+
     def _probabilities(self, weights: Tensor, angles: Tensor) -> Tensor:
-        if self.config.noisy or self.fused is None:
+        sim = self.simulator
+        if self.config.noisy or sim is None:
             noise = (self.config.depolarizing, self.config.amplitude_damping)
             return reference_probabilities(self.ansatz, weights, angles, self.complex_dtype, noise)
         if weights is not self.weights:
-            return self.fused.probabilities(weights, angles)
-        key = (self.weights._version, self.weights.data_ptr())
+            return sim.probabilities(weights, angles)
         if torch.is_grad_enabled() and weights.requires_grad:
             # differentiable build; its detached copy serves later no-grad calls with these weights
             # (e.g. V(s') right after V(s) in a TD update)
-            matrices = self.fused.block_matrices(weights)
-            self._cache, self._cache_key = matrices.detach(), key
+            prepared = sim.prepare(weights)
+            self._caches["simulator"] = (self._weights_key(), detach_prepared(prepared))
         else:
-            matrices = self._inference_matrices()
-        return self.fused.probabilities(weights, angles, matrices)
+            prepared = self._inference_prepared()
+        return sim.probabilities(weights, angles, prepared)
 
     def _weights_key(self) -> tuple[int, int]:
         """Changes whenever the weights do (in-place updates bump ``_version``)."""
         return (self.weights._version, self.weights.data_ptr())
 
-    def _inference_matrices(self) -> Tensor:
-        """The fused block matrices of the current weights, without autograd (cached while they hold)."""
+    def _cached(self, name: str, build: Callable[[Tensor], object]) -> object:
+        """``build(weights)`` without autograd, cached under ``name`` while the weights do not change."""
         key = self._weights_key()
-        if self._cache is None or self._cache_key != key:
-            self._cache, self._cache_key = self.fused.block_matrices(self.weights.detach()), key
-        return self._cache
+        hit = self._caches.get(name)
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        with torch.no_grad():
+            value = build(self.weights.detach())
+        self._caches[name] = (key, value)
+        return value
+
+    def _inference_prepared(self) -> Tensor | tuple[Tensor, Tensor]:
+        """The simulator's prepared weights (block matrices or gate matrices), cached."""
+        return self._cached("simulator", self.simulator.prepare)
+
+    def _inference_matrices(self) -> Tensor:
+        """The fused block matrices of the current weights (for the numpy fast path), cached."""
+        return self._cached("fused", self.fused.block_matrices)
 
     def _measure(self, probs: Tensor) -> Tensor:
         """Exact expectations, or shot estimates when ``shots`` > 0 (straight-through gradient)."""

@@ -2,9 +2,10 @@
 
 ``QuantumStack(nets)`` holds S networks with the same ansatz (the actors or critics of S runs, or all
 R x M actors of R runs). ``stack(x)`` with inputs (S, B, input_dim), network s reading x[s], returns
-what ``torch.stack([nets[s](x[s]) for s])`` returns, but the noise-free fused circuits of all S
-networks are simulated in one call: their block matrices are built together from the stacked
-weights (S, K, rows, 3) and every block is one batched product (S, B, 2^q) @ (S, 2^q, 2^q). Autograd
+what ``torch.stack([nets[s](x[s]) for s])`` returns, but the noise-free circuits of all S
+networks are simulated in one call of the networks' simulator: the native kernel (gate matrices of
+the stacked weights (S, K, rows, 3), every run's samples in its own tiles) or the fused torch engine
+(block matrices built together, every block one batched product (S, B, 2^q) @ (S, 2^q, 2^q)). Autograd
 flows back into each network's own ``weights``, so each network keeps its own optimizer.
 
 Noise (density matrices), shots and the parameter-shift backward are evaluated network by network
@@ -18,7 +19,7 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor
 
-from qmacn_ros.quantum.networks import QuantumNetwork
+from qmacn_ros.quantum.networks import QuantumNetwork, detach_prepared
 
 
 class QuantumStack:
@@ -34,14 +35,14 @@ class QuantumStack:
         self.nets = list(nets)
         self.first = nets[0]
         self._key: tuple | None = None
-        self._matrices: Tensor | None = None
+        self._prepared: Tensor | tuple[Tensor, Tensor] | None = None
 
     def __len__(self) -> int:
         return len(self.nets)
 
     @property
     def batched(self) -> bool:
-        """Whether the S circuits are simulated in one call (fused, exact, autograd)."""
+        """Whether the S circuits are simulated in one call (noise-free, exact, autograd)."""
         n = self.first
         if n.fused is None or n.config.noisy or n.config.shots:
             return False
@@ -50,14 +51,15 @@ class QuantumStack:
     def _weights_key(self) -> tuple:
         return tuple(n._weights_key() for n in self.nets)
 
-    def matrices(self) -> Tensor:
-        """Block matrices (S, K, d, d) of the current weights, without autograd (cached while they hold)."""
+    def prepared(self) -> Tensor | tuple[Tensor, Tensor]:
+        """The simulator's prepared weights of all S networks (block or gate matrices), without
+        autograd (cached while they hold)."""
         key = self._weights_key()
-        if self._matrices is None or self._key != key:
+        if self._prepared is None or self._key != key:
             with torch.no_grad():
                 weights = torch.stack([n.weights.detach() for n in self.nets])
-                self._matrices, self._key = self.first.fused.block_matrices(weights), key
-        return self._matrices
+                self._prepared, self._key = self.first.simulator.prepare(weights), key
+        return self._prepared
 
     def _angles(self, x: Tensor) -> Tensor:
         s, b, width = x.shape
@@ -70,14 +72,14 @@ class QuantumStack:
         x = self._check(x)
         if not self.batched:
             return torch.stack([n.expectations(x[s]) for s, n in enumerate(self.nets)])
-        fused = self.first.fused
+        sim = self.first.simulator
         if torch.is_grad_enabled() and self.first.weights.requires_grad:
-            mats = fused.block_matrices(torch.stack([n.weights for n in self.nets]))
+            prepared = sim.prepare(torch.stack([n.weights for n in self.nets]))
             # its detached copy serves the no-grad calls that follow with these weights (V(s'))
-            self._matrices, self._key = mats.detach(), self._weights_key()
+            self._prepared, self._key = detach_prepared(prepared), self._weights_key()
         else:
-            mats = self.matrices()
-        probs = fused.probabilities(None, self._angles(x), mats)
+            prepared = self.prepared()
+        probs = sim.probabilities(None, self._angles(x), prepared)
         return (probs @ self.first.table.to(probs.dtype)).to(torch.float32)
 
     def __call__(self, x: Tensor) -> Tensor:
