@@ -34,19 +34,21 @@ def _ansatz(q: int, layers: int, width: int, enc: str, ent: str) -> Ansatz:
 
 @pytest.mark.parametrize("shape", SHAPES)
 @pytest.mark.parametrize("samples", [1, 21, 32])  # a part-filled tile, several tiles
-def test_values_and_gradients_equal_the_fused_engine(shape, samples):
-    """Probabilities and their gradients (weights and encoding angles) of a 3-network stack, complex128."""
+@pytest.mark.parametrize("angle_grad", [True, False])  # False: the kernel skips the input gradient
+def test_values_and_gradients_equal_the_fused_engine(shape, samples, angle_grad):
+    """Probabilities and their gradients (weights, encoding angles) of a 3-network stack, complex128."""
     torch.manual_seed(0)
     a = _ansatz(*shape)
     fused, native = FusedCircuit(a, torch.complex128, adjoint=False), NativeCircuit(a, torch.complex128)
     w = torch.empty(3, *a.weight_shape, dtype=torch.float64).uniform_(-3, 3).requires_grad_()
     x = torch.rand(3, samples, a.input_dim, dtype=torch.float64) * 2 - 1
-    angles = torch.stack([a.chunked_angles(x[s], 1.3) for s in range(3)]).requires_grad_()
+    angles = torch.stack([a.chunked_angles(x[s], 1.3) for s in range(3)]).requires_grad_(angle_grad)
     p_fused, p_native = fused.probabilities(w, angles), native.probabilities(w, angles)
     torch.testing.assert_close(p_native, p_fused, rtol=0, atol=1e-12)
     weight = torch.randn_like(p_fused)
-    g_fused = torch.autograd.grad((p_fused * weight).sum(), (w, angles))
-    g_native = torch.autograd.grad((p_native * weight).sum(), (w, angles))
+    wrt = (w, angles) if angle_grad else (w,)
+    g_fused = torch.autograd.grad((p_fused * weight).sum(), wrt)
+    g_native = torch.autograd.grad((p_native * weight).sum(), wrt)
     for got, want in zip(g_native, g_fused, strict=True):
         torch.testing.assert_close(got, want, rtol=0, atol=1e-11)
 

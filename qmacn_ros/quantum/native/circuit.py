@@ -83,7 +83,8 @@ class _Kernel(torch.autograd.Function):
         runs, n = cs.shape[0], cs.shape[1]
         g = torch.view_as_real(grad.resolve_conj().contiguous()).to(cs.dtype).contiguous()
         g_u, g_w = torch.zeros_like(ur), torch.zeros_like(wr)
-        g_cs, g_sn = torch.zeros_like(cs), torch.zeros_like(sn)
+        inputs = ctx.needs_input_grad[0] or ctx.needs_input_grad[1]  # the angles' gradient, if asked for
+        g_cs, g_sn = (torch.zeros_like(cs), torch.zeros_like(sn)) if inputs else (None, None)
         status = spec.backward(*spec.shape_args(runs, n), _ptr(cs), _ptr(sn), _ptr(ur), _ptr(wr),
                                _ptr(saved), _ptr(g), _ptr(g_u), _ptr(g_w), _ptr(g_cs), _ptr(g_sn))
         if status != 0:

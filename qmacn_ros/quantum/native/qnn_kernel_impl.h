@@ -7,7 +7,8 @@
  *   out     (R, n, 2^q, 2)    the final state
  *   saved   (R, tiles, K, 2, 2^q, LANES) the state entering each block (for the backward), opaque
  *   gout    (R, n, 2^q, 2)    dL/dRe out + i dL/dIm out (torch's convention for complex gradients)
- * The backward adds dL/dU, dL/dW (same convention) and dL/dcs, dL/dsn (real) into zeroed arrays.
+ * The backward adds dL/dU, dL/dW (same convention) and dL/dcs, dL/dsn (real) into zeroed arrays;
+ * with gcs = gsn = NULL it skips the input gradient.
  */
 
 /* The encoding rotation E(a) = RX / RY / RZ(a) from c = cos(a/2), s = sin(a/2): e[8] = 2x2 (re, im). */
@@ -22,7 +23,8 @@ static void NAME(encoding)(int enc, REAL c, REAL s, REAL *e) {
 }
 
 /* psi <- G psi on the basis pairs, G per lane: g[(2e) * LANES + t] = Re G_e, g[(2e+1) * LANES + t] = Im. */
-static void NAME(gate)(REAL *sr, REAL *si, const int *pairs, int np, const REAL *g) {
+static void NAME(gate)(REAL *restrict sr, REAL *restrict si, const int *restrict pairs, int np,
+                       const REAL *restrict g) {
     const REAL *g0r = g, *g0i = g + LANES, *g1r = g + 2 * LANES, *g1i = g + 3 * LANES;
     const REAL *g2r = g + 4 * LANES, *g2i = g + 5 * LANES, *g3r = g + 6 * LANES, *g3i = g + 7 * LANES;
     for (int m = 0; m < np; m++) {
@@ -41,8 +43,9 @@ static void NAME(gate)(REAL *sr, REAL *si, const int *pairs, int np, const REAL 
 
 /* Backward of NAME(gate): x = the state before the gate, h = dL/dpsi after it (becomes dL/dpsi before:
  * h <- G^dagger h); acc (8 x LANES) += per-lane dL/dG_ab = sum over pairs h_a conj(x_b). */
-static void NAME(gate_back)(REAL *hr, REAL *hi, const REAL *xr, const REAL *xi, const int *pairs, int np,
-                            const REAL *g, REAL *acc) {
+static void NAME(gate_back)(REAL *restrict hr, REAL *restrict hi, const REAL *restrict xr,
+                            const REAL *restrict xi, const int *restrict pairs, int np,
+                            const REAL *restrict g, REAL *restrict acc) {
     const REAL *g0r = g, *g0i = g + LANES, *g1r = g + 2 * LANES, *g1i = g + 3 * LANES;
     const REAL *g2r = g + 4 * LANES, *g2i = g + 5 * LANES, *g3r = g + 6 * LANES, *g3i = g + 7 * LANES;
     REAL *a0r = acc, *a0i = acc + LANES, *a1r = acc + 2 * LANES, *a1i = acc + 3 * LANES;
@@ -195,7 +198,8 @@ int NAME(qnn_backward)(int q, int K, int C, int P, const int *ring, int enc, int
         for (int tile = 0; tile < tiles; tile++) {
             int s0 = tile * LANES, nv = n - s0 < LANES ? n - s0 : LANES;
             const REAL *tcs = cs + ((size_t)r * n + s0) * stride, *tsn = sn + ((size_t)r * n + s0) * stride;
-            REAL *tgcs = gcs + ((size_t)r * n + s0) * stride, *tgsn = gsn + ((size_t)r * n + s0) * stride;
+            size_t row = ((size_t)r * n + s0) * stride;  /* gcs, gsn may be NULL: no input gradient */
+            REAL *tgcs = gcs ? gcs + row : NULL, *tgsn = gsn ? gsn + row : NULL;
             const REAL *go = gout + ((size_t)r * n + s0) * dim * 2;
             memset(h, 0, sizeof(REAL) * slot);  /* pad lanes keep h = 0: they add nothing */
             for (int t = 0; t < nv; t++)
@@ -243,12 +247,13 @@ int NAME(qnn_backward)(int q, int K, int C, int P, const int *ring, int enc, int
                     REAL du[8 * LANES], de[8 * LANES];
                     const REAL *ej = eq + j * 8 * LANES;
                     NAME(mat2_lanes)(acc, 0, 0, ej, 1, du);
-                    NAME(mat2_lanes)(uk + j * 8, 1, 1, acc, 0, de);
                     for (int x8 = 0; x8 < 8; x8++) {  /* pad lanes hold dL/dG = 0 */
                         REAL sum = 0;
                         for (int t = 0; t < LANES; t++) sum += du[x8 * LANES + t];
                         gu[x8] += sum;
                     }
+                    if (!tgcs) continue;
+                    NAME(mat2_lanes)(uk + j * 8, 1, 1, acc, 0, de);
                     /* dL/dc = Re sum conj(dL/dE) dE/dc, likewise s (E's entries are linear in c, s) */
                     const REAL *d0r = de, *d0i = de + LANES, *d1r = de + 2 * LANES, *d1i = de + 3 * LANES;
                     const REAL *d2r = de + 4 * LANES, *d2i = de + 5 * LANES, *d3r = de + 6 * LANES, *d3i = de + 7 * LANES;
