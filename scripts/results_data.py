@@ -86,8 +86,10 @@ def rebuild(dest: Path) -> Path:
         root = Path(tmp)
         with tarfile.open(archive, "r:xz") as tar:
             tar.extractall(root, filter="data")
-        stamp = json.loads((root / "experiment.json").read_text())["config"]
+        from qmacn_ros.experiments.experiment_cli import with_engine_of_old_folders
         from qmacn_ros.experiments.profile import config_dict
+
+        stamp = with_engine_of_old_folders(json.loads((root / "experiment.json").read_text())["config"])
 
         if json.loads(json.dumps(config_dict(project))) != stamp:
             print(f"warning: {profile} differs from the profile the runs were made with", file=sys.stderr)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import warnings
 
 import pytest
@@ -25,6 +26,7 @@ SHAPES = [  # (qubits, layers, input_dim, encoding, entangler)
     (2, 2, 3, "rz", "cz"),
     (1, 3, 2, "ry", "cu3"),  # no ring
     (5, 1, 11, "rz", "cu3"),
+    (8, 1, 9, "rx", "cu3"),  # the kernel's qubit limit: 256 amplitudes, a second partial chunk
 ]
 
 
@@ -179,3 +181,62 @@ def test_the_kernel_config_key_is_validated():
     assert project_config({"critic": {"kernel": "torch"}}).critic.kernel == "torch"
     with pytest.raises(ConfigError, match=r"critic\.kernel"):
         project_config({"critic": {"kernel": "cuda"}})
+
+
+def test_networks_deep_copy_and_a_target_critic_trains():
+    """A native network deep-copies (CTDELearner's target critic) and the copy computes the same."""
+    from qmacn_ros.learning.config import TrainingConfig
+    from qmacn_ros.learning.ctde import CTDELearner
+
+    torch.manual_seed(7)
+    critic = QuantumCritic(QNNConfig(qubits=4, layers=1, input_scale=0.1, beta=10.0, kernel="native"), 24)
+    twin = copy.deepcopy(critic)
+    x = torch.rand(5, 24)
+    assert twin.native is not None and torch.equal(twin(x), critic(x))
+    learner = CTDELearner([QuantumActor(QNNConfig(kernel="native"), 7, 5)], critic,
+                          TrainingConfig(target_network=True, reward_scale=1.0))
+    assert learner.target_critic is not None and learner.target_critic.native is not None
+
+
+def test_an_empty_batch_gives_empty_outputs():
+    actor = QuantumActor(QNNConfig(kernel="native"), 7, 5)
+    assert actor(torch.zeros(0, 7)).shape == (0, 5)
+    out = actor(torch.zeros(0, 7).requires_grad_())
+    out.sum().backward()
+    assert actor.weights.grad is not None and not actor.weights.grad.any()
+
+
+def test_native_refuses_what_it_cannot_simulate_and_auto_records_torch_there():
+    with pytest.raises(ConfigError, match="kernel"):
+        QNNConfig(kernel="native", depolarizing=0.1, qubits=2)
+    with pytest.raises(ConfigError, match="kernel"):
+        QNNConfig(kernel="native", qubits=9)
+    assert resolve_kernel(QNNConfig(qubits=2, depolarizing=0.1)).kernel == "torch"
+    assert resolve_kernel(QNNConfig(qubits=9)).kernel == "torch"
+
+
+def test_the_kernel_op_refuses_inputs_of_another_shape():
+    a = _ansatz(3, 2, 5, "rx", "cu3")
+    native = NativeCircuit(a, torch.complex64)
+    u, ring = native.prepare(torch.zeros(1, *a.weight_shape))
+    angles = torch.zeros(1, 4, a.chunks + 1, a.qubits)  # one chunk too many
+    with pytest.raises(ValueError, match="cos must be"):
+        native.amplitudes((u, ring), angles)
+    with pytest.raises(ValueError, match="U3 must be"):
+        native.amplitudes((u[:, :1], ring), torch.zeros(1, 4, a.chunks, a.qubits))
+
+
+@pytest.mark.parametrize("gradient", ["autograd", "parameter_shift"])
+def test_network_gradients_on_the_native_kernel_equal_the_torch_engine(gradient):
+    """complex128 networks end to end: the native forward (with the parameter-shift backward, which
+    stays on the fused engine) against kernel: torch."""
+    torch.manual_seed(8)
+    cfg = dict(qubits=3, layers=2, precision="complex128", gradient=gradient)
+    nat = QuantumCritic(QNNConfig(**cfg, kernel="native"), 8)
+    ref = QuantumCritic(QNNConfig(**cfg, kernel="torch"), 8)
+    ref.load_state_dict(nat.state_dict())
+    x = torch.rand(6, 8, dtype=torch.float64)
+    for net in (nat, ref):
+        net(x).pow(2).sum().backward()
+    assert nat.native is not None and ref.native is None
+    torch.testing.assert_close(nat.weights.grad, ref.weights.grad, rtol=0, atol=1e-10)

@@ -152,7 +152,7 @@ def extends(previous: dict, current: dict) -> bool:
     return old == new
 
 
-def _engine_of_old_folders(previous: dict | None) -> dict | None:
+def with_engine_of_old_folders(previous: dict | None) -> dict | None:
     """Folders written before the networks' ``kernel`` key existed ran the torch engine."""
     if previous is None:
         return None
@@ -166,7 +166,7 @@ def _check_folder(root: Path, project: ProjectConfig) -> None:
     stamp = root / "experiment.json"
     current = json.loads(json.dumps(config_dict(project)))
     if stamp.exists():
-        previous = _engine_of_old_folders(json.loads(stamp.read_text()).get("config"))
+        previous = with_engine_of_old_folders(json.loads(stamp.read_text()).get("config"))
         if previous is not None and previous != current and not extends(previous, current):
             raise ConfigError("", f"{root} holds an experiment with another configuration; use a new --out")
         if previous is not None and previous != current:

@@ -11,6 +11,8 @@ from qmacn_ros.schema import ConfigError, bounded
 MAX_QUBITS = 12
 #: Qubit limit of the density-matrix (noise) path: rho has 4**n entries per sample.
 MAX_NOISY_QUBITS = 8
+#: Qubit limit of the native kernel (MAX_QUBITS of quantum/native/qnn_kernel.c).
+NATIVE_MAX_QUBITS = 8
 
 Encoding = Literal["rx", "ry", "rz"]
 Entangler = Literal["cu3", "cnot", "cz"]
@@ -50,11 +52,22 @@ class QNNConfig:
                 "qubits",
                 f"noise uses a density matrix, limited to {MAX_NOISY_QUBITS} qubits, got {self.qubits}",
             )
+        if self.kernel == "native" and not self.native_applies:
+            raise ConfigError(
+                "kernel",
+                f"the native kernel simulates noise-free circuits of at most {NATIVE_MAX_QUBITS} qubits; "
+                "use auto or torch for noise or more qubits",
+            )
 
     @property
     def noisy(self) -> bool:
         """Whether a hardware-noise channel is enabled."""
         return self.depolarizing > 0.0 or self.amplitude_damping > 0.0
 
+    @property
+    def native_applies(self) -> bool:
+        """Whether the native kernel can simulate this network (noise-free, at most NATIVE_MAX_QUBITS)."""
+        return not self.noisy and self.qubits <= NATIVE_MAX_QUBITS
 
-__all__ = ["MAX_NOISY_QUBITS", "MAX_QUBITS", "QNNConfig"]
+
+__all__ = ["MAX_NOISY_QUBITS", "MAX_QUBITS", "NATIVE_MAX_QUBITS", "QNNConfig"]

@@ -36,7 +36,7 @@ def native_circuit(config: QNNConfig, ansatz: Ansatz, dtype: torch.dtype) -> Nat
     ``auto`` falls back to the torch engine with one warning per process; ``native`` raises.
     """
     global _warned_native
-    if config.kernel == "torch" or config.noisy or ansatz.qubits > FUSED_MAX_QUBITS:
+    if config.kernel == "torch" or not config.native_applies:
         return None
     if native_build.load() is None:
         reason = native_build.unavailable_reason()
@@ -132,7 +132,10 @@ class QuantumNetwork(nn.Module):
         return self._cached("simulator", self.simulator.prepare)
 
     def _inference_matrices(self) -> Tensor:
-        """The fused block matrices of the current weights (for the numpy fast path), cached."""
+        """The fused block matrices of the current weights (for the numpy fast path), cached (one cache
+        with the simulator's when that is the fused engine)."""
+        if self.simulator is self.fused:
+            return self._inference_prepared()
         return self._cached("fused", self.fused.block_matrices)
 
     def _measure(self, probs: Tensor) -> Tensor:

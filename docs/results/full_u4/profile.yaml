@@ -92,6 +92,7 @@ actor:
   shots: 0
   depolarizing: 0.0
   amplitude_damping: 0.0
+  kernel: torch        # these runs were made on the fused torch engine (before the native kernel)
 critic:
   qubits: 4
   layers: 1
@@ -104,6 +105,7 @@ critic:
   shots: 0
   depolarizing: 0.0
   amplitude_damping: 0.0
+  kernel: torch
 training:
   buffer_capacity: 50000
   batch_size: 32

@@ -79,6 +79,7 @@ actor:
   shots: 0             # 0 = exact expectations
   depolarizing: 0.0
   amplitude_damping: 0.0
+  kernel: torch        # these runs were made on the fused torch engine (before the native kernel)
 critic:
   # Quantum centralized critic: 4 qubits, 1 layer over the 200-dim state (50 chunks) = 50 blocks:
   # 1200 parameters, readout Z0.
@@ -95,6 +96,7 @@ critic:
   shots: 0
   depolarizing: 0.0
   amplitude_damping: 0.0
+  kernel: torch
 training:
   # CTDE training (qmacn_ros.learning, docs/training.md). Table "Experimental setup" values; the
   # choices the paper leaves open are explicit here (see docs/training.md for each one).

@@ -10,11 +10,13 @@ from qmacn_ros.quantum.native import build
 
 
 def resolve_kernel(config: QNNConfig) -> QNNConfig:
-    """``config`` with ``kernel: auto`` replaced by what runs here: ``native`` where the kernel builds,
-    else ``torch`` (so a run's recorded profile names its engine)."""
+    """``config`` with ``kernel: auto`` replaced by what runs here: ``native`` where the kernel applies
+    (noise-free, at most NATIVE_MAX_QUBITS qubits) and builds, else ``torch`` (so a run's recorded
+    profile names its engine)."""
     if config.kernel != "auto":
         return config
-    return dataclasses.replace(config, kernel="native" if build.load() is not None else "torch")
+    native = config.native_applies and build.load() is not None
+    return dataclasses.replace(config, kernel="native" if native else "torch")
 
 
 __all__ = ["resolve_kernel"]

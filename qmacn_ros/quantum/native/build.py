@@ -1,6 +1,6 @@
 """Compile the native kernel (qnn_kernel.c) at first use and load it with ctypes.
 
-The shared library is built by the C compiler ``$CC`` (default ``gcc``) with ``-O3 -march=native`` into
+The shared library is built by the C compiler ``$CC`` (default ``gcc``) with FLAGS (-O3 -march=native) into
 a cache folder (``$QMACN_KERNEL_CACHE``, else ``$XDG_CACHE_HOME/qmacn_ros``, else
 ``~/.cache/qmacn_ros``), under a name that hashes the sources, the flags and this machine's CPU, so a
 cache shared by different hosts never hands one host another's binary. The build writes a temporary
@@ -15,6 +15,7 @@ import ctypes
 import hashlib
 import os
 import platform
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -23,7 +24,9 @@ from pathlib import Path
 
 SOURCE_DIR = Path(__file__).resolve().parent
 SOURCES = ("qnn_kernel.c", "qnn_kernel_impl.h")
-FLAGS = ("-O3", "-march=native", "-fPIC", "-shared", "-std=c99")
+#: -ffp-contract=fast: fused multiply-adds (about 12 % faster than ISO C's default of none); results are
+#: reproducible for one binary, i.e. on one CPU type (the cache name hashes the CPU's flags)
+FLAGS = ("-O3", "-march=native", "-ffp-contract=fast", "-fPIC", "-shared", "-std=c99")
 _reason: str | None = None
 
 
@@ -39,27 +42,27 @@ def cache_dir() -> Path:
 def _cpu_identity() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("flags"):
+            if line.startswith(("flags", "Features")):  # x86, ARM
                 return line
     except OSError:
         pass
     return platform.processor()
 
 
-def _library_name(compiler: str) -> str:
+def _library_name(compiler: list[str]) -> str:
     digest = hashlib.sha256()
     for name in SOURCES:
         digest.update((SOURCE_DIR / name).read_bytes())
-    digest.update(" ".join((compiler, *FLAGS, platform.machine(), _cpu_identity())).encode())
+    digest.update(" ".join((*compiler, *FLAGS, platform.machine(), _cpu_identity())).encode())
     return f"qnn_kernel-{digest.hexdigest()[:16]}.so"
 
 
-def _build(compiler: str, target: Path) -> None:
+def _build(compiler: list[str], target: Path) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=target.stem, suffix=".so.tmp", dir=target.parent)
     os.close(fd)
     try:
-        subprocess.run([compiler, *FLAGS, "-o", tmp, str(SOURCE_DIR / "qnn_kernel.c"), "-lm"],
+        subprocess.run([*compiler, *FLAGS, "-o", tmp, str(SOURCE_DIR / "qnn_kernel.c"), "-lm"],
                        check=True, capture_output=True, text=True, timeout=120)
         os.replace(tmp, target)
     finally:
@@ -72,12 +75,12 @@ def load() -> ctypes.CDLL | None:
     """The kernel library, built if needed; None if it cannot be built (see :func:`unavailable_reason`)."""
     global _reason
     _reason = None
-    compiler = os.environ.get("CC", "gcc")
-    if shutil.which(compiler) is None:
-        _reason = f"no C compiler {compiler!r} on PATH"
+    compiler = shlex.split(os.environ.get("CC") or "gcc")  # e.g. "ccache gcc"
+    if shutil.which(compiler[0]) is None:
+        _reason = f"no C compiler {compiler[0]!r} on PATH"
         return None
-    target = cache_dir() / _library_name(compiler)
     try:
+        target = cache_dir() / _library_name(compiler)
         if not target.exists():
             _build(compiler, target)
         lib = ctypes.CDLL(str(target))
@@ -85,7 +88,7 @@ def load() -> ctypes.CDLL | None:
         _reason = f"building {target.name} failed: {err.stderr.strip()[-500:]}"
         return None
     except (OSError, subprocess.TimeoutExpired) as err:
-        _reason = f"building or loading {target} failed: {err}"
+        _reason = f"building or loading the kernel in {cache_dir()} failed: {err}"
         return None
     pointer, integer = ctypes.c_void_p, ctypes.c_int
     for precision in ("f32", "f64"):

@@ -36,59 +36,86 @@ def _ptr(t: Tensor | None) -> int | None:
 
 
 class _Spec:
-    """The shape arguments of one ansatz for the kernel's C functions."""
+    """The shape arguments of one ansatz for the kernel's C functions (plain values: deep-copyable)."""
 
-    def __init__(self, ansatz: Ansatz, real_dtype: torch.dtype, lib: ctypes.CDLL) -> None:
-        pairs = ansatz.pairs
-        self.q, self.k, self.c, self.p = ansatz.qubits, ansatz.blocks, ansatz.chunks, len(pairs)
+    def __init__(self, ansatz: Ansatz, real_dtype: torch.dtype) -> None:
+        self.q, self.k, self.c, self.p = ansatz.qubits, ansatz.blocks, ansatz.chunks, len(ansatz.pairs)
         self.dim = 2**self.q
-        self.ring = (ctypes.c_int * max(1, 2 * self.p))(*[w for pair in pairs for w in pair])
+        self.ring = tuple(w for pair in ansatz.pairs for w in pair)  # (control, target) per ring gate
         self.encoding = _ENCODINGS[ansatz.encoding]
         self.init = 1 if ansatz.encoding == "rz" else 0  # RZ on |0> is a phase: Hadamards first
-        precision = "f64" if real_dtype == torch.float64 else "f32"
-        self.forward = getattr(lib, f"qnn_forward_{precision}")
-        self.backward = getattr(lib, f"qnn_backward_{precision}")
-        self.lanes = lib.qnn_lanes()
+        self.real_dtype = real_dtype
+        self.precision = "f64" if real_dtype == torch.float64 else "f32"
 
-    def shape_args(self, runs: int, n: int) -> tuple:
-        return (self.q, self.k, self.c, self.p, self.ring, self.encoding, self.init, runs, n)
+    def function(self, name: str) -> ctypes._CFuncPtr:
+        """The C function ``qnn_<name>_<precision>`` of the (cached) library."""
+        return getattr(build.load(), f"qnn_{name}_{self.precision}")
+
+    def shape_args(self, runs: int, n: int) -> tuple[int | ctypes.Array, ...]:
+        ring = (ctypes.c_int * max(1, len(self.ring)))(*self.ring)
+        return (self.q, self.k, self.c, self.p, ring, self.encoding, self.init, runs, n)
+
+    def check(self, cs: Tensor, sn: Tensor, u: Tensor, w: Tensor) -> None:
+        """The C code trusts these shapes: refuse anything else before the call."""
+        runs, n = cs.shape[:2]
+        expected = {"cos": (cs, (runs, n, self.c, self.q)), "sin": (sn, (runs, n, self.c, self.q)),
+                    "U3": (u, (runs, self.k, self.q, 2, 2, 2)), "ring": (w, (runs, self.k, self.p, 2, 2, 2))}
+        for name, (t, shape) in expected.items():
+            if tuple(t.shape) != shape or t.dtype != self.real_dtype or t.device.type != "cpu":
+                raise ValueError(f"native QNN kernel: {name} must be {self.real_dtype} {shape} on the CPU, "
+                                 f"got {t.dtype} {tuple(t.shape)} on {t.device}")
+
+
+def _forward(spec: _Spec, cs: Tensor, sn: Tensor, ur: Tensor, wr: Tensor,
+             keep_states: bool) -> tuple[Tensor, Tensor | None]:
+    """Final states (R, n, 2^q, 2) and, with ``keep_states``, the saved block inputs for the backward."""
+    runs, n = cs.shape[:2]
+    spec.check(cs, sn, ur, wr)
+    out = torch.empty((runs, n, spec.dim, 2), dtype=cs.dtype)
+    if n == 0:
+        return out, None
+    saved = None
+    if keep_states:
+        lanes = build.load().qnn_lanes()
+        saved = torch.empty(runs * -(-n // lanes) * spec.k * 2 * spec.dim * lanes, dtype=cs.dtype)
+    status = spec.function("forward")(*spec.shape_args(runs, n), _ptr(cs), _ptr(sn), _ptr(ur), _ptr(wr),
+                                      _ptr(out), _ptr(saved))
+    if status != 0:
+        raise RuntimeError(f"native QNN kernel failed (status {status})")
+    return out, saved
+
+
+def _real(m: Tensor) -> Tensor:
+    """(..., 2, 2) complex -> (..., 2, 2, 2) contiguous (re, im)."""
+    return torch.view_as_real(m.resolve_conj().contiguous()).contiguous()
 
 
 class _Kernel(torch.autograd.Function):
     @staticmethod
     def forward(ctx, cs: Tensor, sn: Tensor, u: Tensor, w: Tensor, spec: _Spec) -> Tensor:
         # cs, sn (R, n, C, q) real; u (R, K, q, 2, 2), w (R, K, P, 2, 2) complex
-        runs, n = cs.shape[0], cs.shape[1]
-        cs, sn = cs.contiguous(), sn.contiguous()
-        ur = torch.view_as_real(u.resolve_conj().contiguous()).contiguous()
-        wr = torch.view_as_real(w.resolve_conj().contiguous()).contiguous()
-        out = torch.empty((runs, n, spec.dim, 2), dtype=cs.dtype)
-        saved = None
-        if any(ctx.needs_input_grad[:4]):
-            tiles = -(-n // spec.lanes)
-            saved = torch.empty(runs * tiles * spec.k * 2 * spec.dim * spec.lanes, dtype=cs.dtype)
-        status = spec.forward(*spec.shape_args(runs, n), _ptr(cs), _ptr(sn), _ptr(ur), _ptr(wr),
-                              _ptr(out), _ptr(saved))
-        if status != 0:
-            raise RuntimeError(f"native QNN kernel failed (status {status})")
+        cs, sn, ur, wr = cs.contiguous(), sn.contiguous(), _real(u), _real(w)
+        out, saved = _forward(spec, cs, sn, ur, wr, keep_states=True)
         ctx.spec = spec
         ctx.save_for_backward(cs, sn, ur, wr, saved)
         return torch.view_as_complex(out)
 
     @staticmethod
     @once_differentiable
-    def backward(ctx, grad: Tensor) -> tuple:
+    def backward(ctx, grad: Tensor) -> tuple[Tensor | None, ...]:
         cs, sn, ur, wr, saved = ctx.saved_tensors
         spec = ctx.spec
-        runs, n = cs.shape[0], cs.shape[1]
-        g = torch.view_as_real(grad.resolve_conj().contiguous()).to(cs.dtype).contiguous()
+        runs, n = cs.shape[:2]
         g_u, g_w = torch.zeros_like(ur), torch.zeros_like(wr)
         inputs = ctx.needs_input_grad[0] or ctx.needs_input_grad[1]  # the angles' gradient, if asked for
         g_cs, g_sn = (torch.zeros_like(cs), torch.zeros_like(sn)) if inputs else (None, None)
-        status = spec.backward(*spec.shape_args(runs, n), _ptr(cs), _ptr(sn), _ptr(ur), _ptr(wr),
-                               _ptr(saved), _ptr(g), _ptr(g_u), _ptr(g_w), _ptr(g_cs), _ptr(g_sn))
-        if status != 0:
-            raise RuntimeError(f"native QNN kernel backward failed (status {status})")
+        if n > 0:
+            g = torch.view_as_real(grad.resolve_conj().contiguous()).to(cs.dtype).contiguous()
+            status = spec.function("backward")(*spec.shape_args(runs, n), _ptr(cs), _ptr(sn), _ptr(ur),
+                                               _ptr(wr), _ptr(saved), _ptr(g), _ptr(g_u), _ptr(g_w),
+                                               _ptr(g_cs), _ptr(g_sn))
+            if status != 0:
+                raise RuntimeError(f"native QNN kernel backward failed (status {status})")
         return g_cs, g_sn, torch.view_as_complex(g_u), torch.view_as_complex(g_w), None
 
 
@@ -104,7 +131,7 @@ class NativeCircuit:
         self.ansatz = ansatz
         self.dtype = dtype
         self.real_dtype = torch.float64 if dtype == torch.complex128 else torch.float32
-        self._spec = _Spec(ansatz, self.real_dtype, lib)
+        self._spec = _Spec(ansatz, self.real_dtype)
         fixed = _FIXED_TARGETS.get(ansatz.entangler)
         self._fixed_target = None if fixed is None else torch.tensor(fixed, dtype=dtype)
 
@@ -132,7 +159,12 @@ class NativeCircuit:
         if half.shape[0] != u.shape[0]:
             raise ValueError(f"{u.shape[0]} networks but inputs for {half.shape[0]}")
         cos, sin = torch.cos(half), torch.sin(half)
-        psi = _Kernel.apply(cos, sin, u.to(self.dtype), ring.to(self.dtype), self._spec)
+        u, ring = u.to(self.dtype), ring.to(self.dtype)
+        if torch.is_grad_enabled() and any(t.requires_grad for t in (cos, sin, u, ring)):
+            psi = _Kernel.apply(cos, sin, u, ring, self._spec)
+        else:  # inference: no saved states
+            out, _ = _forward(self._spec, cos.contiguous(), sin.contiguous(), _real(u), _real(ring), False)
+            psi = torch.view_as_complex(out)
         return psi if stacked else psi[0]
 
     def probabilities(self, weights: Tensor | None, angles: Tensor,
@@ -143,9 +175,4 @@ class NativeCircuit:
         return engine.probabilities(self.amplitudes(prepared, angles))
 
 
-def available() -> bool:
-    """Whether the native kernel can be built and loaded on this machine."""
-    return build.load() is not None
-
-
-__all__ = ["NativeCircuit", "available"]
+__all__ = ["NativeCircuit"]

@@ -1,5 +1,5 @@
 /* Gate-by-gate statevector kernel of the QMACN ansatz, forward and adjoint backward (docs/quantum.md
- * "Native kernel"). Compiled at first use by qmacn_ros/quantum/native.py (gcc, ctypes), in float
+ * "Native kernel"). Compiled at first use by qmacn_ros/quantum/native/build.py (gcc, ctypes), in float
  * (suffix _f32) and double (_f64) from qnn_kernel_impl.h.
  *
  * The circuit of qmacn_ros/quantum/circuit.py (Ansatz): start in |0...0> (init 0) or the uniform state
@@ -29,6 +29,16 @@ static int qnn_pairs(int q, int wire, int ctrl, int *out) {
         count++;
     }
     return count;
+}
+
+/* Whether the shape arguments are within what the buffers of this file are sized for. */
+static int qnn_valid_shape(int q, int K, int C, int P, const int *ring, int R, int n) {
+    if (q < 1 || q > MAX_QUBITS || K < 1 || C < 1 || P < 0 || P > 2 * MAX_QUBITS || R < 1 || n < 1) return 0;
+    for (int p = 0; p < P; p++) {
+        int c = ring[2 * p], t = ring[2 * p + 1];
+        if (c < 0 || c >= q || t < 0 || t >= q || c == t) return 0;
+    }
+    return 1;
 }
 
 int qnn_lanes(void) { return LANES; }

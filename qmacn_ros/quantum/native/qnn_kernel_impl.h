@@ -139,10 +139,10 @@ static int *NAME(pair_lists)(int q, int P, const int *ring, int *counts) {
 
 int NAME(qnn_forward)(int q, int K, int C, int P, const int *ring, int enc, int init, int R, int n,
                       const REAL *cs, const REAL *sn, const REAL *U, const REAL *W, REAL *out, REAL *saved) {
-    if (q < 1 || q > MAX_QUBITS || K < 1 || C < 1 || P < 0 || R < 1 || n < 1) return -1;
+    if (!qnn_valid_shape(q, K, C, P, ring, R, n)) return -1;
     int dim = 1 << q, tiles = (n + LANES - 1) / LANES, stride = C * q;
     size_t slot = (size_t)2 * dim * LANES;
-    int counts[3 * MAX_QUBITS];
+    int counts[3 * MAX_QUBITS];  /* q + P <= 3 MAX_QUBITS (qnn_valid_shape) */
     int *pairs = NAME(pair_lists)(q, P, ring, counts);
     REAL *st = malloc(sizeof(REAL) * slot), *g = malloc(sizeof(REAL) * 8 * LANES), e[8 * LANES];
     if (!pairs || !st || !g) { free(pairs); free(st); free(g); return -2; }
@@ -180,10 +180,10 @@ int NAME(qnn_backward)(int q, int K, int C, int P, const int *ring, int enc, int
                        const REAL *cs, const REAL *sn, const REAL *U, const REAL *W, const REAL *saved,
                        const REAL *gout, REAL *gU, REAL *gW, REAL *gcs, REAL *gsn) {
     (void)init;
-    if (q < 1 || q > MAX_QUBITS || K < 1 || C < 1 || P < 0 || R < 1 || n < 1) return -1;
+    if (!qnn_valid_shape(q, K, C, P, ring, R, n)) return -1;
     int dim = 1 << q, tiles = (n + LANES - 1) / LANES, stride = C * q, half = dim * LANES;
     size_t slot = (size_t)2 * dim * LANES;
-    int counts[3 * MAX_QUBITS];
+    int counts[3 * MAX_QUBITS];  /* q + P <= 3 MAX_QUBITS (qnn_valid_shape) */
     int *pairs = NAME(pair_lists)(q, P, ring, counts);
     REAL *st = malloc(sizeof(REAL) * slot * (q + P + 1));  /* the state before every gate of a block, and after */
     REAL *h = malloc(sizeof(REAL) * slot);
