@@ -122,3 +122,16 @@ def test_huge_standardised_effects_use_the_large_sample_interval():
     assert dz == pytest.approx(0.1 / 0.001, rel=1e-6)
     half = 1.959963984540054 * math.sqrt(1 / 3 + dz**2 / 4)
     assert c.std_ci == pytest.approx((dz - half, dz + half), rel=1e-9)
+
+
+@pytest.mark.parametrize("dz", [2.099, 2.1009, 2.12])
+def test_the_dz_interval_survives_nan_in_the_noncentral_t_tail(dz):
+    """scipy's noncentral t cdf is NaN at some points far in its left tail (near nc = -9.3 for
+    t = 4.69, df 4), where a wide bracket sent the root finder: no interval came out for these d_z.
+    The interval still inverts the cdf at both ends."""
+    from qmacn_ros.experiments.aggregate import _dz_interval
+
+    lo, hi = _dz_interval(dz, 5)
+    t_obs = dz * math.sqrt(5)
+    assert stats.nct.cdf(t_obs, 4, lo * math.sqrt(5)) == pytest.approx(0.975, abs=1e-6)
+    assert stats.nct.cdf(t_obs, 4, hi * math.sqrt(5)) == pytest.approx(0.025, abs=1e-6)

@@ -126,8 +126,12 @@ def _dz_interval(dz: float, n: int) -> tuple[float, float]:
 
     def solve(q: float) -> float:
         f = lambda nc: float(stats.nct.cdf(t, df, nc)) - q  # noqa: E731
+        # the cdf can be NaN far in the tails (e.g. near nc = -9.3 at t = 4.69, df 4): bracket the root
+        # by the nearest ends where it is finite and of the right sign, so that the solver stays inside
+        lower = next((a for a in (0.0, -1.0, -2.0, -4.0, -7.0, -10.0) if f(a) > 0), math.nan)
+        upper = next((b for b in (t + 2.0, t + 4.0, t + 7.0, 2.0 * t + 10.0) if f(b) < 0), math.nan)
         try:
-            return float(optimize.brentq(f, -10.0, 2.0 * t + 10.0)) / root_n
+            return float(optimize.brentq(f, lower, upper)) / root_n
         except ValueError:   # NaN from the cdf: no interval rather than a wrong one
             return math.nan
 
