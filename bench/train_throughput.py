@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from qmacn_ros.experiments.profile import load_config
+from qmacn_ros.experiments.profile import ProjectConfig, load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import RunBatch
 
@@ -82,7 +82,7 @@ def rates(row: dict, rounds_per_episode: int) -> float:
     return n * r / (row["rollout_chunk_s"] + n * rounds_per_episode * row["update_round_s"])
 
 
-def with_kernel(project, kernel: str):
+def with_kernel(project: ProjectConfig, kernel: str) -> ProjectConfig:
     """``project`` with both quantum networks on simulator ``kernel``."""
     return dataclasses.replace(project, actor=dataclasses.replace(project.actor, kernel=kernel),
                                critic=dataclasses.replace(project.critic, kernel=kernel))

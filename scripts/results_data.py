@@ -90,7 +90,6 @@ def rebuild(dest: Path) -> Path:
         from qmacn_ros.experiments.profile import config_dict
 
         stamp = with_engine_of_old_folders(json.loads((root / "experiment.json").read_text())["config"])
-
         if json.loads(json.dumps(config_dict(project))) != stamp:
             print(f"warning: {profile} differs from the profile the runs were made with", file=sys.stderr)
         report = write_report(project, experiment_plan(project), root)
