@@ -3,18 +3,22 @@
 
     python scripts/results_data.py pack EXPERIMENT_DIR docs/results/NAME   # after qmacn-experiment
     python scripts/results_data.py rebuild docs/results/NAME               # tables + figures from raw.tar.xz
+    python scripts/results_data.py rebuild-all docs/results                # every report under docs/results
 
 ``pack`` stores every run's per-episode metrics (metrics.csv, to 7 significant digits), evaluations
 (eval_*.npz: per-step curves and per-episode metrics of the greedy inference episodes) and summary.json,
 plus experiment.json (the resolved profile), in NAME/raw.tar.xz (xz-compressed; no networks).
 ``rebuild`` unpacks that archive into a temporary experiment folder and runs the same report as
 ``qmacn-experiment --report-only`` (qmacn_ros.experiments.report.write_report), writing NAME/results.md
-and NAME/figures/*.png.
+and NAME/figures/*.png. ``rebuild-all`` rebuilds every such folder under a root, each once (a folder
+reached through a symlink too), then every update-schedule study there (a folder with ``schedule.json``,
+``scripts/schedule_study.py``): all the generated reports and figures docs/results.md quotes.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import io
 import json
 import shutil
@@ -101,6 +105,34 @@ def rebuild(dest: Path) -> Path:
     return dest / "results.md"
 
 
+def experiment_folders(root: Path) -> list[Path]:
+    """Every folder under root holding an archive and its profile, each once (symlinks resolved)."""
+    found = {p.parent.resolve() for p in root.rglob(ARCHIVE) if (p.parent / "profile.yaml").is_file()}
+    return sorted(found)
+
+
+def schedule_studies(root: Path) -> list[Path]:
+    """Every update-schedule study folder under root (the ones scripts/schedule_study.py wrote)."""
+    return sorted({p.parent.resolve() for p in root.rglob("schedule.json")})
+
+
+def rebuild_all(root: Path) -> list[Path]:
+    """Rebuild every experiment report, then every schedule study, under root; the reports written."""
+    if not root.is_dir():
+        raise SystemExit(f"{root} is not a folder")
+    experiments, studies = experiment_folders(root), schedule_studies(root)
+    if not experiments:
+        raise SystemExit(f"{root}: no folder with {ARCHIVE} and profile.yaml")
+    written = [rebuild(folder) for folder in experiments]
+    if studies:
+        script = Path(__file__).with_name("schedule_study.py")
+        spec = importlib.util.spec_from_file_location("schedule_study", script)
+        schedule_study = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(schedule_study)
+        written += [schedule_study.build(study) for study in studies]
+    return written
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -109,11 +141,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("dest", type=Path)
     r = sub.add_parser("rebuild", help="rebuild results.md and figures/ from the stored raw data")
     r.add_argument("dest", type=Path)
+    a = sub.add_parser("rebuild-all", help="rebuild every report and schedule study under a folder")
+    a.add_argument("root", type=Path, nargs="?", default=Path("docs/results"))
     args = ap.parse_args(argv)
     if args.command == "pack":
         pack(args.experiment, args.dest)
-    else:
+    elif args.command == "rebuild":
         rebuild(args.dest)
+    else:
+        rebuild_all(args.root)
     return 0
 
 

@@ -42,6 +42,17 @@ def test_pack_and_rebuild_give_the_same_report(tmp_path: Path) -> None:
     assert rebuilt.read_text() == (exp / "results.md").read_text()
     assert {p.name for p in (dest / "figures").glob("*.png")} >= {"training.png", "inference.png"}
 
+    # rebuild-all: each experiment folder once (also when a study reaches it through a symlink), then the study
+    study = tmp_path / "docs" / "study"
+    study.mkdir()
+    (study / "u1").symlink_to(dest, target_is_directory=True)
+    (study / "schedule.json").write_text("{}")
+    (dest / "results.md").unlink()
+    written = results_data.rebuild_all(tmp_path / "docs")
+    assert written == [dest.resolve() / "results.md", study.resolve() / "results.md"]
+    assert (dest / "results.md").read_text() == (exp / "results.md").read_text()
+    assert "selected_updates_per_episode" in (study / "schedule.json").read_text()
+
 
 def test_rounded_csv_keeps_integers_and_rounds_floats() -> None:
     results_data = load_script()
