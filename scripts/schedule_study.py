@@ -67,9 +67,10 @@ def _summary_json(s: Summary) -> dict:
 def _table(loaded: list) -> list[str]:
     rows = ["| algorithm | updates per episode | final total reward | greedy support rate |",
             "|---|---|---|---|"]
-    for algo in sorted({name for _, table, _ in loaded for name in table}):
+    # the runs every schedule has (a schedule's folder may hold more benchmarks than the study compares)
+    for algo in sorted(set.intersection(*({*table} for _, table, _ in loaded))):
         rows += [f"| {algo} | {u} | {fmt(t[algo]['final_total_reward'])} | {fmt(t[algo]['greedy_support'])} |"
-                 for u, t, _ in loaded if algo in t]
+                 for u, t, _ in loaded]
     return rows
 
 

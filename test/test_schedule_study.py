@@ -31,7 +31,8 @@ def test_schedule_study_tables_and_selects_from_the_archives(tmp_path: Path) -> 
     finals = {}
     for rounds in (1, 3):
         data = yaml.safe_load(Path(tiny_profile(tmp_path)).read_text())
-        data["experiment"]["benchmarks"] = ["qmacn", "random"]
+        # the u3 folder holds one more benchmark than the study compares: not a row of its table
+        data["experiment"]["benchmarks"] = ["qmacn", "random"] + (["cmarl"] if rounds == 3 else [])
         data["training"]["updates_per_episode"] = rounds
         profile = tmp_path / f"u{rounds}.yaml"
         profile.write_text(yaml.safe_dump(data))
@@ -60,3 +61,4 @@ def test_schedule_study_tables_and_selects_from_the_archives(tmp_path: Path) -> 
     assert f"**{expected} update rounds per episode**" in report
     assert "qmacn final reward: 3 > 1 rounds" in report and "paired t / Wilcoxon" in report
     assert "random final reward: 3 > 1 rounds" in report
+    assert "| cmarl |" not in report and "cmarl" in data["schedules"]["3"]["runs"]
