@@ -10,8 +10,8 @@
 plus experiment.json (the resolved profile), in NAME/raw.tar.xz (xz-compressed; no networks).
 ``rebuild`` unpacks that archive into a temporary experiment folder and runs the same report as
 ``qmacn-experiment --report-only`` (qmacn_ros.experiments.report.write_report), writing NAME/results.md
-and NAME/figures/*.png. ``rebuild-all`` rebuilds every such folder under a root, each once (a folder
-reached through a symlink too), then every update-schedule study there (a folder with ``schedule.json``,
+and NAME/figures/*.png. ``rebuild-all`` rebuilds every such folder under a root, each once (also one
+reached through a symlink), then every update-schedule study there (a folder with ``schedule.json``,
 ``scripts/schedule_study.py``): all the generated reports and figures docs/results.md quotes.
 """
 
@@ -106,14 +106,21 @@ def rebuild(dest: Path) -> Path:
 
 
 def experiment_folders(root: Path) -> list[Path]:
-    """Every folder under root holding an archive and its profile, each once (symlinks resolved)."""
-    found = {p.parent.resolve() for p in root.rglob(ARCHIVE) if (p.parent / "profile.yaml").is_file()}
-    return sorted(found)
+    """Every folder under root holding an archive and its profile, each once (by its own path rather
+    than a symlink's), except a schedule study's own ``uN`` folders: the study's report covers them."""
+    found: dict[Path, Path] = {}
+    for archive in sorted(root.rglob(ARCHIVE)):
+        folder, real = archive.parent, archive.parent.resolve()
+        if not (folder / "profile.yaml").is_file() or (real.parent / "schedule.json").is_file():
+            continue
+        if real not in found or folder.absolute() == real:
+            found[real] = folder
+    return sorted(found.values())
 
 
 def schedule_studies(root: Path) -> list[Path]:
     """Every update-schedule study folder under root (the ones scripts/schedule_study.py wrote)."""
-    return sorted({p.parent.resolve() for p in root.rglob("schedule.json")})
+    return sorted(p.parent for p in root.rglob("schedule.json"))
 
 
 def rebuild_all(root: Path) -> list[Path]:

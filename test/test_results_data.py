@@ -42,14 +42,19 @@ def test_pack_and_rebuild_give_the_same_report(tmp_path: Path) -> None:
     assert rebuilt.read_text() == (exp / "results.md").read_text()
     assert {p.name for p in (dest / "figures").glob("*.png")} >= {"training.png", "inference.png"}
 
-    # rebuild-all: each experiment folder once (also when a study reaches it through a symlink), then the study
+    # rebuild-all: each experiment folder once (also when a study reaches it through a symlink), then the
+    # study; a study's own schedule folders are not rebuilt as experiments
     study = tmp_path / "docs" / "study"
-    study.mkdir()
-    (study / "u1").symlink_to(dest, target_is_directory=True)
+    (study / "u1").mkdir(parents=True)
+    for name in ("profile.yaml", "raw.tar.xz"):
+        shutil.copy(dest / name, study / "u1" / name)
     (study / "schedule.json").write_text("{}")
+    (tmp_path / "docs" / "alias").symlink_to(dest, target_is_directory=True)
     (dest / "results.md").unlink()
+    assert results_data.experiment_folders(tmp_path / "docs") == [dest]
     written = results_data.rebuild_all(tmp_path / "docs")
-    assert written == [dest.resolve() / "results.md", study.resolve() / "results.md"]
+    assert written == [dest / "results.md", study / "results.md"]
+    assert not (study / "u1" / "results.md").exists()
     assert (dest / "results.md").read_text() == (exp / "results.md").read_text()
     assert "selected_updates_per_episode" in (study / "schedule.json").read_text()
 
