@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -16,10 +15,9 @@ from qmacn_ros.quantum.config import QNNConfig
 from qmacn_ros.quantum.fast import FastForward, softmax
 from qmacn_ros.quantum.fused import FusedCircuit
 from qmacn_ros.quantum.fused_shift import fused_shift_grad
-from qmacn_ros.quantum.native import build as native_build
+from qmacn_ros.quantum.native import uses_native
 from qmacn_ros.quantum.native.circuit import NativeCircuit
 from qmacn_ros.quantum.param_shift import ParameterShift, ShiftPlan, parameter_shift_grad
-from qmacn_ros.schema import ConfigError
 
 #: Largest qubit count simulated with fused block matrices (their size grows as 4^q).
 FUSED_MAX_QUBITS = 8
@@ -27,27 +25,11 @@ FUSED_MAX_QUBITS = 8
 #: per block, but costs a little more per call, so below this the plain-autograd path is as fast or
 #: faster (bench/qnn_throughput.py, B = 32: 6-block actor 2.9 vs 2.6 ms, 50-block critic 4.6 vs 5.5 ms).
 ADJOINT_MIN_BLOCKS = 12
-_warned_native = False
 
 
 def native_circuit(config: QNNConfig, ansatz: Ansatz, dtype: torch.dtype) -> NativeCircuit | None:
-    """The native kernel for a noise-free network of ``config.kernel`` native/auto, where it builds.
-
-    ``auto`` falls back to the torch engine with one warning per process; ``native`` raises.
-    """
-    global _warned_native
-    if config.kernel == "torch" or not config.native_applies:
-        return None
-    if native_build.load() is None:
-        reason = native_build.unavailable_reason()
-        if config.kernel == "native":
-            raise ConfigError("kernel", f"the native QNN kernel is unavailable: {reason}")
-        if not _warned_native:
-            warnings.warn(f"qmacn_ros: native QNN kernel unavailable ({reason}); using the torch engine",
-                          RuntimeWarning, stacklevel=2)
-            _warned_native = True
-        return None
-    return NativeCircuit(ansatz, dtype)
+    """The native kernel for ``ansatz`` where ``config`` runs on it here (:func:`uses_native`)."""
+    return NativeCircuit(ansatz, dtype) if uses_native(config) else None
 
 
 def detach_prepared(prepared: Tensor | tuple[Tensor, ...]) -> Tensor | tuple[Tensor, ...]:
