@@ -1,5 +1,8 @@
-# Experiment 8 (#14): the schedule chosen by docs/results/schedule (4 update rounds per episode, on seeds 0-2
-# at 2000 episodes) at full scale on fresh seeds 200-204, 10 000 episodes; otherwise config/default.yaml
+# Experiment 8 (#14), grown: the schedule chosen by docs/results/schedule (4 update rounds per episode, on
+# seeds 0-2 at 2000 episodes) at full scale on fresh seeds 200-204, 10 000 episodes: the main six and the controls;
+# otherwise config/default.yaml. The five controls trained on the native QNN kernel (commit 3bb414e) in a
+# companion folder with this profile but `kernel: native`, and were copied in; the other runs trained on the
+# fused torch engine (commit 2da0625). The two engines compute the same circuits to float rounding.
 env:
   world:
     width_m: 3000.0
@@ -139,6 +142,14 @@ experiment:
   - qmacn
   - cmarl
   - random
+  - qmacn_state
+  - qmacn_action
+  - qmacn_dual
+  - qmacn_mlp_critic
+  - qmacn_constant_critic
+  - cmarl_quantum_critic
+  - mlp_bounded
+  - cmarl_w64
   hidden_sweep: []
   learning_rates: []
   inference_episodes: 100
