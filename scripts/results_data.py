@@ -27,8 +27,9 @@ import tarfile
 import tempfile
 from pathlib import Path
 
+from qmacn_ros.experiments.experiment_cli import with_engine_of_old_folders
 from qmacn_ros.experiments.plan import experiment_plan
-from qmacn_ros.experiments.profile import load_config
+from qmacn_ros.experiments.profile import config_dict, load_config
 from qmacn_ros.experiments.report import write_report
 
 RUN_FILES = ("metrics.csv", "summary.json", "eval_noisy.npz", "eval_noisy_strong.npz", "eval_trained.npz",
@@ -90,9 +91,6 @@ def rebuild(dest: Path) -> Path:
         root = Path(tmp)
         with tarfile.open(archive, "r:xz") as tar:
             tar.extractall(root, filter="data")
-        from qmacn_ros.experiments.experiment_cli import with_engine_of_old_folders
-        from qmacn_ros.experiments.profile import config_dict
-
         stamp = with_engine_of_old_folders(json.loads((root / "experiment.json").read_text())["config"])
         if json.loads(json.dumps(config_dict(project))) != stamp:
             print(f"warning: {profile} differs from the profile the runs were made with", file=sys.stderr)
