@@ -4,6 +4,7 @@
     python scripts/results_data.py pack EXPERIMENT_DIR docs/results/NAME   # after qmacn-experiment
     python scripts/results_data.py rebuild docs/results/NAME               # tables + figures from raw.tar.xz
     python scripts/results_data.py rebuild-all docs/results                # every report under docs/results
+    python scripts/results_data.py unpack docs/results/NAME EXPERIMENT_DIR  # to grow it in a later session
 
 ``pack`` stores every run's per-episode metrics (metrics.csv, to 7 significant digits), evaluations
 (eval_*.npz: per-step curves and per-episode metrics of the greedy inference episodes) and summary.json,
@@ -13,6 +14,9 @@ plus experiment.json (the resolved profile), in NAME/raw.tar.xz (xz-compressed; 
 and NAME/figures/*.png. ``rebuild-all`` rebuilds every such folder under a root, each once (also one
 reached through a symlink), then every update-schedule study there (a folder with ``schedule.json``,
 ``scripts/schedule_study.py``): all the generated reports and figures docs/results.md quotes.
+``unpack`` restores the archive's finished runs into a new experiment folder, so that ``qmacn-experiment
+--config NAME/profile.yaml --out EXPERIMENT_DIR`` skips them and trains only the rest of a grown plan (the
+way an experiment longer than a session continues from what is committed).
 """
 
 from __future__ import annotations
@@ -103,6 +107,21 @@ def rebuild(dest: Path) -> Path:
     return dest / "results.md"
 
 
+def unpack(dest: Path, experiment: Path) -> list[Path]:
+    """Extract dest/raw.tar.xz into the new folder ``experiment``; the finished runs restored."""
+    archive = dest / ARCHIVE
+    if not archive.is_file():
+        raise SystemExit(f"missing {archive}")
+    if experiment.exists() and any(experiment.iterdir()):
+        raise SystemExit(f"{experiment} is not empty: unpack into a new folder (nothing is overwritten)")
+    experiment.mkdir(parents=True, exist_ok=True)
+    with tarfile.open(archive, "r:xz") as tar:
+        tar.extractall(experiment, filter="data")
+    runs = sorted(p.parent for p in experiment.glob("runs/*/seed*/summary.json"))
+    print(f"unpacked {len(runs)} finished runs into {experiment}")
+    return runs
+
+
 def experiment_folders(root: Path) -> list[Path]:
     """Every folder under root holding an archive and its profile, each once (by its own path rather
     than a symlink's), except a schedule study's own ``uN`` folders: the study's report covers them."""
@@ -148,11 +167,16 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("dest", type=Path)
     a = sub.add_parser("rebuild-all", help="rebuild every report and schedule study under a folder")
     a.add_argument("root", type=Path, nargs="?", default=Path("docs/results"))
+    u = sub.add_parser("unpack", help="restore the finished runs into a new experiment folder to grow it")
+    u.add_argument("dest", type=Path)
+    u.add_argument("experiment", type=Path)
     args = ap.parse_args(argv)
     if args.command == "pack":
         pack(args.experiment, args.dest)
     elif args.command == "rebuild":
         rebuild(args.dest)
+    elif args.command == "unpack":
+        unpack(args.dest, args.experiment)
     else:
         rebuild_all(args.root)
     return 0

@@ -6,6 +6,8 @@ import importlib.util
 import shutil
 from pathlib import Path
 
+import pytest
+import yaml
 from test_experiment_backends import tiny_profile
 
 from qmacn_ros.experiments import experiment_cli
@@ -31,8 +33,6 @@ def test_pack_and_rebuild_give_the_same_report(tmp_path: Path) -> None:
     assert archive.stat().st_size > 0
     (dest / "profile.yaml").write_text(Path(profile).read_text())
     # --quick shrinks the profile: rebuild from the profile as the runs saw it
-    import yaml
-
     from qmacn_ros.experiments.plan import quick_profile
     from qmacn_ros.experiments.profile import config_dict, load_config
 
@@ -57,6 +57,35 @@ def test_pack_and_rebuild_give_the_same_report(tmp_path: Path) -> None:
     assert not (study / "u1" / "results.md").exists()
     assert (dest / "results.md").read_text() == (exp / "results.md").read_text()
     assert "selected_updates_per_episode" in (study / "schedule.json").read_text()
+
+
+def test_unpacked_runs_are_skipped_and_a_grown_plan_trains_only_the_new_runs(tmp_path: Path) -> None:
+    results_data = load_script()
+    profile = tiny_profile(tmp_path)
+    exp = tmp_path / "exp"
+    assert experiment_cli.main(["--config", profile, "--quick", "--no-progress", "--out", str(exp),
+                                "--jobs", "1"]) == 0
+    dest = tmp_path / "docs" / "tiny"
+    results_data.pack(exp, dest)
+    later = tmp_path / "later"
+    restored = results_data.unpack(dest, later)
+    assert {(p.parent.name, p.name) for p in restored} == {
+        (p.parent.name, p.name) for p in (p.parent for p in exp.glob("runs/*/seed*/summary.json"))}
+    assert not list(later.glob("runs/*/seed*/init.pt"))  # networks are not in the archive
+    with pytest.raises(SystemExit, match="not empty"):
+        results_data.unpack(dest, later)
+
+    grown = yaml.safe_load(Path(profile).read_text())
+    grown["experiment"]["benchmarks"].append("qmacn_state")
+    grown_profile = tmp_path / "grown.yaml"
+    grown_profile.write_text(yaml.safe_dump(grown))
+    assert experiment_cli.main(["--config", str(grown_profile), "--quick", "--no-progress", "--out",
+                                str(later), "--jobs", "1"]) == 0
+    trained = {p.parent.parent.name for p in later.glob("runs/*/seed*/init.pt")}
+    assert trained == {"qmacn_state"}  # the restored runs were skipped, the new one trained
+    for old in restored:
+        original = exp / old.relative_to(later) / "summary.json"
+        assert (old / "summary.json").read_bytes() == original.read_bytes()
 
 
 def test_rounded_csv_keeps_integers_and_rounds_floats() -> None:
