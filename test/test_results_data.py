@@ -22,15 +22,23 @@ def load_script():
     return module
 
 
-def test_pack_and_rebuild_give_the_same_report(tmp_path: Path) -> None:
-    results_data = load_script()
+@pytest.fixture(scope="module")
+def packed(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path, Path]:
+    """(profile, experiment folder, docs folder with its raw.tar.xz) of one tiny --quick experiment."""
+    tmp_path = tmp_path_factory.mktemp("packed")
     profile = tiny_profile(tmp_path)
     exp = tmp_path / "exp"
     assert experiment_cli.main(["--config", profile, "--quick", "--no-progress", "--out", str(exp),
                                 "--jobs", "1"]) == 0
     dest = tmp_path / "docs" / "tiny"
-    archive = results_data.pack(exp, dest)
-    assert archive.stat().st_size > 0
+    assert load_script().pack(exp, dest).stat().st_size > 0
+    return profile, exp, dest
+
+
+def test_pack_and_rebuild_give_the_same_report(packed: tuple[str, Path, Path]) -> None:
+    results_data = load_script()
+    profile, exp, dest = packed
+    tmp_path = dest.parents[1]
     (dest / "profile.yaml").write_text(Path(profile).read_text())
     # --quick shrinks the profile: rebuild from the profile as the runs saw it
     from qmacn_ros.experiments.plan import quick_profile
@@ -59,14 +67,10 @@ def test_pack_and_rebuild_give_the_same_report(tmp_path: Path) -> None:
     assert "selected_updates_per_episode" in (study / "schedule.json").read_text()
 
 
-def test_unpacked_runs_are_skipped_and_a_grown_plan_trains_only_the_new_runs(tmp_path: Path) -> None:
+def test_unpacked_runs_are_skipped_and_a_grown_plan_trains_only_the_new_runs(
+        packed: tuple[str, Path, Path], tmp_path: Path) -> None:
     results_data = load_script()
-    profile = tiny_profile(tmp_path)
-    exp = tmp_path / "exp"
-    assert experiment_cli.main(["--config", profile, "--quick", "--no-progress", "--out", str(exp),
-                                "--jobs", "1"]) == 0
-    dest = tmp_path / "docs" / "tiny"
-    results_data.pack(exp, dest)
+    profile, exp, dest = packed
     later = tmp_path / "later"
     restored = results_data.unpack(dest, later)
     assert {(p.parent.name, p.name) for p in restored} == {
