@@ -12,6 +12,10 @@ schedules share their seeds, so each run is paired with the same seed's run unde
 support rate of the trained fleet on the shared evaluation episodes, and each schedule against the
 baseline (paired t / Wilcoxon, Holm over the table). The selection rule, fixed before the runs: the
 schedule with the highest mean final total reward of QMACN.
+
+A study on seeds that are reported (a full-scale comparison of schedules already chosen) selects
+nothing: its folder holds a ``study.yaml`` with ``selects: false``, and its report names the best
+schedule without calling it a selection (settings are chosen on seeds that are not reported).
 """
 
 from __future__ import annotations
@@ -23,6 +27,8 @@ import tarfile
 import tempfile
 from pathlib import Path
 
+import yaml
+
 from qmacn_ros.experiments.aggregate import Results, Summary
 from qmacn_ros.experiments.plan import experiment_plan
 from qmacn_ros.experiments.profile import load_config
@@ -30,6 +36,19 @@ from qmacn_ros.experiments.report import claims_table, fmt
 
 ARCHIVE = "raw.tar.xz"
 SELECTED_ALGO = "qmacn"
+STUDY_FILE = "study.yaml"  # optional: {selects: false} for a comparison on reported seeds
+
+
+def selects(study: Path) -> bool:
+    """Whether the study selects a schedule (its study.yaml, if any, says ``selects: false`` otherwise)."""
+    path = study / STUDY_FILE
+    if not path.is_file():
+        return True
+    data = yaml.safe_load(path.read_text())
+    flag = data.get("selects") if isinstance(data, dict) and set(data) == {"selects"} else None
+    if not isinstance(flag, bool):
+        raise SystemExit(f"{path}: expected a mapping with only the boolean field 'selects'")
+    return flag
 
 
 def schedule_folders(study: Path) -> list[Path]:
@@ -91,6 +110,14 @@ def _claims(loaded: list) -> list[tuple[str, Summary, Summary]]:
     return claims
 
 
+def _verdict_line(chosen: int, selecting: bool) -> str:
+    rule = f"highest mean final total reward of {SELECTED_ALGO}"
+    if selecting:
+        return f"**Selected** ({rule}): **{chosen} update rounds per episode**."
+    return (f"Highest mean final total reward of {SELECTED_ALGO} here: {chosen} update rounds per episode "
+            "(a comparison on reported seeds, not a selection: the schedule was chosen on other seeds).")
+
+
 def build(study: Path) -> Path:
     """study/results.md and study/schedule.json from every schedule's archive."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -103,16 +130,16 @@ def build(study: Path) -> Path:
              f"archives. {settings}.", "", *_table(loaded), "",
              "Each schedule against the baseline and QMACN against CMARL at each schedule (paired by seed; "
              "Holm over this table):", "", *claims_table(_claims(loaded)), "",
-             f"**Selected** (highest mean final total reward of {SELECTED_ALGO}): "
-             f"**{chosen} update rounds per episode**."]
+             _verdict_line(chosen, selects(study))]
     out = study / "results.md"
     out.write_text("\n".join(lines) + "\n")
-    data = {"selected_updates_per_episode": chosen, "rule": f"max mean final total reward of {SELECTED_ALGO}",
+    key = "selected_updates_per_episode" if selects(study) else "best_updates_per_episode"
+    data = {key: chosen, "rule": f"max mean final total reward of {SELECTED_ALGO}",
             "schedules": {str(u): {"setting": s, "runs": {n: {k: _summary_json(v) for k, v in r.items()}
                                                          for n, r in table.items()}}
                           for u, table, s in loaded}}
     (study / "schedule.json").write_text(json.dumps(data, indent=1) + "\n")
-    print(f"wrote {out} and {study / 'schedule.json'}: selected {chosen} rounds per episode")
+    print(f"wrote {out} and {study / 'schedule.json'}: {key} {chosen}")
     return out
 
 

@@ -62,3 +62,14 @@ def test_schedule_study_tables_and_selects_from_the_archives(tmp_path: Path) -> 
     assert "qmacn final reward: 3 > 1 rounds" in report and "paired t / Wilcoxon" in report
     assert "random final reward: 3 > 1 rounds" in report
     assert "| cmarl |" not in report and "cmarl" in data["schedules"]["3"]["runs"]
+
+    # a comparison on reported seeds (study.yaml selects: false) names the best schedule, selects none
+    (study / "study.yaml").write_text("selects: false\n")
+    compared = study_script.build(study).read_text()
+    data = json.loads((study / "schedule.json").read_text())
+    assert data["best_updates_per_episode"] == expected and "selected_updates_per_episode" not in data
+    assert "**Selected**" not in compared and "not a selection" in compared
+    assert compared.split("Holm over this table")[0] == report.split("Holm over this table")[0]
+    (study / "study.yaml").write_text("selects: no-thanks\n")
+    with pytest.raises(SystemExit, match="selects"):
+        study_script.build(study)
