@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # here, but BLAS does not promise it. 1e-5 on angles/weights of size ~1 after 200 Adam steps of
 # lr <= 1e-3 is far below any step (>= 1e-3 * |update|) and far above float32 rounding (~1e-7).
 TOLERANCE = 1e-5
+LOSS_COLUMNS = ("critic_loss", "actor_loss")  # metrics.csv columns computed by the updates
 
 
 def profile(updates_per_episode: int = 25):
@@ -60,8 +61,16 @@ def test_run_in_a_batch_is_the_run_alone(tmp_path: Path, algo: str) -> None:
         batched, alone = s.directory(tmp_path / "batch"), s.directory(tmp_path / "alone")
         rows_b, rows_a = csv_rows(batched / "metrics.csv"), csv_rows(alone / "metrics.csv")
         assert len(rows_b) == 1 + s.episodes
-        # the first episodes (before any update) play identical actions: identical episode metrics
-        assert rows_b[:3] == rows_a[:3]
+        # the first episodes (one chunk, before any update) play identical actions: identical episode
+        # metrics; the losses of the chunk's updates agree to TOLERANCE (batched products, see above)
+        header = rows_b[0]
+        assert header == rows_a[0]
+        losses = [header.index(k) for k in LOSS_COLUMNS]
+        for row_b, row_a in zip(rows_b[1:3], rows_a[1:3], strict=True):
+            assert [x for i, x in enumerate(row_b) if i not in losses] == [
+                x for i, x in enumerate(row_a) if i not in losses]
+            assert [float(row_b[i]) for i in losses] == pytest.approx([float(row_a[i]) for i in losses],
+                                                                      rel=TOLERANCE)
         final = load_checkpoint(batched / "final.pt")
         assert final["learner"]["updates"] == 200
         for tb, ta in zip(parameters(batched / "final.pt"), parameters(alone / "final.pt"), strict=True):
