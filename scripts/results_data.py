@@ -12,7 +12,8 @@ plus experiment.json (the resolved profile), in NAME/raw.tar.xz (xz-compressed; 
 ``rebuild`` unpacks that archive into a temporary experiment folder and runs the same report as
 ``qmacn-experiment --report-only`` (qmacn_ros.experiments.report.write_report), writing NAME/results.md
 and NAME/figures/*.png. ``rebuild-all`` rebuilds every such folder under a root, each once (also one
-reached through a symlink), then every update-schedule study there (a folder with ``schedule.json``,
+reached through a symlink; a study's own ``uN`` folders only where they hold a results.md), then every
+update-schedule study there (a folder with ``schedule.json``,
 ``scripts/schedule_study.py``): all the generated reports and figures docs/results.md quotes.
 ``unpack`` restores the archive's finished runs into a new experiment folder, so that ``qmacn-experiment
 --config NAME/profile.yaml --out EXPERIMENT_DIR`` skips them and trains only the rest of a grown plan (the
@@ -124,11 +125,13 @@ def unpack(dest: Path, experiment: Path) -> list[Path]:
 
 def experiment_folders(root: Path) -> list[Path]:
     """Every folder under root holding an archive and its profile, each once (by its own path rather
-    than a symlink's), except a schedule study's own ``uN`` folders: the study's report covers them."""
+    than a symlink's), except a schedule study's own ``uN`` folders without a report of their own: the
+    study's report covers them (one with a committed results.md, e.g. a full-scale experiment, is rebuilt)."""
     found: dict[Path, Path] = {}
     for archive in sorted(root.rglob(ARCHIVE)):
         folder, real = archive.parent, archive.parent.resolve()
-        if not (folder / "profile.yaml").is_file() or (real.parent / "schedule.json").is_file():
+        in_study = (real.parent / "schedule.json").is_file() and not (real / "results.md").is_file()
+        if not (folder / "profile.yaml").is_file() or in_study:
             continue
         if real not in found or folder.absolute() == real:
             found[real] = folder

@@ -63,6 +63,10 @@ def test_pack_and_rebuild_give_the_same_report(packed: tuple[str, Path, Path]) -
     written = results_data.rebuild_all(tmp_path / "docs")
     assert written == [dest / "results.md", study / "results.md"]
     assert not (study / "u1" / "results.md").exists()
+    # a study's schedule folder with a report of its own (a full-scale experiment) is rebuilt too
+    shutil.copytree(study / "u1", study / "u2")
+    (study / "u2" / "results.md").write_text("stale\n")
+    assert results_data.experiment_folders(tmp_path / "docs") == sorted([dest, study / "u2"])
     assert (dest / "results.md").read_text() == (exp / "results.md").read_text()
     assert "selected_updates_per_episode" in (study / "schedule.json").read_text()
 
