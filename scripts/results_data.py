@@ -13,8 +13,8 @@ plus experiment.json (the resolved profile), in NAME/raw.tar.xz (xz-compressed; 
 ``qmacn-experiment --report-only`` (qmacn_ros.experiments.report.write_report), writing NAME/results.md
 and NAME/figures/*.png. ``rebuild-all`` rebuilds every such folder under a root, each once (also one
 reached through a symlink; a study's own ``uN`` folders only where they hold a results.md), then every
-update-schedule study there (a folder with ``schedule.json``,
-``scripts/schedule_study.py``): all the generated reports and figures docs/results.md quotes.
+update-schedule study there (a folder with ``schedule.json``, ``scripts/schedule_study.py``): all the
+generated reports and figures docs/results.md quotes.
 ``unpack`` restores the archive's finished runs into a new experiment folder, so that ``qmacn-experiment
 --config NAME/profile.yaml --out EXPERIMENT_DIR`` skips them and trains only the rest of a grown plan (the
 way an experiment longer than a session continues from what is committed).
@@ -60,13 +60,18 @@ def rounded_csv(text: str, digits: int = SIGNIFICANT_DIGITS) -> str:
     return "\n".join([lines[0], *(",".join(cell(x) for x in line.split(",")) for line in lines[1:])]) + "\n"
 
 
+def finished_runs(experiment: Path) -> list[Path]:
+    """The run folders of an experiment folder that finished (their summary.json exists)."""
+    return sorted(p.parent for p in experiment.glob("runs/*/seed*/summary.json"))
+
+
 def pack(experiment: Path, dest: Path) -> Path:
     """Write dest/raw.tar.xz with experiment.json and the small files of every finished run."""
     if not (experiment / "experiment.json").is_file():
         raise SystemExit(f"{experiment} is not a qmacn-experiment folder (no experiment.json)")
     dest.mkdir(parents=True, exist_ok=True)
     archive = dest / ARCHIVE
-    runs = sorted(p.parent for p in experiment.glob("runs/*/seed*/summary.json"))
+    runs = finished_runs(experiment)
     with tarfile.open(archive, "w:xz", preset=9) as tar:
         tar.add(experiment / "experiment.json", arcname="experiment.json")
         for run in runs:
@@ -118,7 +123,7 @@ def unpack(dest: Path, experiment: Path) -> list[Path]:
     experiment.mkdir(parents=True, exist_ok=True)
     with tarfile.open(archive, "r:xz") as tar:
         tar.extractall(experiment, filter="data")
-    runs = sorted(p.parent for p in experiment.glob("runs/*/seed*/summary.json"))
+    runs = finished_runs(experiment)
     print(f"unpacked {len(runs)} finished runs into {experiment}")
     return runs
 
