@@ -38,6 +38,7 @@ ARCHIVE = "raw.tar.xz"
 SELECTED_ALGO = "qmacn"
 STUDY_FILE = "study.yaml"  # optional: {selects: false} for a comparison on reported seeds
 RULE = f"highest mean final total reward of {SELECTED_ALGO}"
+UNTRAINED = frozenset({"random"})  # does not learn: no schedule claims (its rows are equal by construction)
 
 
 def selects(study: Path) -> bool:
@@ -95,10 +96,10 @@ def _table(loaded: list) -> list[str]:
 
 
 def _claims(loaded: list) -> list[tuple[str, Summary, Summary]]:
-    """Each schedule > the baseline (the first) per run name and metric; QMACN > CMARL per schedule."""
+    """Each schedule > the baseline (the first) per trained run and metric; QMACN > CMARL per schedule."""
     base_u, base, _ = loaded[0]
     claims = []
-    for algo in sorted(base):
+    for algo in sorted(set(base) - UNTRAINED):
         for u, table, _ in loaded[1:]:
             for key, label in (("final_total_reward", "final reward"), ("greedy_support", "greedy support")):
                 if algo in table:

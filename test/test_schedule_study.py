@@ -60,7 +60,7 @@ def test_schedule_study_tables_and_selects_from_the_archives(tmp_path: Path) -> 
     assert data["selected_updates_per_episode"] == expected
     assert f"**{expected} update rounds per episode**" in report
     assert "qmacn final reward: 3 > 1 rounds" in report and "paired t / Wilcoxon" in report
-    assert "random final reward: 3 > 1 rounds" in report
+    assert "| random | 3 |" in report and "random final reward" not in report  # untrained: no schedule claim
     assert "| cmarl |" not in report and "cmarl" in data["schedules"]["3"]["runs"]
 
     # a comparison on reported seeds (study.yaml selects: false) names the best schedule, selects none

@@ -2,9 +2,12 @@
 # at 2000 episodes, docs/results/schedule) at full scale on Experiment 8's seeds 200-204, 10 000 episodes, the
 # main six, on the native QNN kernel; paired by seed with Experiment 8's 1 and 4 rounds (schedule_10k/u1, u4).
 # It runs in parts, each finishing within a session, on the qmacn_ros of commit e183a1b (identical to 3512466's):
-#   part 1 (2026-12-19): qmacn, qmacn_dual, cmarl, random (this profile without qmacn_state, qmacn_action);
-#   part 2: the rest, grown into the same folder: results_data.py unpack docs/results/schedule_10k/u16 DIR,
-#   then qmacn-experiment --config docs/results/schedule_10k/u16/profile.yaml --out DIR --jobs 2.
+#   part 1 (2026-12-19 18:47-20:45): qmacn, qmacn_dual (this profile without qmacn_state, qmacn_action; its
+#   cmarl and random runs were stopped at 4 % and resumed in part 2a);
+#   part 2a (2026-12-19 21:41-22:21, same folder): cmarl, random;
+#   part 2b (from 2026-12-19 22:21, same folder, this whole profile): qmacn_state, qmacn_action.
+#   To grow it: results_data.py unpack docs/results/schedule_10k/u16 DIR, then
+#   qmacn-experiment --config docs/results/schedule_10k/u16/profile.yaml --out DIR --jobs 2.
 env:
   world:
     width_m: 3000.0
