@@ -5,7 +5,7 @@
 #   part 1 (2026-12-19 18:47-20:45): qmacn, qmacn_dual (this profile without qmacn_state, qmacn_action; its
 #   cmarl and random runs were stopped at 4 % and resumed in part 2a);
 #   part 2a (2026-12-19 21:41-22:21, same folder): cmarl, random;
-#   part 2b (from 2026-12-19 22:21, same folder, this whole profile): qmacn_state, qmacn_action.
+#   part 2b (2026-12-19 22:21-00:13, same folder, this whole profile): qmacn_state, qmacn_action.
 #   To grow it: results_data.py unpack docs/results/schedule_10k/u16 DIR, then
 #   qmacn-experiment --config docs/results/schedule_10k/u16/profile.yaml --out DIR --jobs 2.
 env:
