@@ -30,6 +30,7 @@ from pathlib import Path
 import yaml
 
 from qmacn_ros.experiments.aggregate import Results, Summary
+from qmacn_ros.experiments.benchmarks import BENCHMARKS
 from qmacn_ros.experiments.plan import experiment_plan
 from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.report import claims_table, fmt
@@ -38,7 +39,8 @@ ARCHIVE = "raw.tar.xz"
 SELECTED_ALGO = "qmacn"
 STUDY_FILE = "study.yaml"  # optional: {selects: false} for a comparison on reported seeds
 RULE = f"highest mean final total reward of {SELECTED_ALGO}"
-UNTRAINED = frozenset({"random"})  # does not learn: no schedule claims (its rows are equal by construction)
+# runs that do not learn get no schedule claims (their rows are equal by construction)
+UNTRAINED = frozenset(name for name, b in BENCHMARKS.items() if b.algo == "random")
 
 
 def selects(study: Path) -> bool:
