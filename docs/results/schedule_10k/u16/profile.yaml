@@ -5,7 +5,10 @@
 #   part 1 (2026-12-19 18:47-20:45): qmacn, qmacn_dual (this profile without qmacn_state, qmacn_action; its
 #   cmarl and random runs were stopped at 4 % and resumed in part 2a);
 #   part 2a (2026-12-19 21:41-22:21, same folder): cmarl, random;
-#   part 2b (2026-12-19 22:21-00:13, same folder, this whole profile): qmacn_state, qmacn_action.
+#   part 2b (2026-12-19 22:21-00:13, same folder, the main six): qmacn_state, qmacn_action.
+#   part 3 (2026-12-20 00:30-, same folder, run with the main six + the five controls of the u16 profile's
+#   final form; stopped at 2 % when the session ended and resumed at 00:53 from its checkpoints):
+#   cmarl_quantum_critic (finished 01:57), ...
 #   To grow it: results_data.py unpack docs/results/schedule_10k/u16 DIR, then
 #   qmacn-experiment --config docs/results/schedule_10k/u16/profile.yaml --out DIR --jobs 2.
 env:
@@ -150,6 +153,7 @@ experiment:
   - qmacn_state
   - qmacn_action
   - qmacn_dual
+  - cmarl_quantum_critic
   hidden_sweep: []
   learning_rates: []
   inference_episodes: 100
