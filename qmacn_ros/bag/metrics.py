@@ -74,6 +74,11 @@ class EpisodeTrace:
         return np.asarray(rows, dtype=np.float64).reshape(-1, 2)
 
 
+def _column(name: str) -> property:
+    """A read-only attribute of an :class:`EpisodeRow` that is its column ``name``."""
+    return property(lambda row: row.columns[name], doc=f"The episode's {name} column.")
+
+
 @dataclass(frozen=True)
 class EpisodeRow:
     """Rebuilt metrics of one episode, the live ones next to them, and what was missing."""
@@ -81,19 +86,20 @@ class EpisodeRow:
     episode: int
     mode: str
     steps: int
-    total_reward: float
-    mean_support_rate: float
-    mean_total_qos: float
-    mean_overlap: float
-    energy_consumed_j: tuple[float, ...]
-    final_residual_j: tuple[float, ...]
-    mean_residual_j: float
     columns: dict[str, float]  # the accumulator's EPISODE_COLUMNS (episodes.csv); NaN where the bag has none
+    energy_consumed_j: tuple[float, ...]  # per UAV (the column is their sum); () where the bag has none
+    final_residual_j: tuple[float, ...]  # per UAV (the column mean_final_residual_j is their mean)
     live: dict[str, object] | None
     problems: tuple[str, ...]
     reward_source: str  # where total_reward comes from: REWARD_FROM_USERS, REWARD_FROM_EXPERIENCE or ""
     reward_abs_sum: float = 0.0  # sum_k |r_k|, the scale of the float32 rounding of Experience rewards
     notes: tuple[str, ...] = ()  # how an older bag was read (not problems: the exit status ignores them)
+
+    total_reward = _column("total_reward")
+    mean_support_rate = _column("mean_support_rate")
+    mean_total_qos = _column("mean_total_qos")
+    mean_overlap = _column("mean_overlap")
+    mean_residual_j = _column("mean_residual_j")
 
 
 def _invalid(msgtype: str, msg: object) -> str | None:
@@ -233,13 +239,13 @@ def rebuild(trace: EpisodeTrace) -> EpisodeRow:
         problems.append("no Experience recorded: reward unknown")
 
     acc = _accumulate(trace, steps, reward_of)
-    fields, columns = _row_values(acc)
+    columns, per_uav = _row_values(acc)
     return EpisodeRow(
         episode=trace.episode,
         mode=mode,
         steps=steps,
-        **fields,
         columns=columns,
+        **per_uav,
         live=live,
         problems=tuple(problems),
         reward_source=source if acc.steps[0] else "",
@@ -278,19 +284,15 @@ def _accumulate(trace: EpisodeTrace, steps: int, reward_of: Callable[[int], floa
     return acc
 
 
-ROW_FIELDS = ("total_reward", "mean_support_rate", "mean_total_qos", "mean_overlap", "energy_consumed_j",
-              "final_residual_j", "mean_residual_j")  # the EpisodeMetrics fields an EpisodeRow rebuilds
-
-
-def _row_values(acc: EpisodeAccumulator) -> tuple[dict[str, object], dict[str, float]]:
-    """The :data:`ROW_FIELDS` and the ``EPISODE_COLUMNS`` of the accumulator's episode; NaN (no per-UAV
-    energies) when it was given no step."""
-    fields = {k: v for k, v in acc.fields().items() if k in ROW_FIELDS}
+def _row_values(acc: EpisodeAccumulator) -> tuple[dict[str, float], dict[str, tuple[float, ...]]]:
+    """The ``EPISODE_COLUMNS`` and the per-UAV energies of the accumulator's episode; NaN and () when it
+    was given no step."""
     columns = {k: float(v[0]) for k, v in acc.columns().items()}
+    fields = acc.fields()
+    per_uav = {k: fields[k] for k in ("energy_consumed_j", "final_residual_j")}
     if acc.steps[0]:
-        return fields, columns
-    return ({k: () if isinstance(v, tuple) else math.nan for k, v in fields.items()},
-            dict.fromkeys(columns, math.nan))
+        return columns, per_uav
+    return dict.fromkeys(columns, math.nan), dict.fromkeys(per_uav, ())
 
 
 def _reward_source(trace: EpisodeTrace) -> tuple[Callable[[int], float], str, list[str]]:
