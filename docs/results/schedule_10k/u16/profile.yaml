@@ -8,7 +8,9 @@
 #   part 2b (2026-12-19 22:21-00:13, same folder, the main six): qmacn_state, qmacn_action.
 #   part 3 (2026-12-20 00:30-, same folder, run with the main six + the five controls of the u16 profile's
 #   final form; stopped at 2 % when the session ended and resumed at 00:53 from its checkpoints):
-#   cmarl_quantum_critic (finished 01:57), qmacn_mlp_critic and qmacn_constant_critic (03:10), ...
+#   cmarl_quantum_critic (finished 01:57), qmacn_mlp_critic and qmacn_constant_critic (03:10), then
+#   stopped when that session ended and resumed in the next (2026-12-20 03:53, from the checkpoints):
+#   mlp_bounded and cmarl_w64 (finished 04:52).
 #   To grow it: results_data.py unpack docs/results/schedule_10k/u16 DIR, then
 #   qmacn-experiment --config docs/results/schedule_10k/u16/profile.yaml --out DIR --jobs 2.
 env:
@@ -156,6 +158,8 @@ experiment:
   - qmacn_mlp_critic
   - qmacn_constant_critic
   - cmarl_quantum_critic
+  - mlp_bounded
+  - cmarl_w64
   hidden_sweep: []
   learning_rates: []
   inference_episodes: 100
