@@ -10,6 +10,7 @@ and get one verdict each: holds / does not hold / undetermined (docs/training.md
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -38,6 +39,11 @@ from qmacn_ros.experiments.benchmarks import (
 from qmacn_ros.experiments.controls import ceiling_rows, ingredient_claims
 from qmacn_ros.experiments.noise_figure import noise_figure
 from qmacn_ros.experiments.plan import hidden_name, lr_name
+from qmacn_ros.experiments.prestated import ClaimsConfig
+from qmacn_ros.experiments.prestated import evaluate as evaluate_claims
+from qmacn_ros.experiments.prestated_report import CLAIMS_JSON
+from qmacn_ros.experiments.prestated_report import section as claims_section
+from qmacn_ros.experiments.prestated_report import to_json as claims_json
 from qmacn_ros.experiments.profile import ProjectConfig
 from qmacn_ros.experiments.runs import EVAL_EPISODE, RunSpec, derive_seed
 
@@ -285,8 +291,10 @@ def make_figures(
     return written
 
 
-def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Path:
-    """Figures and ``root/results.md`` from whatever runs of ``specs`` have finished."""
+def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path,
+                 claims: ClaimsConfig | None = None) -> Path:
+    """Figures and ``root/results.md`` from whatever runs of ``specs`` have finished; with ``claims`` (an
+    experiment's pre-stated claims) also their section and ``root/claims.json``."""
     results = Results(Path(root), specs)
     ex, frac = project.experiment, project.experiment.final_fraction
     static = static_reference(project) if ex.static_placement else None
@@ -466,6 +474,10 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path) -> Pa
                   "in the ideal env.", "",
                   *ceiling_rows(results, static.get("tiling", {}).get("mean_support_rate"),
                                 static.get("kmeans", {}).get("mean_support_rate"), fmt)]
+    if claims is not None:
+        decided = evaluate_claims(claims, results, frac)
+        lines += ["", *claims_section(claims, decided)]
+        (Path(root) / CLAIMS_JSON).write_text(json.dumps(claims_json(claims, decided), indent=1) + "\n")
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
     path = Path(root) / "results.md"
     path.write_text("\n".join(lines) + "\n")
