@@ -125,6 +125,18 @@ def test_verdicts_need_both_tests_and_holm_stays_within_a_family() -> None:
     assert min(r.p_t_holm for r in results if r.spec.family == "f") == pytest.approx(min(1.0, 4 * f_ps[0]))
 
 
+def test_an_untestable_claim_still_counts_in_its_family() -> None:
+    seeds = list(range(10))
+    a = summarize([5.0 + 0.1 * i + 0.013 * i * i for i in seeds], seeds)
+    b = summarize([4.0 + 0.12 * i for i in seeds], seeds)
+    tested = claim_result(_spec(cid="t"), a, b, 10.0)
+    missing = claim_result(_spec(cid="m"), a, summarize([]), 10.0)
+    out = {r.spec.id: r for r in decide([tested, missing], alpha=0.05)}
+    assert out["m"].n_pairs == 0 and math.isnan(out["m"].p_t_holm) and out["m"].verdict == "undetermined"
+    assert out["t"].p_t_holm == pytest.approx(min(1.0, 2 * tested.p_t))      # a family of 2, not of 1
+    assert out["t"].p_rank_holm == pytest.approx(min(1.0, 2 * tested.p_rank))
+
+
 def test_the_committed_claims_file_loads_and_names_existing_benchmarks() -> None:
     cfg = load_claims(ROOT / "docs/results/main_20seeds/claims.yaml")
     assert cfg.families == ["main", "noise", "controls"]
@@ -156,7 +168,7 @@ def test_duplicate_ids_and_empty_files_are_refused() -> None:
 
 def test_claims_on_run_folders_section_and_json(tmp_path: Path) -> None:
     specs = []
-    for seed in range(6):
+    for seed in range(8):
         specs.append(_run(tmp_path, "qmacn", seed, 0.5 + 0.02 * seed, 0.2))
         specs.append(_run(tmp_path, "cmarl", seed, 0.3 + 0.03 * seed, 0.2))
     cfg = build(ClaimsConfig, {"claims": [
@@ -169,7 +181,7 @@ def test_claims_on_run_folders_section_and_json(tmp_path: Path) -> None:
     ]})
     decided = evaluate(cfg, Results(tmp_path, specs), 0.5)
     by_id = {r.spec.id: r for r in decided}
-    assert by_id["r"].n_pairs == 6 and by_id["r"].verdict == "holds"
+    assert by_id["r"].n_pairs == 8 and by_id["r"].verdict == "holds"
     assert by_id["s"].mean_a > by_id["s"].mean_b
     assert by_id["n"].n_pairs == 0 and by_id["n"].verdict == "undetermined"
     lines = section(cfg, decided)

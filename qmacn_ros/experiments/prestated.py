@@ -12,6 +12,9 @@ seed (runs with one seed share their training and evaluation episodes):
   d + delta and d - delta; Holm within the family; **equivalent** when both corrected p < alpha, **not
   shown** otherwise.
 
+A family is the set of claims stated for it: a claim that cannot be tested yet (its runs unfinished) counts
+with p = 1 in its family's correction, so partial results are never corrected over a smaller family.
+
 The Wilcoxon test is exact (the null distribution of the signed-rank sum enumerated) unless d has zeros or
 tied magnitudes; then the normal approximation with continuity correction, and the result says so.
 """
@@ -28,7 +31,7 @@ import numpy as np
 from scipy import stats
 
 from qmacn_ros.experiments.aggregate import Results, Summary, holm
-from qmacn_ros.experiments.benchmarks import BENCHMARK_NAMES
+from qmacn_ros.interface.benchmarks import BENCHMARK_NAMES
 from qmacn_ros.schema import ConfigError, bounded, build, load_yaml
 
 CLAIMS_FILE = "claims.yaml"
@@ -189,6 +192,13 @@ def verdict(result: ClaimResult, alpha: float) -> str:
     return "holds" if result.diff > 0 else "reversed"
 
 
+def _family_holm(pvalues: list[float]) -> list[float]:
+    """Holm over the whole pre-stated family: a claim without a p-value (no runs yet, zero spread) counts
+    as p = 1, so that a family is never corrected over fewer claims than were stated; it stays NaN."""
+    adjusted = holm([p if math.isfinite(p) else 1.0 for p in pvalues])
+    return [a if math.isfinite(p) else math.nan for p, a in zip(pvalues, adjusted, strict=True)]
+
+
 def decide(results: Sequence[ClaimResult], alpha: float) -> list[ClaimResult]:
     """Holm-correct the t and the rank p-values within each family, then one verdict per claim."""
     import dataclasses
@@ -196,8 +206,8 @@ def decide(results: Sequence[ClaimResult], alpha: float) -> list[ClaimResult]:
     out = list(results)
     for family in dict.fromkeys(r.spec.family for r in results):
         idx = [i for i, r in enumerate(out) if r.spec.family == family]
-        t_adj = holm([out[i].p_t for i in idx])
-        r_adj = holm([out[i].p_rank for i in idx])
+        t_adj = _family_holm([out[i].p_t for i in idx])
+        r_adj = _family_holm([out[i].p_rank for i in idx])
         for i, pt, pr in zip(idx, t_adj, r_adj, strict=True):
             corrected = dataclasses.replace(out[i], p_t_holm=pt, p_rank_holm=pr)
             out[i] = dataclasses.replace(corrected, verdict=verdict(corrected, alpha))

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from qmacn_ros.experiments.benchmarks import LABELS
 from qmacn_ros.experiments.prestated import METRIC_TEXT, ClaimResult, ClaimsConfig
+from qmacn_ros.interface.benchmarks import LABELS
 
 CLAIMS_JSON = "claims.json"
 
@@ -54,7 +54,8 @@ def section(config: ClaimsConfig, results: list[ClaimResult]) -> list[str]:
         "*reversed* when both are and a < b, else *undetermined*; CI 95 %. **equivalence**: TOST with the "
         f"margin ±{config.margin_pct:g} % of b's mean (in the test column, in the metric's units), the "
         "larger one-sided p of the t and of the Wilcoxon tests, Holm within the family; *equivalent* when "
-        "both corrected p < alpha, else *not shown*; CI 90 % (the TOST interval).",
+        "both corrected p < alpha, else *not shown*; CI 90 % (the TOST interval). A claim whose runs have "
+        "not finished counts with p = 1 in its family's correction (the family is the set stated).",
         "",
         "Metrics: " + "; ".join(f"{m}: {METRIC_TEXT[m]}" for m in metrics) + ".",
     ]
