@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from qmacn_ros.experiments.profile import load_config
+from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning import Batch, CTDELearner, NetworkSizes, build_networks
 from qmacn_ros.schema import replace
 

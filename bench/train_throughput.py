@@ -35,9 +35,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from qmacn_ros.experiments.profile import ProjectConfig, load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import RunBatch
+from qmacn_ros.interface.profile import ProjectConfig, load_config
 
 NOISES = ("none", "state", "action", "dual")
 

@@ -47,7 +47,7 @@ from qmacn_ros.env import MobileAccessEnv
 from qmacn_ros.env.bounds import return_upper_bound, reward_scale_for, reward_upper_bound
 from qmacn_ros.env.normalize import normalize_state
 from qmacn_ros.env.placement import best_tiling, station_keeping_actions
-from qmacn_ros.experiments.profile import load_config
+from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning.networks import NetworkSizes, build_networks
 from qmacn_ros.schema import replace
 

@@ -134,7 +134,7 @@ PARAMS="$ROOT/config/fleet.yaml"
 N_UAVS="$(python -c '
 import sys
 from qmacn_ros.env import load_env_config
-from qmacn_ros.fleet.profile import resolve_profile
+from qmacn_ros.interface.profile import resolve_profile
 print(load_env_config(str(resolve_profile(sys.argv[1]))).world.n_uavs)' "$PROFILE")" || die "cannot read the profile"
 for spec in "${FLAPS[@]}"; do ((${spec%%:*} < N_UAVS)) || die "--link-flap UAV must be below $N_UAVS: '$spec'"; done
 policy_rc=0  # check --algo, resolve --policy and load it into the algorithm's actors as the learner will: exit 2

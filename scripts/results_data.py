@@ -34,8 +34,8 @@ from pathlib import Path
 
 from qmacn_ros.experiments.experiment_cli import with_engine_of_old_folders
 from qmacn_ros.experiments.plan import experiment_plan
-from qmacn_ros.experiments.profile import config_dict, load_config
 from qmacn_ros.experiments.report import write_report
+from qmacn_ros.interface.profile import config_dict, load_config
 
 RUN_FILES = ("metrics.csv", "summary.json", "eval_noisy.npz", "eval_noisy_strong.npz", "eval_trained.npz",
              "eval_untrained.npz")

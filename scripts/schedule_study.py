@@ -30,10 +30,10 @@ from pathlib import Path
 import yaml
 
 from qmacn_ros.experiments.aggregate import Results, Summary
-from qmacn_ros.experiments.benchmarks import BENCHMARKS
 from qmacn_ros.experiments.plan import experiment_plan
-from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.report import claims_table, fmt
+from qmacn_ros.interface.benchmarks import BENCHMARKS
+from qmacn_ros.interface.profile import load_config
 
 ARCHIVE = "raw.tar.xz"
 SELECTED_ALGO = "qmacn"

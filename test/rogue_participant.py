@@ -20,7 +20,8 @@ from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
 from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.fleet import auth, parameters
+from qmacn_ros.fleet import auth
+from qmacn_ros.interface import parameters
 from qmacn_ros.nodes import qos
 
 ROGUE_VERSION = 1000  # added to every genuine version it sees

@@ -1,4 +1,4 @@
-"""The core stays free of rclpy: only qmacn_ros/nodes may import it."""
+"""The package's layers: a core free of rclpy, the contract layer under fleet/, bag/, nodes/; no cycles."""
 
 from __future__ import annotations
 
@@ -33,8 +33,10 @@ def test_import_scanner_sees_rclpy(tmp_path):
     assert {"rclpy", "numpy"} <= _imports(sample)
 
 
-# the core's layers, lowest first: a module may import its own layer and the ones before it
-LAYERS = ("schema", "seeding", "env", "quantum", "learning", "experiments")
+# the core's layers, lowest first: a module may import its own layer and the ones before it; interface is
+# the contract layer (profile, topic table, status records, parameter packets) every process shares
+LAYERS = ("schema", "seeding", "env", "quantum", "learning", "interface", "experiments")
+ABOVE_THE_CORE = ("bag", "fleet", "nodes", "tools")  # bag and fleet use the core; nodes and tools use them
 
 
 def _qmacn_imports(path: Path) -> set[str]:
@@ -63,11 +65,100 @@ def test_core_imports_only_downward():
         for target in _qmacn_imports(path) - {layer}:
             if layer in LAYERS and target in LAYERS and LAYERS.index(target) > LAYERS.index(layer):
                 offenders.append(f"{path.relative_to(PACKAGE)} -> {target}")
-            if layer in LAYERS and target in ("bag", "fleet", "nodes"):
+            if layer in LAYERS and target in ABOVE_THE_CORE:
                 offenders.append(f"{path.relative_to(PACKAGE)} -> {target}")
-            if layer in ("bag", "fleet") and target == "nodes":
+            if layer in ("bag", "fleet") and target in ("nodes", "tools"):
                 offenders.append(f"{path.relative_to(PACKAGE)} -> {target}")
     assert offenders == []
+
+
+def test_contract_layer_depends_only_on_the_core_below_it():
+    allowed = set(LAYERS[:LAYERS.index("interface") + 1])
+    offenders = [f"{path.relative_to(PACKAGE)} -> {target}" for path in (PACKAGE / "interface").rglob("*.py")
+                 for target in _qmacn_imports(path) - allowed]
+    assert offenders == []
+
+
+def test_bag_reads_only_the_contract_layer_and_the_core():
+    allowed = {"bag", *LAYERS}
+    offenders = [f"{path.relative_to(PACKAGE)} -> {target}"
+                 for path in (PACKAGE / "bag").rglob("*.py") for target in _qmacn_imports(path) - allowed]
+    assert offenders == []
+
+
+def _module_of(name: str) -> str | None:
+    """The package module ``name`` names (a module, a package's __init__, or None outside the package)."""
+    parts = name.split(".")
+    while parts:
+        path = PACKAGE.parent.joinpath(*parts)
+        if path.with_suffix(".py").is_file() or (path / "__init__.py").is_file():
+            return ".".join(parts)
+        parts.pop()
+    return None
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """Module -> the package modules it imports (anywhere in it, also under ``if TYPE_CHECKING``)."""
+    graph: dict[str, set[str]] = {}
+    for path in PACKAGE.rglob("*.py"):
+        rel = path.relative_to(PACKAGE.parent).with_suffix("")
+        module = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
+        targets: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names = [f"{node.module}.{alias.name}" for alias in node.names]
+            else:
+                continue
+            targets.update(t for t in map(_module_of, names) if t is not None and t != module)
+        graph[module] = targets
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[set[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[set[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = set()
+            while True:
+                w = stack.pop()
+                component.add(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(component)
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+# the one circle left (a type-only import back; issue #24 item 3 removes it): drop it from here then
+KNOWN_CYCLES = [{"qmacn_ros.learning.batched", "qmacn_ros.learning.ctde"}]
+
+
+def test_no_import_cycles():
+    assert sorted(map(sorted, _cycles(_module_graph()))) == sorted(map(sorted, KNOWN_CYCLES))
+
+
+def test_cycle_finder_sees_a_cycle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [{"a", "b", "c"}]
+    assert _module_of("qmacn_ros.interface.topics.Topic") == "qmacn_ros.interface.topics"
 
 
 def test_layer_scanner_sees_an_upward_import(tmp_path):

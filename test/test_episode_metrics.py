@@ -22,7 +22,6 @@ from qmacn_ros.env.episode_metrics import (
     current_names,
 )
 from qmacn_ros.experiments.aggregate import read_metrics
-from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.rollout import Evaluation, run_episodes
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import CSV_COLUMNS, train
@@ -30,6 +29,7 @@ from qmacn_ros.fleet.metrics import EpisodeSummary
 from qmacn_ros.fleet.schedule import episode_seed
 from qmacn_ros.fleet.settings import SimSettings
 from qmacn_ros.fleet.sim_loop import DONE, Peers, SimLoop, write_summary
+from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import build, load_section
 

@@ -10,7 +10,7 @@ import yaml
 from qmacn_ros.experiments import experiment_cli
 from qmacn_ros.experiments.batching import plan_batches, run_bytes
 from qmacn_ros.experiments.plan import experiment_plan, quick_profile
-from qmacn_ros.experiments.profile import load_config
+from qmacn_ros.interface.profile import load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = str(ROOT / "config" / "default.yaml")

@@ -14,9 +14,9 @@ import pytest
 import torch
 
 from qmacn_ros.experiments.plan import quick_profile
-from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import batch_key, train, train_batch
+from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning import load_checkpoint
 from qmacn_ros.schema import replace
 
@@ -169,7 +169,7 @@ def test_runs_resumed_at_different_episodes_catch_up_to_the_same_result(tmp_path
 @pytest.mark.parametrize("name", ["mlp_bounded", "qmacn_mlp_critic", "cmarl_quantum_critic",
                                   "qmacn_constant_critic", "cmarl_w64", "qmacn_dual_strong"])
 def test_controls_and_strong_benchmarks_train_batched_and_evaluate(tmp_path: Path, name: str) -> None:
-    from qmacn_ros.experiments.benchmarks import BENCHMARKS
+    from qmacn_ros.interface.benchmarks import BENCHMARKS
     from qmacn_ros.learning.networks import recipe
 
     b = BENCHMARKS[name]

@@ -10,8 +10,8 @@ import pytest
 from qmacn_ros.experiments import experiment_cli
 from qmacn_ros.experiments.aggregate import Summary, moving_average, summarize
 from qmacn_ros.experiments.plan import experiment_plan
-from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.report import relative, verdict
+from qmacn_ros.interface.profile import load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = str(ROOT / "config" / "default.yaml")

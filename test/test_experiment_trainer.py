@@ -15,9 +15,9 @@ import torch
 from qmacn_ros.env.energy import battery_energy_j
 from qmacn_ros.experiments import train_cli
 from qmacn_ros.experiments.aggregate import read_metrics
-from qmacn_ros.experiments.profile import ProjectConfig, load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import train
+from qmacn_ros.interface.profile import ProjectConfig, load_config
 from qmacn_ros.learning.checkpoint import load_checkpoint
 from qmacn_ros.schema import ConfigError, replace
 

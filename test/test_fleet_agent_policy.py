@@ -11,10 +11,11 @@ import pytest
 import torch
 from fleet_profile import N_UAVS, write_small_profile
 
-from qmacn_ros.experiments.profile import load_config
-from qmacn_ros.fleet import parameters
+from qmacn_ros.fleet import packing
 from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.policy import AgentPolicy, choose
+from qmacn_ros.interface import parameters
+from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning.actions import act, action_probabilities
 from qmacn_ros.learning.networks import NetworkSizes, build_networks
 
@@ -53,7 +54,7 @@ def test_a_packet_of_another_buildable_architecture_switches_the_actor(project, 
     assert first.startswith("quantum-actor:" if start == "qmacn" else "mlp-actor:")
     theirs = learner_actors(project, other)[1]
     assert theirs.architecture() != first
-    assert policy.offer(parameters.pack(theirs, 1, version=3))
+    assert policy.offer(packing.pack(theirs, 1, version=3))
     assert policy.newest_version == 3 and policy.version == 0 and policy.architecture == first  # staged only
     line = policy.swap()
     assert policy.version == 3 and policy.architecture == theirs.architecture()
@@ -65,14 +66,14 @@ def test_a_packet_of_another_buildable_architecture_switches_the_actor(project, 
                        choose(theirs, x, 0.0, np.random.default_rng(1)).probabilities, atol=1e-6)
     # and back: a packet of the first architecture again
     mine = learner_actors(project, start)[1]
-    assert policy.offer(parameters.pack(mine, 1, version=4)) and policy.swap()
+    assert policy.offer(packing.pack(mine, 1, version=4)) and policy.swap()
     assert policy.architecture == first and policy.drops.total == 0 and lines == []
 
 
 def test_an_architecture_it_cannot_build_is_dropped_counted_and_logged_at_a_rate_limit(project):
     policy, lines, clock = make(project)
     before = policy.actor.get_flat_parameters().numpy().copy()
-    good = parameters.pack(learner_actors(project, "qmacn")[1], 1, version=2)
+    good = packing.pack(learner_actors(project, "qmacn")[1], 1, version=2)
     alien = dataclasses.replace(good, architecture="quantum-actor:qubits=9,layers=7")
     assert not policy.offer(alien)
     assert policy.drops.as_dict() == {parameters.WRONG_ARCHITECTURE: 1}
@@ -99,10 +100,10 @@ def test_an_architecture_it_cannot_build_is_dropped_counted_and_logged_at_a_rate
 def test_the_other_reasons_are_counted_per_reason(project):
     policy, lines, clock = make(project, "cmarl")
     actor = learner_actors(project, "cmarl")[1]
-    assert policy.offer(parameters.pack(actor, 1, version=5))
-    old = parameters.pack(actor, 1, version=5)
-    bad_crc = dataclasses.replace(parameters.pack(actor, 1, version=6), checksum=1)
-    other_uav = parameters.pack(learner_actors(project, "cmarl")[2], 2, version=7)
+    assert policy.offer(packing.pack(actor, 1, version=5))
+    old = packing.pack(actor, 1, version=5)
+    bad_crc = dataclasses.replace(packing.pack(actor, 1, version=6), checksum=1)
+    other_uav = packing.pack(learner_actors(project, "cmarl")[2], 2, version=7)
     for i, packet in enumerate((old, bad_crc, other_uav)):
         clock.t = 2.0 * i
         assert not policy.offer(packet)

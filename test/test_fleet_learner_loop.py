@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from fleet_profile import N_UAVS, STEPS, write_small_profile
 
-from qmacn_ros.experiments.profile import load_config
-from qmacn_ros.fleet import parameters
 from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, PublishStatus, SaveCheckpoint
 from qmacn_ros.fleet.settings import LearnerSettings
+from qmacn_ros.interface import parameters
+from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.networks import NetworkSizes, build_networks
 from qmacn_ros.learning.replay import ReplayBuffer

@@ -11,8 +11,9 @@ import torch
 from fleet_profile import N_UAVS, ROOT, write_small_profile
 
 from qmacn_ros.env.mobile_access import N_ACTIONS
-from qmacn_ros.experiments.profile import config_dict, load_config
-from qmacn_ros.fleet import parameters, policy_file
+from qmacn_ros.fleet import packing, policy_file
+from qmacn_ros.interface import parameters
+from qmacn_ros.interface.profile import config_dict, load_config, profile_digest
 from qmacn_ros.learning.checkpoint import checkpoint_dict, save_checkpoint
 from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.networks import NetworkSizes, build_networks
@@ -69,6 +70,7 @@ def test_export_keeps_the_actors_and_where_they_came_from(tmp_path, small):
     assert src["checkpoint_sha256"] == policy_file.file_sha256(final)
     assert src["profile_digest"] == policy_file.config_digest(config_dict(load_config(small)))
     assert src["env_digest"] == policy_file.env_digest(config_dict(load_config(small)))
+    assert src["env_digest"] == profile_digest(load_config(small).env)  # the one env digest the nodes send
     assert body["architecture"]["actors"] == [a.architecture() for a in trained]
     with pytest.raises(ValueError, match="is a policy file already"):
         policy_file.export_policy(out, tmp_path / "again.pt")
@@ -87,7 +89,7 @@ def test_load_into_gives_the_files_parameters(tmp_path, small, kind):
     for m, (a, b) in enumerate(zip(flat(actors), flat(trained), strict=True)):
         np.testing.assert_array_equal(a, b)
         # what goes out as v1 carries the file's checksum
-        assert parameters.pack(actors[m], m, 1).checksum == parameters.checksum(b)
+        assert packing.pack(actors[m], m, 1).checksum == parameters.checksum(b)
     x = torch.rand(2, 2 + N_UAVS + 1)
     torch.testing.assert_close(actors[1](x), trained[1](x))
     assert "seed 7" in info.describe()

@@ -10,8 +10,9 @@ import pytest
 import yaml
 from fleet_profile import write_small_profile
 
-from qmacn_ros.env.config import EnvConfig, build_env_config, load_env_config, profile_digest, with_noise
-from qmacn_ros.fleet.drops import PROFILE_MISMATCH, MalformedError, check_profile
+from qmacn_ros.env.config import EnvConfig, build_env_config, load_env_config, with_noise
+from qmacn_ros.interface.malformed import PROFILE_MISMATCH, MalformedError, check_profile
+from qmacn_ros.interface.profile import profile_digest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -54,7 +55,7 @@ def test_messages_of_another_profile_are_rejected_by_the_parsers():
     import numpy as np
     from builtin_interfaces.msg import Time
 
-    from qmacn_ros.fleet import parameters
+    from qmacn_ros.interface import parameters
     from qmacn_ros.nodes import convert
 
     obs = convert.observation_msg(Time(), 0, 1, 2, np.ones(7), True, False, 0.0, profile_digest="aaaa")
@@ -82,7 +83,7 @@ def test_a_fleet_member_with_another_profile_drops_the_data(ros, tmp_path):
     pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
     from fleet_helpers import make_agent, make_learner, make_sim
 
-    from qmacn_ros.fleet import parameters
+    from qmacn_ros.interface import parameters
 
     a, b = write_small_profile(tmp_path / "a.yaml"), _other_profile(tmp_path / "b.yaml")
     sim = make_sim(ros, a, training_episodes=1, inference_episodes=0, move_timeout_s=0.5)

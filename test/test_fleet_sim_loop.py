@@ -9,8 +9,7 @@ import pytest
 from fleet_profile import N_UAVS, STEPS, write_small_profile
 
 from qmacn_ros.env import MobileAccessEnv, load_env_config
-from qmacn_ros.env.config import profile_digest
-from qmacn_ros.fleet import lockstep, topics
+from qmacn_ros.fleet import lockstep
 from qmacn_ros.fleet.auth import Guard
 from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.schedule import episode_seed
@@ -24,7 +23,9 @@ from qmacn_ros.fleet.sim_loop import (
     Peers,
     SimLoop,
 )
-from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
+from qmacn_ros.interface import topics
+from qmacn_ros.interface.profile import profile_digest
+from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import ConfigError, build, load_section
 

@@ -1,4 +1,4 @@
-"""One table of the fleet's topics (qmacn_ros/fleet/topics.py): the docs, the bag side and the nodes agree."""
+"""One table of the fleet's topics (qmacn_ros/interface/topics.py): docs, bag side and nodes agree."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 from qmacn_ros.bag import gaps, metrics
 from qmacn_ros.bag.typestore import fleet_typestore
-from qmacn_ros.fleet import topics
+from qmacn_ros.interface import topics
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -10,11 +10,11 @@ import pytest
 import torch
 
 from qmacn_ros.env import N_ACTIONS
-from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import _Run
-from qmacn_ros.fleet.parameters import checksum
 from qmacn_ros.fleet.policy import AgentPolicy
+from qmacn_ros.interface.parameters import checksum
+from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning import ALGORITHMS, act, build_networks, select_actions
 from qmacn_ros.learning.networks import NetworkSizes
 

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from qmacn_ros.env.bounds import reward_upper_bound
-from qmacn_ros.experiments.profile import load_config
+from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning import Batch, CTDELearner, TrainingConfig
 from qmacn_ros.schema import ConfigError, build, replace
 

@@ -14,9 +14,11 @@ pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/
 from fleet_helpers import N_UAVS, fleet_keys, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
 from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noqa: E402
 
-from qmacn_ros.env.config import load_env_config, profile_digest  # noqa: E402
-from qmacn_ros.fleet import auth, lockstep, parameters  # noqa: E402
-from qmacn_ros.fleet.drops import PROFILE_MISMATCH  # noqa: E402
+from qmacn_ros.env.config import load_env_config  # noqa: E402
+from qmacn_ros.fleet import auth, lockstep, packing  # noqa: E402
+from qmacn_ros.interface import parameters  # noqa: E402
+from qmacn_ros.interface.malformed import PROFILE_MISMATCH  # noqa: E402
+from qmacn_ros.interface.profile import profile_digest  # noqa: E402
 from qmacn_ros.nodes import convert, qos  # noqa: E402
 from qmacn_ros.schema import ConfigError  # noqa: E402
 
@@ -103,7 +105,7 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
     assert agent.answered == 1
 
     assert agent.digest == learner.loop.profile_digest == profile_digest(load_env_config(profile))
-    packet = parameters.pack(learner.learner.actors[1], uav_id=1, version=7, profile_digest=agent.digest)
+    packet = packing.pack(learner.learner.actors[1], uav_id=1, version=7, profile_digest=agent.digest)
     msg = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
     bad_length = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
     bad_length.values = array.array("f", packet.values[:-1].tobytes())

@@ -10,10 +10,12 @@ import pytest
 import torch
 
 from qmacn_ros.fleet import lockstep as ls
-from qmacn_ros.fleet import parameters as pp
-from qmacn_ros.fleet.drops import DropCounter, MalformedError
+from qmacn_ros.fleet import packing
+from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.policy import choose
 from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings
+from qmacn_ros.interface import parameters as pp
+from qmacn_ros.interface.malformed import MalformedError
 from qmacn_ros.learning.classical import ClassicalActor
 from qmacn_ros.learning.ctde import act
 from qmacn_ros.schema import ConfigError, build
@@ -119,7 +121,7 @@ def test_checksum_is_crc32_of_little_endian_float32():
 
 
 def test_pack_validate_apply_roundtrip(actor):
-    packet = pp.pack(actor, uav_id=2, version=7)
+    packet = packing.pack(actor, uav_id=2, version=7)
     assert packet.layout.names == ("net.0.weight", "net.0.bias", "net.2.weight", "net.2.bias")
     assert packet.layout.shapes == ((6, 7), (6,), (5, 6), (5,))
     assert packet.layout.ranks == (2, 1, 2, 1)
@@ -129,8 +131,8 @@ def test_pack_validate_apply_roundtrip(actor):
     assert rebuilt == packet.layout
     torch.manual_seed(1)
     other = ClassicalActor(input_dim=7, n_actions=5, hidden=6)
-    values = pp.validate(packet, 2, other.architecture(), pp.layout_of(other))
-    pp.apply(other, values)
+    values = pp.validate(packet, 2, other.architecture(), packing.layout_of(other))
+    packing.apply(other, values)
     assert torch.equal(other.get_flat_parameters(), actor.get_flat_parameters())
 
 
@@ -141,8 +143,8 @@ def _tamper(packet: pp.ParameterPacket, **changes) -> pp.ParameterPacket:
 
 
 def test_validate_rejects_each_kind_of_bad_packet(actor):
-    packet = pp.pack(actor, uav_id=0, version=1)
-    arch, layout = actor.architecture(), pp.layout_of(actor)
+    packet = packing.pack(actor, uav_id=0, version=1)
+    arch, layout = actor.architecture(), packing.layout_of(actor)
     short = packet.values[:-1].copy()
     flipped = packet.values.copy()
     flipped[3] += 1.0

@@ -176,7 +176,7 @@ def test_a_failing_build_reports_the_compiler_error(monkeypatch, tmp_path):
 
 
 def test_the_kernel_config_key_is_validated():
-    from qmacn_ros.experiments.profile import project_config
+    from qmacn_ros.interface.profile import project_config
 
     assert project_config({"critic": {"kernel": "torch"}}).critic.kernel == "torch"
     with pytest.raises(ConfigError, match=r"critic\.kernel"):

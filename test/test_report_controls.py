@@ -6,9 +6,9 @@ import numpy as np
 from test_report_strong import _run
 
 from qmacn_ros.experiments.aggregate import Results
-from qmacn_ros.experiments.benchmarks import LABELS
 from qmacn_ros.experiments.controls import INGREDIENT_CLAIMS, ceiling_rows, ingredient_claims
 from qmacn_ros.experiments.report import claims_table, fmt
+from qmacn_ros.interface.benchmarks import LABELS
 
 
 def test_ingredient_claims_cover_only_finished_pairs_and_are_paired(tmp_path):
@@ -53,7 +53,7 @@ def test_noise_figure_draws_every_density_in_both_regimes():
 
     matplotlib.use("Agg")
     from qmacn_ros.experiments.noise_figure import noise_figure
-    from qmacn_ros.experiments.profile import load_config
+    from qmacn_ros.interface.profile import load_config
 
     env = load_config("config/default.yaml").env
     fig = noise_figure(env, 0)

@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 
-from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.report import write_report
 from qmacn_ros.experiments.rollout import Evaluation
 from qmacn_ros.experiments.runs import RunSpec
+from qmacn_ros.interface.profile import load_config
 from qmacn_ros.schema import replace
 
 COLUMNS = ("total_reward", "support_rate", "total_qos", "overlap", "energy_avg_j", "energy_final_j",

@@ -42,7 +42,7 @@ def test_pack_and_rebuild_give_the_same_report(packed: tuple[str, Path, Path]) -
     (dest / "profile.yaml").write_text(Path(profile).read_text())
     # --quick shrinks the profile: rebuild from the profile as the runs saw it
     from qmacn_ros.experiments.plan import quick_profile
-    from qmacn_ros.experiments.profile import config_dict, load_config
+    from qmacn_ros.interface.profile import config_dict, load_config
 
     (dest / "profile.yaml").write_text(yaml.safe_dump(config_dict(quick_profile(load_config(profile)))))
     shutil.rmtree(exp / "figures")

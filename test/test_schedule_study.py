@@ -13,7 +13,7 @@ from test_experiment_backends import tiny_profile
 from qmacn_ros.experiments import experiment_cli
 from qmacn_ros.experiments.aggregate import Results
 from qmacn_ros.experiments.plan import experiment_plan, quick_profile
-from qmacn_ros.experiments.profile import config_dict, load_config
+from qmacn_ros.interface.profile import config_dict, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -32,7 +32,7 @@ from qmacn_ros.bag.metrics import (
 )
 from qmacn_ros.bag.reader import BagContents, BagReadError, read_bag
 from qmacn_ros.env.episode_metrics import EPISODE_COLUMNS
-from qmacn_ros.fleet import topics
+from qmacn_ros.interface import topics
 
 _TYPES = {UAV_STATE, USER_STATES, EXPERIENCE, EPISODE_METRICS}
 MARKER_ARRAY = topics.MARKERS.msgtype

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from qmacn_ros.bag.cdr import header_episode_step
 from qmacn_ros.bag.metrics import EpisodeTrace
 from qmacn_ros.bag.reader import RawMessage
-from qmacn_ros.fleet import topics
+from qmacn_ros.interface import topics
 
 OBSERVATION = topics.OBSERVATION.msgtype  # the message types of the fleet's topic table
 MOVE = topics.MOVE.msgtype

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
-from qmacn_ros.fleet import topics
+from qmacn_ros.interface import topics
 
 UAV_STATE = topics.UAV_STATES.msgtype  # the message types of the fleet's topic table
 USER_STATES = topics.USERS.msgtype

@@ -8,14 +8,12 @@ holds the paper's literal numbers.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import itertools
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from qmacn_ros.schema import ConfigError, bounded, build, load_section, replace, to_dict
+from qmacn_ros.schema import ConfigError, bounded, build, load_section, replace
 
 NoiseMode = Literal["none", "state", "action", "dual"]
 NoiseRegime = Literal["paper", "strong"]
@@ -245,15 +243,6 @@ class EnvConfig:
     def noise_mode(self) -> NoiseMode:
         s, a = self.noise.state_noise, self.noise.action_noise
         return "dual" if s and a else "state" if s else "action" if a else "none"
-
-
-def profile_digest(config: EnvConfig) -> str:
-    """A short hash (16 hex digits of SHA-256) of the canonical env profile: every field of ``config``
-    as sorted JSON (docs/fleet.md "Profile digest"): the sim sends it with every observation and
-    experience, the learner with every parameter packet, and a receiver whose own digest differs drops
-    the data (counted, logged) rather than normalise it with another profile's scales."""
-    canonical = json.dumps(to_dict(config), sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha256(canonical.encode()).hexdigest()[:16]
 
 
 def load_env_config(path: str | Path) -> EnvConfig:

@@ -14,9 +14,9 @@ import os
 from collections.abc import Sequence
 
 from qmacn_ros.experiments.plan import run_cost
-from qmacn_ros.experiments.profile import ProjectConfig
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import batch_key, run_config
+from qmacn_ros.interface.profile import ProjectConfig
 
 #: share of the machine's memory that all workers' batches together may use
 MEMORY_SHARE = 0.5

@@ -13,8 +13,8 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from qmacn_ros.experiments.aggregate import Results, Summary
-from qmacn_ros.experiments.benchmarks import LABELS
 from qmacn_ros.experiments.plan import run_label
+from qmacn_ros.interface.benchmarks import LABELS
 
 #: (ingredient, a, b): "a > b in final total reward" isolates the ingredient (a and b differ in it only)
 INGREDIENT_CLAIMS: tuple[tuple[str, str, str], ...] = (

@@ -22,10 +22,10 @@ from pathlib import Path
 from qmacn_ros.experiments.arguments import positive_int
 from qmacn_ros.experiments.batching import batch_label, plan_batches
 from qmacn_ros.experiments.plan import experiment_plan, quick_profile
-from qmacn_ros.experiments.profile import ProjectConfig, config_dict, load_config
 from qmacn_ros.experiments.report import write_report
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import complete_evaluations, train_batch
+from qmacn_ros.interface.profile import ProjectConfig, config_dict, load_config
 from qmacn_ros.quantum.native import resolve_kernel
 from qmacn_ros.schema import ConfigError, replace
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 
-from qmacn_ros.experiments.benchmarks import BENCHMARKS, LABELS
-from qmacn_ros.experiments.profile import ProjectConfig
 from qmacn_ros.experiments.runs import RunSpec
+from qmacn_ros.interface.benchmarks import BENCHMARKS, LABELS
+from qmacn_ros.interface.profile import ProjectConfig
 from qmacn_ros.learning.networks import recipe
 from qmacn_ros.schema import replace
 

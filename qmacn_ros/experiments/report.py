@@ -29,13 +29,6 @@ from qmacn_ros.experiments.aggregate import (
     moving_average,
     summarize,
 )
-from qmacn_ros.experiments.benchmarks import (
-    BENCHMARKS,
-    CONTROL_BENCHMARKS,
-    LABELS,
-    MAIN_BENCHMARKS,
-    STRONG_BENCHMARKS,
-)
 from qmacn_ros.experiments.controls import ceiling_rows, ingredient_claims
 from qmacn_ros.experiments.noise_figure import noise_figure
 from qmacn_ros.experiments.plan import hidden_name, lr_name
@@ -44,8 +37,15 @@ from qmacn_ros.experiments.prestated import evaluate as evaluate_claims
 from qmacn_ros.experiments.prestated_report import CLAIMS_JSON
 from qmacn_ros.experiments.prestated_report import section as claims_section
 from qmacn_ros.experiments.prestated_report import to_json as claims_json
-from qmacn_ros.experiments.profile import ProjectConfig
 from qmacn_ros.experiments.runs import EVAL_EPISODE, RunSpec, derive_seed
+from qmacn_ros.interface.benchmarks import (
+    BENCHMARKS,
+    CONTROL_BENCHMARKS,
+    LABELS,
+    MAIN_BENCHMARKS,
+    STRONG_BENCHMARKS,
+)
+from qmacn_ros.interface.profile import ProjectConfig
 
 # The paper's Tables training and inference (unit %) and section 6-E (energy).
 PAPER_TABLE_TRAINING = {

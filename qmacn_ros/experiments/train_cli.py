@@ -12,9 +12,9 @@ from typing import get_args
 
 from qmacn_ros.env.config import NOISE_REGIMES, NoiseMode
 from qmacn_ros.experiments.arguments import non_negative_int, positive_float, positive_int
-from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import train
+from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning.networks import ALGORITHM_NAMES, recipe
 from qmacn_ros.schema import ConfigError
 

@@ -31,7 +31,6 @@ import torch
 
 from qmacn_ros.env import N_ACTIONS, with_noise
 from qmacn_ros.env.episode_metrics import EPISODE_COLUMNS
-from qmacn_ros.experiments.profile import ProjectConfig, config_dict
 from qmacn_ros.experiments.rollout import RunWorlds, evaluate, run_batch_episodes
 from qmacn_ros.experiments.runs import (
     ACTION,
@@ -42,6 +41,7 @@ from qmacn_ros.experiments.runs import (
     RunSpec,
     derive_seed,
 )
+from qmacn_ros.interface.profile import ProjectConfig, config_dict
 from qmacn_ros.learning import (
     BatchedLearner,
     CTDELearner,

@@ -18,7 +18,7 @@ UAV m's policy status     agent m -> sim,     Ed25519, agent m's key           `
 learner status            learner -> sim      Ed25519, learner's key           ``learner.key`` / ``.pub``
 ========================  =================  ===============================  ======================
 
-The status messages (``std_msgs/UInt64MultiArray``, :mod:`qmacn_ros.fleet.status`) carry their
+The status messages (``std_msgs/UInt64MultiArray``, :mod:`qmacn_ros.interface.status`) carry their
 signature as 8 more words (64 bytes, little-endian) after their data. The recorder's status is not
 authenticated (the recorder holds no key): a forged one can delay the start or the backpressure, which
 decides what the bag holds, never what the fleet does.
@@ -558,7 +558,7 @@ def main(argv: Iterable[str] | None = None) -> int:
     n_uavs = args.uavs
     if n_uavs is None:
         from qmacn_ros.env import load_env_config
-        from qmacn_ros.fleet.profile import resolve_profile
+        from qmacn_ros.interface.profile import resolve_profile
 
         n_uavs = load_env_config(str(resolve_profile(args.profile))).world.n_uavs
     if n_uavs < 1:

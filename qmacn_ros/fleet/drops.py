@@ -1,27 +1,13 @@
-"""Dropped (malformed, stale, unexpected) inputs: the exception naming why, and counts by reason."""
+"""Dropped (malformed, stale, unexpected) inputs: counts by reason, and the order of accepted steps.
+
+Why an input is malformed is :class:`qmacn_ros.interface.malformed.MalformedError`'s ``reason``.
+"""
 
 from __future__ import annotations
 
 from collections import Counter
 
 STALE_STEP = "stale_step"  # an (episode, step) not newer than the last one accepted
-PROFILE_MISMATCH = "profile_mismatch"  # made under another env profile (qmacn_ros.env.config.profile_digest)
-
-
-class MalformedError(ValueError):
-    """A received message or parameter packet cannot be used; ``reason`` names the drop-counter key."""
-
-    def __init__(self, reason: str, message: str) -> None:
-        self.reason = reason
-        super().__init__(f"{reason}: {message}")
-
-
-def check_profile(received: str, expected: str, what: str, reason: str = PROFILE_MISMATCH) -> None:
-    """Raise MalformedError(``reason``) unless ``received`` is this node's profile digest ``expected``: data
-    made under another env profile would be normalised with the wrong scales, so it is never used."""
-    if received != expected:
-        raise MalformedError(reason, f"{what} is from env profile {received or '(none)'}, this node runs "
-                                     f"{expected}: was it started with a different profile than the sim?")
 
 
 class DropCounter:

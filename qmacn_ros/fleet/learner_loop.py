@@ -4,7 +4,7 @@
 sampling RNG and the progress counters. :meth:`LearnerLoop.start` and :meth:`LearnerLoop.on_transition`
 return the effects the node carries out: :class:`PublishParameters` (packets already packed, so each
 version holds the values of its moment), :class:`PublishStatus` (the acknowledgement the sim's
-episode-boundary sync waits for, :mod:`qmacn_ros.fleet.status`) and :class:`~qmacn_ros.fleet.effects.Log`.
+episode-boundary sync waits for, :mod:`qmacn_ros.interface.status`) and :class:`~qmacn_ros.fleet.effects.Log`.
 Checkpoints are written by the loop itself (a file, not ROS). Unit-tested in
 ``test/test_fleet_learner_loop.py``.
 
@@ -24,11 +24,12 @@ from typing import Any
 
 import numpy as np
 
-from qmacn_ros.env.config import profile_digest
 from qmacn_ros.env.normalize import ObservationNormalizer, normalize_state
-from qmacn_ros.fleet import parameters
+from qmacn_ros.fleet import packing
 from qmacn_ros.fleet.effects import Log
-from qmacn_ros.fleet.status import LearnerStatus
+from qmacn_ros.interface import parameters
+from qmacn_ros.interface.profile import profile_digest
+from qmacn_ros.interface.status import LearnerStatus
 from qmacn_ros.learning.checkpoint import checkpoint_dict, load_checkpoint, save_checkpoint
 from qmacn_ros.schema import ConfigError
 
@@ -118,7 +119,7 @@ class LearnerLoop:
         self.version += 1
         self.dirty = True
         digest = self.profile_digest
-        return PublishParameters(self.version, tuple(parameters.pack(actor, m, self.version, digest)
+        return PublishParameters(self.version, tuple(packing.pack(actor, m, self.version, digest)
                                                       for m, actor in enumerate(self.learner.actors)))
 
     def start(self) -> list:

@@ -25,9 +25,11 @@ from typing import Any
 import numpy as np
 import torch
 
-from qmacn_ros.fleet import parameters
+from qmacn_ros.fleet import packing
 from qmacn_ros.fleet.auth import RateLimitedLog
-from qmacn_ros.fleet.drops import DropCounter, MalformedError
+from qmacn_ros.fleet.drops import DropCounter
+from qmacn_ros.interface import parameters
+from qmacn_ros.interface.malformed import MalformedError
 from qmacn_ros.learning.actions import epsilon_greedy
 from qmacn_ros.learning.networks import ALGORITHMS, NetworkSizes, build_actor
 from qmacn_ros.quantum import QuantumActor
@@ -60,7 +62,7 @@ def choose(actor: torch.nn.Module, x: np.ndarray, epsilon: float, rng: np.random
 class AgentPolicy:
     """UAV ``uav_id``'s actor on its agent; see the module docstring.
 
-    ``project`` is the fleet's profile (``qmacn_ros.experiments.profile.ProjectConfig``: its ``env``,
+    ``project`` is the fleet's profile (``qmacn_ros.interface.profile.ProjectConfig``: its ``env``,
     ``actor``, ``critic`` and ``training`` sections size and configure the networks), ``algo`` the
     fleet's algorithm (a key of ``ALGORITHMS``), ``seed`` the run's. ``drops`` and ``log`` are the
     node's drop counter and warning logger.
@@ -87,7 +89,7 @@ class AgentPolicy:
 
     @property
     def layout(self) -> parameters.Layout:
-        return parameters.layout_of(self.actor)
+        return packing.layout_of(self.actor)
 
     @property
     def newest_version(self) -> int:
@@ -128,7 +130,7 @@ class AgentPolicy:
         try:
             network = self._network_for(packet.architecture)
             values = parameters.validate(packet, self.uav_id, network.architecture(),
-                                         parameters.layout_of(network))
+                                         packing.layout_of(network))
             if packet.version <= self.newest_version:
                 raise MalformedError(parameters.OLD_VERSION, f"have v{self.newest_version}")
         except MalformedError as exc:
@@ -143,7 +145,7 @@ class AgentPolicy:
         if self.staged is None:
             return None
         version, values, network = self.staged
-        parameters.apply(network, values)
+        packing.apply(network, values)
         network.eval()
         line = f"using actor parameters v{version} (was v{self.version})"
         if network is not self.actor:

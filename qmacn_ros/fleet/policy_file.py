@@ -183,10 +183,11 @@ def load_into(path: str | Path, actors: Sequence[torch.nn.Module], profile: str 
 
 
 def env_digest(config: Mapping) -> str:
-    """Digest of a profile's ``env`` section, validated with its defaults filled in."""
-    from qmacn_ros.experiments.profile import config_dict, project_config
+    """The env profile digest (:func:`qmacn_ros.interface.profile.profile_digest`) of a plain profile
+    dict, validated with its defaults filled in."""
+    from qmacn_ros.interface.profile import profile_digest, project_config
 
-    return config_digest(config_dict(project_config(dict(config)))["env"])
+    return profile_digest(project_config(dict(config)).env)
 
 
 def _env_digest_or_none(config: Any) -> str | None:
@@ -312,8 +313,7 @@ def export_policy(checkpoint_path: str | Path, out_path: str | Path, commit: str
 def check(path: Path, profile: str, algo: str = "qmacn") -> PolicyInfo:
     """Load ``path`` into the networks the fleet's ``profile`` builds for ``algo`` (what the learner does)."""
     from qmacn_ros.env.mobile_access import N_ACTIONS
-    from qmacn_ros.experiments.profile import load_config
-    from qmacn_ros.fleet.profile import resolve_profile
+    from qmacn_ros.interface.profile import load_config, resolve_profile
     from qmacn_ros.learning.networks import NetworkSizes, build_networks
 
     resolved = resolve_profile(profile)

@@ -35,15 +35,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from qmacn_ros.env import MobileAccessEnv, StepOutput, load_env_config
-from qmacn_ros.env.config import profile_digest
 from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
-from qmacn_ros.fleet import topics
 from qmacn_ros.fleet.effects import Log
 from qmacn_ros.fleet.lockstep import Lockstep
 from qmacn_ros.fleet.metrics import EpisodeSummary
 from qmacn_ros.fleet.schedule import INFERENCE, TRAINING, episode_seed, mode_of
 from qmacn_ros.fleet.settings import MAX_STEPS_AHEAD, SYNC_EPISODE, SimSettings
-from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
+from qmacn_ros.interface import topics
+from qmacn_ros.interface.profile import profile_digest
+from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import load_section
 

@@ -16,16 +16,17 @@ import torch
 from qmacn_msgs.msg import ActorParameters, Move, Observation
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.env.config import profile_digest
 from qmacn_ros.env.normalize import ObservationNormalizer
-from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.fleet import auth
-from qmacn_ros.fleet.drops import MalformedError, StepOrder
+from qmacn_ros.fleet.drops import StepOrder
 from qmacn_ros.fleet.policy import AgentPolicy, choose
 from qmacn_ros.fleet.settings import AgentSettings
-from qmacn_ros.fleet.status import AgentStatus, new_boot_id
-from qmacn_ros.nodes import convert, qos
-from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
+from qmacn_ros.interface import topics
+from qmacn_ros.interface.malformed import MalformedError
+from qmacn_ros.interface.profile import load_config, profile_digest, resolve_profile
+from qmacn_ros.interface.status import AgentStatus, new_boot_id
+from qmacn_ros.nodes import convert
+from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
 from qmacn_ros.schema import ConfigError
 
 
@@ -57,14 +58,11 @@ class AgentNode(FleetNode):
         self.boot_id = new_boot_id()
         self._move = Move()  # reused for every answer (convert.move_msg overwrites all its fields)
 
-        self.move_pub = self.create_publisher(Move, qos.move_topic(self.uav_id), qos.move_qos())
-        self.create_subscription(Observation, qos.observation_topic(self.uav_id), self._on_observation,
-                                 qos.reader_qos(qos.observation_qos()))
-        self.create_subscription(ActorParameters, qos.ACTOR_PARAMETERS, self._on_parameters,
-                                 qos.reader_qos(qos.actor_parameters_qos(n_uavs)))
-        # which version the next answer uses, for the sim's episode-boundary sync (fleet/status.py)
-        self.status_pub = self.create_publisher(UInt64MultiArray, qos.agent_status_topic(self.uav_id),
-                                                qos.status_qos())
+        self.move_pub = self.publisher(topics.MOVE, self.uav_id)
+        self.subscribe(topics.OBSERVATION, self._on_observation, self.uav_id)
+        self.subscribe(topics.ACTOR_PARAMETERS, self._on_parameters, n_uavs=n_uavs)
+        # which version the next answer uses, for the sim's episode-boundary sync (interface/status.py)
+        self.status_pub = self.publisher(topics.AGENT_STATUS, self.uav_id)
         self._publish_status()
         self.get_logger().info(f"agent of UAV {self.uav_id} ({self.settings.algo}): "
                                f"{self.policy.architecture}, {self.policy.layout.size} parameters, "

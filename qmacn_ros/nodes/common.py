@@ -17,16 +17,16 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.task import Future
 
-from qmacn_ros.fleet.drops import STALE_STEP, DropCounter, MalformedError, StepOrder
+from qmacn_ros.fleet.drops import STALE_STEP, DropCounter, StepOrder
 from qmacn_ros.fleet.effects import Log
-from qmacn_ros.fleet.profile import resolve_profile
 from qmacn_ros.fleet.settings import EVENTS, SINGLE_THREADED
-from qmacn_ros.fleet.topics import Topic
+from qmacn_ros.interface.malformed import MalformedError
+from qmacn_ros.interface.topics import Topic
 from qmacn_ros.nodes import qos
 from qmacn_ros.schema import ConfigError, build
 
 __all__ = ["SPIN_POLL_S", "TEARDOWN_LIMIT_S", "FleetNode", "declare_settings", "main_for", "make_executor",
-           "parameter_descriptor", "resolve_profile", "spin_until_done"]
+           "parameter_descriptor", "spin_until_done"]
 
 # spin_once returns at the latest after this; then the loop checks the context and the node's ``done``
 # and Python runs pending signal handlers (SIGTERM, SIGINT), so a wake-up lost on shutdown costs 0.5 s.
@@ -136,17 +136,17 @@ class FleetNode(Node):
         self.get_logger().warning(f"dropped {what}: {why or reason} ({n} so far)", throttle_duration_sec=1.0)
 
     def publisher(self, row: Topic, uav_id: int | None = None, n_uavs: int = 0) -> Any:
-        """A publisher of the topic table's ``row`` (qmacn_ros/fleet/topics.py): its type, name and QoS."""
+        """A publisher of the table's ``row`` (qmacn_ros/interface/topics.py): its type, name and QoS."""
         return self.create_publisher(message_class(row.msgtype), row.name(uav_id),
                                      qos.profile(row.qos(n_uavs)))
 
     def subscribe(self, row: Topic, callback: Callable, uav_id: int | None = None, n_uavs: int = 0,
                   reader: bool = True) -> Any:
         """A subscription of the table's ``row`` with its QoS; ``reader``: with the deep history of a reader
-        of authenticated messages (:func:`qmacn_ros.nodes.qos.reader_qos`)."""
-        profile = qos.profile(row.qos(n_uavs))
+        of authenticated messages (:meth:`qmacn_ros.interface.topics.Qos.reader`)."""
+        offered = row.qos(n_uavs)
         return self.create_subscription(message_class(row.msgtype), row.name(uav_id), callback,
-                                        qos.reader_qos(profile) if reader else profile)
+                                        qos.profile(offered.reader() if reader else offered))
 
     def parsed(self, what: str, parse: Callable[[], T]) -> T | None:
         """``parse()``, or None once the MalformedError it raised is dropped as ``what`` (counted, logged)."""

@@ -1,7 +1,7 @@
 """Conversions between ``qmacn_msgs`` messages and numpy, with validation of incoming messages.
 
 Builders (``*_msg``) turn core values into messages; parsers (``parse_*``) turn received messages into
-numpy values and raise :class:`qmacn_ros.fleet.drops.MalformedError` (with a short ``reason``, the key
+numpy values and raise :class:`qmacn_ros.interface.malformed.MalformedError` (with a short ``reason``, the key
 of the receiving node's drop counter; parameter packets raise the same) for anything a node must not act
 on: wrong sizes, NaN or infinity, an index out of range.
 """
@@ -26,11 +26,11 @@ from qmacn_msgs.msg import (
 )
 from std_msgs.msg import Header
 
-from qmacn_ros.fleet import parameters
-from qmacn_ros.fleet.drops import MalformedError, check_profile
 from qmacn_ros.fleet.metrics import EpisodeSummary
-from qmacn_ros.fleet.parameters import ParameterPacket, layout_from_fields
 from qmacn_ros.fleet.sim_loop import Views
+from qmacn_ros.interface import parameters
+from qmacn_ros.interface.malformed import MalformedError, check_profile
+from qmacn_ros.interface.parameters import ParameterPacket, layout_from_fields
 
 FRAME_ID = "map"
 SINR_NOT_SERVED_DB = -1000.0  # UserStates.sinr_db of a user nobody serves (-inf is not portable)

@@ -18,21 +18,23 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from qmacn_msgs.msg import ActorParameters, Experience
+from qmacn_msgs.msg import Experience
 from std_msgs.msg import UInt64MultiArray
 
 from qmacn_ros.env.mobile_access import N_ACTIONS
-from qmacn_ros.experiments.profile import load_config
 from qmacn_ros.fleet import auth, policy_file
-from qmacn_ros.fleet.drops import MalformedError, StepOrder
+from qmacn_ros.fleet.drops import StepOrder
 from qmacn_ros.fleet.learner_loop import LearnerLoop, PublishParameters, PublishStatus, SaveCheckpoint
 from qmacn_ros.fleet.settings import LearnerSettings
-from qmacn_ros.fleet.status import AgentStatus, new_boot_id
+from qmacn_ros.interface import topics
+from qmacn_ros.interface.malformed import MalformedError
+from qmacn_ros.interface.profile import load_config, resolve_profile
+from qmacn_ros.interface.status import AgentStatus, new_boot_id
 from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.networks import NetworkSizes, build_networks
 from qmacn_ros.learning.replay import ReplayBuffer
-from qmacn_ros.nodes import convert, qos
-from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
+from qmacn_ros.nodes import convert
+from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
 from qmacn_ros.schema import load_yaml, replace
 
 
@@ -70,13 +72,11 @@ class LearnerNode(FleetNode):
         self.order = StepOrder()
         resumed = self.loop.resume_if_possible()
 
-        self.param_pub = self.create_publisher(ActorParameters, qos.ACTOR_PARAMETERS,
-                                               qos.actor_parameters_qos(self.n_uavs))
-        self.status_pub = self.create_publisher(UInt64MultiArray, qos.LEARNER_STATUS, qos.status_qos())
-        self.create_subscription(Experience, qos.EXPERIENCE, self._on_experience, qos.experience_qos())
+        self.param_pub = self.publisher(topics.ACTOR_PARAMETERS, n_uavs=self.n_uavs)
+        self.status_pub = self.publisher(topics.LEARNER_STATUS)
+        self.subscribe(topics.EXPERIENCE, self._on_experience)
         for m in range(self.n_uavs):  # versions go on increasing after a restart (on_agent_version)
-            self.create_subscription(UInt64MultiArray, qos.agent_status_topic(m), self._on_agent_status,
-                                     qos.reader_qos(qos.status_qos()))
+            self.subscribe(topics.AGENT_STATUS, self._on_agent_status, m)
         self.handlers.update({PublishParameters: self._do_parameters, PublishStatus: self._do_status,
                               SaveCheckpoint: lambda e: self.loop.save()})
         self.carry_out(resumed + self.loop.start())
@@ -131,7 +131,7 @@ class LearnerNode(FleetNode):
         try:
             t = convert.parse_experience(msg, self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS,
                                          self.loop.profile_digest)  # from a sim of another profile: dropped
-        except convert.MalformedError as exc:
+        except MalformedError as exc:
             self.drop(exc.reason, f"experience ({msg.episode}, {msg.step})", exc)
             return
         key = (t.episode, t.step)

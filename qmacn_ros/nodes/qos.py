@@ -1,16 +1,17 @@
-"""rclpy QoS profiles of the fleet's topics, made from the table of :mod:`qmacn_ros.fleet.topics`.
+"""rclpy QoS profiles of the fleet's topics, made from the table of :mod:`qmacn_ros.interface.topics`.
 
-The names, message types and QoS (and the reasons for them) are that table's; this module turns a
-row into a ``QoSProfile`` and keeps the names the nodes use. :func:`recording_qos` is the profile of
-a topic's publisher, which a subscriber (the recorder) must match.
+The names, message types and QoS (writers' and readers', and the reasons for them) are that table's;
+this module turns a row's QoS into a ``QoSProfile`` (:func:`profile`, what the nodes' publishers and
+subscriptions use) and names each row's full topic and writer profile for tests and tools.
+:func:`recording_qos` is the profile of a topic's publisher, which a subscriber (the recorder) must match.
 """
 
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from qmacn_ros.fleet import topics
-from qmacn_ros.fleet.topics import Qos
+from qmacn_ros.interface import topics
+from qmacn_ros.interface.topics import Qos
 
 NAMESPACE = topics.NAMESPACE
 STEP_DEPTH, UAV_STATES_DEPTH = topics.STEP_DEPTH, topics.UAV_STATES_DEPTH  # writer history depths
@@ -21,7 +22,7 @@ EXPERIENCE = topics.EXPERIENCE.name()
 ACTOR_PARAMETERS = topics.ACTOR_PARAMETERS.name()
 EPISODE_METRICS = topics.EPISODE_METRICS.name()
 MARKERS = topics.MARKERS.name()
-LEARNER_STATUS = topics.LEARNER_STATUS.name()  # std_msgs/UInt64MultiArray, qmacn_ros.fleet.status
+LEARNER_STATUS = topics.LEARNER_STATUS.name()  # std_msgs/UInt64MultiArray, qmacn_ros.interface.status
 RECORDER_STATUS = topics.RECORDER_STATUS.name()
 
 
@@ -79,17 +80,6 @@ def actor_parameters_qos(n_uavs: int) -> QoSProfile:
 
 def episode_metrics_qos() -> QoSProfile:
     return profile(topics.EPISODE_METRICS.qos(0))
-
-
-READER_DEPTH = 256
-
-
-def reader_qos(profile: QoSProfile) -> QoSProfile:
-    """``profile`` for a subscriber of authenticated messages (qmacn_ros/fleet/auth.py): a deep history, so
-    that a burst of messages from a participant without the fleet's keys (rejected once read) cannot push
-    genuine ones out of it before they are read. The depth is the reader's own: it changes no match."""
-    profile.depth = max(profile.depth, READER_DEPTH)
-    return profile
 
 
 def markers_qos() -> QoSProfile:

@@ -4,14 +4,14 @@ Subscriptions are raw (``raw=True``): each message arrives as the CDR bytes the 
 written unchanged with :class:`qmacn_ros.bag.writer.BagWriter`, stamped with the recorder's receive
 time (like ``ros2 bag record``).
 
-* At start it subscribes the recorded topics of the fleet's topic table (:mod:`qmacn_ros.fleet.topics`,
+* At start it subscribes the recorded topics of the fleet's topic table (:mod:`qmacn_ros.interface.topics`,
   ``n_uavs`` per-UAV pairs) with the QoS their publishers offer, so nothing published after the recorder
   is up is missed.
 * Every ``discovery_period_s`` it also subscribes any other topic under ``namespace`` that has a
   publisher, with a QoS adapted to the publishers (best effort if any offers best effort; transient
   local if all offer it).
 * ``topics`` (comma-separated) restricts recording to those names.
-* It publishes its status on ``/fleet/recorder_status`` (:mod:`qmacn_ros.fleet.status`): whether every
+* It publishes its status on ``/fleet/recorder_status`` (:mod:`qmacn_ros.interface.status`): whether every
   per-UAV move subscription has matched a publisher (the sim waits for that before step 0), and the
   ``(episode, step)`` of the last ``UserStates`` written (the sim's backpressure).
 * ``append``: continue an existing bag in a new file (a restarted recorder, ``scripts/fleet.sh``).
@@ -31,8 +31,9 @@ from std_msgs.msg import UInt64MultiArray
 
 from qmacn_ros.bag.cdr import header_episode_step
 from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
-from qmacn_ros.fleet import topics
-from qmacn_ros.fleet.status import RecorderStatus, new_boot_id
+from qmacn_ros.interface import topics
+from qmacn_ros.interface.status import RecorderStatus, new_boot_id
+from qmacn_ros.interface.topics import RECORDER_DEPTH
 from qmacn_ros.nodes import qos as fleet_qos
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, message_class
 from qmacn_ros.schema import ConfigError, bounded
@@ -74,17 +75,6 @@ def bag_qos(profile: QoSProfile) -> object:
 
 STATUS_EVERY = 4  # report the progress after this many UserStates (and on the status timer)
 STATUS_PERIOD_S = 0.05
-RECORDER_DEPTH = 1000  # reader history: a recorder busy for a moment must not overwrite what it received
-
-
-def reader_qos(profile: QoSProfile) -> QoSProfile:
-    """``profile``'s reliability and durability with a history of at least RECORDER_DEPTH."""
-    return QoSProfile(
-        depth=max(int(profile.depth), RECORDER_DEPTH),
-        reliability=profile.reliability,
-        durability=profile.durability,
-    )
-
 
 def adapted_qos(offered: list[QoSProfile], depth: int = RECORDER_DEPTH) -> QoSProfile:
     """A subscription QoS that matches every offered profile and keeps what they keep."""
@@ -112,9 +102,9 @@ class RecorderNode(FleetNode):
         for line in self.writer.continued:
             self.get_logger().warning(f"continuing {path}: {line}")
         self.boot_id = new_boot_id()
-        self._own_status = fleet_qos.RECORDER_STATUS
+        self._own_status = topics.RECORDER_STATUS.name()
         self._users_topic = topics.USERS.name(namespace=s.namespace)
-        self.status_pub = self.create_publisher(UInt64MultiArray, self._own_status, fleet_qos.status_qos())
+        self.status_pub = self.publisher(topics.RECORDER_STATUS)
         self._last_step: tuple[int, int] | None = None
         self._unreported = 0
         self._matched = False
@@ -125,10 +115,11 @@ class RecorderNode(FleetNode):
         self._started = time.monotonic()
         wanted = s.topic_list()
         self._wanted = set(wanted) if wanted else None
-        # the table's recorded topics (fleet/topics.py), with the QoS their publishers offer
+        # the table's recorded topics (interface/topics.py), with the QoS their publishers offer (the bag
+        # stores that) and the recorder's own deep history
         for topic, (row, offered) in topics.fleet_topics(s.n_uavs, s.namespace, recorded_only=True).items():
             if self._wanted is None or topic in self._wanted:
-                self._subscribe(topic, row.msgtype, reader_qos(fleet_qos.profile(offered)),
+                self._subscribe(topic, row.msgtype, fleet_qos.profile(offered.reader(RECORDER_DEPTH)),
                                 qos_profile(offered.reliability, offered.durability, offered.depth))
         self._discover()
         self.create_timer(s.discovery_period_s, self._discover)

@@ -15,11 +15,13 @@ from qmacn_msgs.msg import Move, Observation
 from rclpy.duration import Duration
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.fleet import auth, sim_loop, topics
+from qmacn_ros.fleet import auth, sim_loop
 from qmacn_ros.fleet.settings import SimSettings
-from qmacn_ros.fleet.status import AgentStatus, LearnerStatus, RecorderStatus
-from qmacn_ros.nodes import convert, qos
-from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, resolve_profile
+from qmacn_ros.interface import topics
+from qmacn_ros.interface.profile import resolve_profile
+from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
+from qmacn_ros.nodes import convert
+from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
 from qmacn_ros.nodes.markers import MarkerView, coverage_radius_m
 
 
@@ -61,9 +63,9 @@ class SimNode(FleetNode):
         views = (self.uav_pub, self.users_pub, self.metrics_pub, self.marker_pub)
         return self.loop.peers(sim_loop.PeerCounts(
             tuple(p.get_subscription_count() for p in self.obs_pubs), self.exp_pub.get_subscription_count(),
-            tuple(p.get_subscription_count() for p in views if p), count(qos.ACTOR_PARAMETERS),
-            tuple(count(qos.move_topic(m)) for m in uavs),
-            tuple(count(qos.agent_status_topic(m)) for m in uavs), count(qos.LEARNER_STATUS)))
+            tuple(p.get_subscription_count() for p in views if p), count(topics.ACTOR_PARAMETERS.name()),
+            tuple(count(topics.MOVE.name(m)) for m in uavs),
+            tuple(count(topics.AGENT_STATUS.name(m)) for m in uavs), count(topics.LEARNER_STATUS.name())))
 
     # ------------------------------------------------------------------ inputs
     def _on_tick(self) -> None:

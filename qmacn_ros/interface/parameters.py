@@ -1,10 +1,11 @@
-"""Actor parameter packets (the content of ``qmacn_msgs/ActorParameters``) and their validation.
+"""Actor parameter packets (the content of ``qmacn_msgs/ActorParameters``): layout, checksum, validation.
 
 A packet carries one actor's flat float32 parameter vector, the tensor names and shapes it is made
 of, the network's architecture string and a CRC-32 (zlib) of the values as little-endian float32
 bytes. An agent applies a packet only when all of these match its own network; otherwise the packet
-is dropped (:class:`qmacn_ros.fleet.drops.MalformedError` with one of the reasons below) and the agent
-keeps its current parameters.
+is dropped (:class:`qmacn_ros.interface.malformed.MalformedError` with one of the reasons below) and the
+agent keeps its current parameters. Packing a network and applying a packet to one (torch) is
+:mod:`qmacn_ros.fleet.packing`.
 """
 
 from __future__ import annotations
@@ -14,9 +15,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
-from qmacn_ros.fleet.drops import MalformedError
+from qmacn_ros.interface.malformed import MalformedError
 
 # Reasons a packet is rejected (also the keys of the agent's drop counter).
 WRONG_UAV = "param_wrong_uav"
@@ -26,7 +26,7 @@ WRONG_LENGTH = "param_length"
 WRONG_CHECKSUM = "param_checksum"
 NOT_FINITE = "param_not_finite"
 OLD_VERSION = "param_old_version"
-WRONG_PROFILE = "param_profile"  # packed by a learner started with another env profile (drops.check_profile)
+WRONG_PROFILE = "param_profile"  # packed by a learner on another env profile (malformed.check_profile)
 
 
 @dataclass(frozen=True)
@@ -59,35 +59,12 @@ class ParameterPacket:
     values: np.ndarray  # float32, flat
     layout: Layout
     checksum: int
-    profile_digest: str = ""  # the learner's env profile (qmacn_ros.env.config.profile_digest)
+    profile_digest: str = ""  # the learner's env profile (qmacn_ros.interface.profile.profile_digest)
 
 
 def checksum(values: np.ndarray) -> int:
     """CRC-32 (zlib) of ``values`` as little-endian float32 bytes."""
     return zlib.crc32(np.ascontiguousarray(values, dtype="<f4").tobytes()) & 0xFFFFFFFF
-
-
-def layout_of(network: torch.nn.Module) -> Layout:
-    """The layout of ``network``'s parameters (``named_parameters`` order = flat-vector order)."""
-    named = list(network.named_parameters())
-    layout = Layout(tuple(n for n, _ in named), tuple(tuple(int(d) for d in p.shape) for _, p in named))
-    if layout.size != network.num_parameters():
-        raise RuntimeError(f"layout size {layout.size} != num_parameters() {network.num_parameters()}")
-    return layout
-
-
-def pack(network: torch.nn.Module, uav_id: int, version: int, profile_digest: str = "") -> ParameterPacket:
-    """The packet of ``network``'s current parameters, made under the env profile ``profile_digest``."""
-    values = network.get_flat_parameters().detach().cpu().numpy().astype(np.float32).reshape(-1)
-    return ParameterPacket(
-        version=int(version),
-        uav_id=int(uav_id),
-        architecture=network.architecture(),
-        values=values,
-        layout=layout_of(network),
-        checksum=checksum(values),
-        profile_digest=str(profile_digest),
-    )
 
 
 def layout_from_fields(names: Sequence[str], ranks: Sequence[int], shape_dims: Sequence[int]) -> Layout:
@@ -126,8 +103,3 @@ def validate(packet: ParameterPacket, uav_id: int, architecture: str, layout: La
     if not np.all(np.isfinite(values)):
         raise MalformedError(NOT_FINITE, "values contain NaN or infinity")
     return values
-
-
-def apply(network: torch.nn.Module, values: np.ndarray) -> None:
-    """Load validated flat ``values`` into ``network``."""
-    network.set_flat_parameters(torch.as_tensor(np.asarray(values, dtype=np.float32)))

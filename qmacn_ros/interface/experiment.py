@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from qmacn_ros.experiments.benchmarks import BENCHMARK_NAMES, MAIN_BENCHMARKS
+from qmacn_ros.interface.benchmarks import BENCHMARK_NAMES, MAIN_BENCHMARKS
 from qmacn_ros.schema import ConfigError, bounded
 
 Benchmark = Literal[BENCHMARK_NAMES]  # type: ignore[valid-type]

@@ -1,8 +1,9 @@
 """The fleet's topics: name, message type and QoS as plain data (docs/architecture.md "Topics").
 
-One table serves the nodes (:mod:`qmacn_ros.nodes.qos` turns a row's :class:`Qos` into an rclpy
-``QoSProfile``), the recorder (which topics it subscribes at start, with which QoS, stored as the
-topic's offered QoS in the bag) and the bag side (which message type a topic carries). No rclpy here.
+One table serves the nodes (every publisher and subscription of the sim, agent, learner and recorder
+is made from a row; :mod:`qmacn_ros.nodes.qos` turns a row's :class:`Qos` into an rclpy ``QoSProfile``),
+the recorder (which topics it subscribes at start, with which QoS, stored as the topic's offered QoS
+in the bag) and the bag side (which message type a topic carries). No rclpy here.
 
 The reasons for each QoS (docs/fleet.md):
 
@@ -16,6 +17,12 @@ The reasons for each QoS (docs/fleet.md):
   reliable KEEP_LAST writer never blocks the sim, and with the sim's backpressure (``max_steps_ahead``,
   docs/recording.md "Lossless recording") nothing the recorder has not taken is ever overwritten,
 * best effort where the data is only for viewing (markers).
+
+A subscriber may keep a deeper history than the writer (:meth:`Qos.reader`; the depth is the reader's
+own, it changes no match): a reader of authenticated messages keeps ``READER_DEPTH`` samples, so that a
+burst of messages from a participant without the fleet's keys (rejected once read) cannot push genuine
+ones out of it before they are read (docs/fleet.md "Authentication"); the recorder keeps
+``RECORDER_DEPTH``, so that a recorder busy for a moment does not overwrite what it received.
 """
 
 from __future__ import annotations
@@ -35,6 +42,9 @@ VOLATILE, TRANSIENT_LOCAL = "volatile", "transient_local"
 STEP_DEPTH = 100
 UAV_STATES_DEPTH = 1000
 N_UAVS_DEPTH = None  # a depth of one sample per UAV (the latest packet of every actor)
+# Reader history depths (Qos.reader).
+READER_DEPTH = 256  # a subscriber of authenticated messages (the agents, the learner, the sim)
+RECORDER_DEPTH = 1000  # the recorder
 
 
 @dataclass(frozen=True)
@@ -52,6 +62,10 @@ class Qos:
     @property
     def transient_local(self) -> bool:
         return self.durability == TRANSIENT_LOCAL
+
+    def reader(self, depth: int = READER_DEPTH) -> Qos:
+        """This QoS for a subscriber that keeps at least ``depth`` samples (reliability, durability kept)."""
+        return Qos(self.reliability, self.durability, max(self.depth, depth))
 
 
 @dataclass(frozen=True)
@@ -94,7 +108,7 @@ def _row(relative: str, msgtype: str, depth: int | None, reliable: bool = True, 
                  TRANSIENT_LOCAL if transient_local else VOLATILE, depth, recorded)
 
 
-_STATUS = "std_msgs/msg/UInt64MultiArray"  # layouts: qmacn_ros.fleet.status
+_STATUS = "std_msgs/msg/UInt64MultiArray"  # layouts: qmacn_ros.interface.status
 UAV_STATES = _row("uav_states", "qmacn_msgs/msg/UavState", UAV_STATES_DEPTH)
 USERS = _row("users", "qmacn_msgs/msg/UserStates", STEP_DEPTH)
 OBSERVATION = _row("uav_{m}/observation", "qmacn_msgs/msg/Observation", STEP_DEPTH)

@@ -1,7 +1,7 @@
 """The fleet's small status messages: who runs which parameter version, how far the recorder has written.
 
 They travel as ``std_msgs/UInt64MultiArray`` (``data`` only; no new interface, so the bag and any ROS
-tool read them with the standard types) on transient-local topics (``qmacn_ros.nodes.qos``):
+tool read them with the standard types) on transient-local topics (:mod:`qmacn_ros.interface.topics`):
 
 * ``/fleet/learner_status``: ``[boot_id, episodes_through, version]`` -- published by the learner at start
   and after every training episode it ingested (after training and publishing). ``episodes_through`` is
@@ -24,7 +24,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from qmacn_ros.fleet.drops import MalformedError
+from qmacn_ros.interface.malformed import MalformedError
 
 WRONG_SIZE = "wrong_size"
 
