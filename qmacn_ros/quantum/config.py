@@ -41,6 +41,9 @@ class QNNConfig:
     shots: int = bounded(0, ge=0, doc="0: exact expectations; S > 0: estimated from S sampled bitstrings")
     depolarizing: float = bounded(0.0, ge=0.0, le=0.75, doc="depolarizing probability after every gate")
     amplitude_damping: float = bounded(0.0, ge=0.0, le=1.0, doc="damping gamma after every gate")
+    #: opt-in (default 0: none): each measured bit flips with this probability (quantum/readout.py),
+    #: applied to the outcome probabilities, so it needs no density matrix
+    readout_error: float = bounded(0.0, ge=0.0, le=0.5, doc="bit-flip probability of every measured qubit")
     init_scale: float = bounded(math.pi, gt=0.0, doc="initial angles uniform in [-init_scale, init_scale]")
     #: noise-free simulator: "native" the C kernel (quantum/native, built with gcc at first use), "torch"
     #: the fused torch engine, "auto" native where it builds, else torch (docs/quantum.md "Native kernel")

@@ -18,6 +18,7 @@ from qmacn_ros.quantum.fused_shift import fused_shift_grad
 from qmacn_ros.quantum.native import uses_native
 from qmacn_ros.quantum.native.circuit import NativeCircuit
 from qmacn_ros.quantum.param_shift import ParameterShift, ShiftPlan, parameter_shift_grad
+from qmacn_ros.quantum.readout import flip_bits
 
 #: Largest qubit count simulated with fused block matrices (their size grows as 4^q).
 FUSED_MAX_QUBITS = 8
@@ -121,7 +122,10 @@ class QuantumNetwork(nn.Module):
         return self._cached("fused", self.fused.block_matrices)
 
     def _measure(self, probs: Tensor) -> Tensor:
-        """Exact expectations, or shot estimates when ``shots`` > 0 (straight-through gradient)."""
+        """Exact expectations, or shot estimates when ``shots`` > 0 (straight-through gradient); with
+        ``readout_error`` > 0 of the outcomes after the bit flips."""
+        if self.config.readout_error > 0:
+            probs = flip_bits(probs, self.config.readout_error, self.config.qubits)
         exact = probs @ self.table.to(probs.dtype)
         if self.config.shots == 0:
             return exact
@@ -135,7 +139,7 @@ class QuantumNetwork(nn.Module):
         """Backward of the parameter-shift mode (Eq. param-shift; rules in param_shift.py)."""
         if self._plan is None:
             self._plan = ShiftPlan(self.ansatz)
-        if self.fused is not None and not self.config.noisy:
+        if self.fused is not None and not self.config.noisy and self.config.readout_error == 0:
             return fused_shift_grad(self.fused, self._plan, weights, angles, grad_out, self.config.shots)
         d = self.dim
         per_set = angles.shape[0] * (d * d if self.config.noisy else d) * 4  # one shifted set's states
@@ -157,7 +161,8 @@ class QuantumNetwork(nn.Module):
     @property
     def fast_inference(self) -> bool:
         """Whether :meth:`expectations_numpy` runs in numpy (noise-free, exact, fused circuits)."""
-        return self.fused is not None and not self.config.noisy and self.config.shots == 0
+        c = self.config
+        return self.fused is not None and not c.noisy and c.shots == 0 and c.readout_error == 0
 
     def expectations_numpy(self, x: np.ndarray | Sequence[float]) -> np.ndarray:
         """<O_i> (n_outputs,) for one input (input_dim,), without autograd (inference only).

@@ -47,7 +47,7 @@ def to_qasm(net: QuantumNetwork, x: Tensor, measure: bool = True) -> str:
         f"// measured observables: {', '.join(net.observable_names())}; output = beta * <O> with beta = "
         f"{_f(net.config.beta)}",
     ]
-    if net.config.noisy or net.config.shots:
+    if net.config.noisy or net.config.shots or net.config.readout_error:
         lines.append("// the ideal circuit: the configured shots/noise model is not part of the export")
     lines += [f"qreg q[{n}];", f"creg c[{n}];"]
     if a.encoding == "rz":

@@ -44,7 +44,7 @@ class QuantumStack:
     def batched(self) -> bool:
         """Whether the S circuits are simulated in one call (noise-free, exact, autograd)."""
         n = self.first
-        if n.simulator is None or n.config.noisy or n.config.shots:
+        if n.simulator is None or n.config.noisy or n.config.shots or n.config.readout_error:
             return False
         return not (n.config.gradient == "parameter_shift" and torch.is_grad_enabled())
 
