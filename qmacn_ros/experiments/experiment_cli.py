@@ -153,10 +153,12 @@ def extends(previous: dict, current: dict) -> bool:
 
 
 def with_engine_of_old_folders(previous: dict | None) -> dict | None:
-    """Folders written before the networks' ``kernel`` key existed ran the torch engine."""
+    """Folders written before the networks' ``kernel`` key existed ran the torch engine, and those written
+    before ``readout_error`` existed had none (0)."""
     if previous is None:
         return None
-    return {k: ({"kernel": "torch", **v} if k in ("actor", "critic") and isinstance(v, dict) else v)
+    old = {"kernel": "torch", "readout_error": 0.0}
+    return {k: ({**old, **v} if k in ("actor", "critic") and isinstance(v, dict) else v)
             for k, v in previous.items()}
 
 
