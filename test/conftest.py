@@ -1,11 +1,22 @@
-"""Shared pytest fixtures. The ROS fixture gives each test its own rclpy Context and executor."""
+"""Shared pytest fixtures and markers.
+
+* ``ros``: each test its own rclpy Context and executor.
+* ``profile``: the small fast profile (test/fleet_profile.py), one file per test module.
+* ``reaper``: kills the process groups a failed test left behind.
+* the markers (pytest.ini): ``processes``, ``root``, ``slow``; ``scripts/test.sh --fast`` leaves out all
+  three. A ``root`` test is skipped here without root and iproute2.
+"""
 
 from __future__ import annotations
 
 import itertools
 import os
+import shutil
+import signal
+import subprocess
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -77,3 +88,33 @@ def ros() -> Iterator[RosHarness]:
             node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown(context=context)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Skip the ``root`` tests where network namespaces cannot be made."""
+    if os.geteuid() == 0 and shutil.which("ip") is not None:
+        return
+    skip = pytest.mark.skip(reason="network namespaces need root and iproute2")
+    for item in items:
+        if item.get_closest_marker("root") is not None:
+            item.add_marker(skip)
+
+
+@pytest.fixture(scope="module")
+def profile(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The small fast profile (4 UAVs, short episodes; test/fleet_profile.py), written once per module."""
+    from fleet_profile import write_small_profile
+
+    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
+
+
+@pytest.fixture
+def reaper() -> Iterator[list[subprocess.Popen]]:
+    """Kill whatever a failed test left behind (the assertions check that nothing was): append each
+    ``Popen`` started with ``start_new_session=True``; its process group is killed after the test."""
+    procs: list[subprocess.Popen] = []
+    yield procs
+    for proc in procs:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()

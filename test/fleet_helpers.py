@@ -1,4 +1,8 @@
-"""Shared pieces of the fleet node tests: a small fast profile and node factories."""
+"""Shared pieces of the fleet node tests: a small fast profile and node factories.
+
+Importing this module skips the importing test module when rclpy or the built qmacn_msgs is missing, so
+import it before anything of ROS (the ``profile`` fixture is test/conftest.py's).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,11 @@ import atexit
 import shutil
 import tempfile
 from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh (scripts/test.sh does)")
+pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
 
 from fleet_profile import N_UAVS, ROOT, STEPS, write_small_profile  # the small profile (no rclpy there)
 from rclpy.parameter import Parameter

@@ -6,10 +6,6 @@ from __future__ import annotations
 import csv
 
 import pytest
-
-pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
-pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
-
 from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, params, write_small_profile
 
 from qmacn_ros.bag.analyze import coverage_radius_from_markers
@@ -21,6 +17,7 @@ from qmacn_ros.nodes.markers import coverage_radius_m
 from qmacn_ros.nodes.recorder_node import RecorderNode
 
 
+@pytest.mark.slow  # a fleet and the recorder in one process
 def test_recorded_fleet_run_analyzes_to_the_live_metrics(ros, tmp_path):
     profile = write_small_profile(tmp_path / "small.yaml")
     recorder = ros.add_node(

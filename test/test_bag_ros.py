@@ -176,6 +176,7 @@ def _publish_moves(ros, pub, first: int, n: int) -> list:
     return out
 
 
+@pytest.mark.processes
 def test_recorder_process_killed_keeps_all_it_flushed_and_sigterm_closes_the_bag(ros, tmp_path):
     from qmacn_msgs.msg import Move
     from rclpy.serialization import deserialize_message
@@ -246,6 +247,7 @@ def test_recorder_rejects_bad_parameters(ros, tmp_path):
         _recorder(ros, tmp_path / "b2", topics="relative/name")
 
 
+@pytest.mark.processes
 def test_play_cli_republishes_selected_topics_at_the_given_rate(ros, tmp_path):
     run = synthetic_run(n_episodes=2, steps=3, dt_ns=40_000_000)
     write_run(tmp_path / "original", run)

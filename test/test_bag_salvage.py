@@ -25,6 +25,7 @@ def _bag(tmp_path, **config):
     return run, tmp_path / "bag", tmp_path / "bag" / "bag_0.mcap"
 
 
+@pytest.mark.slow
 def test_truncation_anywhere_yields_a_prefix_and_a_report(tmp_path):
     run, bag, mcap = _bag(tmp_path, flush_bytes=1500)
     full = mcap.read_bytes()

@@ -52,6 +52,7 @@ def test_coverage_fraction_is_the_footprint_area():
     assert float(corner[0]) == pytest.approx(math.pi * R**2 / 4 / 9e6, abs=0.002)      # a quarter disc
 
 
+@pytest.mark.slow
 def test_best_tiling_finds_the_disjoint_inside_plateau():
     cfg = load_env_config(DEFAULT)
     best = best_tiling(cfg)
@@ -67,6 +68,7 @@ def test_best_tiling_finds_the_disjoint_inside_plateau():
     assert lo < R < 881.6 < hi + 20.0
 
 
+@pytest.mark.slow
 def test_tiling_reference_is_user_blind_and_matches_evaluate_placement():
     cfg = load_env_config(DEFAULT)
     seeds = list(range(40))
@@ -82,6 +84,7 @@ def test_tiling_reference_is_user_blind_and_matches_evaluate_placement():
     assert float(kmeans["support_rate"].mean()) > float(ref["support_rate"].mean()) + 0.1   # the oracle
 
 
+@pytest.mark.slow
 def test_env_info_reports_the_ceiling_next_to_kmeans_and_the_walk():
     f = derived_figures(load_env_config(DEFAULT), n_seeds=4)
     assert f["tiling_offset_m"][0] == pytest.approx(750.0, abs=140.0)

@@ -18,6 +18,7 @@ from qmacn_ros.schema import replace
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow  # placement support rates over 3 seeds
 def test_env_info_json_default_profile(capsys):
     assert main(["--config", str(ROOT / "config" / "default.yaml"), "--json", "--seeds", "3"]) == 0
     fig = json.loads(capsys.readouterr().out)
@@ -34,6 +35,7 @@ def test_env_info_json_default_profile(capsys):
     assert fig["kmeans_support_rate"] > 1.5 * fig["random_placement_support_rate"]
 
 
+@pytest.mark.slow
 def test_env_info_paper_profile_is_degenerate():
     fig = derived_figures(load_env_config(ROOT / "config" / "paper.yaml"), n_seeds=2)
     assert fig["nadir_rx_dbm"] == pytest.approx(-90.0, abs=0.1)
@@ -142,6 +144,7 @@ def test_pettingzoo_parallel_api():
     assert env.observation_space("uav_0").shape == (7,)
 
 
+@pytest.mark.slow
 def test_env_info_text_output_warns_for_the_paper_profile(capsys):
     assert main(["--config", str(ROOT / "config" / "paper.yaml"), "--seeds", "1"]) == 0
     out = capsys.readouterr().out

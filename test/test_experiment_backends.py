@@ -49,6 +49,7 @@ def _metrics(root: Path) -> dict[str, bytes]:
     return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.glob("runs/*/seed*/metrics.csv"))}
 
 
+@pytest.mark.slow  # starts Ray
 def test_batched_run_by_run_and_ray_give_the_same_results(tmp_path: Path) -> None:
     profile = tiny_profile(tmp_path)
     common = ["--config", profile, "--quick", "--no-progress"]

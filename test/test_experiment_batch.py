@@ -50,6 +50,7 @@ def csv_rows(path: Path) -> list[list[str]]:
     return [line.split(",") for line in path.read_text().splitlines()]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["qmacn", "cmarl"])
 def test_run_in_a_batch_is_the_run_alone(tmp_path: Path, algo: str) -> None:
     project, plan = profile(), specs(algo)
@@ -103,6 +104,7 @@ train_batch(p, plan, [s.directory(root) for s in plan], evaluate_after=False)
 """
 
 
+@pytest.mark.slow
 def test_batch_resumes_bit_identically_after_sigkill(tmp_path: Path) -> None:
     script = SCRIPT.format(test_dir=str(Path(__file__).parent))
     ref, killed = tmp_path / "ref", tmp_path / "killed"
@@ -148,6 +150,7 @@ def test_interrupted_batch_checkpoint_rolls_back_or_forward(tmp_path: Path) -> N
     assert not any((d / COMMIT).exists() or (d / RESUME_NEXT).exists() for d in dirs)
 
 
+@pytest.mark.slow
 def test_runs_resumed_at_different_episodes_catch_up_to_the_same_result(tmp_path: Path) -> None:
     p = profile(4)
     p = dataclasses.replace(p, training=replace(p.training, "training", checkpoint_every=2))
@@ -166,6 +169,7 @@ def test_runs_resumed_at_different_episodes_catch_up_to_the_same_result(tmp_path
             assert torch.allclose(a, b, rtol=0.0, atol=TOLERANCE)
 
 
+@pytest.mark.slow  # six short trainings: ~13 s together
 @pytest.mark.parametrize("name", ["mlp_bounded", "qmacn_mlp_critic", "cmarl_quantum_critic",
                                   "qmacn_constant_critic", "cmarl_w64", "qmacn_dual_strong"])
 def test_controls_and_strong_benchmarks_train_batched_and_evaluate(tmp_path: Path, name: str) -> None:

@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIG = str(ROOT / "config" / "default.yaml")
 
 
+@pytest.mark.slow
 def test_quick_experiment_writes_everything_and_resumes(tmp_path):
     out = tmp_path / "exp"
     assert (

@@ -40,6 +40,7 @@ def small_project(**training) -> ProjectConfig:
     return dataclasses.replace(p, env=env, training=tc, experiment=ex)
 
 
+@pytest.mark.slow  # three short trainings each
 @pytest.mark.parametrize("algo", ["qmacn", "cmarl"])
 def test_same_seed_same_metrics_and_exact_resume(tmp_path, algo):
     project = small_project()
@@ -109,6 +110,7 @@ sys.exit(train_cli.main(sys.argv[1:]))
 """
 
 
+@pytest.mark.slow
 def test_killed_run_resumes_to_the_same_result(tmp_path):
     cfg = tmp_path / "small.yaml"
     cfg.write_text(SMALL_YAML)

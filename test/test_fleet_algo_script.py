@@ -8,14 +8,15 @@ import subprocess
 
 import pytest
 import torch
-from test_fleet_script import EXE, SCRIPT, alive, children, reaper, run_to_end  # noqa: F401 (fixture)
+from test_fleet_script import EXE, SCRIPT, alive, children, run_to_end
 
 from qmacn_ros.learning.networks import ALGORITHMS
 
 pytestmark = pytest.mark.skipif(not EXE.exists(), reason="not set up: run scripts/setup.sh")
 
 
-def test_a_cmarl_fleet_trains_flies_records_and_analyses(tmp_path, reaper):  # noqa: F811
+@pytest.mark.processes
+def test_a_cmarl_fleet_trains_flies_records_and_analyses(tmp_path, reaper):
     """As test_fleet_script's short run, with --algo cmarl: the learner ingests a training episode and the
     agents fly its MLP actors in both episodes (the update itself: test_fleet_learner_loop's cmarl test)."""
     from qmacn_ros.bag.reader import read_bag
@@ -41,6 +42,7 @@ def test_a_cmarl_fleet_trains_flies_records_and_analyses(tmp_path, reaper):  # n
     assert not [name for name, pid in children(out).items() if alive(pid)]
 
 
+@pytest.mark.slow  # fleet.sh up to its policy check (python, torch): ~10 s
 def test_an_unknown_algorithm_is_exit_2_naming_the_registrys(tmp_path):
     result = subprocess.run(["bash", str(SCRIPT), "--out", str(tmp_path / "out"), "--algo", "dqn"],
                             capture_output=True, text=True, timeout=240)

@@ -11,22 +11,13 @@ agents over (the control that shows the test has teeth).
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
+from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim
+from rogue_participant import ROGUE_VERSION, Rogue
 
-rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
-pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
+from qmacn_ros.fleet import auth
 
-from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
-from rogue_participant import ROGUE_VERSION, Rogue  # noqa: E402
-
-from qmacn_ros.fleet import auth  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def profile(tmp_path_factory) -> Path:
-    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
+pytestmark = pytest.mark.slow  # in-process fleets, three of them: ~25 s
 
 
 def run_fleet(ros, profile, rogue: bool, authenticate: bool = True):

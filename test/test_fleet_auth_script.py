@@ -21,7 +21,8 @@ FLEET = ROOT / "scripts" / "fleet.sh"
 ROGUE = Path(__file__).resolve().parent / "rogue_participant.py"
 EXE = ROOT / "install" / "qmacn_ros" / "lib" / "qmacn_ros"
 
-pytestmark = pytest.mark.skipif(not (EXE / "sim").exists(), reason="not set up: run scripts/setup.sh")
+pytestmark = [pytest.mark.processes,
+              pytest.mark.skipif(not (EXE / "sim").exists(), reason="not set up: run scripts/setup.sh")]
 
 
 def _fleet(out: Path, domain: int) -> dict:

@@ -28,8 +28,7 @@ FLEET = ROOT / "scripts" / "fleet.sh"
 PROBE = Path(__file__).resolve().parent / "hosts_probe.py"
 EXE = ROOT / "install" / "qmacn_ros" / "lib" / "qmacn_ros"
 
-needs_root = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
-                                reason="network namespaces need root and iproute2")
+needs_root = pytest.mark.root  # skipped without root and iproute2 (test/conftest.py)
 needs_install = pytest.mark.skipif(not (EXE / "sim").exists(), reason="not set up: run scripts/setup.sh")
 
 
@@ -107,13 +106,17 @@ def test_link_flap_spec():
 
 
 def test_fleet_sh_hosts_without_root_exits_2(tmp_path):
-    if os.geteuid() == 0:
-        cmd = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", "bash", str(FLEET), "--hosts"]
+    if os.geteuid() == 0:  # run it as nobody
         if shutil.which("setpriv") is None:
             pytest.skip("no setpriv to drop root")
+        # The script comes on stdin, opened here as root: nobody cannot open it by its path when the
+        # checkout lies in a folder other users cannot enter (a clone in `mktemp -d`, mode 0700: bash then
+        # exits 126, "Permission denied"). Its ROOT is then /, and --hosts is refused before ROOT is used.
+        cmd = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", "bash", "/dev/stdin", "--hosts"]
     else:
         cmd = ["bash", str(FLEET), "--hosts"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd="/")
+    with FLEET.open() as script:
+        proc = subprocess.run(cmd, stdin=script, capture_output=True, text=True, timeout=60, cwd="/")
     assert proc.returncode == 2, proc.stderr
     assert "needs root" in proc.stderr
 
@@ -265,6 +268,7 @@ def _bag_steps(bag: Path):
 
 @needs_root
 @needs_install
+@pytest.mark.processes
 def test_fleet_across_hosts_under_loss(tmp_path, namespaces_unchanged):
     """--hosts --loss 10: completes, records every step's messages, leaves no namespace or process."""
     out = tmp_path / "run"
@@ -345,6 +349,7 @@ def _from_first(received: set[tuple[int, ...]], published: list[tuple[int, ...]]
 
 @needs_root
 @needs_install
+@pytest.mark.processes
 def test_under_loss_best_effort_views_thin_out_and_reliable_topics_deliver(tmp_path, namespaces_unchanged):
     """--hosts --loss 20, with a viewer on UAV 0's (lossy) host: its best-effort subscriptions of the
     viewing topics miss messages, its reliable one of the same topic misses none, and the reliable
@@ -406,6 +411,7 @@ def test_under_loss_best_effort_views_thin_out_and_reliable_topics_deliver(tmp_p
 
 @needs_root
 @needs_install
+@pytest.mark.processes
 def test_link_flap_hovers_and_rejoins(tmp_path, namespaces_unchanged):
     """UAV 1's link down for 10 s: its moves time out (hover), its agent keeps running, it answers again.
 
@@ -452,6 +458,7 @@ def _moves(bag: Path, n_uavs: int) -> dict[int, list[tuple[int, int, int, float]
 
 @needs_root
 @needs_install
+@pytest.mark.processes
 def test_link_flap_rejoins_with_the_newest_parameters(tmp_path, namespaces_unchanged):
     """UAV 1's link is down while the learner publishes v2; when it returns, agent 1 gets v2 (the
     learner's transient-local packets) and flies it, and the bag holds every step.
@@ -522,6 +529,7 @@ def test_link_flap_rejoins_with_the_newest_parameters(tmp_path, namespaces_uncha
 
 @needs_root
 @needs_install
+@pytest.mark.processes
 def test_ctrl_c_removes_the_hosts(tmp_path, namespaces_unchanged):
     out = tmp_path / "run"
     env = dict(os.environ)

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from fleet_profile import N_UAVS, STEPS, write_small_profile
+from fleet_profile import N_UAVS, STEPS
 
 from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, PublishStatus, SaveCheckpoint
 from qmacn_ros.fleet.settings import LearnerSettings
@@ -21,11 +20,6 @@ from qmacn_ros.schema import ConfigError, build, load_yaml
 N_USERS = 8
 OBS_DIM = 2 + N_UAVS + 1
 STATE_DIM = 2 * N_UAVS * N_USERS
-
-
-@pytest.fixture(scope="module")
-def profile(tmp_path_factory) -> Path:
-    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
 
 
 def make_loop(profile, checkpoint="", boot=7, **overrides) -> LearnerLoop:

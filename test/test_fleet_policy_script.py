@@ -21,6 +21,7 @@ pytestmark = pytest.mark.skipif(not EXE.exists(), reason="not set up: run script
 SCRIPT = ROOT / "scripts" / "fleet.sh"
 
 
+@pytest.mark.processes
 def test_the_fleet_flies_the_given_policy(tmp_path):
     """Inference only, the fleet seeded 0, the policy's networks built with seed 7: every parameter packet
     in the bag carries the file's values and checksum, every move is v1, and every move's probabilities
@@ -72,6 +73,7 @@ def test_the_fleet_flies_the_given_policy(tmp_path):
     assert [e["policy_version"] for e in summary["per_episode"]] == [1]
 
 
+@pytest.mark.slow  # fleet.sh up to its policy check (python, torch): ~10 s each
 @pytest.mark.parametrize("case", ["missing", "corrupt", "wrong_architecture", "trained_without_file"])
 def test_a_bad_policy_is_exit_2_naming_it(tmp_path, case, monkeypatch):
     small = write_small_profile(tmp_path / "small.yaml")

@@ -78,6 +78,7 @@ def test_messages_of_another_profile_are_rejected_by_the_parsers():
         assert info.value.reason == reason
 
 
+@pytest.mark.slow  # an in-process fleet waiting out move timeouts: ~30 s
 def test_a_fleet_member_with_another_profile_drops_the_data(ros, tmp_path):
     """sim, agents 0 and 1 on profile A; agent 2 and the learner on profile B (same sizes)."""
     pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")

@@ -73,17 +73,6 @@ def wait_for_children(proc: subprocess.Popen, out: Path, n: int, timeout_s: floa
     return children(out)
 
 
-@pytest.fixture
-def reaper():
-    """Kill whatever a failed test left behind (the assertions check that nothing was)."""
-    procs: list[subprocess.Popen] = []
-    yield procs
-    for proc in procs:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-
-
 def fake_ros2(bin_dir: Path, calls: Path) -> Path:
     """A ``ros2`` command whose ``ros2 run qmacn_ros EXE`` runs the installed EXE (as a system ROS would)."""
     bin_dir.mkdir()
@@ -98,6 +87,7 @@ exec {EXE.parent}/"$exe" "$@"
     return bin_dir
 
 
+@pytest.mark.processes
 def test_short_fleet_run(tmp_path, reaper):
     """Also the `ros2 run` path: a ros2 command on PATH is used for every process."""
     out, calls = tmp_path / "run", tmp_path / "ros2_calls.txt"
@@ -122,6 +112,7 @@ def test_short_fleet_run(tmp_path, reaper):
     assert (out / "analysis" / "episodes.csv").is_file()
 
 
+@pytest.mark.processes
 def test_a_dying_agent_stops_the_fleet_without_respawns(tmp_path, reaper):
     """Without a ros2 command: the installed executables."""
     out = tmp_path / "run"
@@ -135,6 +126,7 @@ def test_a_dying_agent_stops_the_fleet_without_respawns(tmp_path, reaper):
     assert not [name for name, pid in pids.items() if alive(pid)]
 
 
+@pytest.mark.processes
 def test_ctrl_c_stops_every_process(tmp_path, reaper):
     out = tmp_path / "run"
     proc = launch(out, "--training", "1", "--inference", "0")
@@ -163,6 +155,7 @@ def recorded_moves(bag: Path) -> list[tuple]:
                    bytes(memoryview(m.action_probabilities)), bool(m.explored)) for m in moves)
 
 
+@pytest.mark.processes
 def test_one_seed_gives_one_run_and_every_step_is_in_the_bag(tmp_path, reaper):
     """#12: two runs of 50 training episodes (+2 inference) at full speed with one seed: the same
     per-episode results and move streams; every observation, move, state and experience recorded."""
@@ -203,6 +196,7 @@ def sim_episodes(out: Path) -> int:
     return log.read_text().count("] [sim]: episode ") if log.exists() else 0
 
 
+@pytest.mark.processes
 def test_crashed_recorder_learner_and_agent_are_restarted_and_the_run_finishes(tmp_path, reaper):
     """#12: SIGKILL the recorder, then the learner, then an agent, each while the fleet runs: every one is
     restarted, the run plays every episode and exits 0, and the restarts are in the summary and logs."""

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-from fleet_profile import N_UAVS, STEPS, write_small_profile
+from fleet_profile import N_UAVS, STEPS
 
 from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.fleet import lockstep
@@ -30,11 +28,6 @@ from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import ConfigError, build, load_section
 
 READY = Peers(True, (True,) * N_UAVS, True)
-
-
-@pytest.fixture(scope="module")
-def profile(tmp_path_factory) -> Path:
-    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
 
 
 def make_loop(profile, **overrides) -> SimLoop:

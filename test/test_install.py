@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -10,7 +11,7 @@ import pytest
 ament_index_python = pytest.importorskip("ament_index_python", reason="needs ROS: run scripts/test.sh")
 
 EXECUTABLES = ["sim", "agent", "learner", "recorder", "qmacn-train", "qmacn-experiment", "qmacn-bag-repair",
-               "qmacn-analyze", "qmacn-play", "qmacn-env-info", "qmacn-qasm"]
+               "qmacn-analyze", "qmacn-play", "qmacn-env-info", "qmacn-qasm", "qmacn-keys"]
 
 
 def test_ament_index_resolves_both_packages():
@@ -26,6 +27,14 @@ def test_share_holds_package_xml_and_configs():
     installed = {p.name for p in (share / "config").glob("*.yaml")}
     in_repo = {p.name for p in (Path(__file__).parents[1] / "config").glob("*.yaml")}
     assert in_repo and installed == in_repo
+
+
+def test_every_console_script_of_setup_py_is_checked_here():
+    setup_py = (Path(__file__).parents[1] / "setup.py").read_text()
+    declared = re.findall(r'^\s*"([\w-]+) = qmacn_ros[\w.]*:\w+",', setup_py, re.MULTILINE)
+    assert "qmacn-keys" in declared
+    differ = sorted(set(declared) ^ set(EXECUTABLES))
+    assert not differ, f"setup.py and EXECUTABLES differ in {differ}"
 
 
 @pytest.mark.parametrize("exe", EXECUTABLES)

@@ -119,6 +119,7 @@ def test_events_without_rclpy_experimental_is_a_clear_config_error(monkeypatch):
         make_executor("events")
 
 
+@pytest.mark.processes
 @needs_install
 @pytest.mark.parametrize("executor", ["events", "single_threaded"])
 @pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT])
@@ -140,6 +141,7 @@ def test_an_idle_node_does_not_spin_the_cpu_and_stops_on_a_signal(executor, stop
             proc.wait()
 
 
+@pytest.mark.processes
 @needs_install
 def test_a_bad_executor_value_is_a_configuration_error():
     proc = start_agent("multi")

@@ -2,23 +2,14 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, stop
+from qmacn_msgs.msg import Move
 
-rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
-pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
+from qmacn_ros.nodes import qos
 
-from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, stop, write_small_profile  # noqa: E402
-from qmacn_msgs.msg import Move  # noqa: E402
-
-from qmacn_ros.nodes import qos  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def profile(tmp_path_factory) -> Path:
-    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
+pytestmark = pytest.mark.slow  # in-process fleets waiting out move timeouts, stopped and restarted nodes
 
 
 def test_agent_stopped_hovers_and_restarted_gets_latest_parameters(ros, profile, tmp_path):

@@ -6,23 +6,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim
+from qmacn_msgs.msg import EpisodeMetrics, Experience, Move
 
-rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
-pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
-
-from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
-from qmacn_msgs.msg import EpisodeMetrics, Experience, Move  # noqa: E402
-
-from qmacn_ros.env import MobileAccessEnv, load_env_config  # noqa: E402
-from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics  # noqa: E402
-from qmacn_ros.fleet.metrics import EpisodeSummary  # noqa: E402
-from qmacn_ros.fleet.schedule import episode_seed  # noqa: E402
-from qmacn_ros.nodes import qos  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def profile(tmp_path_factory) -> Path:
-    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
+from qmacn_ros.env import MobileAccessEnv, load_env_config
+from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
+from qmacn_ros.fleet.metrics import EpisodeSummary
+from qmacn_ros.fleet.schedule import episode_seed
+from qmacn_ros.nodes import qos
 
 
 class Tap:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import array
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +10,7 @@ import pytest
 rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
 pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
 
-from fleet_helpers import N_UAVS, fleet_keys, make_agent, make_learner, make_sim, write_small_profile  # noqa: E402
+from fleet_helpers import N_UAVS, fleet_keys, make_agent, make_learner, make_sim  # noqa: E402
 from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noqa: E402
 
 from qmacn_ros.env.config import load_env_config  # noqa: E402
@@ -32,11 +31,6 @@ STATE_DIM = 2 * N_UAVS * N_USERS
 AGENT_SIGNERS = [auth.agent_auth(True, str(fleet_keys()), m) for m in range(8)]
 SIM_SIGNER = auth.sim_auth(True, str(fleet_keys()), 8)
 LEARNER_SIGNER = auth.learner_auth(True, str(fleet_keys()))
-
-
-@pytest.fixture(scope="module")
-def profile(tmp_path_factory) -> Path:
-    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
 
 
 def test_sim_drops_bad_moves_and_waits_for_good_ones(ros, profile):

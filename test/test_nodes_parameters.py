@@ -5,27 +5,17 @@ read-only, true descriptions -- read through the nodes' parameter services in-pr
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import pytest
+from fleet_helpers import make_agent, make_sim
+from rcl_interfaces.msg import ParameterType
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 
-rclpy = pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh")
-pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
-
-from fleet_helpers import make_agent, make_sim, write_small_profile  # noqa: E402
-from rcl_interfaces.msg import ParameterType  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
-
-from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings  # noqa: E402
-from qmacn_ros.learning.networks import ALGORITHMS  # noqa: E402
-from qmacn_ros.nodes.recorder_node import RecorderSettings  # noqa: E402
-from qmacn_ros.schema import ConfigError  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def profile(tmp_path_factory) -> Path:
-    return write_small_profile(tmp_path_factory.mktemp("profile") / "small.yaml")
+from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings
+from qmacn_ros.learning.networks import ALGORITHMS
+from qmacn_ros.nodes.recorder_node import RecorderSettings
+from qmacn_ros.schema import ConfigError
 
 
 def call(ros, future):

@@ -5,12 +5,15 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from qmacn_ros.experiments.report import write_report
 from qmacn_ros.experiments.rollout import Evaluation
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.interface.profile import load_config
 from qmacn_ros.schema import replace
+
+pytestmark = pytest.mark.slow  # write_report draws every figure: ~7 s a test
 
 COLUMNS = ("total_reward", "support_rate", "total_qos", "overlap", "energy_avg_j", "energy_final_j",
            "epsilon", "critic_loss", "actor_loss", "updates")

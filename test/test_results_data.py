@@ -35,6 +35,7 @@ def packed(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path, Path]:
     return profile, exp, dest
 
 
+@pytest.mark.slow  # the packed fixture trains runs: ~10 s
 def test_pack_and_rebuild_give_the_same_report(packed: tuple[str, Path, Path]) -> None:
     results_data = load_script()
     profile, exp, dest = packed
@@ -71,6 +72,7 @@ def test_pack_and_rebuild_give_the_same_report(packed: tuple[str, Path, Path]) -
     assert "selected_updates_per_episode" in (study / "schedule.json").read_text()
 
 
+@pytest.mark.slow
 def test_unpacked_runs_are_skipped_and_a_grown_plan_trains_only_the_new_runs(
         packed: tuple[str, Path, Path], tmp_path: Path) -> None:
     results_data = load_script()

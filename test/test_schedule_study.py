@@ -25,6 +25,7 @@ def load(name: str):
     return module
 
 
+@pytest.mark.slow
 def test_schedule_study_tables_and_selects_from_the_archives(tmp_path: Path) -> None:
     results_data, study_script = load("results_data"), load("schedule_study")
     study = tmp_path / "study"
