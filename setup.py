@@ -33,6 +33,7 @@ setup(
             # tools (also on PATH after sourcing scripts/env.sh)
             "qmacn-env-info = qmacn_ros.env.info:main",
             "qmacn-qasm = qmacn_ros.experiments.qasm_cli:main",
+            "qmacn-hardware = qmacn_ros.experiments.hardware_cli:main",
             "qmacn-train = qmacn_ros.experiments.train_cli:main",
             "qmacn-experiment = qmacn_ros.experiments.experiment_cli:main",
             "qmacn-analyze = qmacn_ros.bag.analyze:main",
