@@ -50,6 +50,7 @@ def test_load_fleet_reads_the_shipped_policy_and_refuses_what_is_not_one(tmp_pat
     assert load_fleet(str(tmp_path)).seed == 7
 
 
+@pytest.mark.slow  # trains and evaluates a small fleet: ~20 s
 def test_the_exact_backend_replays_the_offline_evaluation_and_losses_are_paired():
     fleet = load_fleet(SHIPPED)
     config = HardwareEvalConfig(episodes=2, batch=2, devices=())
