@@ -1,8 +1,8 @@
-"""scripts/greedy_table.py: per-seed greedy means, paired p over seeds, JSON without NaN."""
+"""qmacn-results greedy (experiments/greedy_table.py): per-seed greedy means, paired p over seeds, JSON
+without NaN."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -10,15 +10,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "greedy_table.py"
-
-
-@pytest.fixture(scope="module")
-def greedy_table():
-    spec = importlib.util.spec_from_file_location("greedy_table", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from qmacn_ros.experiments.results_cli import main
 
 
 def write_eval(path: Path, rewards: list[float], support: float) -> None:
@@ -27,7 +19,7 @@ def write_eval(path: Path, rewards: list[float], support: float) -> None:
              episode_support_rate=np.full(len(rewards), support))
 
 
-def test_table_means_and_paired_p(greedy_table, tmp_path, capsys):
+def test_table_means_and_paired_p(tmp_path, capsys):
     untrained = {0: [30.0, 32.0], 1: [31.0, 31.0], 2: [29.0, 35.0]}
     trained = {0: [40.0, 42.0], 1: [33.0, 35.0], 2: [38.0, 40.0]}
     for seed in range(3):
@@ -37,7 +29,7 @@ def test_table_means_and_paired_p(greedy_table, tmp_path, capsys):
             write_eval(tmp_path / "runs" / "random" / f"seed{seed}" / f"eval_{which}.npz", [34.0, 34.0], 0.36)
     (tmp_path / "runs" / "qmacn" / "seedling").mkdir()  # not a seed folder: ignored
     out = tmp_path / "greedy.json"
-    assert greedy_table.main([str(tmp_path), "--json", str(out)]) == 0
+    assert main(["greedy", str(tmp_path), "--json", str(out)]) == 0
     table = json.loads(out.read_text())
     assert table["qmacn"]["untrained"] == [31.0, 31.0, 32.0]
     assert table["qmacn"]["trained"] == [41.0, 34.0, 39.0]
@@ -47,6 +39,6 @@ def test_table_means_and_paired_p(greedy_table, tmp_path, capsys):
     assert "| qmacn | 31.3 (31.0, 31.0, 32.0) | 38.0 (41.0, 34.0, 39.0) |" in printed
 
 
-def test_no_runs_is_an_error(greedy_table, tmp_path, capsys):
-    assert greedy_table.main([str(tmp_path)]) == 2
+def test_no_runs_is_an_error(tmp_path, capsys):
+    assert main(["greedy", str(tmp_path)]) == 2
     assert "no runs under" in capsys.readouterr().err

@@ -11,7 +11,8 @@ import pytest
 ament_index_python = pytest.importorskip("ament_index_python", reason="needs ROS: run scripts/test.sh")
 
 EXECUTABLES = ["sim", "agent", "learner", "recorder", "qmacn-train", "qmacn-experiment", "qmacn-bag-repair",
-               "qmacn-analyze", "qmacn-play", "qmacn-env-info", "qmacn-qasm", "qmacn-keys", "qmacn-hardware"]
+               "qmacn-analyze", "qmacn-play", "qmacn-env-info", "qmacn-qasm", "qmacn-keys", "qmacn-hardware",
+               "qmacn-results"]
 
 
 def test_ament_index_resolves_both_packages():

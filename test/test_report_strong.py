@@ -56,3 +56,28 @@ def test_report_has_the_strong_table_paired_claims_and_the_tiling(tmp_path):
     lines = text.splitlines()
     assert not any(line.startswith("| in the strong dual-noise env, QMACN actors") for line in lines)
     assert "best user-blind tiling" in text and "static k-means placement" in text
+
+
+def test_report_writes_its_claims_tables_and_the_prestated_claims_as_json(tmp_path):
+    from qmacn_ros.experiments.prestated import ClaimsConfig
+    from qmacn_ros.schema import build
+
+    project = load_config("config/default.yaml")
+    project = replace(project, "", experiment=replace(project.experiment, "experiment", inference_episodes=4,
+                                                      benchmarks=["qmacn", "cmarl"], static_placement=False))
+    specs = []
+    for seed in range(8):
+        specs.append(_run(tmp_path, "qmacn", seed, 0.5 + 0.01 * seed, 0.2))
+        specs.append(_run(tmp_path, "cmarl", seed, 0.3 + 0.013 * seed, 0.2))
+    prestated = build(ClaimsConfig, {"claims": [
+        {"id": "qc", "family": "main", "question": "QMACN > CMARL?", "test": "superiority",
+         "metric": "final_total_reward", "a": "qmacn", "b": "cmarl"}]})
+    text = write_report(project, specs, tmp_path, prestated).read_text()
+    assert "## Pre-stated claims" in text and "| `qc` |" in text
+    tables = json.loads((tmp_path / "report.json").read_text())["claims_tables"]
+    first = tables["paper"][0]
+    assert first["claim"].startswith("QMACN (ideal) reaches a higher final total reward than CMARL")
+    assert first["verdict"] == "holds" and first["n_pairs"] == 8 and first["diff"] > 0
+    claims = json.loads((tmp_path / "claims.json").read_text())["claims"]
+    assert claims[0]["id"] == "qc" and claims[0]["verdict"] == "holds"
+    assert claims[0]["diff"] == first["diff"]          # the same paired data, whichever table

@@ -1,8 +1,8 @@
-"""scripts/schedule_study.py: the table, the paired claims and the selection, from packed archives."""
+"""qmacn-results schedule (experiments/schedule_study.py): the table, the paired claims and the selection,
+from packed archives."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -10,24 +10,16 @@ import pytest
 import yaml
 from test_experiment_backends import tiny_profile
 
-from qmacn_ros.experiments import experiment_cli
+from qmacn_ros.experiments import archive, experiment_cli
+from qmacn_ros.experiments import schedule_study as study_script
 from qmacn_ros.experiments.aggregate import Results
 from qmacn_ros.experiments.plan import experiment_plan, quick_profile
 from qmacn_ros.interface.profile import config_dict, load_config
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def load(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from qmacn_ros.schema import ConfigError
 
 
 @pytest.mark.slow
 def test_schedule_study_tables_and_selects_from_the_archives(tmp_path: Path) -> None:
-    results_data, study_script = load("results_data"), load("schedule_study")
     study = tmp_path / "study"
     finals = {}
     for rounds in (1, 3):
@@ -41,7 +33,7 @@ def test_schedule_study_tables_and_selects_from_the_archives(tmp_path: Path) -> 
         assert experiment_cli.main(["--config", str(profile), "--quick", "--no-progress", "--out", str(exp),
                                     "--jobs", "1"]) == 0
         dest = study / f"u{rounds}"
-        results_data.pack(exp, dest)
+        archive.pack(exp, dest)
         project = quick_profile(load_config(profile))  # the profile as the runs saw it
         (dest / "profile.yaml").write_text(yaml.safe_dump(config_dict(project)))
         finals[rounds] = Results(exp, experiment_plan(project)).final(
@@ -61,6 +53,8 @@ def test_schedule_study_tables_and_selects_from_the_archives(tmp_path: Path) -> 
     assert data["selected_updates_per_episode"] == expected
     assert f"**{expected} update rounds per episode**" in report
     assert "qmacn final reward: 3 > 1 rounds" in report and "paired t / Wilcoxon" in report
+    claims = {c["claim"]: c for c in data["claims"]}   # the claims table as data, for the findings table
+    assert claims["qmacn final reward: 3 > 1 rounds"]["n_pairs"] == len(finals[1].values)
     assert "| random | 3 |" in report and "random final reward" not in report  # untrained: no schedule claim
     assert "| cmarl |" not in report and "cmarl" in data["schedules"]["3"]["runs"]
 
@@ -72,5 +66,5 @@ def test_schedule_study_tables_and_selects_from_the_archives(tmp_path: Path) -> 
     assert "**Selected**" not in compared and "not a selection" in compared
     assert compared.split("Holm over this table")[0] == report.split("Holm over this table")[0]
     (study / "study.yaml").write_text("selects: no-thanks\n")
-    with pytest.raises(SystemExit, match="selects"):
+    with pytest.raises(ConfigError, match="selects"):
         study_script.build(study)

@@ -10,9 +10,11 @@ and get one verdict each: holds / does not hold / undetermined (docs/training.md
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -46,6 +48,9 @@ from qmacn_ros.interface.benchmarks import (
     STRONG_BENCHMARKS,
 )
 from qmacn_ros.interface.profile import ProjectConfig
+
+#: the report's claims tables as data, beside results.md (read by the findings table, qmacn-results)
+REPORT_JSON = "report.json"
 
 # The paper's Tables training and inference (unit %) and section 6-E (energy).
 PAPER_TABLE_TRAINING = {
@@ -129,10 +134,32 @@ CLAIM_HEADER = [
 ]
 
 
-def claims_table(claims: list[tuple[str, Summary, Summary]], alpha: float = ALPHA) -> list[str]:
-    """Markdown rows: every claim "a > b" compared, Holm-corrected over the table, one verdict each."""
+Claims = list[tuple[str, Summary, Summary]]
+
+
+def decided_claims(claims: Claims, alpha: float = ALPHA) -> list[tuple[str, Comparison]]:
+    """Every claim "a > b" compared, Holm-corrected over the table, one verdict each."""
     comparisons = holm_verdicts([compare(a, b) for _, a, b in claims], alpha)
-    return [*CLAIM_HEADER, *(claim_row(text, c) for (text, _, _), c in zip(claims, comparisons, strict=True))]
+    return [(text, c) for (text, _, _), c in zip(claims, comparisons, strict=True)]
+
+
+def claims_table(claims: Claims, alpha: float = ALPHA) -> list[str]:
+    """Markdown rows of :func:`decided_claims`."""
+    return [*CLAIM_HEADER, *(claim_row(text, c) for text, c in decided_claims(claims, alpha))]
+
+
+def _finite_or_none(x: Any) -> Any:
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, (tuple, list)):
+        return [_finite_or_none(v) for v in x]
+    return x
+
+
+def claims_record(claims: Claims, alpha: float = ALPHA) -> list[dict[str, Any]]:
+    """The rows of :func:`claims_table` as plain data (report.json; NaN as null)."""
+    return [{"claim": text, **{k: _finite_or_none(v) for k, v in dataclasses.asdict(c).items()}}
+            for text, c in decided_claims(claims, alpha)]
 
 
 def _plot_curves(
@@ -292,9 +319,9 @@ def make_figures(
 
 
 def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path,
-                 claims: ClaimsConfig | None = None) -> Path:
-    """Figures and ``root/results.md`` from whatever runs of ``specs`` have finished; with ``claims`` (an
-    experiment's pre-stated claims) also their section and ``root/claims.json``."""
+                 prestated: ClaimsConfig | None = None) -> Path:
+    """Figures and ``root/results.md`` from whatever runs of ``specs`` have finished; with ``prestated``
+    (an experiment's pre-stated claims, claims.yaml) also their section and ``root/claims.json``."""
     results = Results(Path(root), specs)
     ex, frac = project.experiment, project.experiment.final_fraction
     static = static_reference(project) if ex.static_placement else None
@@ -456,6 +483,7 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path,
         "",
         *claims_table(claims),
     ]
+    record: dict[str, Any] = {"paper": claims_record(claims)}
     if sweep:
         best = max(sweep, key=lambda h: sweep[h].mean)
         at_64 = f"64: {fmt(sweep[64])}." if 64 in sweep else "64 not run."
@@ -467,6 +495,7 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path,
                   "Each claim compares two runs that differ in one ingredient only (docs/training.md "
                   f"\"Controls\"); Holm's correction over the {len(controls)} claims of this table.", "",
                   *claims_table(controls)]
+        record["controls"] = claims_record(controls)
     if static:
         lines += ["", "## How close each run comes to the user-blind ceiling (greedy)", "",
                   "Greedy support of the trained fleet in its training environment (the ideal env but for "
@@ -474,10 +503,11 @@ def write_report(project: ProjectConfig, specs: list[RunSpec], root: Path,
                   "in the ideal env.", "",
                   *ceiling_rows(results, static.get("tiling", {}).get("mean_support_rate"),
                                 static.get("kmeans", {}).get("mean_support_rate"), fmt)]
-    if claims is not None:
-        decided = evaluate_claims(claims, results, frac)
-        lines += ["", *claims_section(claims, decided)]
-        (Path(root) / CLAIMS_JSON).write_text(json.dumps(claims_json(claims, decided), indent=1) + "\n")
+    (Path(root) / REPORT_JSON).write_text(json.dumps({"claims_tables": record}, indent=1) + "\n")
+    if prestated is not None:
+        decided = evaluate_claims(prestated, results, frac)
+        lines += ["", *claims_section(prestated, decided)]
+        (Path(root) / CLAIMS_JSON).write_text(json.dumps(claims_json(prestated, decided), indent=1) + "\n")
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
     path = Path(root) / "results.md"
     path.write_text("\n".join(lines) + "\n")

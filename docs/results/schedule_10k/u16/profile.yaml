@@ -11,7 +11,7 @@
 #   cmarl_quantum_critic (finished 01:57), qmacn_mlp_critic and qmacn_constant_critic (03:10), then
 #   stopped when that session ended and resumed in the next (2026-12-20 03:53, from the checkpoints):
 #   mlp_bounded and cmarl_w64 (finished 04:52).
-#   To grow it: results_data.py unpack docs/results/schedule_10k/u16 DIR, then
+#   To grow it: qmacn-results unpack docs/results/schedule_10k/u16 DIR, then
 #   qmacn-experiment --config docs/results/schedule_10k/u16/profile.yaml --out DIR --jobs 2.
 env:
   world:

@@ -2,14 +2,12 @@
 
 Reads ``runs/<run>/seed<k>/eval_{untrained,trained}.npz`` (written by the trainer: the greedy fleet in the
 run's own training environment) and prints a markdown table: per-seed means, the mean over seeds, and a
-paired t-test over seeds (trained vs untrained, same evaluation episodes). Writes the numbers as JSON.
-Usage: python scripts/greedy_table.py EXPERIMENT_DIR [--json OUT.json]
+paired t-test over seeds (trained vs untrained, same evaluation episodes); the numbers also as plain data.
+Usage: qmacn-results greedy EXPERIMENT_DIR [--json OUT.json]
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -17,6 +15,7 @@ import numpy as np
 from scipy import stats
 
 from qmacn_ros.experiments.rollout import Evaluation
+from qmacn_ros.schema import ConfigError
 
 
 def seed_means(run_dir: Path, which: str, metric: str) -> list[float]:
@@ -30,17 +29,15 @@ def seed_means(run_dir: Path, which: str, metric: str) -> list[float]:
     return values
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("experiment", type=Path)
-    parser.add_argument("--json", type=Path, help="also write the table as JSON here")
-    args = parser.parse_args(argv)
-    runs = sorted(p for p in (args.experiment / "runs").glob("*") if p.is_dir())
+def greedy_table(experiment: Path) -> tuple[list[str], dict[str, dict]]:
+    """Markdown lines and plain data (JSON-ready: NaN as None) of every run folder under experiment/runs.
+
+    A run without one trained evaluation per untrained one is left out (with a note on stderr)."""
+    runs = sorted(p for p in (experiment / "runs").glob("*") if p.is_dir())
     if not runs:
-        print(f"no runs under {args.experiment / 'runs'}", file=sys.stderr)
-        return 2
-    print("| run | greedy reward untrained (per seed) | trained (per seed) | paired p | support trained |")
-    print("|---|---|---|---|---|")
+        raise ConfigError("", f"no runs under {experiment / 'runs'}")
+    lines = ["| run | greedy reward untrained (per seed) | trained (per seed) | paired p | support trained |",
+             "|---|---|---|---|---|"]
     table = {}
     for run in runs:
         untrained = seed_means(run, "untrained", "total_reward")
@@ -54,13 +51,7 @@ def main(argv: list[str] | None = None) -> int:
         p = float(stats.ttest_rel(trained, untrained).pvalue) if differs else float("nan")
         table[run.name] = {"untrained": untrained, "trained": trained,
                            "paired_p": None if np.isnan(p) else p, "support_trained": support}
-        print(f"| {run.name} | {np.mean(untrained):.1f} ({', '.join(f'{v:.1f}' for v in untrained)}) "
-              f"| {np.mean(trained):.1f} ({', '.join(f'{v:.1f}' for v in trained)}) "
-              f"| {'–' if np.isnan(p) else f'{p:.3f}'} | {np.mean(support):.3f} |")
-    if args.json:
-        args.json.write_text(json.dumps(table, indent=2))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+        lines.append(f"| {run.name} | {np.mean(untrained):.1f} ({', '.join(f'{v:.1f}' for v in untrained)}) "
+                     f"| {np.mean(trained):.1f} ({', '.join(f'{v:.1f}' for v in trained)}) "
+                     f"| {'–' if np.isnan(p) else f'{p:.3f}'} | {np.mean(support):.3f} |")
+    return lines, table

@@ -1,20 +1,20 @@
-#!/usr/bin/env python
 """The raw data of an experiment, committed, and the report rebuilt from it (docs/results.md).
 
-    python scripts/results_data.py pack EXPERIMENT_DIR docs/results/NAME   # after qmacn-experiment
-    python scripts/results_data.py rebuild docs/results/NAME               # tables + figures from raw.tar.xz
-    python scripts/results_data.py rebuild-all docs/results                # every report under docs/results
-    python scripts/results_data.py unpack docs/results/NAME EXPERIMENT_DIR  # to grow it in a later session
+    qmacn-results pack EXPERIMENT_DIR docs/results/NAME    # after qmacn-experiment
+    qmacn-results rebuild docs/results/NAME                # tables + figures from raw.tar.xz
+    qmacn-results rebuild-all docs/results                 # every report under docs/results
+    qmacn-results unpack docs/results/NAME EXPERIMENT_DIR  # to grow it in a later session
 
 ``pack`` stores every run's per-episode metrics (metrics.csv, to 7 significant digits), evaluations
 (eval_*.npz: per-step curves and per-episode metrics of the greedy inference episodes) and summary.json,
 plus experiment.json (the resolved profile), in NAME/raw.tar.xz (xz-compressed; no networks).
 ``rebuild`` unpacks that archive into a temporary experiment folder and runs the same report as
-``qmacn-experiment --report-only`` (qmacn_ros.experiments.report.write_report), writing NAME/results.md
-and NAME/figures/*.png. ``rebuild-all`` rebuilds every such folder under a root, each once (also one
-reached through a symlink; a study's own ``uN`` folders only where they hold a results.md), then every
-update-schedule study there (a folder with ``schedule.json``, ``scripts/schedule_study.py``): all the
-generated reports and figures docs/results.md quotes.
+``qmacn-experiment --report-only`` (qmacn_ros.experiments.report.write_report), writing NAME/results.md,
+NAME/report.json (its claims tables as data), NAME/figures/*.png and, where NAME holds the experiment's
+pre-stated claims (claims.yaml), NAME/claims.json. ``rebuild-all`` rebuilds every such folder under a root,
+each once (also one reached through a symlink; a study's own ``uN`` folders only where they hold a
+results.md), then every update-schedule study there (a folder with ``schedule.json``,
+:mod:`.schedule_study`): all the generated reports and figures docs/results.md quotes.
 ``unpack`` restores the archive's finished runs into a new experiment folder, so that ``qmacn-experiment
 --config NAME/profile.yaml --out EXPERIMENT_DIR`` skips them and trains only the rest of a grown plan (the
 way an experiment longer than a session continues from what is committed).
@@ -22,8 +22,6 @@ way an experiment longer than a session continues from what is committed).
 
 from __future__ import annotations
 
-import argparse
-import importlib.util
 import io
 import json
 import shutil
@@ -34,8 +32,12 @@ from pathlib import Path
 
 from qmacn_ros.experiments.experiment_cli import with_engine_of_old_folders
 from qmacn_ros.experiments.plan import experiment_plan
-from qmacn_ros.experiments.report import write_report
+from qmacn_ros.experiments.prestated import CLAIMS_FILE, load_claims
+from qmacn_ros.experiments.prestated_report import CLAIMS_JSON
+from qmacn_ros.experiments.report import REPORT_JSON, write_report
+from qmacn_ros.experiments.schedule_study import build as build_schedule_study
 from qmacn_ros.interface.profile import config_dict, load_config
+from qmacn_ros.schema import ConfigError
 
 RUN_FILES = ("metrics.csv", "summary.json", "eval_noisy.npz", "eval_noisy_strong.npz", "eval_trained.npz",
              "eval_untrained.npz")
@@ -68,7 +70,7 @@ def finished_runs(experiment: Path) -> list[Path]:
 def pack(experiment: Path, dest: Path) -> Path:
     """Write dest/raw.tar.xz with experiment.json and the small files of every finished run."""
     if not (experiment / "experiment.json").is_file():
-        raise SystemExit(f"{experiment} is not a qmacn-experiment folder (no experiment.json)")
+        raise ConfigError("", f"{experiment} is not a qmacn-experiment folder (no experiment.json)")
     dest.mkdir(parents=True, exist_ok=True)
     archive = dest / ARCHIVE
     runs = finished_runs(experiment)
@@ -95,7 +97,7 @@ def rebuild(dest: Path) -> Path:
     archive, profile = dest / ARCHIVE, dest / "profile.yaml"
     for needed in (archive, profile):
         if not needed.is_file():
-            raise SystemExit(f"missing {needed}")
+            raise ConfigError("", f"missing {needed}")
     project = load_config(profile)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -104,8 +106,12 @@ def rebuild(dest: Path) -> Path:
         stamp = with_engine_of_old_folders(json.loads((root / "experiment.json").read_text())["config"])
         if json.loads(json.dumps(config_dict(project))) != stamp:
             print(f"warning: {profile} differs from the profile the runs were made with", file=sys.stderr)
-        report = write_report(project, experiment_plan(project), root)
+        claims = load_claims(dest / CLAIMS_FILE) if (dest / CLAIMS_FILE).is_file() else None
+        report = write_report(project, experiment_plan(project), root, claims)
         shutil.copy(report, dest / "results.md")
+        shutil.copy(root / REPORT_JSON, dest / REPORT_JSON)
+        if claims is not None:
+            shutil.copy(root / CLAIMS_JSON, dest / CLAIMS_JSON)
         figures = dest / "figures"
         shutil.rmtree(figures, ignore_errors=True)
         shutil.copytree(root / "figures", figures)
@@ -117,9 +123,9 @@ def unpack(dest: Path, experiment: Path) -> list[Path]:
     """Extract dest/raw.tar.xz into the new folder ``experiment``; the finished runs restored."""
     archive = dest / ARCHIVE
     if not archive.is_file():
-        raise SystemExit(f"missing {archive}")
+        raise ConfigError("", f"missing {archive}")
     if experiment.exists() and any(experiment.iterdir()):
-        raise SystemExit(f"{experiment} is not empty: unpack into a new folder (nothing is overwritten)")
+        raise ConfigError("", f"{experiment} is not empty: unpack into a new folder (nothing is overwritten)")
     experiment.mkdir(parents=True, exist_ok=True)
     with tarfile.open(archive, "r:xz") as tar:
         tar.extractall(experiment, filter="data")
@@ -144,51 +150,16 @@ def experiment_folders(root: Path) -> list[Path]:
 
 
 def schedule_studies(root: Path) -> list[Path]:
-    """Every update-schedule study folder under root (the ones scripts/schedule_study.py wrote)."""
+    """Every update-schedule study folder under root (the ones :mod:`.schedule_study` wrote)."""
     return sorted(p.parent for p in root.rglob("schedule.json"))
 
 
 def rebuild_all(root: Path) -> list[Path]:
     """Rebuild every experiment report, then every schedule study, under root; the reports written."""
     if not root.is_dir():
-        raise SystemExit(f"{root} is not a folder")
+        raise ConfigError("", f"{root} is not a folder")
     experiments, studies = experiment_folders(root), schedule_studies(root)
     if not experiments:
-        raise SystemExit(f"{root}: no folder with {ARCHIVE} and profile.yaml")
+        raise ConfigError("", f"{root}: no folder with {ARCHIVE} and profile.yaml")
     written = [rebuild(folder) for folder in experiments]
-    if studies:
-        script = Path(__file__).with_name("schedule_study.py")
-        spec = importlib.util.spec_from_file_location("schedule_study", script)
-        schedule_study = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(schedule_study)
-        written += [schedule_study.build(study) for study in studies]
-    return written
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    sub = ap.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("pack", help="store the raw data of an experiment folder")
-    p.add_argument("experiment", type=Path)
-    p.add_argument("dest", type=Path)
-    r = sub.add_parser("rebuild", help="rebuild results.md and figures/ from the stored raw data")
-    r.add_argument("dest", type=Path)
-    a = sub.add_parser("rebuild-all", help="rebuild every report and schedule study under a folder")
-    a.add_argument("root", type=Path, nargs="?", default=Path("docs/results"))
-    u = sub.add_parser("unpack", help="restore the finished runs into a new experiment folder to grow it")
-    u.add_argument("dest", type=Path)
-    u.add_argument("experiment", type=Path)
-    args = ap.parse_args(argv)
-    if args.command == "pack":
-        pack(args.experiment, args.dest)
-    elif args.command == "rebuild":
-        rebuild(args.dest)
-    elif args.command == "unpack":
-        unpack(args.dest, args.experiment)
-    else:
-        rebuild_all(args.root)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return written + [build_schedule_study(study) for study in studies]

@@ -1,0 +1,91 @@
+# The findings table that opens docs/results.md: one answer per question (qmacn-results findings writes
+# the table from the reports named here; test/test_findings.py checks that the page equals it).
+# source: a folder under docs/results; table: prestated (its claims.json, claim = id), paper or controls
+# (its report.json, claim = the start of the claim's text), schedule (its schedule.json).
+# When an experiment with more seeds answers a question, point the question at it (one answer each).
+findings:
+  - question: Does QMACN reach a higher final reward than CMARL (the paper's schedule)?
+    experiment: Experiment 7
+    source: all_10k
+    table: paper
+    claim: QMACN (ideal) reaches a higher final total reward than CMARL
+  - question: Does QMACN beat the random walk?
+    experiment: Experiment 7
+    source: all_10k
+    table: paper
+    claim: QMACN (ideal) beats the random walk
+  - question: Does CMARL beat the random walk?
+    experiment: Experiment 7
+    source: all_10k
+    table: paper
+    claim: CMARL beats the random walk
+  - question: Does QMACN trained with dual noise beat CMARL?
+    experiment: Experiment 7
+    source: all_10k
+    table: paper
+    claim: QMACN w/ dual noise beats CMARL
+  - question: Under the paper's dual noise, does the dual-noise-trained fleet serve more users than the ideal-trained one?
+    experiment: Experiment 7
+    source: all_10k
+    table: paper
+    claim: in the noisy env, QMACN w/ dual noise serves more users than ideal QMACN
+  - question: Under strong dual noise, does the fleet trained in it serve more users than the ideal-trained one?
+    experiment: Experiment 7
+    source: all_10k
+    table: paper
+    claim: in the strong dual-noise env, QMACN w/ strong dual noise serves more users than ideal QMACN
+  - question: At 1 update round per episode, do quantum actors beat beta_a-bounded MLP actors (MLP critic)?
+    experiment: Experiment 7
+    source: all_10k
+    table: controls
+    claim: quantum actors over MLP actors with bounded logits
+  - question: At 16 update rounds per episode, do quantum actors beat beta_a-bounded MLP actors (MLP critic)?
+    experiment: Experiment 10
+    source: schedule_10k/u16
+    table: controls
+    claim: quantum actors over MLP actors with bounded logits
+  - question: Do quantum actors beat unbounded MLP actors (MLP critic)?
+    experiment: Experiment 7
+    source: all_10k
+    table: controls
+    claim: quantum actors over MLP actors, both with the MLP critic
+  - question: Does the quantum critic beat the MLP critic (quantum actors)?
+    experiment: Experiment 7
+    source: all_10k
+    table: controls
+    claim: quantum critic over MLP critic, both with quantum actors
+  - question: Does a learned critic beat a constant baseline (quantum actors)?
+    experiment: Experiment 7
+    source: all_10k
+    table: controls
+    claim: a learned critic over a constant baseline
+  - question: Does QMACN beat CMARL at the paper's width 64?
+    experiment: Experiment 7
+    source: all_10k
+    table: controls
+    claim: QMACN over CMARL at width 64
+  - question: Do 16 update rounds per episode lift QMACN over the paper's 1 (10 000 episodes)?
+    experiment: Experiments 8 and 10
+    source: schedule_10k
+    table: schedule
+    claim: "qmacn final reward: 16 > 1 rounds"
+  - question: Do 16 update rounds per episode lift CMARL over the paper's 1 (10 000 episodes)?
+    experiment: Experiments 8 and 10
+    source: schedule_10k
+    table: schedule
+    claim: "cmarl final reward: 16 > 1 rounds"
+  - question: Is the default actor learning rate 1e-3 better than 1e-2?
+    experiment: Experiment 7
+    source: all_10k
+    table: paper
+    claim: lr 0.001 beats lr 0.01
+  - question: Is the default actor learning rate 1e-3 better than 1e-4?
+    experiment: Experiment 7
+    source: all_10k
+    table: paper
+    claim: lr 0.001 beats lr 0.0001
+  - question: Do trained fleets keep more energy than untrained ones (average residual)?
+    experiment: Experiment 7
+    source: all_10k
+    table: paper
+    claim: trained fleets keep more energy than untrained ones (average residual)
