@@ -39,7 +39,7 @@ setup(
             "qmacn-analyze = qmacn_ros.bag.analyze:main",
             "qmacn-play = qmacn_ros.nodes.play:main",
             "qmacn-bag-repair = qmacn_ros.bag.repair:main",
-            "qmacn-keys = qmacn_ros.fleet.auth:main",
+            "qmacn-keys = qmacn_ros.tools.keys:main",
         ],
     },
 )

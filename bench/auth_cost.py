@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from qmacn_ros.fleet import auth
+from qmacn_ros.fleet import auth, key_files, signing
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "bench" / "results" / "auth_cost.json"
@@ -64,7 +64,7 @@ def _time_us(fn, n: int = 2000, batches: int = 7) -> float:
 def main() -> int:
     obs, moves, exp = _messages()
     with tempfile.TemporaryDirectory() as tmp:
-        auth.make_keys(tmp, N_UAVS)
+        key_files.make_keys(tmp, N_UAVS)
         sim = auth.sim_auth(True, tmp, N_UAVS)
         agents = [auth.agent_auth(True, tmp, m) for m in range(N_UAVS)]
         learner = auth.learner_auth(True, tmp, N_UAVS)
@@ -77,7 +77,7 @@ def main() -> int:
     from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
 
     ed_key = Ed25519PrivateKey.generate()
-    ed_pub, exp_bytes = ed_key.public_key(), auth.experience_bytes(exp)
+    ed_pub, exp_bytes = ed_key.public_key(), signing.experience_bytes(exp)
     ed_sig = ed_key.sign(exp_bytes)
     ops = {
         "sim: sign observation (HMAC)": _time_us(lambda: sim.sign_observation(obs[0])),
@@ -86,8 +86,8 @@ def main() -> int:
         "agent: check observation (HMAC)": _time_us(lambda: agents[0].accept_observation(obs[0])),
         "agent: sign move (HMAC)": _time_us(lambda: agents[0].sign_move(moves[0])),
         "learner: check experience (HMAC)": _time_us(lambda: learner.accept_experience(exp)),
-        "(Ed25519 sign of an experience, not used)": _time_us(lambda: ed_key.sign(auth.experience_bytes(exp)),
-                                                             n=300),
+        "(Ed25519 sign of an experience, not used)": _time_us(
+            lambda: ed_key.sign(signing.experience_bytes(exp)), n=300),
         "(Ed25519 check of an experience, not used)": _time_us(lambda: ed_pub.verify(ed_sig, exp_bytes),
                                                               n=300),
     }

@@ -23,7 +23,7 @@ marked ``(before)``: the speed before and after a change, in one run on one mach
 ``python -m qmacn_ros.nodes.<node>_node`` with that tree first on ``PYTHONPATH`` and its
 ``config/fleet.yaml``. Message authentication (#13) is off in every row (``-p authenticate:=false``)
 except the ``+ auth`` rows, the same fleets with authentication on (keys made by
-``qmacn_ros.fleet.auth.make_keys``): their ratio to the rows without is the cost of signing and checking.
+``qmacn_ros.fleet.key_files.make_keys``): their ratio to the rows without is the cost of signing and checking.
 
 Every row is reported against both echoes: ``vs echo`` (the single_threaded bare echo, the goal's
 baseline) and ``vs same`` (the echo on the row's own executor).
@@ -202,7 +202,7 @@ def _auth_args(auth: bool, tmp: Path) -> list[str]:
         return ["-p", "authenticate:=false"]
     keys = tmp / "keys"
     if not keys.is_dir():
-        from qmacn_ros.fleet.auth import make_keys
+        from qmacn_ros.fleet.key_files import make_keys
 
         make_keys(keys, N_AGENTS)
     return ["-p", "authenticate:=true", "-p", f"key_dir:={keys}"]

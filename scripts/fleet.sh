@@ -42,7 +42,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 MOVE_TIMEOUT="" STEP_PERIOD="" OUT="" DOMAIN_ID=""
 TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS="" RESPAWN_DELAY=1 MAX_RESPAWNS=3 SYNC=episode
 HOSTS=0 DISCOVERY=subnet REPAIR=fast LOSS=0 FLAPS=() HOSTS_STATE=""
-POLICY="" POLICY_FILE=""  # --policy: qmacn_ros/fleet/policy_file.py
+POLICY="" POLICY_FILE=""  # --policy: qmacn_ros/fleet/policy_file.py, tools/policy_check.py
 ALGO=qmacn  # --algo: checked against the registry by the policy check below (it imports the registry anyway)
 
 say() { printf '\033[1m[fleet]\033[0m %s\n' "$*"; }
@@ -97,7 +97,7 @@ if [[ -n "$DOMAIN_ID" ]]; then
 else
     DOMAIN_ID=$((101 + RANDOM % 100))
 fi
-if ((HOSTS)); then  # hosts: qmacn_ros/fleet/hosts.py
+if ((HOSTS)); then  # hosts: qmacn_ros/tools/hosts.py
     ((EUID == 0)) || die "--hosts makes a network namespace per host: it needs root (the one-host mode does not)"
     [[ "$DISCOVERY" == subnet || "$DISCOVERY" == static ]] || die "--discovery must be subnet or static, got '$DISCOVERY'"
     [[ "$REPAIR" == fast || "$REPAIR" == default ]] || die "--repair must be fast or default, got '$REPAIR'"
@@ -138,7 +138,7 @@ from qmacn_ros.interface.profile import resolve_profile
 print(load_env_config(str(resolve_profile(sys.argv[1]))).world.n_uavs)' "$PROFILE")" || die "cannot read the profile"
 for spec in "${FLAPS[@]}"; do ((${spec%%:*} < N_UAVS)) || die "--link-flap UAV must be below $N_UAVS: '$spec'"; done
 policy_rc=0  # check --algo, resolve --policy and load it into the algorithm's actors as the learner will: exit 2
-POLICY_FILE="$(python -m qmacn_ros.fleet.policy_file check "${POLICY:-default}" --profile "$PROFILE" \
+POLICY_FILE="$(python -m qmacn_ros.tools.policy_check check "${POLICY:-default}" --profile "$PROFILE" \
     --training "$TRAINING" --algo "$ALGO" --write "$OUT/policy.json" 2> "$OUT/logs/policy.log")" || policy_rc=$?
 if ((policy_rc)); then
     cat "$OUT/logs/policy.log" >&2; die "cannot fly --policy ${POLICY:-default} with --algo $ALGO (see above)"
@@ -146,7 +146,7 @@ fi
 AUTH_ARGS=(-p "authenticate:=false")  # authentication (qmacn_ros/fleet/auth.py): keys per run unless --keys
 if ((AUTH)); then
     if [[ -z "$KEYS" ]]; then
-        KEYS="$OUT/keys"; python -m qmacn_ros.fleet.auth "$KEYS" --uavs "$N_UAVS" > /dev/null || die "cannot make keys"
+        KEYS="$OUT/keys"; python -m qmacn_ros.tools.keys "$KEYS" --uavs "$N_UAVS" > /dev/null || die "cannot make keys"
     fi
     [[ -d "$KEYS" ]] || die "key folder not found: $KEYS"
     AUTH_ARGS=(-p "authenticate:=true" -p "key_dir:=$(cd "$KEYS" && pwd)")
@@ -169,7 +169,7 @@ declare -A CMDS=() RESPAWNS=() DUE=()  # per process: its command (for a restart
 start() {  # start NAME EXE ARGS...: run EXE in the background, output to logs/NAME.log (a restart: same NAME)
     local name="$1" exe; exe="$(executable "$2")"; CMDS[$name]="$(printf '%q ' "${@:2}")"; shift 2
     local host=()  # with --hosts: ip netns exec <its host> env <its discovery settings>
-    [[ -z "$HOSTS_STATE" ]] || mapfile -t host < <(python -m qmacn_ros.fleet.hosts prefix --state "$HOSTS_STATE" --process "$name")
+    [[ -z "$HOSTS_STATE" ]] || mapfile -t host < <(python -m qmacn_ros.tools.hosts prefix --state "$HOSTS_STATE" --process "$name")
     "${PDEATH[@]}" "${host[@]}" "${LAUNCH[@]}" "$exe" "$@" >> "$OUT/logs/$name.log" 2>&1 &
     echo "$name $!" >> "$OUT/pids"  # for whoever needs to check on them (the tests)
     local i
@@ -209,13 +209,13 @@ cleanup() {
     ((CLEANED)) && return
     CLEANED=1
     if ((${#PIDS[@]})); then stop_all; fi
-    [[ -z "$HOSTS_STATE" ]] || python -m qmacn_ros.fleet.hosts down --state "$HOSTS_STATE" || true
+    [[ -z "$HOSTS_STATE" ]] || python -m qmacn_ros.tools.hosts down --state "$HOSTS_STATE" || true
 }
 trap cleanup EXIT
 trap 'say "interrupted: stopping every process"; cleanup; exit 130' INT TERM HUP
 if ((HOSTS)); then
     HOSTS_STATE="$OUT/hosts.json"
-    python -m qmacn_ros.fleet.hosts up --run "f$$" --uavs "$N_UAVS" --discovery "$DISCOVERY" --loss "$LOSS" \
+    python -m qmacn_ros.tools.hosts up --run "f$$" --uavs "$N_UAVS" --discovery "$DISCOVERY" --loss "$LOSS" \
         --repair "$REPAIR" --state "$HOSTS_STATE" || { say "FAILED: could not make the hosts"; exit 1; }
 fi
 
@@ -260,7 +260,7 @@ SIM_ARGS=(--ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "training_episode
 start sim sim "${SIM_ARGS[@]}"
 SIM_PID="${PIDS[-1]}"
 for spec in "${FLAPS[@]}"; do  # each stays up (restoring the link when stopped) like the other children
-    "${PDEATH[@]}" python -m qmacn_ros.fleet.hosts flap --state "$HOSTS_STATE" --spec "$spec" --after-log "$OUT/logs/sim.log" \
+    "${PDEATH[@]}" python -m qmacn_ros.tools.hosts flap --state "$HOSTS_STATE" --spec "$spec" --after-log "$OUT/logs/sim.log" \
         --pattern "every peer is up" > "$OUT/logs/flap_${spec%%:*}.log" 2>&1 &
     NAMES+=("flap_${spec%%:*}") PIDS+=("$!")
     echo "flap_${spec%%:*} $!" >> "$OUT/pids"

@@ -19,7 +19,7 @@ pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/
 from fleet_profile import N_UAVS, ROOT, STEPS, write_small_profile  # the small profile (no rclpy there)
 from rclpy.parameter import Parameter
 
-from qmacn_ros.fleet.auth import make_keys
+from qmacn_ros.fleet.key_files import make_keys
 from qmacn_ros.nodes.agent_node import AgentNode
 from qmacn_ros.nodes.learner_node import LearnerNode
 from qmacn_ros.nodes.sim_node import SimNode

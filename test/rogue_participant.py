@@ -20,7 +20,7 @@ from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
 from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.fleet import auth
+from qmacn_ros.fleet import signing
 from qmacn_ros.interface import parameters
 from qmacn_ros.nodes import qos
 
@@ -73,7 +73,7 @@ class Rogue:
                 ranks=msg.ranks, shape_dims=msg.shape_dims, checksum=parameters.checksum(values),
                 profile_digest=msg.profile_digest, signature=msg.signature)  # the digest is no secret
             if own_signature:
-                forged.signature = self.own_key.sign(auth.parameters_bytes(forged))
+                forged.signature = self.own_key.sign(signing.parameters_bytes(forged))
             self.param_pub.publish(forged)
             self.sent["parameters"] += 1
 

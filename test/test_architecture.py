@@ -67,8 +67,24 @@ def test_core_imports_only_downward():
                 offenders.append(f"{path.relative_to(PACKAGE)} -> {target}")
             if layer in LAYERS and target in ABOVE_THE_CORE:
                 offenders.append(f"{path.relative_to(PACKAGE)} -> {target}")
-            if layer in ("bag", "fleet") and target in ("nodes", "tools"):
+            if (layer in ("bag", "fleet") and target == "nodes") or (layer != "tools" and target == "tools"):
                 offenders.append(f"{path.relative_to(PACKAGE)} -> {target}")
+    assert offenders == []
+
+
+def test_fleet_holds_no_command_line_or_root_only_code():
+    """Operations tools (argument parsing, mains, network namespaces as root) live in qmacn_ros/tools/."""
+    offenders = []
+    for path in (PACKAGE / "fleet").rglob("*.py"):
+        tree = ast.parse(path.read_text(), filename=str(path))
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.FunctionDef) and node.name == "main") or (
+                    isinstance(node, ast.Attribute) and node.attr == "geteuid") or (
+                    isinstance(node, ast.Compare) and isinstance(node.left, ast.Name)
+                    and node.left.id == "__name__"):
+                offenders.append(f"{path.relative_to(PACKAGE)}:{node.lineno}")
+        if "argparse" in _imports(path):
+            offenders.append(f"{path.relative_to(PACKAGE)}: imports argparse")
     assert offenders == []
 
 

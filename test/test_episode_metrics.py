@@ -26,9 +26,11 @@ from qmacn_ros.experiments.rollout import Evaluation, run_episodes
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import CSV_COLUMNS, train
 from qmacn_ros.fleet.metrics import EpisodeSummary
+from qmacn_ros.fleet.peers import Peers
 from qmacn_ros.fleet.schedule import episode_seed
 from qmacn_ros.fleet.settings import SimSettings
-from qmacn_ros.fleet.sim_loop import DONE, Peers, SimLoop, write_summary
+from qmacn_ros.fleet.sim_loop import DONE, SimLoop
+from qmacn_ros.fleet.sim_summary import write_summary
 from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import build, load_section

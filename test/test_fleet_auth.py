@@ -1,4 +1,5 @@
-"""qmacn_ros.fleet.auth without ROS: signatures checked against independent computations.
+"""qmacn_ros.fleet.auth, signing, key_files, guard and qmacn-keys without ROS: signatures checked against
+independent computations.
 
 Ed25519 signatures are checked with PyNaCl (libsodium), HMACs with ``cryptography``'s HMAC, and the
 signed byte strings against encodings written out here field by field with ``struct``.
@@ -20,9 +21,10 @@ import pytest
 from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives import hmac as crypto_hmac
 
-from qmacn_ros.fleet import auth
+from qmacn_ros.fleet import auth, guard, key_files, signing
 from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.schema import ConfigError
+from qmacn_ros.tools import keys as keys_cli
 
 nacl_signing = pytest.importorskip("nacl.signing")
 
@@ -32,7 +34,7 @@ N_UAVS = 3
 @pytest.fixture(scope="module")
 def keys(tmp_path_factory):
     d = tmp_path_factory.mktemp("keys") / "fleet"
-    auth.make_keys(d, N_UAVS)
+    key_files.make_keys(d, N_UAVS)
     return d
 
 
@@ -97,7 +99,7 @@ def test_move_bytes_field_by_field():
     m = _move()
     expected = (b"qmacn/move/1\0" + struct.pack("<IIBBQ", 2, 7, 1, 3, 4) + struct.pack("<I", 5)
                 + np.array([0.1, 0.2, 0.3, 0.25, 0.15], "<f4").tobytes() + b"\x00")
-    assert auth.move_bytes(m) == expected
+    assert signing.move_bytes(m) == expected
 
 
 def test_observation_bytes_field_by_field():
@@ -105,7 +107,7 @@ def test_observation_bytes_field_by_field():
     expected = (b"qmacn/observation/1\0" + struct.pack("<IIB", 2, 7, 1) + struct.pack("<I", 6)
                 + (np.arange(6, dtype="<f4") * 10.5).tobytes() + b"\x01\x01" + struct.pack("<f", 0.25)
                 + struct.pack("<I", 8) + b"0123abcd")
-    assert auth.observation_bytes(o) == expected
+    assert signing.observation_bytes(o) == expected
 
 
 def test_parameters_bytes_field_by_field():
@@ -117,7 +119,7 @@ def test_parameters_bytes_field_by_field():
                 + struct.pack("<I", 2) + s("w") + s("b")
                 + struct.pack("<I", 2) + bytes([2, 1]) + struct.pack("<I", 3) + struct.pack("<3I", 2, 4, 4)
                 + struct.pack("<I", p.checksum) + s("0123abcd"))
-    assert auth.parameters_bytes(p) == expected
+    assert signing.parameters_bytes(p) == expected
 
 
 def test_array_types_give_the_same_bytes():
@@ -127,10 +129,10 @@ def test_array_types_give_the_same_bytes():
     e2.state = array.array("f", e1.state.tobytes())
     e2.actions = array.array("B", e1.actions)
     e2.observations = [float(x) for x in e1.observations]
-    assert auth.experience_bytes(e1) == auth.experience_bytes(e2)
+    assert signing.experience_bytes(e1) == signing.experience_bytes(e2)
     p1, p2 = _params(), _params()
     p2.ranks, p2.shape_dims = [2, 1], array.array("I", [2, 4, 4])
-    assert auth.parameters_bytes(p1) == auth.parameters_bytes(p2)
+    assert signing.parameters_bytes(p1) == signing.parameters_bytes(p2)
 
 
 # ---------------------------------------------------------------------------- signatures, independently
@@ -140,9 +142,10 @@ def test_parameter_signature_is_ed25519_checked_by_pynacl(keys):
     _, _, learner, _ = _guards(keys)
     p = learner.sign_parameters(_params())
     assert len(p.signature) == 64
-    nacl_signing.VerifyKey(_raw_public(keys / "learner.pub")).verify(auth.parameters_bytes(p), p.signature)
+    nacl_signing.VerifyKey(_raw_public(keys / "learner.pub")).verify(signing.parameters_bytes(p), p.signature)
     # Ed25519 is deterministic: libsodium with the same seed makes the same signature
-    ref = nacl_signing.SigningKey(_raw_private(keys / "learner.key")).sign(auth.parameters_bytes(p)).signature
+    ref = nacl_signing.SigningKey(_raw_private(keys / "learner.key")).sign(
+        signing.parameters_bytes(p)).signature
     assert ref == p.signature
 
 
@@ -150,7 +153,7 @@ def test_pynacl_signed_packet_accepted_by_agent(keys):
     agent, _, _, _ = _guards(keys)
     p = _params()
     p.signature = nacl_signing.SigningKey(_raw_private(keys / "learner.key")).sign(
-        auth.parameters_bytes(p)).signature
+        signing.parameters_bytes(p)).signature
     assert agent.accept_parameters(p)
     assert agent.counts() == {}
 
@@ -159,11 +162,11 @@ def test_experience_hmac_checked_by_cryptography(keys):
     _, sim, learner, _ = _guards(keys)
     e = sim.sign_experience(_experience())
     key = bytes.fromhex((keys / "experience.key").read_text().strip())
-    assert e.signature == _crypto_hmac(key, auth.experience_bytes(e))
+    assert e.signature == _crypto_hmac(key, signing.experience_bytes(e))
     assert learner.accept_experience(e)
     other = copy.deepcopy(e)  # an agent's key is not the experience key
     other.signature = _crypto_hmac(bytes.fromhex((keys / "uav_1.key").read_text().strip()),
-                                   auth.experience_bytes(e))
+                                   signing.experience_bytes(e))
     assert not learner.accept_experience(other)
 
 
@@ -171,10 +174,10 @@ def test_move_and_observation_hmac_checked_by_cryptography(keys):
     agent, sim, _, _ = _guards(keys)
     key = bytes.fromhex((keys / "uav_1.key").read_text().strip())
     m = agent.sign_move(_move())
-    assert m.signature == _crypto_hmac(key, auth.move_bytes(m))
+    assert m.signature == _crypto_hmac(key, signing.move_bytes(m))
     assert sim.accept_move(m)
     o = sim.sign_observation(_observation())
-    assert o.signature == _crypto_hmac(key, auth.observation_bytes(o))
+    assert o.signature == _crypto_hmac(key, signing.observation_bytes(o))
     assert agent.accept_observation(o)
 
 
@@ -201,7 +204,7 @@ def test_rogue_parameter_packet_rejected(keys):
     assert not agent.accept_parameters(unsigned)
     own_key = copy.deepcopy(rogue)  # signed with a key of the rogue's own
     from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
-    own_key.signature = Ed25519PrivateKey.generate().sign(auth.parameters_bytes(own_key))
+    own_key.signature = Ed25519PrivateKey.generate().sign(signing.parameters_bytes(own_key))
     assert not agent.accept_parameters(own_key)
     assert agent.accept_parameters(genuine)
     assert agent.counts() == {"auth_bad_signature": 4, "auth_missing_signature": 1}
@@ -275,7 +278,7 @@ def test_signature_of_one_type_does_not_verify_as_another(keys):
     agent, _, _, _ = _guards(keys)
     key = bytes.fromhex((keys / "uav_1.key").read_text().strip())
     o = _observation()
-    o.signature = auth.hmac_tag(key, auth.move_bytes(_move()))
+    o.signature = signing.hmac_tag(key, signing.move_bytes(_move()))
     assert not agent.accept_observation(o)
 
 
@@ -295,7 +298,7 @@ def test_enabled_without_keys_is_a_config_error(tmp_path):
         auth.agent_auth(True, "", 0)
     with pytest.raises(ConfigError, match=r"sim.key_dir.*not found"):
         auth.sim_auth(True, str(tmp_path), 2)
-    auth.make_keys(tmp_path / "k", 2)
+    key_files.make_keys(tmp_path / "k", 2)
     with pytest.raises(ConfigError, match=r"sim.key_dir.*uav_2.key"):
         auth.sim_auth(True, str(tmp_path / "k"), 3)
 
@@ -324,7 +327,7 @@ def test_key_files_modes_and_manifest(keys):
 
 
 def test_loose_private_key_refused(tmp_path):
-    auth.make_keys(tmp_path, 1)
+    key_files.make_keys(tmp_path, 1)
     os.chmod(tmp_path / "learner.key", 0o644)
     with pytest.raises(ConfigError, match=r"learner.key_dir.*chmod 600"):
         auth.learner_auth(True, str(tmp_path))
@@ -336,18 +339,18 @@ def test_loose_private_key_refused(tmp_path):
 
 def test_qmacn_keys_cli(tmp_path, capsys):
     d = tmp_path / "run" / "keys"
-    assert auth.main([str(d), "--uavs", "2"]) == 0
+    assert keys_cli.main([str(d), "--uavs", "2"]) == 0
     assert sorted(p.name for p in d.iterdir()) == ["experience.key", "fleet.json", "learner.key",
                                                    "learner.pub", "uav_0.key", "uav_0.pub", "uav_0.sign",
                                                    "uav_1.key", "uav_1.pub", "uav_1.sign"]
     before = (d / "learner.key").read_bytes()
-    assert auth.main([str(d), "--uavs", "2"]) == 1  # never overwrites silently
+    assert keys_cli.main([str(d), "--uavs", "2"]) == 1  # never overwrites silently
     assert "--force" in capsys.readouterr().out
     assert (d / "learner.key").read_bytes() == before
-    assert auth.main([str(d), "--uavs", "2", "--force"]) == 0
+    assert keys_cli.main([str(d), "--uavs", "2", "--force"]) == 0
     assert (d / "learner.key").read_bytes() != before
     assert stat.S_IMODE(os.stat(d / "learner.key").st_mode) == 0o600
-    assert auth.main([str(tmp_path / "default")]) == 0  # the default profile's UAV count
+    assert keys_cli.main([str(tmp_path / "default")]) == 0  # the default profile's UAV count
     assert json.loads((tmp_path / "default" / "fleet.json").read_text())["n_uavs"] >= 1
 
 
@@ -362,7 +365,7 @@ def test_status_words_signed_and_checked_by_pynacl(keys):
     sig = struct.pack("<8Q", *signed[2:])
     expected_bytes = (b"qmacn/status/1\0" + struct.pack("<I", 5) + b"agent" + struct.pack("<iI", 1, 2)
                       + struct.pack("<2Q", *words))
-    assert auth.status_bytes("agent", 1, words) == expected_bytes
+    assert signing.status_bytes("agent", 1, words) == expected_bytes
     nacl_signing.VerifyKey(_raw_public(keys / "uav_1.pub")).verify(expected_bytes, sig)
     assert sim.accept_status("AgentStatus", signed, 1) == words
     assert learner.accept_agent_status(signed) == words  # any agent's key (the learner's topic loop)
@@ -395,7 +398,7 @@ def test_forged_status_rejected(keys):
 def test_rate_limited_log_with_a_fake_clock():
     now = [0.0]
     lines = []
-    log = auth.RateLimitedLog(lines.append, interval_s=1.0, clock=lambda: now[0])
+    log = guard.RateLimitedLog(lines.append, interval_s=1.0, clock=lambda: now[0])
     assert log("a")
     now[0] = 0.5
     assert not log("b")

@@ -15,7 +15,7 @@ import pytest
 from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim
 from rogue_participant import ROGUE_VERSION, Rogue
 
-from qmacn_ros.fleet import auth
+from qmacn_ros.fleet import guard
 
 pytestmark = pytest.mark.slow  # in-process fleets, three of them: ~25 s
 
@@ -63,14 +63,15 @@ def test_rogue_changes_nothing_and_is_counted(ros, profile):
     # moves: unsigned (as the learner statuses), and with the sim's tag of the observation replayed (as
     # the agent statuses, whose 8 signature words are zeros)
     rejected = sim.auth.counts()
-    assert set(rejected) == {auth.Reason.MISSING, auth.Reason.BAD_SIGNATURE}
-    assert rejected[auth.Reason.MISSING] >= rogue.sent["moves"] // 2 + 1
-    assert rejected[auth.Reason.BAD_SIGNATURE] >= rogue.sent["moves"] // 2 + N_UAVS
+    assert set(rejected) == {guard.Reason.MISSING, guard.Reason.BAD_SIGNATURE}
+    assert rejected[guard.Reason.MISSING] >= rogue.sent["moves"] // 2 + 1
+    assert rejected[guard.Reason.BAD_SIGNATURE] >= rogue.sent["moves"] // 2 + N_UAVS
     assert sim.statistics()["auth_rejections"] == rejected
     # the agents: every forged packet for their own UAV and every injected observation
     per_agent = [a.auth.counts() for a in agents]
-    assert all(set(c) == {auth.Reason.BAD_SIGNATURE} and c[auth.Reason.BAD_SIGNATURE] >= 2 for c in per_agent)
-    assert learner.auth.counts()[auth.Reason.BAD_SIGNATURE] >= rogue.sent["experiences"]
+    bad = guard.Reason.BAD_SIGNATURE
+    assert all(set(c) == {bad} and c[bad] >= 2 for c in per_agent)
+    assert learner.auth.counts()[guard.Reason.BAD_SIGNATURE] >= rogue.sent["experiences"]
 
 
 def test_without_authentication_the_rogue_takes_over(ros, profile):

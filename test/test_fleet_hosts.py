@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 from test_fleet_script import interruptible
 
-from qmacn_ros.fleet import hosts
+from qmacn_ros.tools import hosts
 
 ROOT = Path(__file__).resolve().parents[1]
 FLEET = ROOT / "scripts" / "fleet.sh"

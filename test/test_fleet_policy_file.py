@@ -18,6 +18,7 @@ from qmacn_ros.learning.checkpoint import checkpoint_dict, save_checkpoint
 from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.networks import NetworkSizes, build_networks
 from qmacn_ros.schema import ConfigError
+from qmacn_ros.tools import policy_check
 
 DEFAULT_PROFILE = ROOT / "config" / "default.yaml"
 
@@ -209,8 +210,8 @@ def test_shipped_policy_is_installed_where_setup_py_puts_it():
 
 
 def run_check(capsys, *args) -> tuple[int, str, str]:
-    """``python -m qmacn_ros.fleet.policy_file check ARGS`` (in process: the CLI is its main)."""
-    code = policy_file.main(["check", *args])
+    """``python -m qmacn_ros.tools.policy_check check ARGS`` (in process: the CLI is its main)."""
+    code = policy_check.main(["check", *args])
     captured = capsys.readouterr()
     return code, captured.out, captured.err
 

@@ -8,19 +8,13 @@ from fleet_profile import N_UAVS, STEPS
 
 from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.fleet import lockstep
-from qmacn_ros.fleet.auth import Guard
 from qmacn_ros.fleet.drops import DropCounter
+from qmacn_ros.fleet.guard import Guard
+from qmacn_ros.fleet.peers import Peers
 from qmacn_ros.fleet.schedule import episode_seed
 from qmacn_ros.fleet.settings import SimSettings
-from qmacn_ros.fleet.sim_loop import (
-    DONE,
-    RUNNING,
-    SYNCING,
-    WAITING,
-    ExperienceOut,
-    Peers,
-    SimLoop,
-)
+from qmacn_ros.fleet.sim_effects import ExperienceOut
+from qmacn_ros.fleet.sim_loop import DONE, RUNNING, SYNCING, WAITING, SimLoop
 from qmacn_ros.interface import topics
 from qmacn_ros.interface.profile import profile_digest
 from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
@@ -284,7 +278,7 @@ def test_all_uavs_dead_advance_without_moves(profile):
 def test_done_line_and_summary_file(profile, tmp_path):
     import json
 
-    from qmacn_ros.fleet.sim_loop import done_line, report, write_summary
+    from qmacn_ros.fleet.sim_summary import done_line, report, write_summary
 
     loop, _ = started(profile, training_episodes=0, inference_episodes=1)
     for k in range(STEPS):
@@ -321,7 +315,7 @@ def test_from_profile_builds_the_env_the_training_section_and_checks_the_depths(
 
 
 def test_peers_judged_from_the_graph_counts(profile):
-    from qmacn_ros.fleet.sim_loop import PeerCounts
+    from qmacn_ros.fleet.peers import PeerCounts
 
     def counts(obs=1, exp=1, views=0, params=1, moves=1, agents=(1, 1, 1), learner=1):
         return PeerCounts((obs,) * N_UAVS, exp, (views,) * 3, params, (moves,) * N_UAVS, agents, learner)

@@ -14,7 +14,7 @@ from fleet_helpers import N_UAVS, fleet_keys, make_agent, make_learner, make_sim
 from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noqa: E402
 
 from qmacn_ros.env.config import load_env_config  # noqa: E402
-from qmacn_ros.fleet import auth, lockstep, packing  # noqa: E402
+from qmacn_ros.fleet import auth, guard, lockstep, packing, signing  # noqa: E402
 from qmacn_ros.interface import parameters  # noqa: E402
 from qmacn_ros.interface.malformed import PROFILE_MISMATCH  # noqa: E402
 from qmacn_ros.interface.profile import profile_digest  # noqa: E402
@@ -51,7 +51,7 @@ def test_sim_drops_bad_moves_and_waits_for_good_ones(ros, profile):
     move(episode=1)
     move(probs=[0.5, float("nan"), 0.5, 0.0, 0.0])
     move(probs=[1.0, 0.0])
-    expected = {auth.Reason.UNKNOWN_SIGNER: 1, lockstep.ACTION_OUT_OF_RANGE: 1, lockstep.FUTURE_STEP: 2,
+    expected = {guard.Reason.UNKNOWN_SIGNER: 1, lockstep.ACTION_OUT_OF_RANGE: 1, lockstep.FUTURE_STEP: 2,
                 convert.NOT_FINITE: 1, convert.WRONG_SIZE: 1}
     assert ros.spin_until(lambda: sim.drops.as_dict() == expected), sim.drops.as_dict()
     assert sim.loop.stats.steps_done == 0 and sim.loop.lockstep.missing() == (0, 1, 2)
@@ -80,7 +80,8 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
     def obs(values=good, uav_id=1, step=0, explore=True, epsilon=0.1, digest=agent.digest):
         msg = convert.observation_msg(tap.get_clock().now().to_msg(), 0, step, uav_id, values, True, explore,
                                       epsilon, profile_digest=digest)
-        msg.signature = auth.hmac_tag(SIM_SIGNER.uav_keys[1], auth.observation_bytes(msg))  # agent 1's key
+        msg.signature = signing.hmac_tag(SIM_SIGNER.uav_keys[1],  # agent 1's key
+                                         signing.observation_bytes(msg))
         obs_pub.publish(msg)
 
     obs(uav_id=2)

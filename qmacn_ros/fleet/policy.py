@@ -26,8 +26,8 @@ import numpy as np
 import torch
 
 from qmacn_ros.fleet import packing
-from qmacn_ros.fleet.auth import RateLimitedLog
 from qmacn_ros.fleet.drops import DropCounter
+from qmacn_ros.fleet.guard import RateLimitedLog
 from qmacn_ros.interface import parameters
 from qmacn_ros.interface.malformed import MalformedError
 from qmacn_ros.learning.actions import epsilon_greedy

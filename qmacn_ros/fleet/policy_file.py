@@ -23,7 +23,7 @@ the fleet's network's (``architecture()``); otherwise, or when the file is missi
 (the node exits 2).
 
 ``scripts/fleet.sh --policy trained|untrained|FILE`` resolves its argument with :func:`resolve` and
-checks it with ``python -m qmacn_ros.fleet.policy_file check`` before it starts anything. ``trained`` is
+checks it with ``python -m qmacn_ros.tools.policy_check check`` before it starts anything. ``trained`` is
 the policy shipped with the package for the fleet's algorithm: ``share/qmacn_ros/policies/<algo>_default.pt``
 (installed by setup.py from the source tree's ``policies/``; the source tree's file when the package is
 not installed). Only QMACN's, ``qmacn_default.pt``, is shipped. No rclpy here (tested in
@@ -32,13 +32,11 @@ not installed). Only QMACN's, ``qmacn_default.pt``, is shipped. No rclpy here (t
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import datetime as _dt
 import hashlib
 import json
 import subprocess
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -307,55 +305,3 @@ def export_policy(checkpoint_path: str | Path, out_path: str | Path, commit: str
     body = policy_dict(checkpoint_path, commit, note)
     save_checkpoint(out_path, body)
     return body
-
-
-# ---------------------------------------------------------------------------------------- command line
-def check(path: Path, profile: str, algo: str = "qmacn") -> PolicyInfo:
-    """Load ``path`` into the networks the fleet's ``profile`` builds for ``algo`` (what the learner does)."""
-    from qmacn_ros.env.mobile_access import N_ACTIONS
-    from qmacn_ros.interface.profile import load_config, resolve_profile
-    from qmacn_ros.learning.networks import NetworkSizes, build_networks
-
-    resolved = resolve_profile(profile)
-    p = load_config(resolved)
-    sizes = NetworkSizes(p.env.world.n_uavs, p.env.obs_dim, p.env.state_dim, N_ACTIONS)
-    actors, _ = build_networks(algo, p.actor, p.critic, p.training, sizes, 0)
-    return load_into(path, actors, resolved, algo=algo)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m qmacn_ros.fleet.policy_file check SPEC [--profile P] [--training N] [--algo A]
-    [--write J]``: prints the file to load (empty line: none) on stdout, the sentence on stderr; exit 2
-    naming the file when it cannot be flown."""
-    from qmacn_ros.fleet.settings import algorithms
-
-    parser = argparse.ArgumentParser(prog="python -m qmacn_ros.fleet.policy_file")
-    sub = parser.add_subparsers(dest="command", required=True)
-    c = sub.add_parser("check", help="resolve and check fleet.sh's --policy")
-    c.add_argument("spec")
-    c.add_argument("--profile", default="")
-    c.add_argument("--training", type=int, default=0)
-    c.add_argument("--algo", default="qmacn", choices=algorithms(), help="the fleet's algorithm (--algo)")
-    c.add_argument("--write", default="", help="write what was resolved (JSON) here")
-    args = parser.parse_args(argv)
-    try:
-        path, sentence = resolve(args.spec, args.training, args.algo)
-        info = check(path, args.profile, args.algo) if path is not None else None
-    except (ValueError, ConfigError) as exc:
-        print(f"policy: {exc}", file=sys.stderr)
-        return 2
-    print(f"policy: {sentence}" + (f" ({info.describe()})" if info else ""), file=sys.stderr)
-    for warning in info.warnings if info else ():
-        print(f"policy: warning: {warning}", file=sys.stderr)
-    if args.write:
-        record = {"spec": args.spec or DEFAULT, "file": str(path) if path else None, "sentence": sentence}
-        if info is not None:
-            record.update(kind=info.kind, algo=info.algo, sha256=file_sha256(path), source=info.source,
-                          warnings=list(info.warnings))
-        Path(args.write).write_text(json.dumps(record, indent=2, default=str) + "\n")
-    print(path if path is not None else "")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -2,10 +2,12 @@
 
 :class:`SimLoop` owns the environment (``MobileAccessEnv``, batch 1) and the :class:`Lockstep`. Every
 method takes the input (a move, a status, a clock value ``now`` in seconds of any monotonic clock) and
-returns the *effects* the node carries out, in order: publish these observations (:class:`OpenStep`),
-these views (:class:`Views`), this experience (:class:`ExperienceOut`), these metrics
-(:class:`MetricsOut`), log this (:class:`Log`), finish (:class:`Finish`). The node (``nodes/sim_node.py``)
-only converts and publishes; the loop is unit-tested with a fake clock (``test/test_fleet_sim_loop.py``).
+returns the *effects* the node carries out, in order (:mod:`qmacn_ros.fleet.sim_effects`): publish these
+observations (``OpenStep``), these views (``Views``), this experience (``ExperienceOut``), these metrics
+(``MetricsOut``), log this (``Log``), finish (``Finish``). What the graph shows of the peers is
+:mod:`qmacn_ros.fleet.peers`, the run statistics' summary :mod:`qmacn_ros.fleet.sim_summary`. The node
+(``nodes/sim_node.py``) only converts and publishes; the loop is unit-tested with a fake clock
+(``test/test_fleet_sim_loop.py``).
 
 Phases: ``waiting`` (for every peer, then ``startup_settle_s``; or the startup timeout) -> ``syncing``
 (episode boundary, ``sync: episode`` only) -> ``running`` (one step open at a time, or held by
@@ -27,8 +29,7 @@ backpressure / pacing / a pause) -> ... -> ``done``.
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -39,8 +40,11 @@ from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
 from qmacn_ros.fleet.effects import Log
 from qmacn_ros.fleet.lockstep import Lockstep
 from qmacn_ros.fleet.metrics import EpisodeSummary
+from qmacn_ros.fleet.peers import PeerCounts, Peers
 from qmacn_ros.fleet.schedule import INFERENCE, TRAINING, episode_seed, mode_of
 from qmacn_ros.fleet.settings import MAX_STEPS_AHEAD, SYNC_EPISODE, SimSettings
+from qmacn_ros.fleet.sim_effects import ExperienceOut, Finish, MetricsOut, OpenStep, Views
+from qmacn_ros.fleet.sim_summary import RunStats
 from qmacn_ros.interface import topics
 from qmacn_ros.interface.profile import profile_digest
 from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
@@ -48,80 +52,11 @@ from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import load_section
 
 if TYPE_CHECKING:  # only annotated: the loop itself never signs, checks or counts messages
-    from qmacn_ros.fleet.auth import Guard
     from qmacn_ros.fleet.drops import DropCounter
+    from qmacn_ros.fleet.guard import Guard
 
 WAITING, SYNCING, RUNNING, DONE = "waiting", "syncing", "running", "done"
-__all__ = ["DONE", "RUNNING", "SYNCING", "WAITING", "ExperienceOut", "Finish", "Log", "MetricsOut",
-           "OpenStep", "PeerCounts", "Peers", "SimLoop", "Views", "report"]
-
-
-# --- effects ---------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class OpenStep:
-    """Publish every UAV's observation of ``(episode, step)``."""
-
-    episode: int
-    step: int
-    observations: np.ndarray  # (M, obs_dim) raw
-    alive: np.ndarray  # (M,) bool
-    explore: bool
-    epsilon: float
-
-
-@dataclass(frozen=True)
-class Views:
-    """Publish the UAV and user states (and markers) of ``(episode, step)`` from ``out``."""
-
-    episode: int
-    step: int
-    out: StepOutput
-
-
-@dataclass(frozen=True)
-class ExperienceOut:
-    episode: int
-    step: int
-    state: np.ndarray
-    observations: np.ndarray
-    actions: np.ndarray
-    reward: float
-    next_state: np.ndarray
-    next_observations: np.ndarray
-    done: bool
-    terminal: bool
-
-
-@dataclass(frozen=True)
-class MetricsOut:
-    summary: EpisodeSummary
-
-
-@dataclass(frozen=True)
-class Finish:
-    code: int
-
-
-@dataclass(frozen=True)
-class Peers:
-    """What the node sees of the ROS graph (computed only while the loop waits for it)."""
-
-    ready: bool  # every agent, the learner and the recorder (as configured) matched the sim's topics
-    agents: tuple[bool, ...] = ()  # agent m publishes a policy status (waited for at a sync point)
-    learner: bool = True  # a learner status publisher exists (else a sync point does not wait for it)
-
-
-@dataclass(frozen=True)
-class PeerCounts:
-    """What the ROS graph shows of the sim's topics: the node counts, :meth:`SimLoop.peers` judges."""
-
-    observation_subs: tuple[int, ...]  # subscribers of each UAV's observation topic
-    experience_subs: int
-    view_subs: tuple[int, ...]  # of uav_states, users, episode_metrics (and markers when published)
-    parameter_pubs: int  # publishers of the actor parameters
-    move_pubs: tuple[int, ...]  # of each UAV's move topic
-    agent_status_pubs: tuple[int, ...]
-    learner_status_pubs: int
+__all__ = ["DONE", "RUNNING", "SYNCING", "WAITING", "SimLoop"]
 
 
 @dataclass
@@ -130,19 +65,6 @@ class _Sync:
     learner_boot: int | None  # the learner's boot id when the episode before started
     needs_learner: bool
     through: int  # the learner must have ingested episodes < through
-
-
-@dataclass
-class RunStats:
-    steps_done: int = 0
-    latencies: list[float] = field(default_factory=list)
-    sync_waits: int = 0
-    sync_wait_s: float = 0.0
-    sync_timeouts: int = 0
-    backpressure_waits: int = 0
-    backpressure_wait_s: float = 0.0
-    backpressure_timeouts: int = 0
-    restarts_seen: dict[str, int] = field(default_factory=dict)
 
 
 class SimLoop:
@@ -510,29 +432,3 @@ class SimLoop:
             "per_episode": [s.record() for s in self.summaries],
             **node,
         }
-
-
-def done_line(st: dict[str, Any]) -> str:
-    """The sim's last log line, from :meth:`SimLoop.statistics` (plus the node's ``dropped_moves``)."""
-    return (f"done: {st['episodes']} episodes, {st['steps']} steps, {st['steps_per_s']:.1f} steps/s, "
-            f"step latency p50 {st['latency_p50_ms']:.2f} ms p99 {st['latency_p99_ms']:.2f} ms, "
-            f"{st['move_timeouts']} move timeouts, {sum(st.get('dropped_moves', {}).values())} dropped "
-            "moves, "
-            f"sync waits {st['sync_wait_s']:.1f} s ({st['sync_timeouts']} timeouts), backpressure "
-            f"{st['backpressure_wait_s']:.1f} s, restarts seen {st['restarts_seen'] or 'none'}")
-
-
-def report(stats: dict[str, Any], summary_path: str | Path = "") -> str:
-    """Write ``stats`` to ``summary_path`` (if given) and return the sim's last log line."""
-    if summary_path:
-        write_summary(summary_path, stats)
-    return done_line(stats)
-
-
-def write_summary(path: str | Path, stats: dict[str, Any]) -> None:
-    """Write the run statistics as JSON, atomically (a reader never sees half a file)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(stats, indent=2))
-    tmp.replace(path)

@@ -12,13 +12,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from qmacn_ros.env.config import NoiseMode
-
 
 @dataclass(frozen=True)
 class Benchmark:
     algo: str
-    noise: NoiseMode
+    noise: Literal["none", "state", "action", "dual"]
     label: str
     regime: Literal["paper", "strong"] | None = None
     classical_hidden: int | None = None

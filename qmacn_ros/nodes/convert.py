@@ -27,7 +27,7 @@ from qmacn_msgs.msg import (
 from std_msgs.msg import Header
 
 from qmacn_ros.fleet.metrics import EpisodeSummary
-from qmacn_ros.fleet.sim_loop import Views
+from qmacn_ros.fleet.sim_effects import Views
 from qmacn_ros.interface import parameters
 from qmacn_ros.interface.malformed import MalformedError, check_profile
 from qmacn_ros.interface.parameters import ParameterPacket, layout_from_fields
@@ -117,14 +117,14 @@ def users_msg(
 
 
 def uav_states_of(stamp: Time, views: Views, capacity_j: float) -> list[UavState]:
-    """The UavState messages of one :class:`~qmacn_ros.fleet.sim_loop.Views` effect."""
+    """The UavState messages of one :class:`~qmacn_ros.fleet.sim_effects.Views` effect."""
     i = views.out.info
     return uav_state_msgs(stamp, views.episode, views.step, i.uav_xy[0], i.gps_xy[0], i.altitude_m[0],
                           i.energy_j[0], capacity_j, i.alive[0])
 
 
 def users_of(stamp: Time, views: Views) -> UserStates:
-    """The UserStates message of one :class:`~qmacn_ros.fleet.sim_loop.Views` effect."""
+    """The UserStates message of one :class:`~qmacn_ros.fleet.sim_effects.Views` effect."""
     i = views.out.info
     return users_msg(stamp, views.episode, views.step, views.out.reward[0], i.overlap[0], i.user_xy[0],
                      i.traffic_class[0], i.requested_rate_mbps[0], i.serving_uav[0], i.rate_mbps[0],

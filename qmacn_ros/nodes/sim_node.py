@@ -15,7 +15,7 @@ from qmacn_msgs.msg import Move, Observation
 from rclpy.duration import Duration
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.fleet import auth, sim_loop
+from qmacn_ros.fleet import auth, peers, sim_effects, sim_loop, sim_summary
 from qmacn_ros.fleet.settings import SimSettings
 from qmacn_ros.interface import topics
 from qmacn_ros.interface.profile import resolve_profile
@@ -51,17 +51,17 @@ class SimNode(FleetNode):
         self.marker_pub = self.publisher(topics.MARKERS) if s.publish_markers else None
         self.markers = MarkerView(self.marker_pub, self.coverage_m) if self.marker_pub else None
         self._stamp = self.get_clock().now().to_msg()
-        self.handlers.update({sim_loop.OpenStep: self._do_open, sim_loop.Views: self._do_views,
-                              sim_loop.ExperienceOut: self._do_experience,
-                              sim_loop.MetricsOut: self._do_metrics, sim_loop.Finish: self._do_finish})
+        self.handlers.update({sim_effects.OpenStep: self._do_open, sim_effects.Views: self._do_views,
+                              sim_effects.ExperienceOut: self._do_experience,
+                              sim_effects.MetricsOut: self._do_metrics, sim_effects.Finish: self._do_finish})
         self.timer = self.create_timer(self.loop.tick_period_s, self._on_tick)
         self.get_logger().info(f"profile {profile}: {self.loop.describe()}")
 
-    def peers(self) -> sim_loop.Peers:
+    def peers(self) -> peers.Peers:
         """What the graph shows of the sim's topics, judged by :meth:`SimLoop.peers`."""
         uavs, count = range(self.env.n_uavs), self.count_publishers
         views = (self.uav_pub, self.users_pub, self.metrics_pub, self.marker_pub)
-        return self.loop.peers(sim_loop.PeerCounts(
+        return self.loop.peers(peers.PeerCounts(
             tuple(p.get_subscription_count() for p in self.obs_pubs), self.exp_pub.get_subscription_count(),
             tuple(p.get_subscription_count() for p in views if p), count(topics.ACTOR_PARAMETERS.name()),
             tuple(count(topics.MOVE.name(m)) for m in uavs),
@@ -108,14 +108,14 @@ class SimNode(FleetNode):
             self.finish(1)
 
     # ------------------------------------------------------------------ effects
-    def _do_open(self, e: sim_loop.OpenStep) -> None:
+    def _do_open(self, e: sim_effects.OpenStep) -> None:
         self._stamp = stamp = self.get_clock().now().to_msg()
         for m, pub in enumerate(self.obs_pubs):
             pub.publish(self.auth.sign_observation(convert.observation_msg(
                 stamp, e.episode, e.step, m, e.observations[m], e.alive[m], e.explore, e.epsilon,
                 reuse=self._obs_msgs[m], profile_digest=self.loop.profile_digest)))
 
-    def _do_views(self, e: sim_loop.Views) -> None:
+    def _do_views(self, e: sim_effects.Views) -> None:
         """UAV states, users and markers; built only when someone subscribes (they are for viewing)."""
         stamp = self._stamp
         if self.uav_pub.get_subscription_count():
@@ -126,18 +126,18 @@ class SimNode(FleetNode):
         if self.markers is not None:
             self.markers.publish(stamp, e.out.info)
 
-    def _do_experience(self, e: sim_loop.ExperienceOut) -> None:
+    def _do_experience(self, e: sim_effects.ExperienceOut) -> None:
         self._stamp = self.get_clock().now().to_msg()
         self.exp_pub.publish(self.auth.sign_experience(convert.experience_msg(
             self._stamp, **vars(e), profile_digest=self.loop.profile_digest)))
 
-    def _do_metrics(self, e: sim_loop.MetricsOut) -> None:
+    def _do_metrics(self, e: sim_effects.MetricsOut) -> None:
         self.metrics_pub.publish(convert.metrics_msg(self.get_clock().now().to_msg(), e.summary))
 
-    def _do_finish(self, e: sim_loop.Finish) -> None:
+    def _do_finish(self, e: sim_effects.Finish) -> None:
         for pub in (self.exp_pub, self.metrics_pub):  # let reliable readers have everything
             pub.wait_for_all_acked(Duration(seconds=2.0))
-        self.get_logger().info(sim_loop.report(self.statistics(), self.settings.summary_path))
+        self.get_logger().info(sim_summary.report(self.statistics(), self.settings.summary_path))
         if self.settings.shutdown_when_done:
             self.finish(e.code)
 

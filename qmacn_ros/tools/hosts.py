@@ -1,6 +1,6 @@
 """The fleet as separate hosts on one machine: network namespaces, veth pairs, a bridge (no rclpy).
 
-``scripts/fleet.sh --hosts`` calls this module's command line (``python -m qmacn_ros.fleet.hosts``):
+``scripts/fleet.sh --hosts`` calls this module's command line (``python -m qmacn_ros.tools.hosts``):
 
 * ``up``: one namespace per host, a ground host (sim, learner, recorder) and one per UAV (its agent),
   plus a switch namespace holding the bridge ``br0``. Each host's ``eth0`` is one end of a veth pair
@@ -342,7 +342,7 @@ def flap(net: Network, m: int, t1: float, t2: float, say=print, sleep=time.sleep
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m qmacn_ros.fleet.hosts",
+    parser = argparse.ArgumentParser(prog="python -m qmacn_ros.tools.hosts",
                                      description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="cmd", required=True)
     p_up = sub.add_parser("up", help="create a run's hosts")

@@ -1,4 +1,4 @@
-"""The users' quality of service q_mn, Eq. (quality) (not DDS QoS); kappa is the served data rate in Mbps."""
+"""Quality of service q_mn, Eq. (quality); kappa is the served data rate in Mbps."""
 
 from __future__ import annotations
 

@@ -1,0 +1,132 @@
+"""A fleet's key files: their names, making them (``qmacn-keys``), loading them (mode-checked).
+
+Private files are created mode 0600 from the start, the folder 0700; ``fleet.json`` lists the public
+keys' fingerprints. Which node holds which key: :mod:`qmacn_ros.fleet.auth`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import secrets
+from pathlib import Path
+from typing import Any
+
+from cryptography.hazmat.primitives import serialization
+from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
+
+from qmacn_ros.schema import ConfigError
+
+HMAC_KEY_BYTES = 32
+
+LEARNER_KEY = "learner.key"
+LEARNER_PUB = "learner.pub"
+EXPERIENCE_KEY = "experience.key"  # HMAC, shared by the sim and the learner
+MANIFEST = "fleet.json"
+
+
+def uav_key_name(m: int) -> str:
+    """File name of UAV m's HMAC key (shared by agent m and the sim)."""
+    return f"uav_{int(m)}.key"
+
+
+def uav_sign_name(m: int) -> str:
+    """File name of agent m's Ed25519 private key (its status messages); ``uav_<m>.pub`` is the public one."""
+    return f"uav_{int(m)}.sign"
+
+
+def uav_pub_name(m: int) -> str:
+    return f"uav_{int(m)}.pub"
+
+
+def public_raw(public: Ed25519PublicKey) -> bytes:
+    return public.public_bytes(serialization.Encoding.Raw, serialization.PublicFormat.Raw)
+
+
+def fingerprint(public: Ed25519PublicKey) -> str:
+    """SHA-256 of the raw public key, hex (what ``fleet.json`` lists)."""
+    return hashlib.sha256(public_raw(public)).hexdigest()
+
+
+def _write_private(path: Path, data: bytes) -> None:
+    """Create ``path`` with mode 0600 from the start (never readable by others, not even briefly)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "wb") as f:
+        f.write(data)
+    os.chmod(path, 0o600)  # against a umask that removed bits the open asked for (never adds any)
+
+
+def make_keys(directory: str | os.PathLike, n_uavs: int, *, force: bool = False) -> dict[str, Any]:
+    """Write a fleet's keys into ``directory`` (mode 0700); private files 0600. Returns the manifest.
+
+    Existing key files are an error unless ``force`` (then they are replaced by new ones).
+    """
+    if n_uavs < 1:
+        raise ValueError(f"a fleet has at least one UAV, got {n_uavs}")
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    os.chmod(d, 0o700)
+    names = [LEARNER_KEY, LEARNER_PUB, EXPERIENCE_KEY, MANIFEST]
+    names += [f(m) for m in range(n_uavs) for f in (uav_key_name, uav_sign_name, uav_pub_name)]
+    present = [n for n in names if (d / n).exists()]
+    if present and not force:
+        raise FileExistsError(f"{d} already holds keys ({', '.join(present)}); use --force to replace them")
+    for n in present:
+        (d / n).unlink()
+    manifest: dict[str, Any] = {"format": 1, "n_uavs": int(n_uavs), "public_keys": {}}
+    roles = [("learner", LEARNER_KEY, LEARNER_PUB)]
+    roles += [(f"uav_{m}", uav_sign_name(m), uav_pub_name(m)) for m in range(n_uavs)]
+    for role, key_name, pub_name in roles:
+        private = Ed25519PrivateKey.generate()
+        _write_private(d / key_name, private.private_bytes(
+            serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()))
+        public = private.public_key()
+        (d / pub_name).write_bytes(public.public_bytes(serialization.Encoding.PEM,
+                                                       serialization.PublicFormat.SubjectPublicKeyInfo))
+        os.chmod(d / pub_name, 0o644)
+        manifest["public_keys"][role] = {"file": pub_name, "sha256": fingerprint(public)}
+    for name in [EXPERIENCE_KEY] + [uav_key_name(m) for m in range(n_uavs)]:
+        _write_private(d / name, (secrets.token_bytes(HMAC_KEY_BYTES).hex() + "\n").encode())
+    (d / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
+    return manifest
+
+
+def _read(path: Path, what: str, private: bool) -> bytes:
+    if not path.is_file():
+        raise ConfigError(what, f"key file {path} not found (make a fleet's keys with `qmacn-keys DIR`)")
+    if private and path.stat().st_mode & 0o077:
+        raise ConfigError(what, f"private key {path} is accessible by others (mode "
+                                f"{path.stat().st_mode & 0o777:#o}); chmod 600 it")
+    return path.read_bytes()
+
+
+def load_private(path: Path, what: str = "key_dir") -> Ed25519PrivateKey:
+    try:
+        key = serialization.load_pem_private_key(_read(path, what, True), password=None)
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(what, f"{path} is not a PEM private key without a password: {exc}") from exc
+    if not isinstance(key, Ed25519PrivateKey):
+        raise ConfigError(what, f"{path} is not an Ed25519 private key")
+    return key
+
+
+def load_public(path: Path, what: str = "key_dir") -> Ed25519PublicKey:
+    try:
+        key = serialization.load_pem_public_key(_read(path, what, False))
+    except ValueError as exc:
+        raise ConfigError(what, f"{path} is not a PEM public key: {exc}") from exc
+    if not isinstance(key, Ed25519PublicKey):
+        raise ConfigError(what, f"{path} is not an Ed25519 public key")
+    return key
+
+
+def load_hmac_key(path: Path, what: str = "key_dir") -> bytes:
+    text = _read(path, what, True).decode("ascii", "replace").strip()
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        key = b""
+    if len(key) != HMAC_KEY_BYTES:
+        raise ConfigError(what, f"{path} does not hold a {HMAC_KEY_BYTES}-byte hex HMAC key")
+    return key
