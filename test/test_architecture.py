@@ -164,12 +164,8 @@ def _cycles(graph: dict[str, set[str]]) -> list[set[str]]:
     return found
 
 
-# the one circle left (a type-only import back; issue #24 item 3 removes it): drop it from here then
-KNOWN_CYCLES = [{"qmacn_ros.learning.batched", "qmacn_ros.learning.ctde"}]
-
-
 def test_no_import_cycles():
-    assert sorted(map(sorted, _cycles(_module_graph()))) == sorted(map(sorted, KNOWN_CYCLES))
+    assert [sorted(c) for c in _cycles(_module_graph())] == []
 
 
 def test_cycle_finder_sees_a_cycle():
