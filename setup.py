@@ -36,6 +36,7 @@ setup(
             "qmacn-hardware = qmacn_ros.experiments.hardware_cli:main",
             "qmacn-train = qmacn_ros.experiments.train_cli:main",
             "qmacn-experiment = qmacn_ros.experiments.experiment_cli:main",
+            "qmacn-results = qmacn_ros.experiments.results_cli:main",
             "qmacn-analyze = qmacn_ros.bag.analyze:main",
             "qmacn-play = qmacn_ros.nodes.play:main",
             "qmacn-bag-repair = qmacn_ros.bag.repair:main",

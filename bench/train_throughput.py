@@ -35,17 +35,16 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from qmacn_ros.env.config import NOISE_MODES
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import RunBatch
 from qmacn_ros.interface.profile import ProjectConfig, load_config
-
-NOISES = ("none", "state", "action", "dual")
 
 
 def measure(project, algo: str, runs: int, rounds: int) -> dict:
     """Seconds per rollout chunk and per update round of a batch of ``runs`` runs of ``algo``."""
     tc = project.training
-    noises = [NOISES[i % 4] if algo == "qmacn" else "none" for i in range(runs)]
+    noises = [NOISE_MODES[i % len(NOISE_MODES)] if algo == "qmacn" else "none" for i in range(runs)]
     specs = [RunSpec(algo, algo, noise, i, 10_000) for i, noise in enumerate(noises)]
     with tempfile.TemporaryDirectory() as tmp:
         batch = RunBatch(project, specs, [Path(tmp) / str(i) for i in range(runs)])

@@ -53,3 +53,11 @@ learner:
     learning_starts: 180           # one episode (the profile's 1000 needs ~6 episodes)
     updates_per_episode: 0         # 0 = the profile's
     torch_threads: 1
+recorder:                          # read when the recorder is started with --params-file config/fleet.yaml
+  ros__parameters:
+    flush_interval_s: 1.0          # longest time between flushes: what a SIGKILLed recorder loses at most
+    flush_bytes: 1048576           # flush once this many message bytes are pending
+    fsync: false                   # fsync every flush (durable against a power cut, slow)
+    compression: zstd              # MCAP chunk compression: zstd | none (docs/recording.md "Compression")
+    max_file_bytes: 0              # split the bag into files of at most this size; 0 = never
+    max_file_duration_s: 0.0       # split when a file would span longer; 0 = never

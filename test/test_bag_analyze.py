@@ -172,7 +172,7 @@ def test_truncated_bag_reports_and_analyzes_what_is_readable(tmp_path, capsys):
     from qmacn_ros.bag.writer import BagWriterConfig
 
     run = synthetic_run(n_episodes=3, steps=5)
-    write_run(tmp_path / "bag", run, BagWriterConfig(flush_bytes=1000))
+    write_run(tmp_path / "bag", run, BagWriterConfig(flush_bytes=1000, compression="none"))  # cut in the data
     mcap = tmp_path / "bag" / "bag_0.mcap"
     mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size * 2 // 3])
     assert (

@@ -140,6 +140,37 @@ def test_played_bag_recorded_again_is_the_same(ros, tmp_path):
         assert float(row["mean_overlap"]) == msg.mean_overlap
 
 
+def test_a_bag_recorded_before_25_plays_and_records_again_the_same(ros, tmp_path):
+    """qmacn-play on a bag of the writer before #25 (no rosbag2 records, uncompressed); recorded again
+    (zstd, the default) every message comes back byte for byte, now with type hashes."""
+    from mcap.reader import make_reader
+
+    from qmacn_ros.nodes.play import BagPlayer
+
+    original = read_bag(Path(__file__).resolve().parent / "data" / "bag_before_25")
+    recorder = _recorder(ros, tmp_path / "again")
+    player = BagPlayer(ros.make_node("player"), original, rate=1.0)
+
+    def spin(seconds: float) -> None:
+        ros.executor.spin_once(timeout_sec=max(seconds, 0.0))
+
+    assert player.wait_for_subscribers(spin, timeout_s=5.0)
+    assert player.play(spin).published == len(original.messages)
+    assert ros.spin_until(lambda: sum(recorder.counts.values()) == len(original.messages))
+    recorder.close()
+    again = read_bag(tmp_path / "again")
+
+    def by_topic(contents) -> dict[str, list[bytes]]:  # DDS keeps each topic's order, not across topics
+        return {t: [m.data for m in contents.messages if m.topic == t] for t in original.topics}
+
+    assert by_topic(again) == by_topic(original)
+    with (tmp_path / "again" / "again_0.mcap").open("rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+    assert all(c.metadata["topic_type_hash"].startswith("RIHS01_") for c in summary.channels.values())
+    assert analyze_main([str(tmp_path / "again"), "--out", str(tmp_path / "out")]) == 0
+
+
 def _start_recorder_process(ros, bag: Path, *params: str) -> subprocess.Popen:
     env = dict(
         os.environ,
@@ -245,6 +276,8 @@ def test_recorder_rejects_bad_parameters(ros, tmp_path):
         _recorder(ros, tmp_path / "b1", flush_interval_s=-1.0)
     with pytest.raises(ConfigError, match="topics"):
         _recorder(ros, tmp_path / "b2", topics="relative/name")
+    with pytest.raises(ConfigError, match=r"recorder\.compression"):
+        _recorder(ros, tmp_path / "b3", compression="lz4")
 
 
 @pytest.mark.processes

@@ -57,8 +57,9 @@ def test_truncated_file_of_a_closed_bag_falls_back_to_salvage(tmp_path):
     assert [m.data for m in contents.messages] == [r.cdr() for r in run]  # only the summary was cut
 
 
-def test_corrupt_chunk_is_reported_and_skipped(tmp_path):
-    run, bag, mcap = _bag(tmp_path, flush_bytes=1500)
+@pytest.mark.parametrize("compression", ["none", "zstd"])
+def test_corrupt_chunk_is_reported_and_skipped(tmp_path, compression):
+    run, bag, mcap = _bag(tmp_path, flush_bytes=1500, compression=compression)
     data = bytearray(mcap.read_bytes())
     pos, chunks = 8, []
     while pos < len(data):
@@ -74,7 +75,8 @@ def test_corrupt_chunk_is_reported_and_skipped(tmp_path):
     mcap.write_bytes(bytes(data))
     (bag / "metadata.yaml").unlink()
     contents = read_bag(bag)
-    assert any("checksum" in p.lower() and "lost" in p for p in contents.problems)
+    # uncompressed: the CRC fails; zstd: the frame does not decompress (or then the CRC fails)
+    assert any(("checksum" in p.lower() or compression == "zstd") and "lost" in p for p in contents.problems)
     got = [m.data for m in contents.messages]
     expected = [r.cdr() for r in run]
     assert 0 < len(got) < len(expected)
@@ -101,7 +103,8 @@ _CHILD = textwrap.dedent("""
     from bag_synthetic import synthetic_run, TYPES
     from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
     run = synthetic_run(n_episodes=40, steps=10)
-    writer = BagWriter({bag!r}, BagWriterConfig(flush_interval_s=3600.0, flush_bytes=1 << 30))
+    writer = BagWriter({bag!r}, BagWriterConfig(flush_interval_s=3600.0, flush_bytes=1 << 30,
+                                                compression={compression!r}, max_file_bytes={max_file_bytes}))
     for topic, msgtype in TYPES.items():
         writer.add_topic(topic, msgtype, [qos_profile()])
     for i, r in enumerate(run):
@@ -115,9 +118,13 @@ _CHILD = textwrap.dedent("""
 """)
 
 
-def test_writer_killed_with_sigkill_keeps_everything_up_to_its_last_flush(tmp_path):
+@pytest.mark.parametrize(("compression", "max_file_bytes"), [("none", 0), ("zstd", 0), ("zstd", 30_000)])
+def test_writer_killed_with_sigkill_keeps_everything_up_to_its_last_flush(
+    tmp_path, compression, max_file_bytes
+):
     bag = tmp_path / "bag"
-    script = _CHILD.format(test_dir=str(ROOT / "test"), bag=str(bag))
+    script = _CHILD.format(test_dir=str(ROOT / "test"), bag=str(bag), compression=compression,
+                           max_file_bytes=max_file_bytes)
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=env)
     try:
@@ -139,7 +146,10 @@ def test_writer_killed_with_sigkill_keeps_everything_up_to_its_last_flush(tmp_pa
     got = [m.data for m in contents.messages]
     assert len(got) >= flushed == 100
     assert got == expected[: len(got)]
-    assert len(got) % 25 == 0  # whole flushes only: nothing half-written is returned
+    if max_file_bytes:  # closing a file at a split writes what is pending too: more than the flushes
+        assert len(list(bag.glob("*.mcap"))) >= 2
+    else:
+        assert len(got) % 25 == 0  # whole flushes only: nothing half-written is returned
     assert not contents.complete
     assert any("no metadata.yaml" in p for p in contents.problems)
 
@@ -149,7 +159,7 @@ def test_repair_turns_a_killed_bag_into_a_closed_one(tmp_path):
 
     from qmacn_ros.bag.repair import main as repair_main
 
-    run, bag, mcap = _bag(tmp_path, flush_bytes=1500)
+    run, bag, mcap = _bag(tmp_path, flush_bytes=1500, compression="none")  # half the file: half the data
     mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
     (bag / "metadata.yaml").unlink()
     salvaged = [m.data for m in read_bag(bag).messages]

@@ -72,13 +72,17 @@ def test_reference_mcap_reader_decodes_with_embedded_definitions(tmp_path):
     assert len(records) > len(summary.chunk_indexes)
 
 
-def test_split_by_size_keeps_every_message_in_order(tmp_path):
-    run = synthetic_run(n_episodes=4, steps=10, n_users=20)
-    write_run(tmp_path / "bag", run, BagWriterConfig(max_file_bytes=32768, flush_bytes=4096))
+@pytest.mark.parametrize("compression", ["none", "zstd"])
+def test_split_by_size_keeps_every_message_in_order(tmp_path, compression):
+    # each file carries about 21 KB of schemas (the commented definitions, twice) and rosbag2 records
+    run = synthetic_run(n_episodes=12, steps=10, n_users=20)
+    limit = 65536
+    write_run(tmp_path / "bag", run, BagWriterConfig(max_file_bytes=limit, flush_bytes=4096,
+                                                     compression=compression))
     files = sorted((tmp_path / "bag").glob("*.mcap"), key=lambda f: int(f.stem.split("_")[-1]))
-    total = sum(len(r.cdr()) for r in run)
-    assert len(files) >= total // 32768 + 1 >= 3
-    assert all(f.stat().st_size <= 32768 for f in files)
+    assert len(files) >= 2
+    assert all(f.stat().st_size <= limit for f in files)
+    assert sum(f.stat().st_size for f in files[:-1]) > 0.85 * limit * (len(files) - 1)  # filled up
     meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["relative_file_paths"] == [f"bag_{i}.mcap" for i in range(len(files))]
     assert sum(f["message_count"] for f in meta["files"]) == len(run)
@@ -179,20 +183,31 @@ def test_writer_config_is_validated(values, key):
         build(BagWriterConfig, values, "recorder")
 
 
-def test_size_projection_matches_the_closed_file(tmp_path):
-    from qmacn_ros.bag.mcap import McapFile
+@pytest.mark.parametrize("compression", ["none", "zstd"])
+def test_size_projection_matches_the_closed_file(tmp_path, compression):
+    """Exact without compression, an upper bound with zstd; also for one more message and a record."""
+    from qmacn_ros.bag.mcap import McapFile, metadata_record_bytes
 
-    for n_messages, flush_every in ((0, 1), (7, 3), (12, 100)):
-        f = McapFile(tmp_path / f"f{n_messages}.mcap")
-        schema = f.add_schema("pkg/msg/T", "ros2msg", "uint8 x")
-        channels = [f.add_channel(schema, f"/t{i}", "cdr", {}) for i in range(2)]
-        for i in range(n_messages):
-            f.write_message(channels[i % 2], i, b"\x00\x01\x00\x00" + bytes(i))
-            if i % flush_every == flush_every - 1:
-                f.flush()
-        projected = f.size_if_closed()
-        f.close()
-        assert projected == f.path.stat().st_size
+    record = {"serialized_metadata": "version: 9\n"}
+    for n_messages, flush_every in ((0, 1), (1, 1), (7, 3), (12, 100), (3, 100)):
+        for extra in (None, 0, 1):  # after one more message on channel 0 or 1 (the latter maybe new)
+            path = tmp_path / f"f{n_messages}_{flush_every}_{extra}.mcap"
+            f = McapFile(path, compression=compression)
+            f.add_metadata("rosbag2", record)
+            schema = f.add_schema("pkg/msg/T", "ros2msg", "uint8 x")
+            channels = [f.add_channel(schema, f"/t{i}", "cdr", {"k": "v"}) for i in range(2)]
+            for i in range(n_messages):
+                f.write_message(channels[0 if i < 3 else i % 2], i, b"\x00\x01\x00\x00" + bytes(i))
+                if i % flush_every == flush_every - 1:
+                    f.flush()
+            extra_id = None if extra is None else channels[extra]
+            projected = f.size_if_closed(extra_id, 50, metadata_record_bytes("rosbag2", record))
+            if extra is not None:
+                f.write_message(extra_id, 99, bytes(50))
+            f.add_metadata("rosbag2", record)
+            f.close()
+            actual = path.stat().st_size
+            assert projected == actual if compression == "none" else projected >= actual, path.name
 
 
 def test_type_hashes_equal_the_rosidl_generated_ones():

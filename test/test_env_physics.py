@@ -24,7 +24,7 @@ from qmacn_ros.env.energy import (
     induced_power,
     travel_power,
 )
-from qmacn_ros.env.qos import GAMING, VIDEO, WEB, quality
+from qmacn_ros.env.quality import GAMING, VIDEO, WEB, quality
 from qmacn_ros.schema import replace
 
 UAV = UavConfig()

@@ -36,7 +36,7 @@ def test_auto_batches_group_compatible_runs_and_fit_memory() -> None:
     assert len(quantum) == 2
     assert {s.name for b in quantum for s in b} >= {"qmacn", "qmacn_dual", "qmacn_lr0.01"}
     assert batches[0][0].algo == "qmacn"  # the expensive batches first
-    widths = {s.classical_hidden for b in batches for s in b if s.name.startswith("cmarl_h")}
+    widths = {s.classical_hidden for b in batches for s in b if s.name.startswith("cmarl_w")}
     for b in batches:
         assert len({(s.algo, s.classical_hidden) for s in b}) == 1  # never mixes shapes
     assert widths == {2, 64}

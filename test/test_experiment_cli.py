@@ -1,6 +1,7 @@
 """qmacn-experiment --quick smoke test (files and sane values), the run plan, the verdicts."""
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
@@ -9,9 +10,10 @@ import pytest
 
 from qmacn_ros.experiments import experiment_cli
 from qmacn_ros.experiments.aggregate import Summary, moving_average, summarize
-from qmacn_ros.experiments.plan import experiment_plan
+from qmacn_ros.experiments.plan import experiment_plan, rename_old_run_folders
 from qmacn_ros.experiments.report import relative, verdict
 from qmacn_ros.interface.profile import load_config
+from qmacn_ros.schema import replace
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = str(ROOT / "config" / "default.yaml")
@@ -79,8 +81,25 @@ def test_plan_counts_runs():
     plan = experiment_plan(p)
     n = p.experiment.seeds
     assert len(plan) == n * (6 + len(p.experiment.hidden_sweep) + 2)
-    assert plan[0].algo == "qmacn" and {s.name for s in plan} >= {"qmacn_dual", "cmarl_h64", "qmacn_lr0.01"}
+    assert plan[0].algo == "qmacn" and {s.name for s in plan} >= {"qmacn_dual", "cmarl_w64", "qmacn_lr0.01"}
     assert len({(s.name, s.seed) for s in plan}) == len(plan)
+
+
+def test_cmarl_at_width_w_has_one_name():
+    """The width sweep's run at 64 is the cmarl_w64 benchmark's run (one name, one run per seed)."""
+    project = load_config("config/default.yaml")
+    ex = replace(project.experiment, "experiment", benchmarks=["qmacn", "cmarl_w64"], hidden_sweep=[2, 64])
+    names = [s.name for s in experiment_plan(dataclasses.replace(project, experiment=ex))]
+    assert names.count("cmarl_w64") == ex.seeds and names.count("cmarl_w2") == ex.seeds
+    assert not any(n.startswith("cmarl_h") for n in names)
+
+
+def test_run_folders_of_the_old_width_name_are_renamed(tmp_path):
+    for name in ("cmarl_h16", "cmarl_hx", "cmarl"):
+        (tmp_path / "runs" / name / "seed0").mkdir(parents=True)
+    rename_old_run_folders(tmp_path)
+    assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == ["cmarl", "cmarl_hx", "cmarl_w16"]
+    assert (tmp_path / "runs" / "cmarl_w16" / "seed0").is_dir()
 
 
 def test_verdicts_and_summaries():

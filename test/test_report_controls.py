@@ -42,7 +42,7 @@ def test_ceiling_rows_share_of_the_ceiling(tmp_path):
 
 
 def test_ceiling_rows_label_the_study_runs(tmp_path):
-    specs = [_run(tmp_path, name, 0, 0.4, 0.2) for name in ("cmarl_h16", "qmacn_lr0.01", "cmarl")]
+    specs = [_run(tmp_path, name, 0, 0.4, 0.2) for name in ("cmarl_w16", "qmacn_lr0.01", "cmarl")]
     labels = [r.split("|")[1].strip() for r in ceiling_rows(Results(tmp_path, specs), 0.5, None, fmt)[2:]]
     assert labels == ["CMARL, hidden width 16", "QMACN, actor lr 0.01", LABELS["cmarl"],
                       "best user-blind tiling (the ceiling), static"]

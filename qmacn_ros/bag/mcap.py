@@ -1,83 +1,96 @@
-"""A minimal MCAP writer (profile ``ros2``) with explicit flushes, for crash-tolerant recording.
+"""One MCAP file (profile ``ros2``) written by the ``mcap`` library's Writer, flushed explicitly.
 
-Layout of a file (https://mcap.dev/spec)::
+Layout of a file (https://mcap.dev/spec), as ``mcap.writer.Writer`` writes it::
 
-    magic, Header,
-    Schema and Channel records, written to the data section (outside chunks) as they are added,
-    Chunk + MessageIndex records, one chunk per :meth:`McapFile.flush`,
+    magic, Header, Metadata records (written at once, outside chunks),
+    Chunk + MessageIndex records, one chunk per :meth:`McapFile.flush` (the Schema and Channel records
+    added since the previous chunk travel in it, before its messages),
     ... ,
-    DataEnd, summary (Schema, Channel, ChunkIndex, Statistics, SummaryOffset records), Footer, magic
+    DataEnd, summary (Schema, Channel, Statistics, ChunkIndex, MetadataIndex, SummaryOffset), Footer, magic
                                                                            (only on :meth:`close`)
 
-Messages are buffered in memory until the next flush; a flush writes them as one uncompressed chunk
-(CRC-32 checked) and hands the bytes to the operating system (``fsync`` optional).  A process killed
-after a flush therefore leaves a file whose data section is complete up to that flush; it lacks only
-the summary and footer, which :mod:`qmacn_ros.bag.salvage` does not need.
+Messages are buffered in memory until the next flush; a flush writes them as one chunk (CRC-32 of the
+uncompressed records; zstd-compressed with ``compression="zstd"``) and hands the bytes to the
+operating system (``fsync`` optional).  A process killed after a flush therefore leaves a file whose
+data section is complete up to that flush; it lacks only the summary and footer, which
+:mod:`qmacn_ros.bag.salvage` does not need.
+
+What this module adds to the library's Writer is what a recorder needs and the Writer does not expose:
+the size the file would have once closed (:meth:`McapFile.size_if_closed`, for splitting by size),
+computed from the record layouts of the specification, and the message counts and time range.
 """
 
 from __future__ import annotations
 
 import os
-import struct
-import zlib
-from dataclasses import dataclass, field
-from io import BytesIO
 from pathlib import Path
-from typing import BinaryIO
 
-MAGIC = b"\x89MCAP0\r\n"
+from mcap.opcode import Opcode
+from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 
-OP_HEADER = 0x01
-OP_FOOTER = 0x02
-OP_SCHEMA = 0x03
-OP_CHANNEL = 0x04
-OP_MESSAGE = 0x05
-OP_CHUNK = 0x06
-OP_MESSAGE_INDEX = 0x07
-OP_CHUNK_INDEX = 0x08
-OP_STATISTICS = 0x0B
-OP_SUMMARY_OFFSET = 0x0E
-OP_DATA_END = 0x0F
+MAGIC = MCAP0_MAGIC
+OP_HEADER = Opcode.HEADER
+OP_FOOTER = Opcode.FOOTER
+OP_SCHEMA = Opcode.SCHEMA
+OP_CHANNEL = Opcode.CHANNEL
+OP_MESSAGE = Opcode.MESSAGE
+OP_CHUNK = Opcode.CHUNK
+OP_DATA_END = Opcode.DATA_END
 
+COMPRESSIONS = {"none": (CompressionType.NONE, ""), "zstd": (CompressionType.ZSTD, "zstd")}
 
-def _string(value: str) -> bytes:
-    raw = value.encode()
-    return struct.pack("<I", len(raw)) + raw
-
-
-def _string_map(items: dict[str, str]) -> bytes:
-    body = b"".join(_string(k) + _string(v) for k, v in sorted(items.items()))
-    return struct.pack("<I", len(body)) + body
-
-
-def _record(opcode: int, content: bytes) -> bytes:
-    return struct.pack("<BQ", opcode, len(content)) + content
+_RECORD = 9  # opcode + length
+_MESSAGE = _RECORD + 2 + 4 + 8 + 8  # + data
+_CHUNK = _RECORD + 8 + 8 + 8 + 4 + 8  # + compression name + records
+_CHUNK_INDEX = _RECORD + 8 * 4 + 4 + 8 + 8 + 8  # + compression name + 10 per channel
+_MESSAGE_INDEX = _RECORD + 2 + 4  # + 16 per message
+_STATISTICS = _RECORD + 8 + 2 + 4 * 4 + 8 + 8 + 4  # + 10 per channel with messages
+_METADATA_INDEX = _RECORD + 8 + 8  # + name
+_SUMMARY_OFFSETS = 6 * (_RECORD + 1 + 8 + 8)  # schema, channel, statistics, chunk, attachment, metadata
+_DATA_END = _RECORD + 4
+_FOOTER = _RECORD + 8 + 8 + 4
 
 
-@dataclass
-class _PendingChunk:
-    start_ns: int = 2**63 - 1
-    end_ns: int = 0
-    data: BytesIO = field(default_factory=BytesIO)
-    index: dict[int, list[tuple[int, int]]] = field(default_factory=dict)
+def _string(value: str) -> int:
+    return 4 + len(value.encode())
 
-    def empty(self) -> bool:
-        return self.data.tell() == 0
+
+def _string_map(items: dict[str, str]) -> int:
+    return 4 + sum(_string(k) + _string(v) for k, v in items.items())
+
+
+def _compressed_bound(size: int, compression: str) -> int:
+    """The largest compressed size of ``size`` bytes (ZSTD_COMPRESSBOUND for zstd)."""
+    if compression != "zstd":
+        return size
+    return size + (size >> 8) + (((128 << 10) - size) >> 11 if size < (128 << 10) else 0)
+
+
+def metadata_record_bytes(name: str, data: dict[str, str]) -> int:
+    """Bytes a Metadata record ``name`` adds to a closed file: the record and its summary index."""
+    return _RECORD + _string(name) + _string_map(data) + _METADATA_INDEX + _string(name)
 
 
 class McapFile:
     """One MCAP file being written; schemas and channels are numbered from 1."""
 
-    def __init__(self, path: Path, *, library: str = "qmacn_ros", fsync: bool = False) -> None:
+    def __init__(
+        self, path: Path, *, compression: str = "none", library: str = "qmacn_ros", fsync: bool = False
+    ) -> None:
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"compression must be one of {sorted(COMPRESSIONS)}, got {compression!r}")
         self.path = Path(path)
+        self.compression = compression
         self._fsync = fsync
-        self._file: BinaryIO = self.path.open("xb")
-        self._write(MAGIC + _record(OP_HEADER, _string("ros2") + _string(library)))
-        self._schemas: list[bytes] = []
-        self._channels: list[bytes] = []
-        self._chunk_indexes: list[bytes] = []
-        self._chunk = _PendingChunk()
-        self._sequence: dict[int, int] = {}
+        self._file = self.path.open("xb")
+        kind, self._compression_name = COMPRESSIONS[compression]
+        # chunks end only at flush(): the library's own chunk size limit is never reached
+        self._writer = Writer(self._file, chunk_size=2**62, compression=kind)
+        self._writer.start("ros2", library)
+        self._summary = 0  # bytes of Schema, Channel, ChunkIndex and MetadataIndex records in the summary
+        self._pending = 0  # bytes of the records in the chunk being built
+        self._pending_messages = 0  # of which Message records
+        self._pending_index: dict[int, int] = {}  # channel id -> messages in the chunk being built
         self.channel_counts: dict[int, int] = {}
         self.start_ns = 2**63 - 1
         self.end_ns = 0
@@ -86,48 +99,42 @@ class McapFile:
 
     @property
     def pending_bytes(self) -> int:
-        """Bytes of messages buffered since the last flush."""
-        return self._chunk.data.tell()
-
-    def _write(self, data: bytes) -> None:
-        self._file.write(data)
+        """Bytes of Message records buffered since the last flush (before compression)."""
+        return self._pending_messages
 
     def add_schema(self, name: str, encoding: str, data: str) -> int:
         """Register a schema (e.g. ``ros2msg`` text); returns its id."""
-        schema_id = len(self._schemas) + 1
-        content = struct.pack("<H", schema_id) + _string(name) + _string(encoding)
-        content += struct.pack("<I", len(data.encode())) + data.encode()
-        record = _record(OP_SCHEMA, content)
-        self._schemas.append(record)
-        self._write(record)
-        return schema_id
+        size = _RECORD + 2 + _string(name) + _string(encoding) + _string(data)
+        self._pending += size
+        self._summary += size
+        return self._writer.register_schema(name, encoding, data.encode())
 
     def add_channel(self, schema_id: int, topic: str, encoding: str, metadata: dict[str, str]) -> int:
-        """Register a channel on ``schema_id``; returns its id."""
-        channel_id = len(self._channels) + 1
-        content = struct.pack("<HH", channel_id, schema_id) + _string(topic) + _string(encoding)
-        content += _string_map(metadata)
-        record = _record(OP_CHANNEL, content)
-        self._channels.append(record)
-        self._write(record)
-        self._sequence[channel_id] = 0
+        """Register a channel on ``schema_id`` with its ``metadata``; returns its id."""
+        size = _RECORD + 2 + 2 + _string(topic) + _string(encoding) + _string_map(metadata)
+        self._pending += size
+        self._summary += size
+        channel_id = self._writer.register_channel(topic, encoding, schema_id, dict(metadata))
         self.channel_counts[channel_id] = 0
         return channel_id
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """Write a Metadata record now (outside chunks), indexed in the summary."""
+        self._writer.add_metadata(name, dict(data))
+        self._summary += _METADATA_INDEX + _string(name)
 
     def write_message(
         self, channel_id: int, log_time_ns: int, data: bytes, publish_time_ns: int = -1
     ) -> None:
         """Buffer one serialized message; it reaches the file at the next :meth:`flush`."""
-        if channel_id not in self._sequence:
+        if channel_id not in self.channel_counts:
             raise KeyError(f"unknown channel id {channel_id}")
         publish_time_ns = log_time_ns if publish_time_ns < 0 else publish_time_ns
-        chunk = self._chunk
-        chunk.index.setdefault(channel_id, []).append((log_time_ns, chunk.data.tell()))
-        header = struct.pack("<HIQQ", channel_id, self._sequence[channel_id], log_time_ns, publish_time_ns)
-        chunk.data.write(_record(OP_MESSAGE, header + bytes(data)))
-        self._sequence[channel_id] = (self._sequence[channel_id] + 1) & 0xFFFFFFFF
-        chunk.start_ns = min(chunk.start_ns, log_time_ns)
-        chunk.end_ns = max(chunk.end_ns, log_time_ns)
+        sequence = self.channel_counts[channel_id] & 0xFFFFFFFF
+        self._writer.add_message(channel_id, log_time_ns, bytes(data), publish_time_ns, sequence)
+        self._pending += _MESSAGE + len(data)
+        self._pending_messages += _MESSAGE + len(data)
+        self._pending_index[channel_id] = self._pending_index.get(channel_id, 0) + 1
         self.start_ns = min(self.start_ns, log_time_ns)
         self.end_ns = max(self.end_ns, log_time_ns)
         self.channel_counts[channel_id] += 1
@@ -135,99 +142,39 @@ class McapFile:
 
     def flush(self) -> None:
         """Write the buffered messages as one chunk and hand everything to the OS (fsync if asked)."""
-        chunk = self._chunk
-        if not chunk.empty():
-            records = chunk.data.getvalue()
-            chunk_start = self._file.tell()
-            content = struct.pack("<QQQI", chunk.start_ns, chunk.end_ns, len(records), zlib.crc32(records))
-            content += _string("") + struct.pack("<Q", len(records)) + records
-            self._write(_record(OP_CHUNK, content))
-            chunk_length = self._file.tell() - chunk_start
-            offsets: dict[int, int] = {}
-            for channel_id, entries in sorted(chunk.index.items()):
-                offsets[channel_id] = self._file.tell()
-                pairs = b"".join(struct.pack("<QQ", t, o) for t, o in sorted(entries))
-                self._write(_record(OP_MESSAGE_INDEX, struct.pack("<HI", channel_id, len(pairs)) + pairs))
-            index_length = self._file.tell() - chunk_start - chunk_length
-            offset_map = b"".join(struct.pack("<HQ", c, o) for c, o in offsets.items())
-            index = struct.pack("<QQQQ", chunk.start_ns, chunk.end_ns, chunk_start, chunk_length)
-            index += struct.pack("<I", len(offset_map)) + offset_map + struct.pack("<Q", index_length)
-            index += _string("") + struct.pack("<QQ", len(records), len(records))
-            self._chunk_indexes.append(_record(OP_CHUNK_INDEX, index))
-            self._chunk = _PendingChunk()
-        self._file.flush()
+        self._writer.flush()
+        if self._pending_index:  # the library writes a chunk only if it holds a message
+            self._summary += _CHUNK_INDEX + _string(self._compression_name) + 10 * len(self._pending_index)
+            self._pending = self._pending_messages = 0
+            self._pending_index = {}
         if self._fsync:
             os.fsync(self._file.fileno())
 
-    def _summary_bytes(self, pending_channels: int = -1) -> int:
-        """Size of DataEnd, summary and footer as :meth:`close` would write them (``pending_channels``:
-        channels in the chunk still to be flushed, -1 if none)."""
-        n_channels = len(self.channel_counts)
-        extra = 0 if pending_channels < 0 else 9 + 64 + 10 * pending_channels
-        stats = 9 + 42 + 4 + 10 * n_channels
-        groups = sum(1 for r in (self._schemas, self._channels) if r) + 1
-        groups += 1 if self._chunk_indexes or extra else 0
-        return (
-            13
-            + sum(map(len, self._schemas))
-            + sum(map(len, self._channels))
-            + sum(map(len, self._chunk_indexes))
-            + extra
-            + stats
-            + groups * 26
-            + 29
-            + len(MAGIC)
-        )
-
-    def size_if_closed(self, extra_message_bytes: int = 0) -> int:
-        """The file size :meth:`close` would leave after one more message of ``extra_message_bytes``
-        (exact, or up to 25 bytes over when that message opens a channel's index in the chunk)."""
-        chunk = self._chunk
-        pending = chunk.data.tell() + (9 + 22 + extra_message_bytes if extra_message_bytes else 0)
-        entries = sum(map(len, chunk.index.values())) + (1 if extra_message_bytes else 0)
-        if not pending:
-            return self._file.tell() + self._summary_bytes()
-        channels = len(chunk.index) + (1 if extra_message_bytes else 0)
-        chunk_record = 9 + 28 + 4 + 8 + pending
-        message_indexes = 15 * channels + 16 * entries
-        return self._file.tell() + chunk_record + message_indexes + self._summary_bytes(channels)
+    def size_if_closed(self, channel_id: int | None = None, size: int = 0, metadata_bytes: int = 0) -> int:
+        """The file size :meth:`close` would leave after one more message of ``size`` bytes on
+        ``channel_id`` (none if None) and Metadata records of ``metadata_bytes``
+        (:func:`metadata_record_bytes`): exact without compression, an upper bound with zstd."""
+        index = dict(self._pending_index)
+        pending = self._pending
+        counts = sum(1 for n in self.channel_counts.values() if n)
+        if channel_id is not None:
+            index[channel_id] = index.get(channel_id, 0) + 1
+            pending += _MESSAGE + size
+            counts += not self.channel_counts.get(channel_id)
+        name = _string(self._compression_name)
+        chunk = 0
+        if index:
+            chunk = _CHUNK + name + _compressed_bound(pending, self.compression)
+            chunk += _MESSAGE_INDEX * len(index) + 16 * sum(index.values())
+            chunk += _CHUNK_INDEX + name + 10 * len(index)
+        summary = self._summary + _STATISTICS + 10 * counts + _SUMMARY_OFFSETS + _FOOTER + len(MAGIC)
+        return self._file.tell() + chunk + metadata_bytes + _DATA_END + summary
 
     def close(self) -> None:
         """Flush, then write the summary section and footer."""
         if self.closed:
             return
-        self.flush()
-        self._write(_record(OP_DATA_END, struct.pack("<I", 0)))
-        summary_start = self._file.tell()
-        groups: list[tuple[int, int, int]] = []
-        for opcode, records in (
-            (OP_SCHEMA, self._schemas),
-            (OP_CHANNEL, self._channels),
-            (OP_CHUNK_INDEX, self._chunk_indexes),
-        ):
-            if records:
-                start = self._file.tell()
-                self._write(b"".join(records))
-                groups.append((opcode, start, self._file.tell() - start))
-        start = self._file.tell()
-        counts = b"".join(struct.pack("<HQ", c, n) for c, n in sorted(self.channel_counts.items()))
-        message_start = self.start_ns if self.message_count else 0
-        stats = struct.pack(
-            "<QHIIII",
-            self.message_count,
-            len(self._schemas),
-            len(self._channels),
-            0,
-            0,
-            len(self._chunk_indexes),
-        )
-        stats += struct.pack("<QQI", message_start, self.end_ns, len(counts)) + counts
-        self._write(_record(OP_STATISTICS, stats))
-        groups.append((OP_STATISTICS, start, self._file.tell() - start))
-        summary_offset_start = self._file.tell()
-        for opcode, start, length in groups:
-            self._write(_record(OP_SUMMARY_OFFSET, struct.pack("<BQQ", opcode, start, length)))
-        self._write(_record(OP_FOOTER, struct.pack("<QQI", summary_start, summary_offset_start, 0)) + MAGIC)
+        self._writer.finish()
         self._file.flush()
         if self._fsync:
             os.fsync(self._file.fileno())

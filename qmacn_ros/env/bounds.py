@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from qmacn_ros.env.config import EnvConfig
-from qmacn_ros.env.qos import TRAFFIC_CLASSES, quality
+from qmacn_ros.env.quality import TRAFFIC_CLASSES, quality
 
 
 def max_user_quality(config: EnvConfig) -> dict[str, float]:

@@ -11,11 +11,13 @@ import dataclasses
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 from qmacn_ros.schema import ConfigError, bounded, build, load_section, replace
 
+#: which noise a world has (section 4-C): none, GPS (state), wind (action) or both; the one definition
 NoiseMode = Literal["none", "state", "action", "dual"]
+NOISE_MODES: tuple[str, ...] = get_args(NoiseMode)
 NoiseRegime = Literal["paper", "strong"]
 NOISE_REGIMES: tuple[str, ...] = ("paper", "strong")
 
@@ -258,8 +260,8 @@ def build_env_config(data: dict) -> EnvConfig:
 def with_noise(config: EnvConfig, mode: NoiseMode, regime: NoiseRegime | None = None) -> EnvConfig:
     """A validated copy of ``config`` with the state/action noise switches set for ``mode`` and, if given,
     the noise ``regime`` ("paper" or "strong"; None keeps the profile's)."""
-    if mode not in ("none", "state", "action", "dual"):
-        raise ConfigError("env.noise", f"noise mode must be one of none, state, action, dual; got {mode!r}")
+    if mode not in NOISE_MODES:
+        raise ConfigError("env.noise", f"noise mode must be one of {', '.join(NOISE_MODES)}; got {mode!r}")
     if regime is not None and regime not in NOISE_REGIMES:
         raise ConfigError("env.noise.regime", f"must be one of {list(NOISE_REGIMES)}, got {regime!r}")
     changes = {"state_noise": mode in ("state", "dual"), "action_noise": mode in ("action", "dual")}

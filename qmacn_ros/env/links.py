@@ -24,7 +24,7 @@ import numpy as np
 
 from qmacn_ros.env.channel import noise_floor_dbm
 from qmacn_ros.env.config import EnvConfig
-from qmacn_ros.env.qos import quality
+from qmacn_ros.env.quality import quality
 
 _DB_TO_LN = math.log(10.0) / 10.0   # 10^(x/10) = exp(x * _DB_TO_LN)
 _CHUNK_ELEMENTS = 128 * 25 * 25     # (episodes x N x N) per evaluation chunk: 128 episodes at N = 25

@@ -15,7 +15,7 @@ import numpy as np
 
 from qmacn_ros.env.config import EnvConfig
 from qmacn_ros.env.energy import battery_energy_j
-from qmacn_ros.env.qos import max_quality
+from qmacn_ros.env.quality import max_quality
 
 # The normalised "beyond D_th" marker (the raw observation says -1). The quantum actor encodes an input
 # x as RX(input_scale * x) (docs/quantum.md); with input_scale = pi the in-range distances [0, 1] take

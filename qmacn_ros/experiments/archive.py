@@ -31,7 +31,7 @@ import tempfile
 from pathlib import Path
 
 from qmacn_ros.experiments.experiment_cli import with_engine_of_old_folders
-from qmacn_ros.experiments.plan import experiment_plan
+from qmacn_ros.experiments.plan import experiment_plan, rename_old_run_folders
 from qmacn_ros.experiments.prestated import CLAIMS_FILE, load_claims
 from qmacn_ros.experiments.prestated_report import CLAIMS_JSON
 from qmacn_ros.experiments.report import REPORT_JSON, write_report
@@ -103,6 +103,7 @@ def rebuild(dest: Path) -> Path:
         root = Path(tmp)
         with tarfile.open(archive, "r:xz") as tar:
             tar.extractall(root, filter="data")
+        rename_old_run_folders(root)
         stamp = with_engine_of_old_folders(json.loads((root / "experiment.json").read_text())["config"])
         if json.loads(json.dumps(config_dict(project))) != stamp:
             print(f"warning: {profile} differs from the profile the runs were made with", file=sys.stderr)
@@ -129,6 +130,7 @@ def unpack(dest: Path, experiment: Path) -> list[Path]:
     experiment.mkdir(parents=True, exist_ok=True)
     with tarfile.open(archive, "r:xz") as tar:
         tar.extractall(experiment, filter="data")
+    rename_old_run_folders(experiment)
     runs = finished_runs(experiment)
     print(f"unpacked {len(runs)} finished runs into {experiment}")
     return runs

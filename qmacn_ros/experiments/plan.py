@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.interface.benchmarks import BENCHMARKS, LABELS
@@ -35,11 +36,23 @@ def quick_profile(project: ProjectConfig) -> ProjectConfig:
     return dataclasses.replace(project, env=env, training=training, experiment=experiment)
 
 
-HIDDEN_PREFIX, LR_PREFIX = "cmarl_h", "qmacn_lr"  # the run names of the width sweep and the lr study
+#: run names of the width sweep (CMARL at width W: "cmarl_wW", like the benchmark cmarl_w64) and the lr study
+HIDDEN_PREFIX, LR_PREFIX = "cmarl_w", "qmacn_lr"
+#: the width sweep's run-name prefix before it was renamed (archives packed then hold runs/cmarl_hW)
+OLD_HIDDEN_PREFIX = "cmarl_h"
 
 
 def hidden_name(h: int) -> str:
     return f"{HIDDEN_PREFIX}{h}"
+
+
+def rename_old_run_folders(root: Path) -> None:
+    """Give run folders of an experiment folder written before the width sweep's rename their current
+    names (runs/cmarl_hW -> runs/cmarl_wW; the same runs, only the name changed)."""
+    for old in sorted((Path(root) / "runs").glob(f"{OLD_HIDDEN_PREFIX}*")):
+        width = old.name[len(OLD_HIDDEN_PREFIX):]
+        if width.isdigit() and not (old.parent / hidden_name(int(width))).exists():
+            old.rename(old.parent / hidden_name(int(width)))
 
 
 def lr_name(lr: float) -> str:
@@ -73,8 +86,10 @@ def experiment_plan(project: ProjectConfig) -> list[RunSpec]:
     for lr in ex.learning_rates:
         if lr != project.training.lr_actor:
             specs += [RunSpec(lr_name(lr), "qmacn", "none", s, ex.episodes, lr_actor=lr) for s in seeds]
-    for h in ex.hidden_sweep:
-        specs += [RunSpec(hidden_name(h), "cmarl", "none", s, ex.episodes, classical_hidden=h) for s in seeds]
+    for h in ex.hidden_sweep:   # a width that is also a benchmark (cmarl_w64) is that benchmark's run
+        if hidden_name(h) not in ex.benchmarks:
+            specs += [RunSpec(hidden_name(h), "cmarl", "none", s, ex.episodes, classical_hidden=h)
+                      for s in seeds]
     return sorted(specs, key=lambda s: (s.seed, run_cost(s.algo)))
 
 

@@ -6,18 +6,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from qmacn_ros.env.config import NoiseMode
 from qmacn_ros.seeding import ACTION, EVAL_ACTION, EVAL_EPISODE, TRAIN_EPISODE, UPDATE, derive_seed
-
-Noise = Literal["none", "state", "action", "dual"]
 
 
 @dataclass(frozen=True)
 class RunSpec:
     """One training run: algorithm, training noise, seed, length and per-run overrides."""
 
-    name: str  # benchmark / study name, e.g. "qmacn_dual", "cmarl_h64", "qmacn_lr0.01"
+    name: str  # benchmark / study name, e.g. "qmacn_dual", "cmarl_w16", "qmacn_lr0.01"
     algo: str  # qmacn_ros.learning.networks.ALGORITHM_NAMES
-    noise: Noise
+    noise: NoiseMode
     seed: int
     episodes: int
     lr_actor: float | None = None
@@ -28,5 +27,5 @@ class RunSpec:
         return Path(root) / "runs" / self.name / f"seed{self.seed}"
 
 
-__all__ = ["ACTION", "EVAL_ACTION", "EVAL_EPISODE", "TRAIN_EPISODE", "UPDATE", "Noise", "RunSpec",
+__all__ = ["ACTION", "EVAL_ACTION", "EVAL_EPISODE", "TRAIN_EPISODE", "UPDATE", "RunSpec",
            "derive_seed"]

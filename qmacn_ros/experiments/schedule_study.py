@@ -28,7 +28,7 @@ from pathlib import Path
 import yaml
 
 from qmacn_ros.experiments.aggregate import Results, Summary
-from qmacn_ros.experiments.plan import experiment_plan
+from qmacn_ros.experiments.plan import experiment_plan, rename_old_run_folders
 from qmacn_ros.experiments.report import claims_record, claims_table, fmt
 from qmacn_ros.interface.benchmarks import BENCHMARKS
 from qmacn_ros.interface.profile import load_config
@@ -73,6 +73,7 @@ def load_schedule(folder: Path, tmp: Path) -> tuple[int, dict[str, dict[str, Sum
     root = tmp / folder.name
     with tarfile.open(folder / ARCHIVE, "r:xz") as tar:
         tar.extractall(root, filter="data")
+    rename_old_run_folders(root)
     results = Results(root, experiment_plan(project))
     fraction = project.experiment.final_fraction
     table = {name: {"final_total_reward": results.final(name, "total_reward", fraction),

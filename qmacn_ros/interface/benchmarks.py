@@ -12,11 +12,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from qmacn_ros.env.config import NoiseMode
+
 
 @dataclass(frozen=True)
 class Benchmark:
     algo: str
-    noise: Literal["none", "state", "action", "dual"]
+    noise: NoiseMode
     label: str
     regime: Literal["paper", "strong"] | None = None
     classical_hidden: int | None = None

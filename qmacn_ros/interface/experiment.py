@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from qmacn_ros.env.config import NoiseMode
 from qmacn_ros.interface.benchmarks import BENCHMARK_NAMES, MAIN_BENCHMARKS
 from qmacn_ros.schema import ConfigError, bounded
 
@@ -42,7 +43,7 @@ class ExperimentConfig:
         (1e-2, 1e-4), gt=0.0, doc="extra actor learning rates of Fig. lr (QMACN, ideal)"
     )
     inference_episodes: int = bounded(100, ge=1, doc="episodes per trained policy in the noisy env")
-    inference_noise: Literal["none", "state", "action", "dual"] = "dual"
+    inference_noise: NoiseMode = "dual"
     static_placement: bool = True
     final_fraction: float = bounded(0.1, gt=0.0, le=1.0, doc="last share of episodes used for final values")
     smoothing: int = bounded(50, ge=1, doc="moving-average window (episodes) of the curves")

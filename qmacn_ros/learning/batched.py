@@ -13,20 +13,36 @@ Mini-batches carry a leading run axis: :class:`Batch` fields (R, n, ...).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import torch
 from torch import nn
 
+from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.learning.replay import Batch
 from qmacn_ros.learning.stacked import network_stack
 
-if TYPE_CHECKING:
-    from qmacn_ros.learning.ctde import CTDELearner
+
+class RunLearner(Protocol):
+    """What a batch needs of one run's learner (:class:`~qmacn_ros.learning.ctde.CTDELearner` is one)."""
+
+    config: TrainingConfig
+    actors: list[nn.Module]
+    critic: nn.Module
+    target_critic: nn.Module | None
+    actor_optimizers: list[torch.optim.Optimizer]
+    critic_optimizer: torch.optim.Optimizer
+    updates: int
+
+    @property
+    def n_agents(self) -> int: ...
+
+    @property
+    def batches_per_update(self) -> int: ...
 
 
-def _same_config(learners: Sequence[CTDELearner]) -> None:
+def _same_config(learners: Sequence[RunLearner]) -> None:
     """Runs of one batch may differ in their actor learning rate only."""
     import dataclasses
 
@@ -41,7 +57,7 @@ def _same_config(learners: Sequence[CTDELearner]) -> None:
 class BatchedLearner:
     """R runs' CTDE updates as one batch (see the module docstring)."""
 
-    def __init__(self, learners: Sequence[CTDELearner]) -> None:
+    def __init__(self, learners: Sequence[RunLearner]) -> None:
         if not learners:
             raise ValueError("BatchedLearner needs at least one run")
         _same_config(learners)
@@ -135,4 +151,4 @@ class BatchedLearner:
                 for r in range(self.runs)]
 
 
-__all__ = ["BatchedLearner"]
+__all__ = ["BatchedLearner", "RunLearner"]

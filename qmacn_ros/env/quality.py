@@ -1,4 +1,4 @@
-"""Quality of service q_mn, Eq. (quality); kappa is the served data rate in Mbps."""
+"""The users' quality of service q_mn, Eq. (quality) (not DDS QoS); kappa is the served data rate in Mbps."""
 
 from __future__ import annotations
 
