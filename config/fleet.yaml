@@ -43,7 +43,7 @@ learner:
     authenticate: true             # signed messages (docs/fleet.md "Authentication"); false only explicitly
     key_dir: ""                    # the fleet's keys (qmacn-keys DIR); fleet.sh makes them in <run>/keys
     profile: ""
-    algo: qmacn                    # any of qmacn_ros/learning/networks.py ALGORITHMS (fleet.sh --algo)
+    algo: qmacn                    # any of qmacn_ros/learning/algorithms.py ALGORITHMS (fleet.sh --algo)
     seed: 0
     checkpoint_path: ""            # fleet.sh sets runs/<run>/learner.pt
     policy_file: ""                # fly this policy file/checkpoint (fleet.sh --policy); "" = the seed's actors

@@ -48,7 +48,7 @@ from qmacn_ros.env.bounds import return_upper_bound, reward_scale_for, reward_up
 from qmacn_ros.env.normalize import normalize_state
 from qmacn_ros.env.placement import best_tiling, station_keeping_actions
 from qmacn_ros.interface.profile import load_config
-from qmacn_ros.learning.networks import NetworkSizes, build_networks
+from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 from qmacn_ros.schema import replace
 
 ROOT = Path(__file__).resolve().parents[1]

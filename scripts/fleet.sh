@@ -11,7 +11,7 @@
 #   --profile PATH      profile YAML (default: the embedded config/default.yaml)
 #   --seed S            seed of the environment and the networks (default 0)
 #   --algo A            the algorithm the learner trains and the agents fly (default qmacn): any name of the
-#                       registry qmacn_ros/learning/networks.py ALGORITHMS (qmacn, cmarl, the controls)
+#                       registry qmacn_ros/learning/algorithms.py ALGORITHMS (qmacn, cmarl, the controls)
 #   --policy P          the actors' first parameters: trained (the policy shipped in share/qmacn_ros/policies),
 #                       untrained (the seed's initial networks) or FILE (a policy file or checkpoint);
 #                       default: trained with --training 0 when a shipped policy exists, else untrained

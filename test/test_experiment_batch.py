@@ -174,7 +174,7 @@ def test_runs_resumed_at_different_episodes_catch_up_to_the_same_result(tmp_path
                                   "qmacn_constant_critic", "cmarl_w64", "qmacn_dual_strong"])
 def test_controls_and_strong_benchmarks_train_batched_and_evaluate(tmp_path: Path, name: str) -> None:
     from qmacn_ros.interface.benchmarks import BENCHMARKS
-    from qmacn_ros.learning.networks import recipe
+    from qmacn_ros.learning.algorithms import recipe
 
     b = BENCHMARKS[name]
     project = profile(4)

@@ -17,7 +17,7 @@ from qmacn_ros.fleet.policy import AgentPolicy, choose
 from qmacn_ros.interface import parameters
 from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning.actions import act, action_probabilities
-from qmacn_ros.learning.networks import NetworkSizes, build_networks
+from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ import pytest
 import torch
 from test_fleet_script import EXE, SCRIPT, alive, children, run_to_end
 
-from qmacn_ros.learning.networks import ALGORITHMS
+from qmacn_ros.learning.algorithms import ALGORITHMS
 
 pytestmark = pytest.mark.skipif(not EXE.exists(), reason="not set up: run scripts/setup.sh")
 

@@ -12,8 +12,8 @@ from qmacn_ros.fleet.learner_loop import LearnerLoop, Log, PublishParameters, Pu
 from qmacn_ros.fleet.settings import LearnerSettings
 from qmacn_ros.interface import parameters
 from qmacn_ros.interface.profile import load_config
+from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 from qmacn_ros.learning.ctde import CTDELearner
-from qmacn_ros.learning.networks import NetworkSizes, build_networks
 from qmacn_ros.learning.replay import ReplayBuffer
 from qmacn_ros.schema import ConfigError, build, load_yaml
 
@@ -27,7 +27,7 @@ def make_loop(profile, checkpoint="", boot=7, **overrides) -> LearnerLoop:
                   checkpoint_every_updates=1)
     values.update(overrides)
     s = build(LearnerSettings, values, "learner")
-    p = load_config(profile)  # the networks as the learner node builds them (learning.networks)
+    p = load_config(profile)  # the networks as the learner node builds them (learning.algorithms)
     training = p.training.resolved(p.env, p.critic.beta)
     actors, critic = build_networks(s.algo, p.actor, p.critic, p.training,
                                     NetworkSizes(N_UAVS, OBS_DIM, STATE_DIM), s.seed)

@@ -14,9 +14,9 @@ from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.fleet import packing, policy_file
 from qmacn_ros.interface import parameters
 from qmacn_ros.interface.profile import config_dict, load_config, profile_digest
+from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 from qmacn_ros.learning.checkpoint import checkpoint_dict, save_checkpoint
 from qmacn_ros.learning.ctde import CTDELearner
-from qmacn_ros.learning.networks import NetworkSizes, build_networks
 from qmacn_ros.schema import ConfigError
 from qmacn_ros.tools import policy_check
 
@@ -24,7 +24,7 @@ DEFAULT_PROFILE = ROOT / "config" / "default.yaml"
 
 
 def fleet_networks(profile, seed: int, algo: str = "qmacn") -> tuple[list, torch.nn.Module]:
-    """The networks the learner node builds for ``algo`` (learning.networks, the profile's sizes)."""
+    """The networks the learner node builds for ``algo`` (learning.algorithms, the profile's sizes)."""
     p = load_config(profile)
     sizes = NetworkSizes(p.env.world.n_uavs, p.env.obs_dim, p.env.state_dim, N_ACTIONS)
     return build_networks(algo, p.actor, p.critic, p.training, sizes, seed)

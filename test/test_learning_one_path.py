@@ -16,7 +16,7 @@ from qmacn_ros.fleet.policy import AgentPolicy
 from qmacn_ros.interface.parameters import checksum
 from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning import ALGORITHMS, act, build_networks, select_actions
-from qmacn_ros.learning.networks import NetworkSizes
+from qmacn_ros.learning.algorithms import NetworkSizes
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
 from qmacn_ros.fleet.settings import AgentSettings, LearnerSettings, SimSettings
-from qmacn_ros.learning.networks import ALGORITHMS
+from qmacn_ros.learning.algorithms import ALGORITHMS
 from qmacn_ros.nodes.recorder_node import RecorderSettings
 from qmacn_ros.schema import ConfigError
 

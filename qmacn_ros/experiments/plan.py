@@ -8,7 +8,7 @@ from pathlib import Path
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.interface.benchmarks import BENCHMARKS, LABELS
 from qmacn_ros.interface.profile import ProjectConfig
-from qmacn_ros.learning.networks import recipe
+from qmacn_ros.learning.algorithms import recipe
 from qmacn_ros.schema import replace
 
 

@@ -15,7 +15,7 @@ class RunSpec:
     """One training run: algorithm, training noise, seed, length and per-run overrides."""
 
     name: str  # benchmark / study name, e.g. "qmacn_dual", "cmarl_w16", "qmacn_lr0.01"
-    algo: str  # qmacn_ros.learning.networks.ALGORITHM_NAMES
+    algo: str  # qmacn_ros.learning.algorithms.ALGORITHM_NAMES
     noise: NoiseMode
     seed: int
     episodes: int

@@ -15,7 +15,7 @@ from qmacn_ros.experiments.arguments import non_negative_int, positive_float, po
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import train
 from qmacn_ros.interface.profile import load_config
-from qmacn_ros.learning.networks import ALGORITHM_NAMES, recipe
+from qmacn_ros.learning.algorithms import ALGORITHM_NAMES, recipe
 from qmacn_ros.schema import ConfigError
 
 

@@ -1,7 +1,7 @@
 """One agent's policy: the actor it flies, the parameter packets it takes, and its action choice.
 
 :class:`AgentPolicy` holds UAV m's actor. It starts with the actor of the fleet's algorithm
-(``qmacn_ros.learning.networks.build_actor``, the learner's and the offline trainer's builder, so
+(``qmacn_ros.learning.algorithms.build_actor``, the learner's and the offline trainer's builder, so
 version 0 is the learner's initial actor) and takes a parameter packet for any actor the profile builds
 for an algorithm of ``ALGORITHMS``: a packet naming another architecture than the one it flies brings in
 a network of that architecture. A packet it cannot use (an architecture no algorithm builds from this
@@ -31,7 +31,7 @@ from qmacn_ros.fleet.guard import RateLimitedLog
 from qmacn_ros.interface import parameters
 from qmacn_ros.interface.malformed import MalformedError
 from qmacn_ros.learning.actions import epsilon_greedy
-from qmacn_ros.learning.networks import ALGORITHMS, NetworkSizes, build_actor
+from qmacn_ros.learning.algorithms import ALGORITHMS, NetworkSizes, build_actor
 from qmacn_ros.quantum import QuantumActor
 
 

@@ -68,8 +68,8 @@ class SimSettings(NodeSettings):
 
 
 def algorithms() -> tuple[str, ...]:
-    """The algorithms a fleet can fly: those of the registry (``qmacn_ros.learning.networks.ALGORITHMS``)."""
-    from qmacn_ros.learning.networks import ALGORITHMS  # here: it loads torch, which the recorder needs not
+    """The algorithms a fleet can fly: the registry's (``qmacn_ros.learning.algorithms.ALGORITHMS``)."""
+    from qmacn_ros.learning.algorithms import ALGORITHMS  # here: it loads torch, which the recorder needs not
 
     return tuple(ALGORITHMS)
 
@@ -82,7 +82,7 @@ class NetworkSettings(NodeSettings):
     # nodes/common.parameter_descriptor lists the "choices" like a Literal's
     algo: str = dataclasses.field(default="qmacn", metadata={
         "bounds": {}, "choices": algorithms,
-        "doc": "the algorithm whose networks the node builds (qmacn_ros/learning/networks.py ALGORITHMS); "
+        "doc": "the algorithm whose networks the node builds (qmacn_ros/learning/algorithms.py ALGORITHMS); "
                "the same for the learner and the agents (an agent flies whatever architecture the "
                "learner's packets name, but starts with this one's)"})
 

@@ -1,6 +1,6 @@
 """Every benchmark an experiment can list (``experiment.benchmarks``), defined once.
 
-A benchmark is an algorithm (qmacn_ros.learning.networks.ALGORITHMS, or "random") trained in one
+A benchmark is an algorithm (qmacn_ros.learning.algorithms.ALGORITHMS, or "random") trained in one
 noise mode of one noise regime (None: the profile's, qmacn_ros.env.config), plus overrides. The main
 six are the paper's Table "Comparative Analysis of QMACN"; the "strong" ones train in the strong noise
 regime (docs/environment.md "Noise regimes"); the controls separate "quantum" from architecture

@@ -1,12 +1,7 @@
 """CTDE training (torch): replay buffer, classical MLPs, the actor-critic update, checkpoints."""
 
 from qmacn_ros.learning.actions import act, select_actions
-from qmacn_ros.learning.batched import BatchedLearner
-from qmacn_ros.learning.checkpoint import checkpoint_dict, load_checkpoint, save_checkpoint
-from qmacn_ros.learning.classical import ClassicalActor, ClassicalCritic, matched_hidden, mlp_parameter_count
-from qmacn_ros.learning.config import TrainingConfig
-from qmacn_ros.learning.ctde import CTDELearner
-from qmacn_ros.learning.networks import (
+from qmacn_ros.learning.algorithms import (
     ALGORITHM_NAMES,
     ALGORITHMS,
     NetworkSizes,
@@ -15,6 +10,11 @@ from qmacn_ros.learning.networks import (
     build_networks,
     parameter_counts,
 )
+from qmacn_ros.learning.batched import BatchedLearner
+from qmacn_ros.learning.checkpoint import checkpoint_dict, load_checkpoint, save_checkpoint
+from qmacn_ros.learning.classical import ClassicalActor, ClassicalCritic, matched_hidden, mlp_parameter_count
+from qmacn_ros.learning.config import TrainingConfig
+from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.replay import Batch, ReplayBuffer, RunReplay
 
 __all__ = [

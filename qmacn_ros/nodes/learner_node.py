@@ -1,7 +1,7 @@
 """``learner``: replay buffer, centralized critic, CTDE training, versioned actor parameters.
 
 The networks are those of the ``algo`` parameter (any algorithm of
-``qmacn_ros.learning.networks.ALGORITHMS``, built there as the offline trainer builds them).
+``qmacn_ros.learning.algorithms.ALGORITHMS``, built there as the offline trainer builds them).
 
 Every Experience from the sim (validated, normalised like the offline trainer does) goes into the
 replay buffer D. At the end of each training episode (the experience with ``done``), once D holds
@@ -30,8 +30,8 @@ from qmacn_ros.interface import topics
 from qmacn_ros.interface.malformed import MalformedError
 from qmacn_ros.interface.profile import load_config, resolve_profile
 from qmacn_ros.interface.status import AgentStatus, new_boot_id
+from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 from qmacn_ros.learning.ctde import CTDELearner
-from qmacn_ros.learning.networks import NetworkSizes, build_networks
 from qmacn_ros.learning.replay import ReplayBuffer
 from qmacn_ros.nodes import convert
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for

@@ -15,7 +15,7 @@ from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.fleet.policy_file import DEFAULT, PolicyInfo, file_sha256, load_into, resolve
 from qmacn_ros.fleet.settings import algorithms
 from qmacn_ros.interface.profile import load_config, resolve_profile
-from qmacn_ros.learning.networks import NetworkSizes, build_networks
+from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 from qmacn_ros.schema import ConfigError
 
 

@@ -1,4 +1,5 @@
-"""Build the M actors and the centralized critic of an algorithm (one function for every caller).
+"""The algorithm registry (:data:`ALGORITHMS`) and the builders of an algorithm's M actors and centralized
+critic (one function for every caller).
 
 The offline trainer, the learner node and the agents build their networks here, so that the same
 profile, algorithm and seed give bit-identical initial networks everywhere: actor m is initialised
