@@ -27,13 +27,13 @@ from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import CSV_COLUMNS, train
 from qmacn_ros.fleet.metrics import EpisodeSummary
 from qmacn_ros.fleet.peers import Peers
-from qmacn_ros.fleet.schedule import episode_seed
 from qmacn_ros.fleet.settings import SimSettings
 from qmacn_ros.fleet.sim_loop import DONE, SimLoop
 from qmacn_ros.fleet.sim_summary import write_summary
 from qmacn_ros.interface.profile import load_config
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import build, load_section
+from qmacn_ros.seeding import fleet_episode_seed
 
 SEED = 3
 ACTIONS = np.array([[1, 2, 3], [3, 0, 4], [2, 2, 1], [0, 1, 3]])  # step t of every episode: ACTIONS[t]
@@ -151,7 +151,7 @@ def test_equal_steps_give_equal_metrics_offline_and_on_the_fleet(outputs):
     """The fleet's episodes replayed offline (same episode seeds, same moves) give the same columns."""
     config = load_env_config(str(outputs["profile"]))
     for entry in outputs["fleet"]:
-        seeds = [episode_seed(SEED, entry["episode"])]
+        seeds = [fleet_episode_seed(SEED, entry["episode"], 1)]   # the fixture trains 1 episode
         offline = run_episodes(config, seeds, lambda _obs, t: ACTIONS[t][None])
         for k in EPISODE_COLUMNS:
             fleet = sum(entry[k]) if k == "energy_consumed_j" else entry[k]  # summary.json: per UAV

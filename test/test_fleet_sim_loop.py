@@ -11,7 +11,6 @@ from qmacn_ros.fleet import lockstep
 from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.guard import Guard
 from qmacn_ros.fleet.peers import Peers
-from qmacn_ros.fleet.schedule import episode_seed
 from qmacn_ros.fleet.settings import SimSettings
 from qmacn_ros.fleet.sim_effects import ExperienceOut
 from qmacn_ros.fleet.sim_loop import DONE, RUNNING, SYNCING, WAITING, SimLoop
@@ -20,6 +19,7 @@ from qmacn_ros.interface.profile import profile_digest
 from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import ConfigError, build, load_section
+from qmacn_ros.seeding import fleet_episode_seed
 
 READY = Peers(True, (True,) * N_UAVS, True)
 
@@ -62,7 +62,8 @@ def test_waits_for_peers_then_settles_then_opens_step_zero(profile):
     assert kinds(fx) == ["OpenStep", "Views"] and loop.phase == RUNNING and not loop.wants_peers
     op = fx[0]
     assert (op.episode, op.step, op.explore) == (0, 0, True) and 0.0 <= op.epsilon <= 1.0
-    ref = MobileAccessEnv(load_env_config(str(profile)), 1, seed=0).reset(episode_seeds=[episode_seed(3, 0)])
+    ref = MobileAccessEnv(load_env_config(str(profile)), 1, seed=0).reset(
+        episode_seeds=[fleet_episode_seed(3, 0, 1)])
     assert np.array_equal(op.observations, ref.observations[0])
     assert loop.lockstep.key == (0, 0)
 
@@ -93,7 +94,7 @@ def test_a_complete_step_opens_the_next_before_the_experience(profile):
     assert (exp.episode, exp.step, exp.done) == (0, 0, False) and list(exp.actions) == [1, 2, 3]
     assert (fx[0].episode, fx[0].step) == (0, 1) and (fx[1].episode, fx[1].step) == (0, 1)
     env = MobileAccessEnv(load_env_config(str(profile)), 1, seed=0)
-    env.reset(episode_seeds=[episode_seed(3, 0)])
+    env.reset(episode_seeds=[fleet_episode_seed(3, 0, 1)])
     out = env.step(np.array([[1, 2, 3]]))
     assert exp.reward == float(out.reward[0]) and np.array_equal(fx[0].observations, out.observations[0])
     assert loop.stats.steps_done == 1 and loop.stats.latencies == [pytest.approx(0.01)]

@@ -12,8 +12,8 @@ from qmacn_msgs.msg import EpisodeMetrics, Experience, Move
 from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
 from qmacn_ros.fleet.metrics import EpisodeSummary
-from qmacn_ros.fleet.schedule import episode_seed
 from qmacn_ros.nodes import qos
+from qmacn_ros.seeding import fleet_episode_seed
 
 
 class Tap:
@@ -30,10 +30,11 @@ class Tap:
             self.node.create_subscription(Move, qos.move_topic(m), self.moves.append, qos.move_qos())
 
 
-def replay_offline(profile: Path, seed: int, episode: int, actions: list[np.ndarray]) -> dict:
-    """The metrics of one episode replayed on a fresh offline environment with the fleet's actions."""
+def replay_offline(profile: Path, seed: int, episode: int, actions: list[np.ndarray], training: int) -> dict:
+    """The metrics of one episode replayed on a fresh offline environment with the fleet's actions
+    (``training``: the run's training episodes, which decide the episode's seed)."""
     env = MobileAccessEnv(load_env_config(str(profile)), batch_size=1, seed=0)
-    env.reset(episode_seeds=[episode_seed(seed, episode)])
+    env.reset(episode_seeds=[fleet_episode_seed(seed, episode, training)])
     acc = EpisodeAccumulator(1, env.n_uavs)
     rewards = []
     for a in actions:
@@ -77,7 +78,7 @@ def test_fleet_in_one_process(ros, profile, tmp_path):
     # metrics equal the offline environment replayed with the same seed and actions
     for msg in tap.metrics:
         actions = [np.array([moves[(msg.episode, s, m)].action for m in range(N_UAVS)]) for s in range(STEPS)]
-        offline = replay_offline(profile, 3, msg.episode, actions)
+        offline = replay_offline(profile, 3, msg.episode, actions, 2)
         ref = offline["summary"]
         assert msg.steps == STEPS
         assert msg.mode == ("training" if msg.episode < 2 else "inference")
@@ -148,7 +149,7 @@ def test_paced_steps_and_episode_pauses_replay_offline(ros, profile):
     assert len(views) >= STEPS  # best effort: most of them arrive
     for msg in tap.metrics:
         actions = [np.array([moves[(msg.episode, s, m)] for m in range(N_UAVS)]) for s in range(STEPS)]
-        offline = replay_offline(profile, 3, msg.episode, actions)
+        offline = replay_offline(profile, 3, msg.episode, actions, 0)
         assert msg.total_reward == pytest.approx(offline["summary"].total_reward, rel=1e-12, abs=1e-12)
         assert msg.mean_overlap == pytest.approx(offline["summary"].mean_overlap)
         for k in range(STEPS + 1):  # the view of step k carries the reward of the move that led there

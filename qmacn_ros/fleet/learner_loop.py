@@ -32,6 +32,7 @@ from qmacn_ros.interface.profile import profile_digest
 from qmacn_ros.interface.status import LearnerStatus
 from qmacn_ros.learning.checkpoint import checkpoint_dict, load_checkpoint, save_checkpoint
 from qmacn_ros.schema import ConfigError
+from qmacn_ros.seeding import learner_update_seed
 
 __all__ = ["LearnerLoop", "Log", "PublishParameters", "PublishStatus", "SaveCheckpoint"]
 
@@ -61,7 +62,7 @@ class LearnerLoop:
         self.env_config, self.profile_dict, self.boot_id, self.algo = env_config, profile_dict, boot_id, algo
         self.normalize_observations = ObservationNormalizer(env_config)
         self.profile_digest = profile_digest(env_config)  # in every parameter packet; experiences must match
-        self.rng = np.random.default_rng(settings.seed)
+        self.rng = np.random.default_rng(learner_update_seed(settings.seed))
         self.version = 0
         self.experiences = 0
         self.episodes = 0

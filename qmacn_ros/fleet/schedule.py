@@ -1,17 +1,9 @@
-"""Episode bookkeeping shared by the sim node and its offline replays: seeds and modes."""
+"""The modes of a fleet run's episodes (their seeds: qmacn_ros.seeding.fleet_episode_seed)."""
 
 from __future__ import annotations
 
-import numpy as np
-
 TRAINING = "training"
 INFERENCE = "inference"
-
-
-def episode_seed(seed: int, episode: int) -> int:
-    """The environment's episode seed of episode ``episode`` of a run seeded ``seed``."""
-    state = np.random.SeedSequence((int(seed), int(episode))).generate_state(1, np.uint64)[0]
-    return int(state >> np.uint64(1))
 
 
 def mode_of(episode: int, training_episodes: int) -> str:

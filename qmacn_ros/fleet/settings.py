@@ -37,8 +37,8 @@ class SimSettings(NodeSettings):
     """Parameters of the ``sim`` node."""
 
     profile: str = bounded("", doc="profile YAML (world, networks, training); empty = the embedded default")
-    seed: int = bounded(0, ge=0, doc="seed of the run: episode e is reset with the episode seed derived "
-                                     "from (seed, e) (qmacn_ros/fleet/schedule.py episode_seed)")
+    seed: int = bounded(0, ge=0, doc="seed of the run: its episodes are the offline run's of this seed "
+                                     "(training, then evaluation episodes; seeding.fleet_episode_seed)")
     training_episodes: int = bounded(2, ge=0, doc="episodes in training mode (epsilon-greedy, experiences)")
     inference_episodes: int = bounded(1, ge=0, doc="episodes in inference mode afterwards (greedy)")
     max_steps_per_episode: int = bounded(0, ge=0, doc="cut episodes to this many steps; 0 = the profile's")

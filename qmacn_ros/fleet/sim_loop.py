@@ -41,7 +41,7 @@ from qmacn_ros.fleet.effects import Log
 from qmacn_ros.fleet.lockstep import Lockstep
 from qmacn_ros.fleet.metrics import EpisodeSummary
 from qmacn_ros.fleet.peers import PeerCounts, Peers
-from qmacn_ros.fleet.schedule import INFERENCE, TRAINING, episode_seed, mode_of
+from qmacn_ros.fleet.schedule import INFERENCE, TRAINING, mode_of
 from qmacn_ros.fleet.settings import MAX_STEPS_AHEAD, SYNC_EPISODE, SimSettings
 from qmacn_ros.fleet.sim_effects import ExperienceOut, Finish, MetricsOut, OpenStep, Views
 from qmacn_ros.fleet.sim_summary import RunStats
@@ -50,6 +50,7 @@ from qmacn_ros.interface.profile import profile_digest
 from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import load_section
+from qmacn_ros.seeding import fleet_episode_seed
 
 if TYPE_CHECKING:  # only annotated: the loop itself never signs, checks or counts messages
     from qmacn_ros.fleet.drops import DropCounter
@@ -243,7 +244,8 @@ class SimLoop:
 
     # ------------------------------------------------------------------ episodes and sync
     def _reset_episode(self) -> None:
-        self.current = self.env.reset(episode_seeds=[episode_seed(self.s.seed, self.episode)])
+        seed = fleet_episode_seed(self.s.seed, self.episode, self.s.training_episodes)  # the offline run's
+        self.current = self.env.reset(episode_seeds=[seed])
         self.step_index = 0
         self.accumulator.reset()
         self._episode_base[self.episode] = self._states

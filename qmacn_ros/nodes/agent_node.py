@@ -28,6 +28,7 @@ from qmacn_ros.interface.status import AgentStatus, new_boot_id
 from qmacn_ros.nodes import convert
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
 from qmacn_ros.schema import ConfigError
+from qmacn_ros.seeding import agent_action_seed
 
 
 class AgentNode(FleetNode):
@@ -50,7 +51,7 @@ class AgentNode(FleetNode):
         # The learner builds its actors with the same algorithm and seed: version 0 is the same on both sides.
         self.policy = AgentPolicy(project, self.settings.algo, self.settings.seed, self.uav_id,
                                   drops=self.drops, log=self.get_logger().warning)  # counts, logs drops
-        self.rng = np.random.default_rng((self.settings.seed, self.uav_id))
+        self.rng = np.random.default_rng(agent_action_seed(self.settings.seed, self.uav_id))
         self.auth = auth.agent_auth(self.settings.authenticate, self.settings.key_dir, self.uav_id,
                                     drops=self.drops, log=self.get_logger().warning)  # fleet/auth.py
         self.answered = 0
