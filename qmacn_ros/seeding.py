@@ -24,7 +24,7 @@ import torch
 # Tags of the independent random streams of a run (derive_seed(seed, tag, index)).
 TRAIN_EPISODE, ACTION, UPDATE, EVAL_EPISODE, EVAL_ACTION = 1, 2, 3, 4, 5
 # Tags of the fleet's own streams (one process per agent, one learner node), apart from the offline ones.
-AGENT_ACTION, LEARNER_UPDATE = 6, 7
+AGENT_ACTION, LEARNER_UPDATE, AGENT_SHOTS = 6, 7, 8
 _NETWORK_TAG = 0x51AC
 
 
@@ -46,6 +46,11 @@ def agent_action_seed(seed: int, uav_id: int) -> int:
     return derive_seed(seed, AGENT_ACTION, uav_id)
 
 
+def agent_shot_seed(seed: int, uav_id: int) -> int:
+    """The seed of agent ``uav_id``'s shot sampling (its actor's expectations from S bitstrings)."""
+    return derive_seed(seed, AGENT_SHOTS, uav_id)
+
+
 def learner_update_seed(seed: int) -> int:
     """The seed of the learner node's mini-batch sampling in a fleet run."""
     return derive_seed(seed, LEARNER_UPDATE)
@@ -65,6 +70,6 @@ def seeded(torch_seed: int) -> Iterator[None]:
         yield
 
 
-__all__ = ["ACTION", "AGENT_ACTION", "EVAL_ACTION", "EVAL_EPISODE", "LEARNER_UPDATE", "TRAIN_EPISODE",
-           "UPDATE", "agent_action_seed", "derive_seed", "fleet_episode_seed", "learner_update_seed",
-           "network_seed", "seeded"]
+__all__ = ["ACTION", "AGENT_ACTION", "AGENT_SHOTS", "EVAL_ACTION", "EVAL_EPISODE", "LEARNER_UPDATE",
+           "TRAIN_EPISODE", "UPDATE", "agent_action_seed", "agent_shot_seed", "derive_seed",
+           "fleet_episode_seed", "learner_update_seed", "network_seed", "seeded"]

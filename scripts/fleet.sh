@@ -15,6 +15,8 @@
 #   --policy P          the actors' first parameters: trained (the policy shipped in share/qmacn_ros/policies),
 #                       untrained (the seed's initial networks) or FILE (a policy file or checkpoint);
 #                       default: trained with --training 0 when a shipped policy exists, else untrained
+#   --shots S           the agents estimate their quantum actors' expectations from S sampled bitstrings per
+#                       decision, as a QPU does (default 0: exact; docs/quantum.md "Shots")
 #   --move-timeout S    seconds to wait for a move before it hovers (default: config/fleet.yaml)
 #   --step-period S     at least S seconds of wall time per step (default 0: as fast as the agents answer)
 #   --out DIR           run folder (default runs/fleet-<UTC time>)
@@ -39,7 +41,7 @@
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 MOVE_TIMEOUT="" STEP_PERIOD="" OUT="" DOMAIN_ID=""
+TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 SHOTS=0 MOVE_TIMEOUT="" STEP_PERIOD="" OUT="" DOMAIN_ID=""
 TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS="" RESPAWN_DELAY=1 MAX_RESPAWNS=3 SYNC=episode
 HOSTS=0 DISCOVERY=subnet REPAIR=fast LOSS=0 FLAPS=() HOSTS_STATE=""
 POLICY="" POLICY_FILE=""  # --policy: qmacn_ros/fleet/policy_file.py, tools/policy_check.py
@@ -61,6 +63,7 @@ while (($#)); do
         --algo) ALGO="${2:-}"; shift 2 || die "--algo needs a value";;
         --policy) POLICY="${2:-}"; shift 2 || die "--policy needs a value";;
         --move-timeout) MOVE_TIMEOUT="${2:-}"; shift 2 || die "--move-timeout needs a value";;
+        --shots) SHOTS="${2:-}"; shift 2 || die "--shots needs a value";;
         --step-period) STEP_PERIOD="${2:-}"; shift 2 || die "--step-period needs a value";;
         --out) OUT="${2:-}"; shift 2 || die "--out needs a value";;
         --domain-id) DOMAIN_ID="${2:-}"; shift 2 || die "--domain-id needs a value";;
@@ -86,6 +89,7 @@ is_uint "$INFERENCE" || die "--inference must be a whole number, got '$INFERENCE
 ((TRAINING + INFERENCE > 0)) || die "--training plus --inference must be at least 1"
 is_uint "$MAX_STEPS" || die "--max-steps must be a whole number, got '$MAX_STEPS'"
 is_uint "$SEED" || die "--seed must be a whole number, got '$SEED'"
+is_uint "$SHOTS" || die "--shots must be a whole number of shots (0: exact), got '$SHOTS'"
 is_uint "$TIMEOUT" || die "--timeout must be a whole number of seconds, got '$TIMEOUT'"
 is_uint "$RESPAWN_DELAY" || die "--respawn-delay must be a whole number of seconds, got '$RESPAWN_DELAY'"
 [[ "$SYNC" == episode || "$SYNC" == async ]] || die "--sync must be episode or async, got '$SYNC'"
@@ -142,6 +146,12 @@ POLICY_FILE="$(python -m qmacn_ros.tools.policy_check check "${POLICY:-default}"
     --training "$TRAINING" --algo "$ALGO" --write "$OUT/policy.json" 2> "$OUT/logs/policy.log")" || policy_rc=$?
 if ((policy_rc)); then
     cat "$OUT/logs/policy.log" >&2; die "cannot fly --policy ${POLICY:-default} with --algo $ALGO (see above)"
+fi
+if ((SHOTS > 0)); then  # shots are a quantum actor's: the registry says which algorithms fly one
+    python -c 'import sys; from qmacn_ros.learning.algorithms import ALGORITHMS
+sys.exit(ALGORITHMS[sys.argv[1]].actor != "quantum")' "$ALGO" \
+        || die "--shots applies to quantum actors; --algo $ALGO flies classical ones"
+    say "the agents estimate their actors' expectations from $SHOTS shots per decision"
 fi
 AUTH_ARGS=(-p "authenticate:=false")  # authentication (qmacn_ros/fleet/auth.py): keys per run unless --keys
 if ((AUTH)); then
@@ -243,14 +253,14 @@ if [[ -n "$POLICY_FILE" ]]; then  # the file's parameters are v1: published befo
 fi
 if ((RECORD)); then
     if [[ -x "$EXE_DIR/recorder" ]]; then
-        start recorder recorder --ros-args -p "bag_path:=$OUT/bag" -p "n_uavs:=$N_UAVS"
+        start recorder recorder --ros-args --params-file "$PARAMS" -p "bag_path:=$OUT/bag" -p "n_uavs:=$N_UAVS"
     else
         say "no recorder executable: running without a bag"; RECORD=0
     fi
 fi
 for ((m = 0; m < N_UAVS; m++)); do
     start "agent_$m" agent --ros-args --params-file "$PARAMS" -r "__ns:=/fleet/uav_$m" "${COMMON[@]}" -p "uav_id:=$m" \
-        -p "algo:=$ALGO"
+        -p "algo:=$ALGO" -p "shots:=$SHOTS"
 done
 SIM_ARGS=(--ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "training_episodes:=$TRAINING"
           -p "inference_episodes:=$INFERENCE" -p "max_steps_per_episode:=$MAX_STEPS"

@@ -135,3 +135,36 @@ def test_choose_is_the_batched_choice_for_one_observation(project, algo, selecti
         batched = action_probabilities([actor], torch.from_numpy(x).reshape(1, 1, -1))[0, 0]
         np.testing.assert_allclose(c.probabilities, batched, atol=1e-6)
         assert c.probabilities.shape == (5,) and abs(c.probabilities.sum() - 1.0) < 1e-6
+
+
+def test_shots_sample_like_a_qpu_on_the_agents_own_seeded_rng(project):
+    """fleet.sh --shots S: the quantum actor's expectations come from S bitstrings per decision, so the
+    logits beta_a <O> lie on the grid beta_a (2k/S - 1); the same seed and UAV draw the same shots."""
+    from qmacn_ros.fleet.policy import probabilities
+
+    shots, beta = 64, project.actor.beta
+    a = AgentPolicy(project, "qmacn", 5, 1, shots=shots)
+    b = AgentPolicy(project, "qmacn", 5, 1, shots=shots)
+    exact = AgentPolicy(project, "qmacn", 5, 1)
+    assert a.actor.config.shots == shots and a.shots_text == "64 shots per decision"
+    assert exact.shots_text == "exact expectations"
+    rng = np.random.default_rng(0)
+    xs = rng.uniform(-1, 1, (20, project.env.obs_dim))
+    pa = np.array([probabilities(a.actor, x) for x in xs])
+    pb = np.array([probabilities(b.actor, x) for x in xs])
+    pe = np.array([probabilities(exact.actor, x) for x in xs])
+    np.testing.assert_array_equal(pa, pb)                       # seeded: reproducible
+    assert not np.allclose(pa, pe, atol=1e-3)                   # sampled, not exact
+    np.testing.assert_allclose(pa.mean(0), pe.mean(0), atol=0.1)  # but estimates of the same policy
+    # log-probability differences / beta are differences of <O> estimates: multiples of 2 / S
+    steps = (np.log(pa) - np.log(pa[:, :1])) / beta * shots / 2
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-3)
+    other = AgentPolicy(project, "qmacn", 5, 2, shots=shots)   # another UAV: its own stream
+    assert not np.array_equal(pa, np.array([probabilities(other.actor, x) for x in xs]))
+
+
+def test_shots_are_refused_for_classical_actors(project):
+    from qmacn_ros.schema import ConfigError
+
+    with pytest.raises(ConfigError, match=r"agent\.shots: applies to quantum actors"):
+        AgentPolicy(project, "cmarl", 5, 1, shots=64)

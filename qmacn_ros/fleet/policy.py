@@ -17,6 +17,7 @@ No rclpy here (tested in ``test/test_fleet_agent_policy.py``).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,6 +34,8 @@ from qmacn_ros.interface.malformed import MalformedError
 from qmacn_ros.learning.actions import epsilon_greedy
 from qmacn_ros.learning.algorithms import ALGORITHMS, NetworkSizes, build_actor
 from qmacn_ros.quantum import QuantumActor
+from qmacn_ros.schema import ConfigError, replace
+from qmacn_ros.seeding import agent_shot_seed
 
 
 @dataclass(frozen=True)
@@ -64,14 +67,22 @@ class AgentPolicy:
 
     ``project`` is the fleet's profile (``qmacn_ros.interface.profile.ProjectConfig``: its ``env``,
     ``actor``, ``critic`` and ``training`` sections size and configure the networks), ``algo`` the
-    fleet's algorithm (a key of ``ALGORITHMS``), ``seed`` the run's. ``drops`` and ``log`` are the
-    node's drop counter and warning logger.
+    fleet's algorithm (a key of ``ALGORITHMS``), ``seed`` the run's. ``shots`` > 0 makes a quantum actor
+    estimate its expectations from that many sampled bitstrings per decision, as a QPU would, on the
+    agent's own seeded RNG (``seeding.agent_shot_seed``); 0 keeps the profile's ``actor.shots``.
+    ``drops`` and ``log`` are the node's drop counter and warning logger.
     """
 
     def __init__(self, project: Any, algo: str, seed: int, uav_id: int, drops: DropCounter | None = None,
                  log: Callable[[str], None] | None = None, interval_s: float = 1.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, shots: int = 0) -> None:
+        if shots > 0:
+            if ALGORITHMS[algo].actor != "quantum":
+                raise ConfigError("agent.shots", f"applies to quantum actors; {algo} flies "
+                                                 f"{ALGORITHMS[algo].actor} actors")
+            project = dataclasses.replace(project, actor=replace(project.actor, "actor", shots=int(shots)))
         self.project, self.seed, self.uav_id = project, int(seed), int(uav_id)
+        self._shot_rng = torch.Generator().manual_seed(agent_shot_seed(self.seed, self.uav_id))
         env = project.env
         self.sizes = NetworkSizes(env.world.n_uavs, env.obs_dim, env.state_dim)
         self.drops = drops if drops is not None else DropCounter()
@@ -82,6 +93,12 @@ class AgentPolicy:
         self.staged: tuple[int, np.ndarray, torch.nn.Module] | None = None
         self._networks = {self.architecture: self.actor}  # every architecture built so far
         self._buildable: dict[str, tuple[str, ...]] | None = None  # architecture -> algorithms (lazy)
+
+    @property
+    def shots_text(self) -> str:
+        """How the actor's expectations are taken: 'exact expectations' or 'S shots per decision'."""
+        shots = getattr(getattr(self.actor, "config", None), "shots", 0)
+        return f"{shots} shots per decision" if shots else "exact expectations"
 
     @property
     def architecture(self) -> str:
@@ -98,7 +115,10 @@ class AgentPolicy:
 
     def _build(self, algo: str) -> torch.nn.Module:
         p = self.project
-        return build_actor(algo, p.actor, p.critic, p.training, self.sizes, self.seed, self.uav_id)
+        actor = build_actor(algo, p.actor, p.critic, p.training, self.sizes, self.seed, self.uav_id)
+        if isinstance(actor, QuantumActor):
+            actor.shot_generator = self._shot_rng   # used only when the actor samples shots
+        return actor
 
     def buildable(self) -> dict[str, tuple[str, ...]]:
         """Every actor architecture this profile builds, with the algorithms that fly it."""

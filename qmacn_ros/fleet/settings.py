@@ -98,7 +98,10 @@ class AgentSettings(NetworkSettings):
     uav_id: int = bounded(-1, ge=0, le=255, doc="which UAV m this agent flies (required)")
     profile: str = bounded("", doc="profile YAML; must be the sim's; empty = the embedded default")
     seed: int = bounded(0, ge=0, doc="seed of the initial actor (as the learner's) and of the exploration "
-                                     "RNG (seeded with (seed, uav_id))")
+                                     "and shot RNGs (seeding.agent_action_seed, agent_shot_seed)")
+    shots: int = bounded(0, ge=0, le=1_000_000, doc="estimate the quantum actor's expectations from this "
+                                                    "many sampled bitstrings per decision, as a QPU does "
+                                                    "(0: the profile's actor.shots, exact by default)")
     torch_threads: int = bounded(1, ge=1, doc="torch intra-op threads")
 
 

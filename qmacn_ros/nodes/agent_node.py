@@ -50,7 +50,8 @@ class AgentNode(FleetNode):
         self.normalize = ObservationNormalizer(self.env_config)
         # The learner builds its actors with the same algorithm and seed: version 0 is the same on both sides.
         self.policy = AgentPolicy(project, self.settings.algo, self.settings.seed, self.uav_id,
-                                  drops=self.drops, log=self.get_logger().warning)  # counts, logs drops
+                                  drops=self.drops, log=self.get_logger().warning,  # counts, logs drops
+                                  shots=self.settings.shots)
         self.rng = np.random.default_rng(agent_action_seed(self.settings.seed, self.uav_id))
         self.auth = auth.agent_auth(self.settings.authenticate, self.settings.key_dir, self.uav_id,
                                     drops=self.drops, log=self.get_logger().warning)  # fleet/auth.py
@@ -67,7 +68,8 @@ class AgentNode(FleetNode):
         self._publish_status()
         self.get_logger().info(f"agent of UAV {self.uav_id} ({self.settings.algo}): "
                                f"{self.policy.architecture}, {self.policy.layout.size} parameters, "
-                               f"selection {self.selection}")
+                               f"selection {self.selection}, "
+                               f"{self.policy.shots_text}")
 
     actor = property(lambda self: self.policy.actor)
     version = property(lambda self: self.policy.version)

@@ -72,6 +72,8 @@ class QuantumNetwork(nn.Module):
         self._caches: dict[str, tuple[tuple[int, int], object]] = {}
         self._fast_key: tuple[int, int] | None = None
         self._fast: FastForward | None = None
+        #: the RNG of the shot sampling (``shots`` > 0); None: torch's global RNG (offline training)
+        self.shot_generator: torch.Generator | None = None
 
     # --- simulation -------------------------------------------------------------------------------
     @property
@@ -129,7 +131,7 @@ class QuantumNetwork(nn.Module):
         exact = probs @ self.table.to(probs.dtype)
         if self.config.shots == 0:
             return exact
-        estimate = shot_sampling.estimate(probs, self.table, self.config.shots)
+        estimate = shot_sampling.estimate(probs, self.table, self.config.shots, self.shot_generator)
         return exact + (estimate - exact).detach()
 
     def _evaluate(self, weights: Tensor, angles: Tensor) -> Tensor:
