@@ -99,3 +99,11 @@ def test_write_section_replaces_only_the_generated_block(tmp_path):
     doc.write_text("no markers")
     with pytest.raises(ValueError, match="markers"):
         hardware_cost.write_section(doc, "x")
+
+
+def test_the_shot_study_config_gives_exact_and_one_backend_per_shot_count():
+    config = build(HardwareConfig, load_yaml("config/shots.yaml"), "").eval
+    names = [b.name for b in hardware_eval.backends(config)]
+    assert names == ["exact", "shots S=16", "shots S=64", "shots S=256", "shots S=1024", "shots S=8192"]
+    with pytest.raises(ConfigError, match=r"eval\.shots_sweep"):
+        build(HardwareConfig, {"eval": {"shots_sweep": [0]}}, "")

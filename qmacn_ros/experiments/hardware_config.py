@@ -25,6 +25,8 @@ class HardwareEvalConfig:
     episodes: int = bounded(100, ge=1, doc="greedy episodes per policy and backend (seeds as offline eval)")
     batch: int = bounded(100, ge=1, doc="episodes side by side (one Aer call per actor and step)")
     shots: int = bounded(1024, ge=1, doc="shots per circuit execution of the shot-based backends")
+    shots_sweep: tuple[int, ...] = bounded((), ge=1, doc="more shot counts S, each an exact-circuit backend "
+                                                          "(the finite-shot study, issue 28 item 2)")
     depolarizing: tuple[float, ...] = bounded((1e-3, 3e-3, 1e-2, 3e-2), gt=0.0, le=0.75)
     amplitude_damping: tuple[float, ...] = bounded((), gt=0.0, le=1.0)
     readout_error: tuple[float, ...] = bounded((1e-2, 3e-2), gt=0.0, le=0.5)

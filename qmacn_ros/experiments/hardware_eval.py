@@ -45,8 +45,9 @@ class EstimatedActor(nn.Module):
 
 def backends(config: HardwareEvalConfig) -> list[Estimator]:
     """The study's backends, in the order of its tables."""
-    out: list[Estimator] = [EngineBackend("exact"), EngineBackend(f"shots S={config.shots}",
-                                                                  {"shots": config.shots})]
+    counts = sorted({*config.shots_sweep, config.shots})   # the exact circuit at each shot count
+    out: list[Estimator] = [EngineBackend("exact"), *(EngineBackend(f"shots S={s}", {"shots": s})
+                                                      for s in counts)]
     out += [EngineBackend(f"depolarizing p={p:g}", {"depolarizing": p}) for p in config.depolarizing]
     out += [EngineBackend(f"damping gamma={g:g}", {"amplitude_damping": g}) for g in config.amplitude_damping]
     out += [EngineBackend(f"readout r={r:g}", {"readout_error": r}) for r in config.readout_error]
