@@ -71,7 +71,7 @@ def collect(env_cfg, gamma: float, policy: str, epsilon: float, episodes: int, s
     move_m = env_cfg.uav.speed_mps * env_cfg.world.step_s
     out = env.reset()
     states, rewards = [out.state.astype(np.float32)], []
-    while not out.done[0]:
+    while not out.truncated[0]:
         random_a = rng.integers(0, env.n_actions, size=(episodes, env.n_uavs))
         if policy == "walk":
             actions = random_a

@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     hover("tiling_best", best["uav_xy"])
     rng = np.random.default_rng(args.seed)
     out, support, reward = env.reset(episode_seeds=seeds), [], []
-    while not out.done[0]:
+    while not out.truncated[0]:
         out = env.step(rng.integers(0, env.n_actions, size=(env.batch_size, env.n_uavs)))
         support.append(out.info.support_rate)
         reward.append(out.reward)

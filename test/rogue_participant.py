@@ -96,13 +96,14 @@ class Rogue:
     def _on_experience(self, msg):
         if msg.reward == 99.0:
             return
-        if msg.done:
+        if msg.terminated or msg.truncated:
             self.claim_versions(ROGUE_VERSION + msg.episode)
         self.exp_pub.publish(Experience(episode=msg.episode, step=msg.step + 1, num_uavs=msg.num_uavs,
                                         obs_dim=msg.obs_dim, state=msg.state, observations=msg.observations,
                                         actions=msg.actions, reward=99.0, next_state=msg.next_state,
-                                        next_observations=msg.next_observations, done=msg.done,
-                                        terminal=msg.terminal, profile_digest=msg.profile_digest,
+                                        next_observations=msg.next_observations,
+                                        truncated=msg.truncated, terminated=msg.terminated,
+                                        profile_digest=msg.profile_digest,
                                         signature=msg.signature))
         self.sent["experiences"] += 1
 

@@ -185,8 +185,35 @@ def test_bags_recorded_before_this_change_still_analyze_repair_and_continue(tmp_
         summary = make_reader(fh).get_summary()
         assert [m.name for m in make_reader(fh).iter_metadata()] == ["rosbag2"]
         hashes = _rosidl_hashes()
-        assert all(c.metadata["topic_type_hash"] == hashes[summary.schemas[c.schema_id].name]
-                   for c in summary.channels.values())
+        for c in summary.channels.values():  # each the hash of the file's own (old) definition
+            schema = summary.schemas[c.schema_id]
+            assert c.metadata["topic_type_hash"] == text_type_hash(schema.data.decode(), schema.name)
+            # rosidl's where the type is unchanged since; Experience has terminated/truncated since #24
+            unchanged = c.topic != topics.EXPERIENCE.name()
+            assert (c.metadata["topic_type_hash"] == hashes[schema.name]) == unchanged
+    # the continued bag (old and new definitions of Experience in its files) is read file by file
+    assert continued.method == "rosbags" and not continued.problems
+    assert analyze_main([str(bag), "--out", str(tmp_path / "out_continued")]) == 0
+    assert list(csv.DictReader((tmp_path / "out_continued" / "episodes.csv").open())) == old_rows
+
+
+def test_an_old_bags_experiences_read_as_terminated_truncated():
+    """Experience before #24 had ``done`` (any end) and ``terminal`` where it has ``truncated`` and
+    ``terminated`` now: qmacn-play republishes the recorded bytes as today's type, so the same bytes
+    read as today's Experience give truncated = done, terminated = terminal, from which the learner
+    derives the same episode ends and bootstrap flags as before."""
+    old = read_bag(OLD_BAG)
+    experiences = [m for m in old.messages if m.topic == topics.EXPERIENCE.name()]
+    assert len(experiences) == 8
+    new = fleet_typestore()
+    ends = []
+    for message in experiences:
+        was, now = old.decode(message), new.deserialize_cdr(message.data, message.msgtype)
+        assert not hasattr(was, "truncated") and not hasattr(now, "done")
+        assert (now.truncated, now.terminated) == (was.done, was.terminal)
+        assert (now.episode, now.step, now.reward) == (was.episode, was.step, was.reward)
+        ends.append(now.terminated or now.truncated)
+    assert ends == [False, False, False, True] * 2  # two training episodes of 4 steps
 
 
 def test_compression_is_validated_and_zstd_is_smaller(tmp_path):

@@ -68,7 +68,7 @@ def test_the_bound_is_attained_and_never_exceeded():
     out = env.reset(episode_seeds=seeds)
     rng = np.random.default_rng(0)
     rewards = []
-    while not out.done[0]:
+    while not out.truncated[0]:
         out = env.step(rng.integers(0, 5, (len(seeds), 4)))
         rewards.append(out.reward)
     rewards = np.asarray(rewards)

@@ -36,7 +36,7 @@ def test_shapes_and_interface():
     assert env.obs_dim == 2 + 4 + 1 and env.state_dim == 2 * 4 * 25 and env.steps_per_episode == 10
     out = env.reset()
     assert out.observations.shape == (3, 4, 7) and out.state.shape == (3, 200)
-    assert np.all(out.reward == 0) and not out.done.any()
+    assert np.all(out.reward == 0) and not out.truncated.any()
     np.testing.assert_allclose(out.info.uav_xy, 1500.0)            # all start at the map centre
     out = env.step(np.zeros((3, 4), dtype=int))
     for name in ("support_rate", "total_qos", "overlap", "reward"):
@@ -98,7 +98,7 @@ def test_dead_uavs_give_zero_reward_and_stop():
     env = MobileAccessEnv(cfg, 2, seed=0)
     env.reset()
     out = env.step(np.full((2, 4), 1))
-    assert not out.info.alive.any() and out.terminal.all()
+    assert not out.info.alive.any() and out.terminated.all()
     assert np.all(out.reward == 0) and np.all(out.info.support_rate == 0)
     np.testing.assert_allclose(out.info.energy_j, 0.0)
     xy = out.info.uav_xy
@@ -197,7 +197,7 @@ def test_action_validation_and_episode_end():
     env.reset()
     for t in range(env.steps_per_episode):
         out = env.step(np.zeros((2, 4), dtype=int))
-        assert out.done.all() == (t == env.steps_per_episode - 1)
+        assert out.truncated.all() == (t == env.steps_per_episode - 1)
     with pytest.raises(RuntimeError, match="over"):
         env.step(np.zeros((2, 4), dtype=int))
 
@@ -271,13 +271,14 @@ def test_move_then_outcome_is_step_and_observations_come_first():
         np.testing.assert_array_equal(observed.observations, expected.observations)
         np.testing.assert_array_equal(observed.alive, expected.info.alive)
         np.testing.assert_array_equal(observed.gps_xy, expected.info.gps_xy)
-        assert observed.done[0] == expected.done[0] and observed.terminal[0] == expected.terminal[0]
+        assert observed.truncated[0] == expected.truncated[0]
+        assert observed.terminated[0] == expected.terminated[0]
         got = split.outcome()
-        for name in ("observations", "state", "reward", "done", "terminal"):
+        for name in ("observations", "state", "reward", "terminated", "truncated"):
             np.testing.assert_array_equal(getattr(got, name), getattr(expected, name), err_msg=name)
         for name in expected.info.__dataclass_fields__:
             np.testing.assert_array_equal(getattr(got.info, name), getattr(expected.info, name), err_msg=name)
-    assert expected.done[0]
+    assert expected.truncated[0]
     split.reset(episode_seeds=[11])  # a reset drops a pending move: the next move is allowed
     split.move(actions[0])
     split.reset(episode_seeds=[11])

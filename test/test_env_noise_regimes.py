@@ -27,7 +27,7 @@ def _gps_and_wind(cfg: EnvConfig, seeds: list[int]) -> tuple[np.ndarray, np.ndar
     out = env.reset(episode_seeds=seeds)
     errors, winds, xy = [out.info.gps_xy - out.info.uav_xy], [], []
     rng = np.random.default_rng(5)
-    while not out.done[0]:
+    while not out.truncated[0]:
         out = env.step(rng.integers(0, 5, (len(seeds), env.n_uavs)))
         errors.append(out.info.gps_xy - out.info.uav_xy)
         winds.append(out.info.wind_xy_mps)

@@ -63,7 +63,8 @@ def _experience(seed=0):
                            state=rng.random(12, dtype=np.float32),
                            observations=rng.random(18, dtype=np.float32),
                            actions=bytes([0, 4, 2]), reward=1.5, next_state=rng.random(12, dtype=np.float32),
-                           next_observations=rng.random(18, dtype=np.float32), done=False, terminal=False,
+                           next_observations=rng.random(18, dtype=np.float32),
+                           truncated=False, terminated=False,
                            profile_digest="0123abcd", signature=b"")
 
 
@@ -256,8 +257,8 @@ def test_tampered_bytes_of_signatures_rejected(keys):
 def test_tampered_experience_and_observation_rejected(keys):
     agent, sim, learner, _ = _guards(keys)
     e = sim.sign_experience(_experience())
-    for field, value in (("reward", 9.0), ("step", 6), ("done", True), ("actions", bytes([1, 4, 2])),
-                         ("profile_digest", "ffff0000")):
+    for field, value in (("reward", 9.0), ("step", 6), ("truncated", True), ("terminated", True),
+                         ("actions", bytes([1, 4, 2])), ("profile_digest", "ffff0000")):
         bad = copy.deepcopy(e)
         setattr(bad, field, value)
         assert not learner.accept_experience(bad), field

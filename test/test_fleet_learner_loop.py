@@ -36,19 +36,19 @@ def make_loop(profile, checkpoint="", boot=7, **overrides) -> LearnerLoop:
     return LearnerLoop(learner, buffer, training, s, p.env, load_yaml(profile), boot, s.algo)
 
 
-def transition(episode, step, done=False, terminal=False, seed=0):
+def transition(episode, step, truncated=False, terminated=False, seed=0):
     rng = np.random.default_rng((episode, step, seed))
     return SimpleNamespace(
         episode=episode, step=step, state=rng.uniform(0, 1, STATE_DIM),
         observations=rng.uniform(0, 1000, (N_UAVS, OBS_DIM)), actions=rng.integers(0, 5, N_UAVS),
         reward=float(rng.normal()), next_state=rng.uniform(0, 1, STATE_DIM),
-        next_observations=rng.uniform(0, 1000, (N_UAVS, OBS_DIM)), done=done, terminal=terminal)
+        next_observations=rng.uniform(0, 1000, (N_UAVS, OBS_DIM)), terminated=terminated, truncated=truncated)
 
 
 def episode(loop, e):
     fx = []
     for k in range(STEPS):
-        fx = loop.on_transition(transition(e, k, done=k == STEPS - 1))
+        fx = loop.on_transition(transition(e, k, truncated=k == STEPS - 1))
         if k < STEPS - 1:
             assert fx == []  # nothing happens within an episode
     return fx
@@ -88,10 +88,11 @@ def test_training_cadence_publish_checkpoint_and_status(profile, tmp_path):
 
 def test_before_learning_starts_the_buffer_is_checkpointed(profile, tmp_path):
     loop = make_loop(profile, tmp_path / "l.pt")
-    fx = loop.on_transition(transition(0, 0, done=True))  # one transition < learning_starts (4)
+    fx = loop.on_transition(transition(0, 0, truncated=True))  # one transition < learning_starts (4)
     assert kinds(fx) == ["Log", "PublishStatus", "SaveCheckpoint"] and "not training yet" in fx[0].text
     assert loop.learner.updates == 0 and fx[1].status.episodes_through == 1
-    assert kinds(make_loop(profile).on_transition(transition(0, 0, done=True))) == ["Log", "PublishStatus"]
+    fx = make_loop(profile).on_transition(transition(0, 0, truncated=True))
+    assert kinds(fx) == ["Log", "PublishStatus"]
 
 
 def test_a_new_run_resets_the_episode_count_and_terminal_means_no_bootstrap(profile):
@@ -101,7 +102,7 @@ def test_a_new_run_resets_the_episode_count_and_terminal_means_no_bootstrap(prof
     assert loop.episodes_through == 2
     loop.on_transition(transition(0, 0))  # (0, 0): the sim started a new run
     assert loop.episodes_through == 0
-    loop.on_transition(transition(0, 1, done=True, terminal=True))
+    loop.on_transition(transition(0, 1, terminated=True))
     assert loop.episodes_through == 1
 
 

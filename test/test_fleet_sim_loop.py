@@ -91,7 +91,8 @@ def test_a_complete_step_opens_the_next_before_the_experience(profile):
     fx = answer(loop, 0.01)
     assert kinds(fx) == ["OpenStep", "Views", "ExperienceOut"]
     exp = fx[2]
-    assert (exp.episode, exp.step, exp.done) == (0, 0, False) and list(exp.actions) == [1, 2, 3]
+    assert (exp.episode, exp.step, exp.terminated, exp.truncated) == (0, 0, False, False)
+    assert list(exp.actions) == [1, 2, 3]
     assert (fx[0].episode, fx[0].step) == (0, 1) and (fx[1].episode, fx[1].step) == (0, 1)
     env = MobileAccessEnv(load_env_config(str(profile)), 1, seed=0)
     env.reset(episode_seeds=[fleet_episode_seed(3, 0, 1)])
@@ -106,7 +107,7 @@ def test_episode_end_publishes_the_last_state_and_metrics_then_inference(profile
         answer(loop, 0.01 * (k + 1))
     fx = answer(loop, 0.1, version=2)
     assert kinds(fx) == ["ExperienceOut", "Views", "MetricsOut", "Log", "OpenStep", "Views"]
-    assert fx[0].done and (fx[1].episode, fx[1].step) == (0, STEPS)
+    assert fx[0].truncated and not fx[0].terminated and (fx[1].episode, fx[1].step) == (0, STEPS)
     summary = fx[2].summary
     assert (summary.episode, summary.mode, summary.steps, summary.policy_version) == (0, "training", STEPS, 2)
     assert (fx[4].episode, fx[4].step, fx[4].explore, fx[4].epsilon) == (1, 0, False, 0.0)

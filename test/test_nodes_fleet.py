@@ -58,7 +58,8 @@ def test_fleet_in_one_process(ros, profile, tmp_path):
 
     # experiences: training episodes only, every step, actions = the moves the agents sent
     assert [(e.episode, e.step) for e in tap.experiences] == [(e, s) for e in range(2) for s in range(STEPS)]
-    assert [e.done for e in tap.experiences] == [s == STEPS - 1 for e in range(2) for s in range(STEPS)]
+    assert [e.truncated for e in tap.experiences] == [s == STEPS - 1 for e in range(2) for s in range(STEPS)]
+    assert not any(e.terminated for e in tap.experiences)
     moves = {(mv.episode, mv.step, mv.uav_id): mv for mv in tap.moves}
     for exp in tap.experiences:
         assert list(exp.actions) == [moves[(exp.episode, exp.step, m)].action for m in range(N_UAVS)]

@@ -1,7 +1,10 @@
 """:func:`read_bag`: all messages of a rosbag2 (MCAP) bag, with a report of what could not be read.
 
 A closed bag (``metadata.yaml`` present, every file with its footer) is read with rosbags'
-``AnyReader``, which decodes with the type definitions embedded in the bag.  If that fails, or the bag
+``AnyReader``, which decodes with the type definitions embedded in the bag.  A bag whose files define a
+type differently (an old bag continued by a newer recorder, e.g. ``Experience`` before and after #24's
+``terminated``/``truncated``) is read file by file, each message decoded with its own file's
+definitions.  If that fails, or the bag
 was never closed (no ``metadata.yaml``: the recorder was killed), each ``.mcap`` file is scanned with
 :func:`qmacn_ros.bag.salvage.salvage_mcap` and the report says what was lost.
 """
@@ -34,6 +37,8 @@ class RawMessage:
     msgtype: str
     timestamp_ns: int
     data: bytes
+    # the definitions to decode it with where the bag's files disagree (None: the bag's one typestore)
+    typestore: Typestore | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
@@ -58,7 +63,7 @@ class BagContents:
 
     def decode(self, message: RawMessage) -> object:
         """Deserialize ``message`` with the bag's own definitions."""
-        return self.typestore.deserialize_cdr(message.data, message.msgtype)
+        return (message.typestore or self.typestore).deserialize_cdr(message.data, message.msgtype)
 
     def report(self) -> str:
         """A human-readable account of the read."""
@@ -99,7 +104,13 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None) -> BagConten
         try:
             return _read_rosbags(path, wanted)
         except Exception as exc:  # rosbags raises several error types for damaged bags
-            problems.append(f"standard reader failed: {type(exc).__name__}: {exc}")
+            failure = exc
+        if "hash mismatch" in str(failure) and path.is_dir():  # files with different definitions
+            try:
+                return _read_rosbags_per_file(path, wanted)
+            except Exception:  # a damaged file as well: salvage below
+                pass
+        problems.append(f"standard reader failed: {type(failure).__name__}: {failure}")
     else:
         problems.append("no metadata.yaml: the recorder did not close the bag (killed?)")
     contents = _read_salvage(path, wanted)
@@ -125,6 +136,29 @@ def _read_rosbags(path: Path, wanted: set[str] | None) -> BagContents:
         messages.sort(key=lambda m: m.timestamp_ns)
         files = [p.name for p in _mcap_files(path)]
         return BagContents(path, messages, topics, reader.typestore, "rosbags", True, [], files)
+
+
+def _read_rosbags_per_file(path: Path, wanted: set[str] | None) -> BagContents:
+    """A closed bag whose files define a type differently: each file read alone by ``AnyReader``; every
+    message keeps its file's typestore, the contents the newest file's."""
+    messages: list[RawMessage] = []
+    entries: dict[str, tuple[str, str, tuple]] = {}
+    store = None
+    for file in _mcap_files(path):
+        with AnyReader([file]) as reader:
+            store = reader.typestore
+            connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
+            for c in connections:
+                entries.setdefault(c.topic, (c.topic, c.msgtype, tuple(c.ext.offered_qos_profiles)))
+            if connections:
+                messages += [RawMessage(c.topic, c.msgtype, t, bytes(raw), store)
+                             for c, t, raw in reader.messages(connections=connections)]
+    if store is None:
+        raise BagReadError(f"{path}: no .mcap files")
+    messages.sort(key=lambda m: m.timestamp_ns)
+    files = [p.name for p in _mcap_files(path)]
+    return BagContents(path, messages, _topic_infos(entries.values(), messages), store, "rosbags", True, [],
+                       files)
 
 
 def _topic_infos(

@@ -7,7 +7,8 @@ it can publish the observations before it evaluates the links. Each episode b
 draws everything random (users, traffic, initial charge, the whole episode's GPS and wind noise)
 at reset from its own ``episode_seed``, so an episode replays identically alone or inside any batch
 (``reset(episode_seeds=[...])``) and independently of the actions taken. No auto-reset: every
-episode of a batch ends after ``steps_per_episode`` steps (``done`` for all), then call ``reset``.
+episode of a batch ends after ``steps_per_episode`` steps (``truncated`` for all, Gymnasium's time limit;
+``terminated`` marks an episode whose batteries are all empty, an absorbing state), then call ``reset``.
 """
 
 from __future__ import annotations
@@ -60,8 +61,8 @@ class Observed:
     observations: np.ndarray  # (B, M, obs_dim) raw o_m = [x, y, d_m0 .. d_m(M-1), e_m]
     gps_xy: np.ndarray        # (B, M, 2) GPS-reported positions (the observations' first two entries)
     alive: np.ndarray         # (B, M) bool, 1(e_m)
-    done: np.ndarray          # (B,) bool: time limit reached
-    terminal: np.ndarray      # (B,) bool: every battery empty
+    terminated: np.ndarray    # (B,) bool: every battery empty (absorbing)
+    truncated: np.ndarray     # (B,) bool: time limit reached
 
 
 @dataclass(frozen=True)
@@ -71,8 +72,8 @@ class StepOutput:
     observations: np.ndarray  # (B, M, obs_dim) raw o_m = [x, y, d_m0 .. d_m(M-1), e_m]
     state: np.ndarray         # (B, 2 M N) raw s = [c_mn (M x N, row-major), q_mn (M x N)]
     reward: np.ndarray        # (B,)
-    done: np.ndarray          # (B,) bool: time limit reached (the same step for the whole batch)
-    terminal: np.ndarray      # (B,) bool: absorbing, every battery empty
+    terminated: np.ndarray    # (B,) bool: absorbing, every battery empty (Gymnasium's terminated)
+    truncated: np.ndarray     # (B,) bool: time limit reached, the same step for the whole batch (truncated)
     info: StepInfo
 
 
@@ -171,7 +172,7 @@ class MobileAccessEnv:
         if self._pending is not None:
             raise RuntimeError("call outcome() after move() before the next move")
         if self._t >= self.steps_per_episode:
-            raise RuntimeError("the episode is over (done); call reset()")
+            raise RuntimeError("the episode is over (truncated: time limit); call reset()")
         a = self._check_actions(actions)
         alive = self._energy > 0.0
         # Eqs. (hovering)/(round-trip traveling): energy by the action taken, never below zero.
@@ -220,7 +221,8 @@ class MobileAccessEnv:
         obs[:, :, 2:2 + M] = np.where(d <= self.config.world.observation_range_m, d, -1.0)
         obs[:, :, 2 + M] = self._energy
         return Observed(observations=obs, gps_xy=gps_xy, alive=alive,
-                        done=np.full(B, self._t >= self.steps_per_episode), terminal=~alive.any(axis=1))
+                        terminated=~alive.any(axis=1),
+                        truncated=np.full(B, self._t >= self.steps_per_episode))
 
     def _output(self, observed: Observed, used: np.ndarray, wind_xy: np.ndarray, *, reward_zero: bool
                 ) -> StepOutput:
@@ -246,4 +248,4 @@ class MobileAccessEnv:
             wind_xy_mps=wind_xy, step=np.full(B, self._t), episode_seed=self._seeds.copy(),
         )
         return StepOutput(observations=observed.observations, state=state, reward=reward,
-                          done=observed.done, terminal=observed.terminal, info=info)
+                          terminated=observed.terminated, truncated=observed.truncated, info=info)

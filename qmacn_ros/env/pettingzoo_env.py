@@ -68,7 +68,7 @@ class MobileAccessParallelEnv(ParallelEnv):
         rewards = dict.fromkeys(live, reward)
         dead = ~out.info.alive[0]
         terminations = {a: bool(dead[self.possible_agents.index(a)]) for a in live}
-        truncations = dict.fromkeys(live, bool(out.done[0]))
+        truncations = dict.fromkeys(live, bool(out.truncated[0]))
         support = float(out.info.support_rate[0])
         infos: dict[str, dict[str, Any]] = {a: {"support_rate": support} for a in live}
         self.agents = [a for a in live if not (terminations[a] or truncations[a])]

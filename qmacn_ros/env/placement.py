@@ -140,7 +140,7 @@ def fly_to_targets(config: EnvConfig, episode_seeds: np.ndarray | list[int],
     move_m = config.uav.speed_mps * config.world.step_s
     upper = np.array([config.world.width_m, config.world.height_m])
     support, reward = [], []
-    while not out.done[0]:
+    while not out.truncated[0]:
         actions = station_keeping_actions(out.observations[..., :2] if feedback else believed, target, move_m)
         believed = np.clip(believed + MOVES[actions] * move_m, 0.0, upper)
         out = env.step(actions)

@@ -26,8 +26,8 @@ class WorldStep:
     observations: np.ndarray  # (R, n, M, obs_dim) normalised float32
     state: np.ndarray         # (R, n, state_dim) normalised float32
     reward: np.ndarray        # (R, n)
-    done: np.ndarray          # (R, n) bool
-    terminal: np.ndarray      # (R, n) bool
+    terminated: np.ndarray    # (R, n) bool: every battery empty (MobileAccessEnv's terminated)
+    truncated: np.ndarray     # (R, n) bool: time limit reached
     metrics: StepMetrics      # flattened (R * n, ...), run-major
 
 
@@ -58,7 +58,7 @@ class RunWorlds:
             out, cfg = outs[0], self._groups[0][0]
             obs, state = network_inputs(out, cfg)
             metrics = StepMetrics.of(out)
-            shaped = (obs, state, out.reward, out.done, out.terminal)
+            shaped = (obs, state, out.reward, out.terminated, out.truncated)
         else:
             parts = [(network_inputs(out, g[0]), out) for out, g in zip(outs, self._groups, strict=True)]
 
@@ -72,9 +72,9 @@ class RunWorlds:
             metrics = StepMetrics(*(merge(lambda p, f=f: getattr(StepMetrics.of(p[1]), f))
                                     for f in StepMetrics.__dataclass_fields__))
             shaped = (merge(lambda p: p[0][0]), merge(lambda p: p[0][1]), merge(lambda p: p[1].reward),
-                      merge(lambda p: p[1].done), merge(lambda p: p[1].terminal))
-        obs, state, reward, done, terminal = (a.reshape(r, n, *a.shape[1:]) for a in shaped)
-        return WorldStep(obs, state, reward, done, terminal, metrics)
+                      merge(lambda p: p[1].terminated), merge(lambda p: p[1].truncated))
+        obs, state, reward, terminated, truncated = (a.reshape(r, n, *a.shape[1:]) for a in shaped)
+        return WorldStep(obs, state, reward, terminated, truncated, metrics)
 
     def reset(self, episode_seeds: np.ndarray) -> WorldStep:
         """Start the episodes ``episode_seeds`` (R, n)."""
@@ -115,7 +115,7 @@ def run_batch_episodes(
         nxt = worlds.step(actions)
         acc.add(nxt.metrics, active.reshape(-1))
         if on_transition is not None:
-            no_bootstrap = nxt.terminal | (nxt.done & (not bootstrap_on_truncation))
+            no_bootstrap = nxt.terminated | (nxt.truncated & (not bootstrap_on_truncation))
             on_transition(now, actions, nxt, no_bootstrap, active)
         if curves is not None:
             m = nxt.metrics
@@ -123,9 +123,9 @@ def run_batch_episodes(
             curves.setdefault("total_qos", []).append(float(m.total_qos.mean()))
             curves.setdefault("reward", []).append(float(m.reward.mean()))
             curves.setdefault("energy_total_j", []).append(float(m.energy_j.sum(axis=1).mean()))
-        active = active & ~nxt.terminal
+        active = active & ~nxt.terminated
         now = nxt
-        if bool(nxt.done.all()):
+        if bool(nxt.truncated.all()):
             break
     return {k: v.reshape(r, n) for k, v in acc.columns().items()}
 

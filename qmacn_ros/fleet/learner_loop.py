@@ -8,12 +8,12 @@ episode-boundary sync waits for, :mod:`qmacn_ros.interface.status`) and :class:`
 Checkpoints are written by the loop itself (a file, not ROS). Unit-tested in
 ``test/test_fleet_learner_loop.py``.
 
-Cadence (Algorithm 1): every transition goes into D (no bootstrap from s' when ``terminal``, or when
-``done`` and ``training.bootstrap_on_truncation`` is false); at the transition with ``done`` (the end of
-a training episode), once D holds ``learning_starts`` transitions, ``updates_per_episode`` update
-rounds, publishing all actors with the next version every ``publish_every_updates`` updates and
-checkpointing every ``checkpoint_every_updates`` (the state at the end of the round, written after the
-status went out); then the status.
+Cadence (Algorithm 1): every transition goes into D (no bootstrap from s' when ``terminated``, or when
+``truncated`` and ``training.bootstrap_on_truncation`` is false); at the transition with ``terminated``
+or ``truncated`` (the end of a training episode), once D holds ``learning_starts`` transitions,
+``updates_per_episode`` update rounds, publishing all actors with the next version every
+``publish_every_updates`` updates and checkpointing every ``checkpoint_every_updates`` (the state at
+the end of the round, written after the status went out); then the status.
 """
 
 from __future__ import annotations
@@ -142,13 +142,13 @@ class LearnerLoop:
         if (t.episode, t.step) == (0, 0):
             self.episodes_through = 0  # a new run of the sim
         cfg = self.env_config
-        no_bootstrap = t.terminal or (t.done and not self.training.bootstrap_on_truncation)
+        no_bootstrap = t.terminated or (t.truncated and not self.training.bootstrap_on_truncation)
         self.buffer.add(normalize_state(t.state, cfg), self.normalize_observations(t.observations),
                         t.actions, np.float32(t.reward), normalize_state(t.next_state, cfg),
                         self.normalize_observations(t.next_observations), no_bootstrap)
         self.experiences += 1
         self.dirty = True
-        if not t.done:
+        if not (t.terminated or t.truncated):
             return []
         self.episodes += 1
         self.episodes_through = max(self.episodes_through, t.episode + 1)  # (in the checkpoints of train)

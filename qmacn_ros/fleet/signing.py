@@ -92,7 +92,7 @@ def experience_bytes(msg: Any) -> bytes:
         struct.pack("<IIII", int(msg.episode), int(msg.step), int(msg.num_uavs), int(msg.obs_dim)),
         _f32s(msg.state), _f32s(msg.observations), _u8s(msg.actions), struct.pack("<f", float(msg.reward)),
         _f32s(msg.next_state), _f32s(msg.next_observations),
-        struct.pack("<BB", bool(msg.done), bool(msg.terminal)), _str(msg.profile_digest),
+        struct.pack("<BB", bool(msg.truncated), bool(msg.terminated)), _str(msg.profile_digest),
     ))
 
 

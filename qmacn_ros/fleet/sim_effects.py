@@ -44,8 +44,8 @@ class ExperienceOut:
     reward: float
     next_state: np.ndarray
     next_observations: np.ndarray
-    done: bool
-    terminal: bool
+    terminated: bool  # every battery empty (absorbing)
+    truncated: bool   # the time limit (the env's or the sim's episode length) cut the episode here
 
 
 @dataclass(frozen=True)

@@ -357,8 +357,9 @@ class SimLoop:
         self.stats.steps_done += 1
         version = max(closed.policy_versions)
         self.newest_version = max(self.newest_version, version)
-        last = (bool(observed.done[0]) or bool(observed.terminal[0])
-                or self.step_index + 1 >= self.steps_per_episode)
+        terminated = bool(observed.terminated[0])
+        truncated = bool(observed.truncated[0]) or self.step_index + 1 >= self.steps_per_episode
+        last = terminated or truncated
         step, self.step_index = self.step_index, self.step_index + 1
         # the next observations first (unless paced, held or last): the agents choose while the links
         # are evaluated
@@ -372,7 +373,7 @@ class SimLoop:
         if self.mode == TRAINING:
             fx.append(ExperienceOut(self.episode, step, before.state[0], before.observations[0],
                                     closed.actions, float(after.reward[0]), after.state[0],
-                                    after.observations[0], last, bool(after.terminal[0])))
+                                    after.observations[0], terminated=terminated, truncated=truncated))
         self.accumulator.add(StepMetrics.of(after), timeouts=len(closed.timed_out),
                              policy_version=max(version, 0))
         if last:

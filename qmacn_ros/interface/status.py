@@ -5,7 +5,8 @@ tool read them with the standard types) on transient-local topics (:mod:`qmacn_r
 
 * ``/fleet/learner_status``: ``[boot_id, episodes_through, version]`` -- published by the learner at start
   and after every training episode it ingested (after training and publishing). ``episodes_through`` is
-  one more than the number of the last episode whose final (``done``) experience it holds, 0 = none.
+  one more than the number of the last episode whose final (``terminated`` or ``truncated``) experience
+  it holds, 0 = none.
 * ``/fleet/uav_<m>/policy_status``: ``[boot_id, version]`` -- published by agent m at start (version 0)
   and whenever it swaps in a new parameter version.
 * ``/fleet/recorder_status``: ``[boot_id, matched, has_step, episode, step]`` -- published by the
@@ -44,7 +45,7 @@ def _ints(data: Sequence[int], n: int, what: str) -> list[int]:
 @dataclass(frozen=True)
 class LearnerStatus:
     boot_id: int
-    episodes_through: int  # last ingested done-episode + 1; 0 = none
+    episodes_through: int  # last episode whose final experience was ingested + 1; 0 = none
     version: int  # the newest parameter version it published
 
     def encode(self) -> list[int]:

@@ -133,7 +133,7 @@ def users_of(stamp: Time, views: Views) -> UserStates:
 
 def experience_msg(
     stamp: Time, episode: int, step: int, state: np.ndarray, observations: np.ndarray, actions: np.ndarray,
-    reward: float, next_state: np.ndarray, next_observations: np.ndarray, done: bool, terminal: bool,
+    reward: float, next_state: np.ndarray, next_observations: np.ndarray, terminated: bool, truncated: bool,
     profile_digest: str = "",
 ) -> Experience:
     n_uavs, obs_dim = np.shape(observations)
@@ -141,8 +141,8 @@ def experience_msg(
         header=header(stamp), episode=episode, step=step, num_uavs=n_uavs, obs_dim=obs_dim,
         state=f32(state), observations=f32(observations),
         actions=array.array("B", np.asarray(actions, dtype=np.uint8).tobytes()), reward=float(reward),
-        next_state=f32(next_state), next_observations=f32(next_observations), done=bool(done),
-        terminal=bool(terminal), profile_digest=profile_digest,
+        next_state=f32(next_state), next_observations=f32(next_observations),
+        terminated=bool(terminated), truncated=bool(truncated), profile_digest=profile_digest,
     )
 
 
@@ -263,8 +263,8 @@ class Transition:
     reward: float
     next_state: np.ndarray
     next_observations: np.ndarray
-    done: bool
-    terminal: bool
+    terminated: bool  # no UAV alive after it (no bootstrap from s')
+    truncated: bool   # the time limit cut the episode here (an old bag's ``done``: any end)
 
 
 def parse_experience(msg: Experience, n_uavs: int, obs_dim: int, state_dim: int,
@@ -297,6 +297,6 @@ def parse_experience(msg: Experience, n_uavs: int, obs_dim: int, state_dim: int,
         observations=arrays["observations"].reshape(n_uavs, obs_dim), actions=actions,
         reward=float(msg.reward), next_state=arrays["next_state"],
         next_observations=arrays["next_observations"].reshape(n_uavs, obs_dim),
-        done=bool(msg.done), terminal=bool(msg.terminal),
+        terminated=bool(msg.terminated), truncated=bool(msg.truncated),
     )
 

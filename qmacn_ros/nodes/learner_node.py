@@ -4,8 +4,8 @@ The networks are those of the ``algo`` parameter (any algorithm of
 ``qmacn_ros.learning.algorithms.ALGORITHMS``, built there as the offline trainer builds them).
 
 Every Experience from the sim (validated, normalised like the offline trainer does) goes into the
-replay buffer D. At the end of each training episode (the experience with ``done``), once D holds
-``learning_starts`` transitions, it runs ``updates_per_episode`` update rounds of
+replay buffer D. At the end of each training episode (the experience with ``terminated`` or
+``truncated``), once D holds ``learning_starts`` transitions, it runs ``updates_per_episode`` update rounds of
 :class:`qmacn_ros.learning.CTDELearner` (Algorithm 1 lines 12-18), publishes all actors' parameters
 with a new version every K updates, and checkpoints atomically every ``checkpoint_every_updates``
 updates and on shutdown. On start it resumes from its checkpoint if there is one and (re)publishes
