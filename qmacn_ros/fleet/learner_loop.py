@@ -66,7 +66,7 @@ class LearnerLoop:
         self.version = 0
         self.experiences = 0
         self.episodes = 0
-        self.episodes_through = 0  # last ingested done-episode + 1
+        self.episodes_through = 0  # the last episode whose final experience was ingested + 1
         self.last_losses: dict[str, float] = {}
         self.dirty = False
         self._save_due = False
