@@ -3,7 +3,7 @@
 With the old critic section (input_scale = pi) every binary c_mn entry flipped a qubit fully and
 V_phi(s) was a scrambled function of the state: it memorised training states and failed on held-out
 ones (held-out R^2 of about -10 on the synthetic target below; -5.5 on random-walk returns in
-scripts/diagnose_critic.py). These tests pin the property the fix relies on.
+scripts/critic_check.py diagnose). These tests pin the property the fix relies on.
 """
 
 from __future__ import annotations
