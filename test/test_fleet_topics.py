@@ -105,7 +105,7 @@ def test_every_topic_the_nodes_create_is_in_the_table(ros, tmp_path):
                                        else ReliabilityPolicy.BEST_EFFORT), name
             assert got.durability == (DurabilityPolicy.TRANSIENT_LOCAL if want.transient_local
                                       else DurabilityPolicy.VOLATILE), name
-            # a writer keeps the table's depth; a reader may keep more (qos.reader_qos, the recorder's)
+            # a writer keeps the table's depth; a reader may keep more (READER_DEPTH, RECORDER_DEPTH)
             assert got.depth == want.depth if is_writer else got.depth >= want.depth, name
     assert seen == set(topics.TOPICS)
 

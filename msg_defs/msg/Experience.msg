@@ -13,7 +13,7 @@ uint8[] actions                   # joint action a (M values, Move constants) ac
 float32 reward                    # r(s, a, s'), Eq. (reward)
 float32[] next_state              # s'
 float32[] next_observations       # o'
-bool truncated                    # the episode was cut off here by its time limit (Gymnasium's truncated; bootstrapping from s' is training.bootstrap_on_truncation's choice); bags recorded before #24 hold `done` in this place (the episode ended here, for any reason), read as truncated
+bool truncated                    # the episode was cut off here by a time limit, the env's or the sim's max_steps_per_episode (Gymnasium's truncated; bootstrapping from s' is training.bootstrap_on_truncation's choice); bags recorded before #24 hold `done` in this place (the episode ended here, for any reason), read as truncated
 bool terminated                   # no UAV is alive after this transition (Gymnasium's terminated: absorbing, no bootstrapping from s'); the episode ends at the transition with terminated or truncated
-string profile_digest             # the sim's env profile (qmacn_ros.env.config.profile_digest); a learner with another drops the experience
+string profile_digest             # the sim's env profile (qmacn_ros.interface.profile.profile_digest); a learner with another drops the experience
 uint8[] signature                 # HMAC-SHA256 (32 bytes) with the experience key, shared by the sim and the learner only, over every field above but the header (qmacn_ros/fleet/auth.py); empty when authentication is off

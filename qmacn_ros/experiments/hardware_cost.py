@@ -23,6 +23,7 @@ from pathlib import Path
 
 import torch
 
+from qmacn_ros.env import N_ACTIONS
 from qmacn_ros.experiments.hardware_config import HardwareCostConfig
 from qmacn_ros.interface.profile import load_config
 from qmacn_ros.quantum import QuantumActor, QuantumCritic
@@ -30,7 +31,6 @@ from qmacn_ros.quantum.devices import compile_for_device, fake_backend, network_
 from qmacn_ros.quantum.devices.cost import circuit_cost
 from qmacn_ros.quantum.param_shift import ShiftPlan
 
-N_ACTIONS = 5
 BEGIN, END = "<!-- qmacn-hardware cost: begin -->", "<!-- qmacn-hardware cost: end -->"
 
 

@@ -8,13 +8,13 @@ from pathlib import Path
 
 import torch
 
+from qmacn_ros.env import N_ACTIONS
 from qmacn_ros.env.config import EnvConfig, with_noise
 from qmacn_ros.interface.profile import project_config
 from qmacn_ros.quantum import QuantumActor
 from qmacn_ros.schema import ConfigError
 
 POLICY_FORMAT = "qmacn_ros.policy"  # qmacn_ros/fleet/policy_file.py's files
-N_ACTIONS = 5
 
 
 @dataclass(frozen=True)

@@ -77,6 +77,9 @@ class AgentPolicy:
                  log: Callable[[str], None] | None = None, interval_s: float = 1.0,
                  clock: Callable[[], float] = time.monotonic, shots: int = 0) -> None:
         if shots > 0:
+            if algo not in ALGORITHMS:
+                raise ConfigError("agent.algo", f"unknown algorithm {algo!r} "
+                                                f"(known: {', '.join(ALGORITHMS)})")
             if ALGORITHMS[algo].actor != "quantum":
                 raise ConfigError("agent.shots", f"applies to quantum actors; {algo} flies "
                                                  f"{ALGORITHMS[algo].actor} actors")
