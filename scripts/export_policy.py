@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Extract a shippable policy file (the actors only, a few KB) from a run's checkpoint.
 
-The policy file (layout: ``qmacn_ros/fleet/policy_file.py``) holds the actors' state dicts, their
+The policy file (layout: ``qmacn_ros/interface/policy_file.py``) holds the actors' state dicts, their
 architecture strings, the run's profile and where it came from: the checkpoint (path, SHA-256), the run
 folder and name, algo, seed, noise, episodes done, the training commit (``--commit``, when known), the
 commit of the tree doing the export, the profile and env digests. The fleet flies it with
@@ -20,7 +20,7 @@ import argparse
 import json
 import sys
 
-from qmacn_ros.fleet.policy_file import export_policy
+from qmacn_ros.interface.policy_file import export_policy
 
 
 def main(argv: list[str] | None = None) -> int:

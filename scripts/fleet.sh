@@ -44,7 +44,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 SHOTS=0 MOVE_TIMEOUT="" STEP_PERIOD="" OUT="" DOMAIN_ID=""
 TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS="" RESPAWN_DELAY=1 MAX_RESPAWNS=3 SYNC=episode
 HOSTS=0 DISCOVERY=subnet REPAIR=fast LOSS=0 FLAPS=() HOSTS_STATE=""
-POLICY="" POLICY_FILE=""  # --policy: qmacn_ros/fleet/policy_file.py, tools/policy_check.py
+POLICY="" POLICY_FILE=""  # --policy: qmacn_ros/interface/policy_file.py, tools/policy_check.py
 ALGO=qmacn  # --algo: checked against the registry by the policy check below (it imports the registry anyway)
 
 say() { printf '\033[1m[fleet]\033[0m %s\n' "$*"; }

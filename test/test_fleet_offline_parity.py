@@ -17,7 +17,7 @@ from test_fleet_script import EXE, launch
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.episode_metrics import EPISODE_COLUMNS
 from qmacn_ros.experiments.rollout import evaluate
-from qmacn_ros.fleet import policy_file
+from qmacn_ros.interface import policy_file
 from qmacn_ros.seeding import EVAL_ACTION, EVAL_EPISODE, TRAIN_EPISODE, derive_seed, fleet_episode_seed
 
 pytestmark = pytest.mark.skipif(not EXE.exists(), reason="not set up: run scripts/setup.sh")

@@ -11,8 +11,8 @@ import torch
 from fleet_profile import N_UAVS, ROOT, write_small_profile
 
 from qmacn_ros.env.mobile_access import N_ACTIONS
-from qmacn_ros.fleet import packing, policy_file
-from qmacn_ros.interface import parameters
+from qmacn_ros.fleet import packing
+from qmacn_ros.interface import parameters, policy_file
 from qmacn_ros.interface.profile import config_dict, load_config, profile_digest
 from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 from qmacn_ros.learning.checkpoint import checkpoint_dict, save_checkpoint

@@ -14,8 +14,7 @@ from test_fleet_script import EXE, launch
 
 from qmacn_ros.env import load_env_config
 from qmacn_ros.env.normalize import ObservationNormalizer
-from qmacn_ros.fleet import policy_file
-from qmacn_ros.interface import parameters
+from qmacn_ros.interface import parameters, policy_file
 
 pytestmark = pytest.mark.skipif(not EXE.exists(), reason="not set up: run scripts/setup.sh")
 SCRIPT = ROOT / "scripts" / "fleet.sh"

@@ -39,14 +39,15 @@ def test_load_fleet_reads_the_shipped_policy_and_refuses_what_is_not_one(tmp_pat
     with pytest.raises(ConfigError, match="no such policy"):
         load_fleet(str(tmp_path / "missing"))
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(ConfigError, match="not loadable"):
+    with pytest.raises(ConfigError, match="not a loadable torch file"):
         load_fleet(str(tmp_path / "junk.pt"))
     data = torch.load(SHIPPED, weights_only=True)
     data["source"] = {}
     torch.save(data, tmp_path / "final.pt")
-    with pytest.raises(ConfigError, match="no run seed"):
-        load_fleet(str(tmp_path))  # a run folder: final.pt, but no summary.json
-    (tmp_path / "summary.json").write_text(json.dumps({"seed": 7}))
+    with pytest.raises(ConfigError, match="names no run seed"):
+        load_fleet(str(tmp_path))  # a run folder whose final.pt says nothing of its seed
+    checkpoint = {**data, "format": 1, "critic": {}, "progress": {"seed": 7}}   # what a run leaves
+    torch.save(checkpoint, tmp_path / "final.pt")
     assert load_fleet(str(tmp_path)).seed == 7
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -10,11 +9,10 @@ import torch
 
 from qmacn_ros.env import N_ACTIONS
 from qmacn_ros.env.config import EnvConfig, with_noise
+from qmacn_ros.interface import policy_file
 from qmacn_ros.interface.profile import project_config
 from qmacn_ros.quantum import QuantumActor
 from qmacn_ros.schema import ConfigError
-
-POLICY_FORMAT = "qmacn_ros.policy"  # qmacn_ros/fleet/policy_file.py's files
 
 
 @dataclass(frozen=True)
@@ -32,28 +30,17 @@ def _checkpoint_path(path: Path) -> Path:
     return path / "final.pt" if path.is_dir() else path
 
 
-def _seed_of(data: dict, file: Path, key: str) -> int:
-    """The run seed: a policy file's ``source.seed``, else the run folder's summary.json."""
-    seed = (data.get("source") or {}).get("seed")
-    summary = file.parent / "summary.json"
-    if seed is None and summary.is_file():
-        seed = json.loads(summary.read_text()).get("seed")
-    if not isinstance(seed, int):
-        raise ConfigError(key, f"{file}: no run seed (neither source.seed nor a summary.json beside it)")
-    return seed
-
-
 def load_fleet(spec: str, key: str = "eval.policies") -> TrainedFleet:
     """The fleet of a policy file, a checkpoint or a run folder (its final.pt); ConfigError naming ``key``."""
     file = _checkpoint_path(Path(spec))
     if not file.is_file():
         raise ConfigError(key, f"{spec}: no such policy file, checkpoint or run folder (with final.pt)")
     try:
-        data = torch.load(file, map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises several types for truncated or foreign files
-        raise ConfigError(key, f"{file} is not loadable: {exc}") from exc
-    if not isinstance(data, dict) or not {"actors", "config"} <= data.keys():
-        raise ConfigError(key, f"{file}: neither a {POLICY_FORMAT} file nor a qmacn_ros checkpoint")
+        data, kind = policy_file.read_policy(file)   # the one reader of policy files and checkpoints
+    except ValueError as exc:
+        raise ConfigError(key, str(exc)) from exc
+    if not isinstance(data.get("config"), dict):
+        raise ConfigError(key, f"{file}: holds no profile (config) to build its networks from")
     project = project_config(dict(data["config"]))
     env = with_noise(project.env, "none")
     actors = []
@@ -67,7 +54,9 @@ def load_fleet(spec: str, key: str = "eval.policies") -> TrainedFleet:
             actors.append(actor)
     if len(actors) != project.env.world.n_uavs:
         raise ConfigError(key, f"{file}: {len(actors)} actors for {project.env.world.n_uavs} UAVs")
-    seed = _seed_of(data, file, key)
+    seed = policy_file.source_of(data, kind).get("seed")
+    if not isinstance(seed, int):
+        raise ConfigError(key, f"{file}: names no run seed (source.seed / progress.seed)")
     return TrainedFleet(label=spec, path=str(file), seed=seed, env=env, actors=tuple(actors))
 
 

@@ -114,8 +114,8 @@ class LearnerSettings(NetworkSettings):
     checkpoint_path: str = bounded("", doc="resume checkpoint (written every checkpoint_every_updates "
                                            "updates and on shutdown); empty = none")
     policy_file: str = bounded("", doc="fly this policy: load the actors' parameters from this policy file "
-                                       "or checkpoint before publishing v1 (qmacn_ros/fleet/policy_file.py); "
-                                       "empty = the seed's initial actors")
+                                       "or checkpoint before publishing v1 "
+                                       "(qmacn_ros/interface/policy_file.py); empty = the seed's actors")
     resume: bool = bounded(True, doc="resume from checkpoint_path at start if it exists")
     publish_every_updates: int = bounded(1, ge=1, doc="K: publish actor parameters every K updates")
     checkpoint_every_updates: int = bounded(10, ge=1, doc="write the checkpoint every this many updates")

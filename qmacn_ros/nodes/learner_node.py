@@ -22,11 +22,11 @@ from qmacn_msgs.msg import Experience
 from std_msgs.msg import UInt64MultiArray
 
 from qmacn_ros.env.mobile_access import N_ACTIONS
-from qmacn_ros.fleet import auth, policy_file
+from qmacn_ros.fleet import auth
 from qmacn_ros.fleet.drops import StepOrder
 from qmacn_ros.fleet.learner_loop import LearnerLoop, PublishParameters, PublishStatus, SaveCheckpoint
 from qmacn_ros.fleet.settings import LearnerSettings
-from qmacn_ros.interface import topics
+from qmacn_ros.interface import policy_file, topics
 from qmacn_ros.interface.malformed import MalformedError
 from qmacn_ros.interface.profile import load_config, resolve_profile
 from qmacn_ros.interface.status import AgentStatus, new_boot_id
@@ -86,7 +86,7 @@ class LearnerNode(FleetNode):
             f"learning starts at {self.training.learning_starts}, "
             f"{self.training.updates_per_episode} update(s) per episode, "
             f"publishing every {s.publish_every_updates}, {self.learner.updates} updates so far")
-        if policy is not None:  # fleet/policy_file.py; a resume checkpoint's actors win over the file
+        if policy is not None:  # interface/policy_file.py; a resume checkpoint's actors win over the file
             self.get_logger().info(f"policy_file: {policy.describe()}"
                                    + (" (superseded by the resume checkpoint)" if resumed else ""))
             for warning in policy.warnings:

@@ -1,7 +1,7 @@
 """``python -m qmacn_ros.tools.policy_check check SPEC``: ``scripts/fleet.sh --policy`` resolved and checked.
 
 It loads the policy into the networks the fleet's profile builds, as the learner will
-(:mod:`qmacn_ros.fleet.policy_file`), before fleet.sh starts anything.
+(:mod:`qmacn_ros.interface.policy_file`), before fleet.sh starts anything.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import sys
 from pathlib import Path
 
 from qmacn_ros.env.mobile_access import N_ACTIONS
-from qmacn_ros.fleet.policy_file import DEFAULT, PolicyInfo, file_sha256, load_into, resolve
 from qmacn_ros.fleet.settings import algorithms
+from qmacn_ros.interface.policy_file import DEFAULT, PolicyInfo, file_sha256, load_into, resolve
 from qmacn_ros.interface.profile import load_config, resolve_profile
 from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 from qmacn_ros.schema import ConfigError

@@ -124,7 +124,7 @@ def read_policy(path: str | Path) -> tuple[dict, str]:
     return data, kind
 
 
-def _source_of(data: dict, kind: str) -> dict:
+def source_of(data: dict, kind: str) -> dict:
     if kind == "policy":
         return dict(data.get("source") or {})
     progress = data.get("progress") or {}
@@ -177,7 +177,7 @@ def load_into(path: str | Path, actors: Sequence[torch.nn.Module], profile: str 
         differs = _env_differs(data.get("config"), profile)
         if differs:
             warnings.append(f"{path}: {differs}")
-    return PolicyInfo(path, kind, str(data.get("algo", "?")), _source_of(data, kind), tuple(warnings))
+    return PolicyInfo(path, kind, str(data.get("algo", "?")), source_of(data, kind), tuple(warnings))
 
 
 def env_digest(config: Mapping) -> str:
