@@ -37,7 +37,7 @@ def test_sim_parameters_are_typed_ranged_read_only_and_described(ros, profile):
     assert d["seed"].type == ParameterType.PARAMETER_INTEGER and d["seed"].read_only
     (seed_range,) = d["seed"].integer_range
     assert seed_range.from_value == 0 and seed_range.to_value == 2**63 - 1 and seed_range.step == 1
-    assert "episode seed derived from (seed, e)" in d["seed"].description  # not "seed + e"
+    assert "its episodes are the offline run's of this seed" in d["seed"].description  # seeding.py
     assert d["move_timeout_s"].type == ParameterType.PARAMETER_DOUBLE
     assert d["move_timeout_s"].floating_point_range[0].from_value == 0.0
     assert "[> 0.0]" in d["move_timeout_s"].description  # the strict bound, enforced at start
