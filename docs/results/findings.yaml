@@ -5,10 +5,15 @@
 # When an experiment with more seeds answers a question, point the question at it (one answer each).
 findings:
   - question: Does QMACN reach a higher final reward than CMARL (the paper's schedule)?
-    experiment: Experiment 7
-    source: all_10k
-    table: paper
-    claim: QMACN (ideal) reaches a higher final total reward than CMARL
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: qmacn_vs_cmarl
+  - question: Does the trained QMACN fleet serve more users (greedy) than the trained CMARL fleet?
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: qmacn_vs_cmarl_support
   - question: Does QMACN beat the random walk?
     experiment: Experiment 7
     source: all_10k
