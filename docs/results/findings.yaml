@@ -15,15 +15,15 @@ findings:
     table: prestated
     claim: qmacn_vs_cmarl_support
   - question: Does QMACN beat the random walk?
-    experiment: Experiment 7
-    source: all_10k
-    table: paper
-    claim: QMACN (ideal) beats the random walk
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: qmacn_vs_random
   - question: Does CMARL beat the random walk?
-    experiment: Experiment 7
-    source: all_10k
-    table: paper
-    claim: CMARL beats the random walk
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: cmarl_vs_random
   - question: Does QMACN trained with dual noise beat CMARL?
     experiment: Experiment 7
     source: all_10k
