@@ -12,6 +12,11 @@
   <depend>geometry_msgs</depend>
   <depend>visualization_msgs</depend>
   <depend>builtin_interfaces</depend>
+  <depend>rosgraph_msgs</depend>
+  <depend>sensor_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>diagnostic_msgs</depend>
+  <depend>tf2_msgs</depend>
   <depend>qmacn_msgs</depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
