@@ -257,6 +257,22 @@ def build_env_config(data: dict) -> EnvConfig:
     return build(EnvConfig, data, "env")
 
 
+def with_scale(config: EnvConfig, n_uavs: int | None = None, n_users: int | None = None) -> EnvConfig:
+    """A validated copy of ``config`` with ``n_uavs`` UAVs and ``n_users`` users (None keeps the profile's
+    number; the map and everything else stay: the shipped scale profiles grow the map, docs/environment.md
+    "Scale profiles"). The result is the profile written with these two numbers (same digest); a number
+    out of the world's bounds is a ConfigError naming the field and its flag (--uavs, --users)."""
+    world = config.world
+    for field_name, flag, value in (("n_uavs", "--uavs", n_uavs), ("n_users", "--users", n_users)):
+        if value is None:
+            continue
+        try:
+            world = replace(world, "env.world", **{field_name: value})
+        except ConfigError as exc:
+            raise ConfigError(exc.key, f"{exc.message} ({flag})") from None
+    return config if world == config.world else replace(config, "env", world=world)
+
+
 def with_noise(config: EnvConfig, mode: NoiseMode, regime: NoiseRegime | None = None) -> EnvConfig:
     """A validated copy of ``config`` with the state/action noise switches set for ``mode`` and, if given,
     the noise ``regime`` ("paper" or "strong"; None keeps the profile's)."""

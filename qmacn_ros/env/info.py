@@ -1,4 +1,6 @@
-"""``qmacn-env-info --config FILE [--json]``: the derived figures of a profile's ``env`` section."""
+"""``qmacn-env-info --config FILE [--config FILE ...] [--uavs M] [--users N] [--json]``: the derived figures
+of each profile's ``env`` section, with the k-means, tiling and random-walk support that say whether the
+world is trivial or hopeless at its scale (docs/environment.md "Scale profiles")."""
 
 from __future__ import annotations
 
@@ -10,12 +12,17 @@ import sys
 import numpy as np
 
 from qmacn_ros.env.channel import boresight_rx_dbm, noise_floor_dbm, range_for_level_m
-from qmacn_ros.env.config import EnvConfig, NoiseConfig, load_env_config
+from qmacn_ros.env.config import EnvConfig, NoiseConfig, load_env_config, with_scale
 from qmacn_ros.env.energy import battery_energy_j, hover_power, travel_power
 from qmacn_ros.env.mobile_access import MobileAccessEnv
 from qmacn_ros.env.noise import noise_model
 from qmacn_ros.env.placement import best_tiling, fly_to_targets, placement_reference
 from qmacn_ros.schema import ConfigError
+
+#: a user-blind tiling serving at least this share of the users leaves a fleet nothing to learn (trivial)
+TRIVIAL_SUPPORT = 0.9
+#: the k-means oracle serving less than this share: too few users can be served at all (hopeless)
+HOPELESS_SUPPORT = 0.2
 
 
 def noise_figures(noise: NoiseConfig) -> dict:
@@ -55,6 +62,10 @@ def derived_figures(config: EnvConfig, n_seeds: int = 8, seed: int = 0) -> dict:
         "mcs0_range_m": mcs0_range,
         "footprint_radius_m": footprint,
         "steps_per_episode": config.steps_per_episode,
+        "n_uavs": w.n_uavs,
+        "n_users": w.n_users,
+        "users_per_uav": w.n_users / w.n_uavs,
+        "users_per_km2": w.n_users / (w.width_m * w.height_m / 1e6),
         "move_length_m": config.uav.speed_mps * w.step_s,
         **noise_figures(config.noise),   # the regime's; gps_noise_rms_m None: infinite variance
         "seeds": int(n_seeds),
@@ -77,10 +88,25 @@ def derived_figures(config: EnvConfig, n_seeds: int = 8, seed: int = 0) -> dict:
                         f"{w.altitude_m:g} m > MCS0 range {mcs0_range:.0f} m): no user can be served")
     elif figures["kmeans_support_rate"] == 0.0:
         warnings.append("degenerate: even the k-means placement serves no user")
+    warnings += scale_warnings(figures)
     if low_charge / hover < w.episode_s:
         warnings.append("a hovering UAV can empty its battery before the end of the episode")
     figures["warnings"] = warnings
     return figures
+
+
+def scale_warnings(figures: dict) -> list[str]:
+    """Whether the world is trivial (a user-blind tiling or a random walk serves nearly everyone) or
+    hopeless (even the k-means oracle serves few) at its scale: the checks a scale profile must pass."""
+    blind = max(figures["tiling_support_rate"], figures["random_walk_support_rate"])
+    if blind >= TRIVIAL_SUPPORT:
+        return [f"trivial: a user-blind placement serves {blind:.1%} of the users "
+                f"(>= {TRIVIAL_SUPPORT:.0%}): too many UAVs for the map (grow width_m and height_m with "
+                f"n_uavs, config/scale*.yaml)"]
+    if 0.0 < figures["kmeans_support_rate"] < HOPELESS_SUPPORT:
+        return [f"hopeless: even the k-means placement serves only {figures['kmeans_support_rate']:.1%} of "
+                f"the users (< {HOPELESS_SUPPORT:.0%}): the map is too large for the fleet"]
+    return []
 
 
 def _random_walk(config: EnvConfig, seeds: np.ndarray, seed: int) -> dict[str, float]:
@@ -96,23 +122,34 @@ def _random_walk(config: EnvConfig, seeds: np.ndarray, seed: int) -> dict[str, f
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="qmacn-env-info", description=__doc__)
-    parser.add_argument("--config", required=True, help="profile YAML (its env section is used)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser = argparse.ArgumentParser(prog="qmacn-env-info", description=__doc__.split("\n")[0])
+    parser.add_argument("--config", required=True, action="append",
+                        help="profile YAML (its env section is used); repeat it for several profiles")
+    parser.add_argument("--uavs", type=int, default=None, metavar="M", help="override env.world.n_uavs")
+    parser.add_argument("--users", type=int, default=None, metavar="N", help="override env.world.n_users")
+    parser.add_argument("--json", action="store_true", help="print JSON (several profiles: by path)")
     parser.add_argument("--seeds", type=int, default=8, help="episodes for the placement figures (>= 1)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
     try:
-        config = load_env_config(args.config)
+        configs = {path: with_scale(load_env_config(path), args.uavs, args.users) for path in args.config}
     except ConfigError as exc:
         print(f"qmacn-env-info: invalid config: {exc}", file=sys.stderr)
         return 2
-    figures = derived_figures(config, args.seeds, args.seed)
+    reports = {path: derived_figures(config, args.seeds, args.seed) for path, config in configs.items()}
     if args.json:
-        print(json.dumps(figures, indent=2))
+        print(json.dumps(reports[args.config[0]] if len(reports) == 1 else reports, indent=2))
         return 0
+    for path, figures in reports.items():
+        if len(reports) > 1:
+            print(f"== {path}")
+        _print_figures(figures)
+    return 0
+
+
+def _print_figures(figures: dict) -> None:
     for key, value in figures.items():
         if key == "warnings":
             continue
@@ -120,8 +157,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{key:32s} {text}")
     for warning in figures["warnings"]:
         print(f"WARNING: {warning}")
-    return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

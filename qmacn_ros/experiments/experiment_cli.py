@@ -2,6 +2,7 @@
 
     qmacn-experiment --config config/default.yaml --out experiments/main --seeds 5 --jobs 2
     qmacn-experiment --config config/default.yaml --out /tmp/smoke --quick
+    qmacn-experiment --config config/scale16.yaml --out /tmp/smoke16 --quick --users 50
     qmacn-experiment --config config/default.yaml --out DIR --backend ray --ray-address HOST:6379
 
 Runs go to DIR/runs/<name>/seed<k>/; a second call with the same DIR resumes: finished runs are
@@ -19,13 +20,14 @@ import signal
 import sys
 from pathlib import Path
 
-from qmacn_ros.experiments.arguments import positive_int
+from qmacn_ros.experiments.arguments import add_scale_arguments, positive_int
 from qmacn_ros.experiments.batching import batch_label, plan_batches
 from qmacn_ros.experiments.plan import experiment_plan, quick_profile
 from qmacn_ros.experiments.report import write_report
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import complete_evaluations, train_batch
 from qmacn_ros.interface.profile import ProjectConfig, config_dict, load_config
+from qmacn_ros.interface.scale import scaled
 from qmacn_ros.quantum.native import resolve_kernel
 from qmacn_ros.schema import ConfigError, replace
 
@@ -50,6 +52,7 @@ def parser() -> argparse.ArgumentParser:
                    help="join this Ray cluster (ray start --head ...) instead of starting a local Ray")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--report-only", action="store_true", help="only redo figures and results.md")
+    add_scale_arguments(p)
     return p
 
 
@@ -120,6 +123,7 @@ def resolve(args: argparse.Namespace) -> ProjectConfig:
     project = load_config(args.config)
     if args.quick:
         project = quick_profile(project)
+    project = scaled(project, args.uavs, args.users)  # after --quick: the flags win over experiment.quick
     changes = {}
     if args.seeds is not None:
         changes["seeds"] = args.seeds

@@ -1,6 +1,7 @@
 """qmacn-train: one training run (then its greedy evaluations) into a folder.
 
 qmacn-train --config config/default.yaml --algo qmacn --noise dual --episodes 10000 --seed 0 --out runs/q
+qmacn-train --config config/scale16.yaml --algo qmacn --uavs 12 --users 75 --out runs/q12
 """
 
 from __future__ import annotations
@@ -11,10 +12,15 @@ import sys
 from typing import get_args
 
 from qmacn_ros.env.config import NOISE_REGIMES, NoiseMode
-from qmacn_ros.experiments.arguments import non_negative_int, positive_float, positive_int
+from qmacn_ros.experiments.arguments import (
+    add_scale_arguments,
+    non_negative_int,
+    positive_float,
+    positive_int,
+)
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import train
-from qmacn_ros.interface.profile import load_config
+from qmacn_ros.interface.scale import load_scaled
 from qmacn_ros.learning.algorithms import ALGORITHM_NAMES, recipe
 from qmacn_ros.schema import ConfigError
 
@@ -40,13 +46,14 @@ def parser() -> argparse.ArgumentParser:
         help="checkpoint and exit once this many episodes are done (resume later)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_scale_arguments(p)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
-        project = load_config(args.config)
+        project = load_scaled(args.config, args.uavs, args.users)
     except ConfigError as exc:
         print(f"qmacn-train: error: {exc}", file=sys.stderr)
         return 2
