@@ -1,6 +1,6 @@
 # qmacn_ros profile: default
 # Sections: env (the world, qmacn_ros.env), actor and critic (the QNNs, qmacn_ros.quantum),
-# training (CTDE, qmacn_ros.learning), experiment (qmacn-experiment).
+# training (CTDE, qmacn_ros.learning), experiment (qmacn-experiment), geodetic_origin (the map on the Earth).
 env:
   # The world (qmacn_ros.env, docs/environment.md). Non-degenerate profile: the paper's 60 GHz link,
   # UAV and noise models, on a 3 km map at 100 m altitude (the paper's 6 km / 2500 m serve nobody).
@@ -155,3 +155,10 @@ experiment:
     inference_episodes: 2
     learning_starts: 32
     parallel_episodes: 2
+geodetic_origin:
+  # Where the map frame's (0, 0, 0), the south-west corner of the map at ground level, lies on WGS-84:
+  # only for the sim's sensor_msgs/NavSatFix (docs/fleet.md "Standard topics"); outside the env digest.
+  # The paper names no site: Horns Rev 1, where the action noise's wind data was measured (a placeholder).
+  latitude_deg: 55.52972
+  longitude_deg: 7.90611
+  altitude_m: 0.0              # of the ground above the WGS-84 ellipsoid (add the geoid height for sea level)

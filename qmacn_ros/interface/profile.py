@@ -1,5 +1,6 @@
-"""The profile every process loads: ProjectConfig (sections env, actor, critic, training, experiment),
-its loader, where a node's profile comes from (resolve_profile), and the env profile's digest."""
+"""The profile every process loads: ProjectConfig (sections env, actor, critic, training, experiment,
+geodetic_origin), its loader, where a node's profile comes from (resolve_profile), and the env profile's
+digest."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from typing import Any
 
 from qmacn_ros.env.config import EnvConfig
 from qmacn_ros.interface.experiment import ExperimentConfig
+from qmacn_ros.interface.geodesy import GeodeticOrigin
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.quantum.config import QNNConfig
 from qmacn_ros.schema import build, load_yaml, to_dict
@@ -18,13 +20,16 @@ from qmacn_ros.schema import build, load_yaml, to_dict
 
 @dataclass(frozen=True)
 class ProjectConfig:
-    """The five sections of ``config/<profile>.yaml``, each validated by its own dataclass."""
+    """The sections of ``config/<profile>.yaml``, each validated by its own dataclass. ``geodetic_origin``
+    (where the map lies on the Earth, for the sim's NavSatFix) is ROS presentation only: outside the env
+    digest and left out of :func:`config_dict`."""
 
     env: EnvConfig = field(default_factory=EnvConfig)
     actor: QNNConfig = field(default_factory=QNNConfig)
     critic: QNNConfig = field(default_factory=QNNConfig)
     training: TrainingConfig = field(default_factory=TrainingConfig)
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
+    geodetic_origin: GeodeticOrigin = field(default_factory=GeodeticOrigin)
 
 
 def project_config(data: dict[str, Any]) -> ProjectConfig:
@@ -37,9 +42,14 @@ def load_config(path: str | Path) -> ProjectConfig:
     return project_config(load_yaml(path))
 
 
+#: sections that change nothing a run computes: left out of the recorded profile (experiment stamps,
+#: checkpoints), so setting them neither changes an offline run's record nor refuses an experiment folder
+PRESENTATION_SECTIONS = ("geodetic_origin",)
+
+
 def config_dict(config: ProjectConfig) -> dict[str, Any]:
-    """Plain (YAML/checkpoint-ready) form of a ProjectConfig."""
-    return to_dict(config)
+    """Plain (YAML/checkpoint-ready) form of a ProjectConfig, without the ``PRESENTATION_SECTIONS``."""
+    return {k: v for k, v in to_dict(config).items() if k not in PRESENTATION_SECTIONS}
 
 
 def profile_digest(config: EnvConfig) -> str:
