@@ -2,7 +2,8 @@
 # Sets up qmacn_ros for the pip-only path (no system ROS 2 needed):
 #   1. creates .venv if it is missing,
 #   2. installs the pinned dependencies of requirements.txt (skipped when unchanged),
-#   3. builds qmacn_msgs (msg_defs/) and qmacn_ros (repository root) with colcon into install/
+#   3. builds qmacn_msgs (msg_defs/), qmacn_ros (repository root) and, where no installed ROS has it,
+#      tf2_msgs (third_party/tf2_msgs, upstream's) with colcon into install/
 #      (skipped when none of the build inputs changed; Python sources are symlinked, so editing
 #      them needs no rebuild).
 # Idempotent: a second run with nothing changed takes about a second.
@@ -65,12 +66,23 @@ export CMAKE_PREFIX_PATH="$VENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
 BUILD_STAMP="$ROOT/install/.qmacn-build.sha256"
 build_inputs=(msg_defs/CMakeLists.txt msg_defs/package.xml msg_defs/msg/*.msg
               setup.py setup.cfg package.xml resource/qmacn_ros requirements.txt)
-build_hash="$( (hash_of "${build_inputs[@]}"; ls config/*.yaml; ls policies/*.pt 2>/dev/null || true) | sha256sum | cut -d' ' -f1)"
+# tf2_msgs has no PyPI wheel: build the upstream package (third_party/tf2_msgs) unless an installed ROS
+# (a system ROS 2, a wheel) already provides one; this workspace's own install does not count
+base_paths=(. msg_defs) packages="qmacn_msgs and qmacn_ros"
+tf2_found="$(python -c 'import os, tf2_msgs.msg; print(os.path.dirname(os.path.abspath(tf2_msgs.__file__)))' 2>/dev/null || true)"
+if [[ -z "$tf2_found" || "$tf2_found" == "$ROOT/install/"* ]]; then
+    base_paths+=(third_party/tf2_msgs) packages="tf2_msgs, $packages"
+    build_inputs+=(third_party/tf2_msgs/CMakeLists.txt third_party/tf2_msgs/package.xml
+                   third_party/tf2_msgs/*/*.msg third_party/tf2_msgs/*/*.srv third_party/tf2_msgs/*/*.action)
+else
+    step "using the installed tf2_msgs ($tf2_found)"
+fi
+build_hash="$( (hash_of "${build_inputs[@]}"; echo "${base_paths[*]}"; ls config/*.yaml; ls policies/*.pt 2>/dev/null || true) | sha256sum | cut -d' ' -f1)"
 if [[ $FORCE == 1 || ! -f "$BUILD_STAMP" || "$(cat "$BUILD_STAMP")" != "$build_hash" ]]; then
-    step "building qmacn_msgs and qmacn_ros with colcon (about 30 s)"
+    step "building $packages with colcon (about 30 s, a minute with tf2_msgs)"
     mkdir -p log
     start=$SECONDS
-    if ! colcon --log-base log build --base-paths . msg_defs --symlink-install \
+    if ! colcon --log-base log build --base-paths "${base_paths[@]}" --symlink-install \
             --event-handlers console_direct- \
             --cmake-args -DCMAKE_PREFIX_PATH="$VENV" -DPython3_EXECUTABLE="$VENV/bin/python" \
                          -DBUILD_TESTING=OFF > log/colcon-build.txt 2>&1; then
