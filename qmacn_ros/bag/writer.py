@@ -128,6 +128,8 @@ class BagWriter:
         self._file: McapFile | None = None
         self._final_record_bytes = 0  # at most what closing the current file adds (its rosbag2 record)
         self._last_flush = clock()
+        self.written = 0  # messages written by this writer
+        self.flushed = 0  # ... of which on disk as of the last flush
         self.closed = False
         self._open_file()
 
@@ -272,6 +274,7 @@ class BagWriter:
         assert self._file is not None
         self._file.write_message(self._channels[topic], int(timestamp_ns), data)
         self._counts[topic] += 1
+        self.written += 1
         self.tick()
 
     def _must_split(self, topic: str, timestamp_ns: int, size: int) -> bool:
@@ -302,6 +305,16 @@ class BagWriter:
         assert self._file is not None
         self._file.flush()
         self._last_flush = self._clock()
+        self.flushed = self.written
+
+    @property
+    def pending_bytes(self) -> int:
+        """Message bytes written since the last flush (not yet on disk)."""
+        return self._file.pending_bytes if self._file is not None else 0
+
+    def flush_age(self) -> float:
+        """Seconds of the writer's clock since the last flush."""
+        return self._clock() - self._last_flush
 
     def close(self) -> None:
         """Finish the current file and write ``metadata.yaml``; idempotent."""

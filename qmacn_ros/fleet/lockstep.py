@@ -56,6 +56,7 @@ class Lockstep:
         self.total_timeouts = 0
         self.min_version = 0  # a move of an older parameter version is dropped (OLD_PARAMETERS)
         self.timeouts_per_uav = np.zeros(n_uavs, dtype=np.int64)
+        self.consecutive_timeouts = np.zeros(n_uavs, dtype=np.int64)  # since each UAV's last move taken
         self._key: tuple[int, int] | None = None
         self._opened_at = 0.0
         self._expected = np.zeros(n_uavs, dtype=bool)
@@ -119,6 +120,10 @@ class Lockstep:
         """True when the open step has waited longer than the move timeout."""
         return self._key is not None and now - self._opened_at >= self.timeout_s
 
+    def open_for(self, now: float) -> float:
+        """How long the open step has waited for its moves (s; 0 between steps)."""
+        return float(now) - self._opened_at if self._key is not None else 0.0
+
     def missing(self) -> tuple[int, ...]:
         """Live UAVs that have not answered the open step yet."""
         return tuple(int(m) for m in np.flatnonzero(self._expected & ~self._received))
@@ -128,8 +133,10 @@ class Lockstep:
         if self._key is None:
             raise RuntimeError("no step is open")
         timed_out = self.missing()
+        self.consecutive_timeouts[self._received] = 0
         for m in timed_out:
             self.timeouts_per_uav[m] += 1
+            self.consecutive_timeouts[m] += 1
         self.total_timeouts += len(timed_out)
         closed = ClosedStep(
             episode=self._key[0],
