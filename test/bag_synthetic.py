@@ -18,7 +18,6 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from qmacn_ros.bag.typestore import SOURCE_MSG_DIR, custom_types, fleet_typestore
 from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
-from qmacn_ros.fleet.metrics import EpisodeSummary
 
 TOPIC_UAV = "/fleet/uav_states"
 TOPIC_USERS = "/fleet/users"
@@ -207,7 +206,7 @@ def synthetic_run(
             acc.add(step)
             if fed is not None:
                 fed[-1].append(step)
-        s = EpisodeSummary.of(acc, episode, mode, 0.1 if mode == "training" else 0.0)
+        s = acc.record(episode, mode, 0.1 if mode == "training" else 0.0)
         emit(
             TOPIC_METRICS,
             EpisodeMetrics(
@@ -219,8 +218,8 @@ def synthetic_run(
                 s.mean_support_rate,
                 s.mean_total_qos,
                 s.mean_overlap,
-                np.array(s.energy_consumed_j),
-                np.array(s.final_residual_j),
+                np.array(s.energy_consumed_j_per_uav),
+                np.array(s.final_residual_j_per_uav),
                 s.mean_residual_j,
                 s.move_timeouts,
                 np.float32(s.epsilon),

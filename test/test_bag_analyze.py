@@ -98,8 +98,9 @@ def test_rebuild_by_hand():
     assert row.mean_overlap == 0.5  # steps 1 and 2
     assert row.mean_support_rate == pytest.approx((2 / 3 + 1 / 3) / 2)  # steps 1 and 2, not the reset state
     assert row.mean_total_qos == pytest.approx((0.75 + 0.75) / 2)
-    assert row.energy_consumed_j == (30.0, 30.0)
-    assert row.final_residual_j == (970.0, 870.0)
+    assert row.energy_consumed_j_per_uav == (30.0, 30.0)
+    assert row.columns["energy_consumed_j"] == 60.0
+    assert row.final_residual_j_per_uav == (970.0, 870.0)
     assert row.mean_residual_j == pytest.approx(((990 + 880) / 2 + (970 + 870) / 2) / 2)
     assert any("no EpisodeMetrics" in p for p in row.problems)
 
@@ -189,17 +190,8 @@ def test_truncated_bag_reports_and_analyzes_what_is_readable(tmp_path, capsys):
 
 
 def _with_live(row, total_reward: float):
-    live = {
-        "steps": 2,
-        "total_reward": total_reward,
-        "mean_support_rate": row.mean_support_rate,
-        "mean_total_qos": row.mean_total_qos,
-        "mean_overlap": 0.5,
-        "mean_residual_j": row.mean_residual_j,
-        "energy_consumed_j": row.energy_consumed_j,
-        "final_residual_j": row.final_residual_j,
-    }
-    return type(row)(**{**row.__dict__, "live": live})
+    live = dataclasses.replace(row.rebuilt, total_reward=total_reward, mean_overlap=0.5)
+    return dataclasses.replace(row, live=live)
 
 
 def test_reward_tolerance_is_tight_from_userstates_and_float32_scale_from_experience():

@@ -6,7 +6,16 @@ from __future__ import annotations
 import csv
 
 import pytest
-from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim, params, write_small_profile
+from fleet_helpers import (
+    N_UAVS,
+    STEPS,
+    fleet_keys,
+    make_agent,
+    make_learner,
+    make_sim,
+    params,
+    write_small_profile,
+)
 
 from qmacn_ros.bag.analyze import coverage_radius_from_markers
 from qmacn_ros.bag.analyze import main as analyze_main
@@ -23,7 +32,8 @@ def test_recorded_fleet_run_analyzes_to_the_live_metrics(ros, tmp_path):
     recorder = ros.add_node(
         RecorderNode(
             context=ros.context,
-            parameter_overrides=params(bag_path=str(tmp_path / "bag"), n_uavs=N_UAVS, flush_interval_s=0.2),
+            parameter_overrides=params(bag_path=str(tmp_path / "bag"), n_uavs=N_UAVS, flush_interval_s=0.2,
+                                       authenticate=True, key_dir=str(fleet_keys())),  # a signed status
         )
     )
     make_learner(ros, profile, tmp_path / "learner.pt")
@@ -63,7 +73,8 @@ def test_recorded_fleet_run_analyzes_to_the_live_metrics(ros, tmp_path):
         assert float(row["mean_support_rate"]) == pytest.approx(summary.mean_support_rate, rel=1e-12)
         assert float(row["mean_total_qos"]) == pytest.approx(summary.mean_total_qos, rel=1e-12)
         for m in range(N_UAVS):
-            assert float(row[f"energy_consumed_j_uav{m}"]) == pytest.approx(summary.energy_consumed_j[m])
+            per_uav = summary.energy_consumed_j_per_uav
+            assert float(row[f"energy_consumed_j_uav{m}"]) == pytest.approx(per_uav[m])
         # r and tau travel in float64 on UserStates and are summed in the sim's order: equal, both modes
         assert row["reward_source"] == "UserStates" and row["notes"] == ""
         assert float(row["total_reward"]) == summary.total_reward

@@ -6,6 +6,7 @@ import csv
 import dataclasses
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from qmacn_ros.env.episode_metrics import (
     EPISODE_COLUMNS,
     OLD_COLUMN_NAMES,
     EpisodeAccumulator,
+    EpisodeRecord,
     StepMetrics,
     current_names,
 )
@@ -25,7 +27,6 @@ from qmacn_ros.experiments.aggregate import read_metrics
 from qmacn_ros.experiments.rollout import Evaluation, run_episodes
 from qmacn_ros.experiments.runs import RunSpec
 from qmacn_ros.experiments.trainer import CSV_COLUMNS, train
-from qmacn_ros.fleet.metrics import EpisodeSummary
 from qmacn_ros.fleet.peers import Peers
 from qmacn_ros.fleet.settings import SimSettings
 from qmacn_ros.fleet.sim_loop import DONE, SimLoop
@@ -49,22 +50,41 @@ def test_episode_accumulator_by_hand():
     acc = EpisodeAccumulator(1, n_uavs=2)
     acc.add(one_step(1.0, 0.5, 10.0, 0.2, [100.0, 50.0], [900.0, 950.0]), timeouts=1, policy_version=3)
     acc.add(one_step(2.0, 1.0, 20.0, 0.4, [100.0, 150.0], [800.0, 800.0]), timeouts=0, policy_version=2)
-    s = EpisodeSummary.of(acc, episode=4, mode="training", epsilon=0.1)
+    s = acc.record(episode=4, mode="training", epsilon=0.1)
     assert s.steps == 2
     assert s.total_reward == pytest.approx(3.0)
     assert s.mean_support_rate == pytest.approx(0.75)
     assert s.mean_total_qos == pytest.approx(15.0)
     assert s.mean_overlap == pytest.approx(0.3)
-    assert s.energy_consumed_j == (200.0, 200.0)
-    assert s.final_residual_j == (800.0, 800.0)
+    assert s.energy_consumed_j_per_uav == (200.0, 200.0)
+    assert s.energy_consumed_j == 400.0  # the fleet's total
+    assert s.final_residual_j_per_uav == (800.0, 800.0)
+    assert s.mean_final_residual_j == 800.0
     assert s.mean_residual_j == pytest.approx((925.0 + 800.0) / 2)
     assert s.move_timeouts == 1 and s.policy_version == 3
     assert "episode 4 [training]" in s.one_line()
     columns = {k: float(v[0]) for k, v in acc.columns().items()}
-    record = {k: v for k, v in s.record().items() if k in EPISODE_COLUMNS}
-    assert columns == {**record, "energy_consumed_j": 400.0}
+    assert columns == s.to_row()
+    assert {k: v for k, v in s.summary_entry().items() if k in EPISODE_COLUMNS} == columns
+    assert s.summary_entry()["energy_consumed_j_per_uav"] == [200.0, 200.0]
     acc.reset()
-    assert EpisodeSummary.of(acc, 5, "inference", 0.0).steps == 0
+    assert acc.record(5, "inference").steps == 0
+
+
+def test_the_record_travels_through_the_message_and_back():
+    """from_msg(msg_fields()) is the identity, per-UAV arrays under the message's names; the fleet's total
+    energy of a message is the sum of its per-UAV array."""
+    acc = EpisodeAccumulator(1, n_uavs=3)
+    acc.add(one_step(0.5, 0.25, 3.0, 0.1, [10.0, 20.0, 30.5], [90.0, 80.0, 69.5]), timeouts=2,
+            policy_version=7)
+    record = acc.record(episode=9, mode="inference", epsilon=0.0)
+    fields = record.msg_fields()
+    assert fields["energy_consumed_j"] == (10.0, 20.0, 30.5)
+    assert fields["final_residual_j"] == (90.0, 80.0, 69.5)
+    assert "energy_consumed_j_per_uav" not in fields
+    msg = SimpleNamespace(**fields)
+    assert EpisodeRecord.from_msg(msg) == record
+    assert EpisodeRecord.from_msg(msg).energy_consumed_j == 60.5
 
 
 def test_inactive_episodes_stop_counting():
@@ -80,7 +100,7 @@ def test_inactive_episodes_stop_counting():
     np.testing.assert_array_equal(c["mean_support_rate"], [0.5, 0.5])
     np.testing.assert_array_equal(c["energy_consumed_j"], [6.0, 7.0])
     np.testing.assert_array_equal(c["mean_final_residual_j"], [9.0, 20.0])
-    assert acc.fields(1)["steps"] == 1 and acc.fields(0)["steps"] == 2
+    assert acc.record(0, b=1).steps == 1 and acc.record(0, b=0).steps == 2
 
 
 def test_old_column_names_still_load(tmp_path):
@@ -154,9 +174,7 @@ def test_equal_steps_give_equal_metrics_offline_and_on_the_fleet(outputs):
         seeds = [fleet_episode_seed(SEED, entry["episode"], 1)]   # the fixture trains 1 episode
         offline = run_episodes(config, seeds, lambda _obs, t: ACTIONS[t][None])
         for k in EPISODE_COLUMNS:
-            fleet = sum(entry[k]) if k == "energy_consumed_j" else entry[k]  # summary.json: per UAV
-            rel = 1e-12 if k == "energy_consumed_j" else 0.0  # summed per step offline, per UAV on the fleet
-            assert float(offline[k][0]) == pytest.approx(fleet, rel=rel, abs=0.0), k
+            assert float(offline[k][0]) == entry[k], k  # one accumulator, the same sums in the same order
         assert entry["steps"] == STEPS and entry["policy_version"] == 1
 
 
@@ -176,9 +194,9 @@ def accumulated(steps: list[StepMetrics], n_uavs: int) -> dict[str, float]:
     acc = EpisodeAccumulator(1, n_uavs)
     for step in steps:
         acc.add(step)
-    fields = acc.fields()
+    record = acc.record(0)
     per_uav = {f"{name}_uav{m}": v for name in ("energy_consumed_j", "final_residual_j")
-               for m, v in enumerate(fields[name])}
+               for m, v in enumerate(getattr(record, f"{name}_per_uav"))}
     return {**{k: float(v[0]) for k, v in acc.columns().items()}, **per_uav}
 
 

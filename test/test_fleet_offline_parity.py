@@ -52,6 +52,5 @@ def test_the_fleet_in_inference_gives_the_offline_evaluation(tmp_path):
     assert [e["episode"] for e in fleet] == list(range(EPISODES))
     assert all(e["move_timeouts"] == 0 for e in fleet)   # every move flew: nothing hovered for a late agent
     for k in EPISODE_COLUMNS:
-        values = [sum(e[k]) if k == "energy_consumed_j" else e[k] for e in fleet]  # summary: per UAV
-        np.testing.assert_allclose(values, offline[k], rtol=1e-12, atol=0.0, err_msg=k)
+        np.testing.assert_allclose([e[k] for e in fleet], offline[k], rtol=1e-12, atol=0.0, err_msg=k)
     assert len({round(e["total_reward"], 9) for e in fleet}) == EPISODES   # three different episodes

@@ -11,7 +11,6 @@ from qmacn_msgs.msg import EpisodeMetrics, Experience, Move
 
 from qmacn_ros.env import MobileAccessEnv, load_env_config
 from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
-from qmacn_ros.fleet.metrics import EpisodeSummary
 from qmacn_ros.nodes import qos
 from qmacn_ros.seeding import fleet_episode_seed
 
@@ -41,7 +40,7 @@ def replay_offline(profile: Path, seed: int, episode: int, actions: list[np.ndar
         out = env.step(np.asarray(a)[None, :])
         rewards.append(float(out.reward[0]))
         acc.add(StepMetrics.of(out))
-    return {"summary": EpisodeSummary.of(acc, episode, "", 0.0), "rewards": rewards}
+    return {"summary": acc.record(episode), "rewards": rewards}
 
 
 def test_fleet_in_one_process(ros, profile, tmp_path):
@@ -87,8 +86,8 @@ def test_fleet_in_one_process(ros, profile, tmp_path):
         assert msg.mean_support_rate == pytest.approx(ref.mean_support_rate)
         assert msg.mean_total_qos == pytest.approx(ref.mean_total_qos)
         assert msg.mean_overlap == pytest.approx(ref.mean_overlap)
-        assert list(msg.energy_consumed_j) == pytest.approx(list(ref.energy_consumed_j))
-        assert list(msg.final_residual_j) == pytest.approx(list(ref.final_residual_j))
+        assert list(msg.energy_consumed_j) == pytest.approx(list(ref.energy_consumed_j_per_uav))
+        assert list(msg.final_residual_j) == pytest.approx(list(ref.final_residual_j_per_uav))
         if msg.episode < 2:
             rewards = [e.reward for e in tap.experiences if e.episode == msg.episode]
             assert rewards == pytest.approx(offline["rewards"], rel=1e-6)

@@ -76,7 +76,7 @@ def _fmt(value: float) -> str:
 
 def write_csv(rows: list[EpisodeRow], path: Path) -> None:
     """One line per episode; per-UAV energies as ``..._uav<m>`` columns."""
-    n_uavs = max((len(r.energy_consumed_j) for r in rows), default=0)
+    n_uavs = max((len(r.energy_consumed_j_per_uav) for r in rows), default=0)
     uav_cols = [f"{name}_uav{m}" for name in ("energy_consumed_j", "final_residual_j") for m in range(n_uavs)]
     live_cols = [
         "live_total_reward",
@@ -105,9 +105,9 @@ def write_csv(rows: list[EpisodeRow], path: Path) -> None:
         out.writerow(header)
         for r in rows:
             per_uav = []
-            for values in (r.energy_consumed_j, r.final_residual_j):
+            for values in (r.energy_consumed_j_per_uav, r.final_residual_j_per_uav):
                 per_uav += [_fmt(values[m]) if m < len(values) else "" for m in range(n_uavs)]
-            live, columns = r.live or {}, r.columns
+            columns = r.columns
             diffs = compare(r)
             out.writerow(
                 [
@@ -117,7 +117,7 @@ def write_csv(rows: list[EpisodeRow], path: Path) -> None:
                     *(_fmt(columns[k]) for k in EPISODE_COLUMNS),
                     *per_uav,
                     r.reward_source,
-                    *[live.get(c[5:], "") for c in live_cols],
+                    *["" if r.live is None else getattr(r.live, c[5:]) for c in live_cols],
                     "" if r.live is None else ("yes" if not diffs else "no"),
                     "; ".join([*r.problems, *diffs]),
                     "; ".join(r.notes),

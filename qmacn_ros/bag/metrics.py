@@ -25,13 +25,20 @@ from the reset to the last step).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
+from qmacn_ros.env.episode_metrics import (
+    EPISODE_COLUMNS,
+    MSG_PER_UAV,
+    EpisodeAccumulator,
+    EpisodeRecord,
+    StepMetrics,
+)
 from qmacn_ros.interface import topics
 
 UAV_STATE = topics.UAV_STATES.msgtype  # the message types of the fleet's topic table
@@ -74,32 +81,37 @@ class EpisodeTrace:
         return np.asarray(rows, dtype=np.float64).reshape(-1, 2)
 
 
-def _column(name: str) -> property:
-    """A read-only attribute of an :class:`EpisodeRow` that is its column ``name``."""
-    return property(lambda row: row.columns[name], doc=f"The episode's {name} column.")
+def _rebuilt(name: str) -> property:
+    """A read-only attribute of an :class:`EpisodeRow` that is its rebuilt record's ``name``."""
+    return property(lambda row: getattr(row.rebuilt, name), doc=f"The rebuilt episode's {name}.")
 
 
 @dataclass(frozen=True)
 class EpisodeRow:
     """Rebuilt metrics of one episode, the live ones next to them, and what was missing."""
 
-    episode: int
-    mode: str
-    steps: int
-    columns: dict[str, float]  # the accumulator's EPISODE_COLUMNS (episodes.csv); NaN where the bag has none
-    energy_consumed_j: tuple[float, ...]  # per UAV (the column is their sum); () where the bag has none
-    final_residual_j: tuple[float, ...]  # per UAV (the column mean_final_residual_j is their mean)
-    live: dict[str, object] | None
+    rebuilt: EpisodeRecord  # the accumulator's record of the steps the bag holds (NaN, () where none)
+    live: EpisodeRecord | None  # the recorded EpisodeMetrics
     problems: tuple[str, ...]
     reward_source: str  # where total_reward comes from: REWARD_FROM_USERS, REWARD_FROM_EXPERIENCE or ""
     reward_abs_sum: float = 0.0  # sum_k |r_k|, the scale of the float32 rounding of Experience rewards
     notes: tuple[str, ...] = ()  # how an older bag was read (not problems: the exit status ignores them)
 
-    total_reward = _column("total_reward")
-    mean_support_rate = _column("mean_support_rate")
-    mean_total_qos = _column("mean_total_qos")
-    mean_overlap = _column("mean_overlap")
-    mean_residual_j = _column("mean_residual_j")
+    episode = _rebuilt("episode")
+    mode = _rebuilt("mode")
+    steps = _rebuilt("steps")
+    total_reward = _rebuilt("total_reward")
+    mean_support_rate = _rebuilt("mean_support_rate")
+    mean_total_qos = _rebuilt("mean_total_qos")
+    mean_overlap = _rebuilt("mean_overlap")
+    mean_residual_j = _rebuilt("mean_residual_j")
+    energy_consumed_j_per_uav = _rebuilt("energy_consumed_j_per_uav")
+    final_residual_j_per_uav = _rebuilt("final_residual_j_per_uav")
+
+    @property
+    def columns(self) -> dict[str, float]:
+        """The rebuilt :data:`EPISODE_COLUMNS` (episodes.csv)."""
+        return self.rebuilt.to_row()
 
 
 def _invalid(msgtype: str, msg: object) -> str | None:
@@ -187,23 +199,6 @@ def _optional_float(msg: object, name: str) -> float | None:
     return None if value is None else float(value)
 
 
-def _live_dict(msg: object) -> dict[str, object]:
-    return {
-        "mode": str(msg.mode),
-        "steps": int(msg.steps),
-        "total_reward": float(msg.total_reward),
-        "mean_support_rate": float(msg.mean_support_rate),
-        "mean_total_qos": float(msg.mean_total_qos),
-        "mean_overlap": float(msg.mean_overlap),
-        "energy_consumed_j": tuple(float(v) for v in msg.energy_consumed_j),
-        "final_residual_j": tuple(float(v) for v in msg.final_residual_j),
-        "mean_residual_j": float(msg.mean_residual_j),
-        "move_timeouts": int(msg.move_timeouts),
-        "epsilon": float(msg.epsilon),
-        "policy_version": int(msg.policy_version),
-    }
-
-
 def _missing(name: str, present: Iterable[int], expected: range) -> list[str]:
     absent = sorted(set(expected) - set(present))
     if not absent:
@@ -214,9 +209,9 @@ def _missing(name: str, present: Iterable[int], expected: range) -> list[str]:
 
 def rebuild(trace: EpisodeTrace) -> EpisodeRow:
     """The metrics of one episode from its trace, summed by the accumulator (see the module docstring)."""
-    live = _live_dict(trace.live) if trace.live is not None else None
+    live = EpisodeRecord.from_msg(trace.live) if trace.live is not None else None
     recorded_steps = max([*trace.users, *trace.uav], default=0)
-    steps = int(live["steps"]) if live else recorded_steps
+    steps = live.steps if live else recorded_steps
     problems: list[str] = []
     if trace.occurrence:
         problems.append(f"episode number recorded {trace.occurrence + 1} times (the sim restarted its count)")
@@ -229,7 +224,7 @@ def rebuild(trace: EpisodeTrace) -> EpisodeRow:
     uav_steps = [k for k, per in trace.uav.items() if len(per) == n_uavs]
     problems += _missing("UavState", uav_steps, range(0, steps + 1))
 
-    mode = str(live["mode"]) if live else ("training" if trace.rewards else "unknown")
+    mode = live.mode if live else ("training" if trace.rewards else "unknown")
     reward_of, source, notes = _reward_source(trace)
     if mode == "training" and trace.rewards:
         problems += _missing("Experience", trace.rewards, range(0, steps))
@@ -239,13 +234,8 @@ def rebuild(trace: EpisodeTrace) -> EpisodeRow:
         problems.append("no Experience recorded: reward unknown")
 
     acc = _accumulate(trace, steps, reward_of)
-    columns, per_uav = _row_values(acc)
     return EpisodeRow(
-        episode=trace.episode,
-        mode=mode,
-        steps=steps,
-        columns=columns,
-        **per_uav,
+        rebuilt=_rebuilt_record(acc, trace.episode, mode, steps),
         live=live,
         problems=tuple(problems),
         reward_source=source if acc.steps[0] else "",
@@ -284,15 +274,17 @@ def _accumulate(trace: EpisodeTrace, steps: int, reward_of: Callable[[int], floa
     return acc
 
 
-def _row_values(acc: EpisodeAccumulator) -> tuple[dict[str, float], dict[str, tuple[float, ...]]]:
-    """The ``EPISODE_COLUMNS`` and the per-UAV energies of the accumulator's episode; NaN and () when it
-    was given no step."""
-    columns = {k: float(v[0]) for k, v in acc.columns().items()}
-    fields = acc.fields()
-    per_uav = {k: fields[k] for k in ("energy_consumed_j", "final_residual_j")}
+_RECORD_COLUMNS = [c for c in EPISODE_COLUMNS if c != "mean_final_residual_j"]  # that one is derived
+
+
+def _rebuilt_record(acc: EpisodeAccumulator, episode: int, mode: str, steps: int) -> EpisodeRecord:
+    """The accumulator's record of ``episode`` (``steps`` played; epsilon is not in the states: NaN);
+    NaN metrics and no per-UAV values when it was given no step."""
+    record = dataclasses.replace(acc.record(episode, mode, math.nan), steps=steps)
     if acc.steps[0]:
-        return columns, per_uav
-    return dict.fromkeys(columns, math.nan), dict.fromkeys(per_uav, ())
+        return record
+    return dataclasses.replace(record, **dict.fromkeys(_RECORD_COLUMNS, math.nan),
+                               **dict.fromkeys(MSG_PER_UAV.values(), ()))
 
 
 def _reward_source(trace: EpisodeTrace) -> tuple[Callable[[int], float], str, list[str]]:
@@ -340,17 +332,17 @@ def compare(row: EpisodeRow, rel_tol: float = 1e-9) -> list[str]:
     if row.reward_source == REWARD_FROM_USERS:
         names.insert(0, "total_reward")
     for name in names:
-        a, b = getattr(row, name), float(live[name])
+        a, b = getattr(row, name), getattr(live, name)
         if math.isnan(a) and name in ("total_reward", "mean_overlap"):
             continue  # not in the bag (an older bag or all UserStates lost: the notes or problems say so)
         if not math.isclose(a, b, rel_tol=rel_tol, abs_tol=rel_tol):
             diffs.append(f"{name}: rebuilt {a!r} != live {b!r}")
     if row.reward_source == REWARD_FROM_EXPERIENCE:
-        a, b = row.total_reward, float(live["total_reward"])
+        a, b = row.total_reward, live.total_reward
         if abs(a - b) > 1e-6 * row.reward_abs_sum + 1e-12:
             diffs.append(f"total_reward: rebuilt {a!r} != live {b!r}")
-    for name in ("energy_consumed_j", "final_residual_j"):
-        a, b = getattr(row, name), live[name]
+    for name in MSG_PER_UAV.values():
+        a, b = getattr(row, name), getattr(live, name)
         if len(a) != len(b) or not all(
             math.isclose(x, y, rel_tol=rel_tol, abs_tol=1e-6) for x, y in zip(a, b, strict=True)
         ):

@@ -40,12 +40,11 @@ def plot_metric_curves(rows: list[EpisodeRow], path: Path) -> None:
                 label=f"{mode} (rebuilt)",
                 linewidth=1,
             )
-            live = [(r.episode, r.live[key]) for r in sel if r.live is not None]
+            live = [(r.episode, r.live.to_row()[key]) for r in sel if r.live is not None]
             if live:
-                ys = [sum(v) if isinstance(v, tuple) else v for _, v in live]
                 ax.plot(
                     [e for e, _ in live],
-                    ys,
+                    [v for _, v in live],
                     "x",
                     color="black",
                     markersize=5,

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from qmacn_ros.env import StepOutput
-from qmacn_ros.fleet.metrics import EpisodeSummary
+from qmacn_ros.env.episode_metrics import EpisodeRecord
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,7 @@ class ExperienceOut:
 
 @dataclass(frozen=True)
 class MetricsOut:
-    summary: EpisodeSummary
+    summary: EpisodeRecord
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,9 @@ backpressure / pacing / a pause) -> ... -> ``done``.
   (parameters arrive whenever they arrive) and takes any version.
 * **Recorder backpressure**: while a recorder reports its progress, the next step is not opened while it
   is more than ``max_steps_ahead`` states ahead of the last ``UserStates`` the recorder wrote, unless
-  the recorder has been silent for ``recorder_timeout_s`` (a dead recorder does not stop the fleet).
+  the recorder has been silent for ``recorder_timeout_s`` (a dead recorder does not stop the fleet) or
+  the step has been held that long (each hold is bounded; both are logged and counted as
+  ``backpressure_timeouts``).
 """
 
 from __future__ import annotations
@@ -36,10 +38,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from qmacn_ros.env import MobileAccessEnv, StepOutput, load_env_config
-from qmacn_ros.env.episode_metrics import EpisodeAccumulator, StepMetrics
+from qmacn_ros.env.episode_metrics import EpisodeAccumulator, EpisodeRecord, StepMetrics
 from qmacn_ros.fleet.effects import Log
 from qmacn_ros.fleet.lockstep import Lockstep
-from qmacn_ros.fleet.metrics import EpisodeSummary
 from qmacn_ros.fleet.peers import PeerCounts, Peers
 from qmacn_ros.fleet.schedule import INFERENCE, TRAINING, mode_of
 from qmacn_ros.fleet.settings import MAX_STEPS_AHEAD, SYNC_EPISODE, SimSettings
@@ -80,7 +81,7 @@ class SimLoop:
         self.tick_period_s = min(0.05, settings.move_timeout_s / 4.0)  # the timer: the timeouts' resolution
         self.profile_digest = profile_digest(env.config)  # with every observation and experience
         self.accumulator = EpisodeAccumulator(1, env.n_uavs)
-        self.summaries: list[EpisodeSummary] = []
+        self.summaries: list[EpisodeRecord] = []
         self.stats = RunStats()
         self.newest_version = 0
         self.phase = WAITING
@@ -318,6 +319,11 @@ class SimLoop:
                 fx.append(Log("warning", f"the recorder has been silent for {self.s.recorder_timeout_s} s "
                                          "(dead?): going on without backpressure until it reports again"))
             return False
+        if self._held_since is not None and now - self._held_since >= self.s.recorder_timeout_s:
+            self.stats.backpressure_timeouts += 1  # a recorder that reports but never catches up
+            fx.append(Log("warning", f"held {now - self._held_since:.1f} s for the recorder "
+                                     f"(recorder_timeout_s): opening the next step anyway", throttle=True))
+            return False
         return True
 
     def _try_open(self, now: float, fx: list) -> None:
@@ -386,7 +392,7 @@ class SimLoop:
     def _end_episode(self, now: float, fx: list) -> None:
         fx.append(Views(self.episode, self.step_index, self.current))  # the state after the last move
         self._states += 1
-        summary = EpisodeSummary.of(self.accumulator, self.episode, self.mode, self.epsilon())
+        summary = self.accumulator.record(self.episode, self.mode, self.epsilon())
         self.summaries.append(summary)
         fx.append(MetricsOut(summary))
         fx.append(Log("info", summary.one_line()))
@@ -432,6 +438,6 @@ class SimLoop:
             "backpressure_wait_s": st.backpressure_wait_s,
             "backpressure_timeouts": st.backpressure_timeouts,
             "restarts_seen": dict(sorted(st.restarts_seen.items())),
-            "per_episode": [s.record() for s in self.summaries],
+            "per_episode": [s.summary_entry() for s in self.summaries],
             **node,
         }

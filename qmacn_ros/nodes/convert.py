@@ -26,7 +26,7 @@ from qmacn_msgs.msg import (
 )
 from std_msgs.msg import Header
 
-from qmacn_ros.fleet.metrics import EpisodeSummary
+from qmacn_ros.env.episode_metrics import MSG_PER_UAV, EpisodeRecord
 from qmacn_ros.fleet.sim_effects import Views
 from qmacn_ros.interface import parameters
 from qmacn_ros.interface.malformed import MalformedError, check_profile
@@ -146,15 +146,10 @@ def experience_msg(
     )
 
 
-def metrics_msg(stamp: Time, summary: EpisodeSummary) -> EpisodeMetrics:
-    return EpisodeMetrics(
-        header=header(stamp), episode=summary.episode, mode=summary.mode, steps=summary.steps,
-        total_reward=summary.total_reward, mean_support_rate=summary.mean_support_rate,
-        mean_total_qos=summary.mean_total_qos, mean_overlap=summary.mean_overlap,
-        energy_consumed_j=f64(summary.energy_consumed_j), final_residual_j=f64(summary.final_residual_j),
-        mean_residual_j=summary.mean_residual_j, move_timeouts=summary.move_timeouts,
-        epsilon=summary.epsilon, policy_version=summary.policy_version,
-    )
+def metrics_msg(stamp: Time, record: EpisodeRecord) -> EpisodeMetrics:
+    fields = record.msg_fields()
+    fields.update({name: f64(fields[name]) for name in MSG_PER_UAV})
+    return EpisodeMetrics(header=header(stamp), **fields)
 
 
 # --- agent -> sim -------------------------------------------------------------------------------
