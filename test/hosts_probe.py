@@ -3,7 +3,7 @@
 ``dds-pub``: publish std_msgs/String on /probe ten times a second until stopped.
 ``dds-sub N [S]``: exit 0 after N messages on /probe (1 if fewer within S seconds, default 60).
 ``views FILE SECONDS``: subscribe the sim's viewing topics as a viewer (RViz) would, best effort:
-/fleet/users and /fleet/uav_states (reliable writers) and /fleet/markers (a best-effort writer), plus
+/fleet/users, /fleet/uav_states and /fleet/markers (reliable writers; the markers transient local), plus
 /fleet/users once more reliably (the control); write one line a message to FILE, flushed at once
 (``<wall time> <reader> <episode> <step> <uav or 0>``; markers: ``<wall time> markers <stamp sec>
 <stamp nanosec>``), until SECONDS have passed or it is stopped (SIGINT, SIGTERM).

@@ -355,13 +355,14 @@ def test_under_loss_best_effort_views_thin_out_and_reliable_topics_deliver(tmp_p
     viewing topics miss messages, its reliable one of the same topic misses none, and the reliable
     topics are complete in the bag.
 
-    The sim publishes the UAV and user states reliably (they are recorded) and the markers best effort
-    (only for viewing); a viewer such as RViz subscribes best effort, so what thins out is a best-effort
-    subscription, of a reliable or a best-effort writer (test/hosts_probe.py ``views``: all three, and
-    the user states once more reliably). Discovery over a lossy link takes seconds (a lost endpoint
-    announcement waits for its repair: 0.2-4 s measured at 20 % loss), so each subscription is judged from
-    its own first message on, and ``--step-period 0.1`` keeps the lockstep going for 12 s. At 20 % loss a
-    best-effort reader keeps about 80 % (less for the markers, which span two IP fragments)."""
+    The sim publishes the UAV and user states and the markers reliably (a viewer such as RViz subscribes
+    reliable by default); a viewer that subscribes best effort, as this probe does, misses messages,
+    so what thins out is a best-effort subscription of a reliable writer (test/hosts_probe.py
+    ``views``: all three, and the user states once more reliably). Discovery over a lossy link takes
+    seconds (a lost endpoint announcement waits for its repair: 0.2-4 s measured at 20 % loss), so each
+    subscription is judged from its own first message on, and ``--step-period 0.1`` keeps the lockstep
+    going for 12 s. At 20 % loss a best-effort reader keeps about 80 % (less for the markers, which span
+    two IP fragments)."""
     out, seen = tmp_path / "run", tmp_path / "probe.txt"
     steps, episodes, n_uavs = 40, 3, 4
     probe: list[subprocess.Popen] = []

@@ -4,6 +4,7 @@ It depends only on the core below it (schema, seeding, env, quantum, learning), 
 experiments/, bag/, fleet/, nodes/ or tools/ (test/test_architecture.py). Nothing here imports rclpy.
 
 * :mod:`.profile`     the loaded profile (ProjectConfig, load_config, resolve_profile) and the env digest
+* :mod:`.geodesy`     the profile's geodetic origin of the map frame, ENU metres <-> WGS-84
 * :mod:`.experiment`  the profile's ``experiment`` section (ExperimentConfig)
 * :mod:`.benchmarks`  every benchmark an experiment can list (the names ``experiment.benchmarks`` takes)
 * :mod:`.topics`      the fleet's topic table: names, message types, writer and reader QoS

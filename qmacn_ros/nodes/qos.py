@@ -87,6 +87,6 @@ def markers_qos() -> QoSProfile:
 
 
 def recording_qos(topic: str, n_uavs: int) -> QoSProfile:
-    """A subscription QoS that matches the publisher of ``topic`` (best effort for viewing topics)."""
+    """A subscription QoS that matches the publisher of ``topic`` (its table row's)."""
     row, _ = topics.lookup(topic)
     return profile(row.qos(n_uavs))
