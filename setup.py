@@ -14,7 +14,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml")) + sorted(glob("config/*.rviz"))),
         (f"share/{PACKAGE}/policies", sorted(glob("policies/*.pt"))),  # fleet.sh --policy trained
     ],
     install_requires=["setuptools"],
@@ -30,6 +30,7 @@ setup(
             "agent = qmacn_ros.nodes.agent_node:main",
             "learner = qmacn_ros.nodes.learner_node:main",
             "recorder = qmacn_ros.nodes.recorder_node:main",
+            "foxglove_bridge = qmacn_ros.nodes.foxglove_bridge:main",
             # tools (also on PATH after sourcing scripts/env.sh)
             "qmacn-env-info = qmacn_ros.env.info:main",
             "qmacn-qasm = qmacn_ros.experiments.qasm_cli:main",

@@ -10,9 +10,9 @@ import pytest
 
 ament_index_python = pytest.importorskip("ament_index_python", reason="needs ROS: run scripts/test.sh")
 
-EXECUTABLES = ["sim", "agent", "learner", "recorder", "qmacn-train", "qmacn-experiment", "qmacn-bag-repair",
-               "qmacn-analyze", "qmacn-play", "qmacn-env-info", "qmacn-qasm", "qmacn-keys", "qmacn-hardware",
-               "qmacn-results"]
+EXECUTABLES = ["sim", "agent", "learner", "recorder", "foxglove_bridge", "qmacn-train", "qmacn-experiment",
+               "qmacn-bag-repair", "qmacn-analyze", "qmacn-play", "qmacn-env-info", "qmacn-qasm",
+               "qmacn-keys", "qmacn-hardware", "qmacn-results"]
 
 
 def test_ament_index_resolves_both_packages():
@@ -22,12 +22,15 @@ def test_ament_index_resolves_both_packages():
         assert (prefix / "share" / package / "package.xml").is_file()
 
 
-def test_share_holds_package_xml_and_configs():
+def test_share_holds_package_xml_configs_and_the_rviz_view():
     share = Path(ament_index_python.get_package_share_directory("qmacn_ros"))
     assert (share / "package.xml").read_text().count("<name>qmacn_ros</name>") == 1
-    installed = {p.name for p in (share / "config").glob("*.yaml")}
-    in_repo = {p.name for p in (Path(__file__).parents[1] / "config").glob("*.yaml")}
-    assert in_repo and installed == in_repo
+    for pattern in ("*.yaml", "*.rviz"):  # the profiles and the RViz view (config/qmacn.rviz)
+        installed = {p.name for p in (share / "config").glob(pattern)}
+        in_repo = {p.name for p in (Path(__file__).parents[1] / "config").glob(pattern)}
+        assert in_repo and installed == in_repo, pattern
+    assert (share / "config" / "qmacn.rviz").read_text() == (Path(__file__).parents[1] / "config"
+                                                              / "qmacn.rviz").read_text()
 
 
 def test_every_console_script_of_setup_py_is_checked_here():
