@@ -28,6 +28,12 @@ sim:
     publish_markers: true
     summary_path: ""
     shutdown_when_done: true
+    diagnostics_period_s: 1.0      # /diagnostics every this many s of wall time (docs/fleet.md "Diagnostics")
+    diagnostics_timeouts_warn: 1   # "sim: uav_<m> agent" WARN after this many consecutive move timeouts,
+    diagnostics_timeouts_error: 3  # ERROR after this many
+    diagnostics_move_wait_error_s: 10.0  # ERROR while the open step has waited this long for its move
+    diagnostics_sync_warn_s: 10.0  # "sim: sync" WARN while an episode boundary has waited this long
+    diagnostics_held_warn_s: 5.0   # "sim: backpressure" WARN while the recorder has held a step this long
 /**/agent:
   ros__parameters:
     executor: events               # events (C++ EventsExecutor) | single_threaded (docs/fleet.md)
@@ -37,6 +43,9 @@ sim:
     algo: qmacn                    # the learner's (fleet.sh --algo): the initial actor; a packet may switch it
     seed: 0                        # same seed as the learner: identical initial actors (version 0)
     torch_threads: 1
+    diagnostics_period_s: 1.0      # /diagnostics every this many s of wall time
+    diagnostics_latency_warn_ms: 250.0    # WARN when an answer (observation in, move out) took this long
+    diagnostics_latency_error_ms: 1000.0  # ERROR when one took this long
 learner:
   ros__parameters:
     executor: events               # events (C++ EventsExecutor) | single_threaded (docs/fleet.md)
@@ -53,6 +62,7 @@ learner:
     learning_starts: 180           # one episode (the profile's 1000 needs ~6 episodes)
     updates_per_episode: 0         # 0 = the profile's
     torch_threads: 1
+    diagnostics_period_s: 1.0      # /diagnostics every this many s of wall time
 recorder:                          # read when the recorder is started with --params-file config/fleet.yaml
   ros__parameters:
     flush_interval_s: 1.0          # longest time between flushes: what a SIGKILLed recorder loses at most
@@ -61,3 +71,12 @@ recorder:                          # read when the recorder is started with --pa
     compression: zstd              # MCAP chunk compression: zstd | none (docs/recording.md "Compression")
     max_file_bytes: 0              # split the bag into files of at most this size; 0 = never
     max_file_duration_s: 0.0       # split when a file would span longer; 0 = never
+    diagnostics_period_s: 1.0      # /diagnostics every this many s of wall time
+    diagnostics_flush_warn_s: 5.0  # WARN when the bag was last flushed this long ago
+foxglove_bridge:                   # the live view (fleet.sh --foxglove [PORT]; docs/fleet.md "Live view in Foxglove")
+  ros__parameters:
+    host: 127.0.0.1                # loopback: only this host's Foxglove app connects; 0.0.0.0 = every interface
+    port: 8765                     # ws://host:port (Foxglove: Open connection, Foxglove WebSocket); 0 = any free
+    topics: ""                     # comma-separated: forward only these; "" = every topic with a publisher
+    exclude: /parameter_events     # comma-separated topics never forwarded
+    discovery_period_s: 1.0        # look for new topics this often

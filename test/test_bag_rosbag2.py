@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import sys
 from pathlib import Path
@@ -26,7 +27,10 @@ from qmacn_ros.interface import topics
 
 ROOT = Path(__file__).resolve().parents[1]
 OLD_BAG = Path(__file__).resolve().parent / "data" / "bag_before_25"  # written by the writer of 1da724b
-SHARES = [ROOT / "install" / "qmacn_msgs" / "share", Path(sys.prefix) / "share"]
+# where rosidl installed the .msg files: qmacn_msgs, the wheels' prefix, and every ament prefix (tf2_msgs:
+# the workspace's or a system ROS's)
+SHARES = [ROOT / "install" / "qmacn_msgs" / "share", Path(sys.prefix) / "share",
+          *(Path(p) / "share" for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p)]
 
 
 def _rosidl_hashes() -> dict[str, str]:
@@ -234,5 +238,6 @@ def test_fleet_yaml_recorder_section_is_valid_and_the_writer_defaults():
     from qmacn_ros.schema import build
 
     section = yaml.safe_load((ROOT / "config" / "fleet.yaml").read_text())["recorder"]["ros__parameters"]
+    section = {k: v for k, v in section.items() if not k.startswith("diagnostics_")}  # test_fleet_diagnostics
     assert build(BagWriterConfig, section, "recorder") == BagWriterConfig()
     assert BagWriterConfig().compression == "zstd"

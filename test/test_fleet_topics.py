@@ -35,7 +35,7 @@ def test_the_table_is_the_documented_one():
     assert set(documented) == {row.name(0 if row.per_uav else None).replace("uav_0", "uav_{m}")
                                for row in topics.TOPICS}
     for row in topics.TOPICS:
-        name = f"{topics.NAMESPACE}/{row.relative}"
+        name = row.relative if row.absolute else f"{topics.NAMESPACE}/{row.relative}"
         depth = "M" if row.depth is None else str(row.depth)
         assert documented[name] == (row.msgtype, row.reliability, row.durability, depth), name
 
@@ -45,12 +45,18 @@ def test_names_and_lookup():
     assert topics.AGENT_STATUS.name(1, namespace="/other/") == "/other/uav_1/policy_status"
     assert topics.ACTOR_PARAMETERS.qos(4).depth == 4 and topics.ACTOR_PARAMETERS.qos(0).depth == 1
     every = topics.fleet_topics(4)
-    assert len(every) == 8 + 3 * 4
+    per_uav = sum(row.per_uav for row in topics.TOPICS)
+    assert per_uav == 6 and len(every) == len(topics.TOPICS) - per_uav + per_uav * 4
     for name, (row, qos) in every.items():
         found, uav = topics.lookup(name)
         assert found is row and qos == row.qos(4)
         assert (uav is not None) == row.per_uav and row.name(uav) == name
     assert topics.lookup("/x/uav_2/move", "/x") == (topics.MOVE, 2)
+    assert topics.DIAGNOSTICS.name(namespace="/x") == "/diagnostics"  # graph-wide, under any namespace
+    assert topics.lookup("/diagnostics", "/x") == (topics.DIAGNOSTICS, None)
+    for row, name in ((topics.CLOCK, "/clock"), (topics.TF, "/tf"), (topics.TF_STATIC, "/tf_static")):
+        assert row.name(namespace="/x") == name and topics.lookup(name) == (row, None) and not row.recorded
+    assert topics.CLOCK.qos(4) == topics.Qos(topics.BEST_EFFORT, topics.VOLATILE, 1)  # rclpy TimeSource's
     for bad in ("/elsewhere", "/fleet/uav_x/move", "/fleet/uav_1/moves", "/other/users"):
         with pytest.raises(ValueError, match="not a fleet topic"):
             topics.lookup(bad)
@@ -59,6 +65,17 @@ def test_names_and_lookup():
     recorded = topics.fleet_topics(2, "/ns", recorded_only=True)
     assert all(row.recorded for row, _ in recorded.values()) and "/ns/uav_1/observation" in recorded
     assert not any(name.endswith("status") for name in recorded)
+    assert "/diagnostics" in recorded
+    assert topics.ODOMETRY.name(2) == "/fleet/uav_2/odom" and topics.GPS_FIX.name(0) == "/fleet/uav_0/gps/fix"
+    assert topics.lookup("/fleet/users/poses") == (topics.USER_POSES, None)
+    for row in topics.STANDARD_VIEWS:  # views of recorded data: not recorded, RViz's default QoS matches
+        assert row.view and not row.recorded and row.reliability == topics.RELIABLE
+        assert row.durability == topics.VOLATILE and row.qos(4).depth >= 5
+        assert topics.is_view(row.name(1 if row.per_uav else None))
+        assert not any(row is r for r, _ in recorded.values())
+    assert not topics.is_view(topics.USERS.name()) and not topics.is_view("/elsewhere")
+    markers = topics.MARKERS
+    assert (markers.reliability, markers.durability) == (topics.RELIABLE, topics.TRANSIENT_LOCAL)
 
 
 def test_the_bag_side_uses_the_table():

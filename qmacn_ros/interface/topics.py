@@ -16,7 +16,19 @@ The reasons for each QoS (docs/fleet.md):
 * reliable with a deep history where the data is recorded and analysed (UAV and user states): a
   reliable KEEP_LAST writer never blocks the sim, and with the sim's backpressure (``max_steps_ahead``,
   docs/recording.md "Lossless recording") nothing the recorder has not taken is ever overwritten,
-* best effort where the data is only for viewing (markers).
+* reliable where the data is only for viewing (markers, the standard views): RViz's displays subscribe
+  reliable (depth 5) by default and would not match a best-effort writer; a reliable KEEP_LAST writer
+  still never blocks the sim. Transient local for the markers, so a late RViz draws the latest fleet at
+  once. The standard views (``view``: standard messages of what ``UavState``/``UserStates`` carry, for
+  RViz, Foxglove, map tools) are not recorded: the recorder neither subscribes them at start nor when it
+  discovers them, unless its ``topics`` names them (the bag would hold the same data twice, and the sim
+  would build them every step for it).
+* ``/diagnostics`` as ``diagnostic_updater`` publishes it (reliable, volatile, depth 1), so that
+  ``ros2 topic echo``, the diagnostic aggregator and rqt's monitors connect; recorded (small, and it
+  tells what happened).
+* ``/clock``, ``/tf`` and ``/tf_static`` as the standard tools offer them (rclcpp's ClockQoS, tf2_ros's
+  broadcasters), so rclpy's TimeSource, tf2 listeners and RViz connect; not recorded (``qmacn-play
+  --clock`` makes ``/clock`` from the bag's timestamps; the poses are in ``UavState``).
 
 A subscriber may keep a deeper history than the writer (:meth:`Qos.reader`; the depth is the reader's
 own, it changes no match): a reader of authenticated messages keeps ``READER_DEPTH`` samples, so that a
@@ -45,6 +57,7 @@ N_UAVS_DEPTH = None  # a depth of one sample per UAV (the latest packet of every
 # Reader history depths (Qos.reader).
 READER_DEPTH = 256  # a subscriber of authenticated messages (the agents, the learner, the sim)
 RECORDER_DEPTH = 1000  # the recorder
+VIEW_DEPTH = 10  # the standard views (RViz reads depth 5)
 
 
 @dataclass(frozen=True)
@@ -70,7 +83,8 @@ class Qos:
 
 @dataclass(frozen=True)
 class Topic:
-    """One row of the table. ``relative`` is the name below the namespace; ``{m}`` marks a per-UAV topic."""
+    """One row of the table. ``relative`` is the name below the namespace (an absolute one, ``/name``,
+    is that name under any namespace: the graph-wide standard topics); ``{m}`` marks a per-UAV topic."""
 
     relative: str
     msgtype: str  # "pkg/msg/Name", as rosbag2 stores it
@@ -78,6 +92,7 @@ class Topic:
     durability: str
     depth: int | None  # None: the number of UAVs (N_UAVS_DEPTH)
     recorded: bool  # the recorder subscribes it at start (the others only when discovered)
+    view: bool = False  # a standard-message view: the recorder records it only if its ``topics`` names it
 
     @property
     def per_uav(self) -> bool:
@@ -88,7 +103,12 @@ class Topic:
         if self.per_uav != (uav_id is not None):
             raise ValueError(f"{self.relative}: a UAV id is {'needed' if self.per_uav else 'not taken'}")
         relative = self.relative.format(m=int(uav_id)) if self.per_uav else self.relative
-        return f"{namespace.rstrip('/')}/{relative}"
+        return relative if self.absolute else f"{namespace.rstrip('/')}/{relative}"
+
+    @property
+    def absolute(self) -> bool:
+        """A graph-wide name (``/diagnostics``), the same under every namespace."""
+        return self.relative.startswith("/")
 
     def qos(self, n_uavs: int) -> Qos:
         depth = max(int(n_uavs), 1) if self.depth is None else self.depth
@@ -103,9 +123,9 @@ class Topic:
 
 
 def _row(relative: str, msgtype: str, depth: int | None, reliable: bool = True, transient_local: bool = False,
-         recorded: bool = True) -> Topic:
+         recorded: bool = True, view: bool = False) -> Topic:
     return Topic(relative, msgtype, RELIABLE if reliable else BEST_EFFORT,
-                 TRANSIENT_LOCAL if transient_local else VOLATILE, depth, recorded)
+                 TRANSIENT_LOCAL if transient_local else VOLATILE, depth, recorded and not view, view)
 
 
 _STATUS = "std_msgs/msg/UInt64MultiArray"  # layouts: qmacn_ros.interface.status
@@ -117,17 +137,35 @@ EXPERIENCE = _row("experience", "qmacn_msgs/msg/Experience", 1000)
 ACTOR_PARAMETERS = _row("actor_parameters", "qmacn_msgs/msg/ActorParameters", N_UAVS_DEPTH,
                         transient_local=True)
 EPISODE_METRICS = _row("episode_metrics", "qmacn_msgs/msg/EpisodeMetrics", 100, transient_local=True)
-MARKERS = _row("markers", "visualization_msgs/msg/MarkerArray", 5, reliable=False)
+MARKERS = _row("markers", "visualization_msgs/msg/MarkerArray", 5, transient_local=True)
 LEARNER_STATUS = _row("learner_status", _STATUS, 1, transient_local=True, recorded=False)
 AGENT_STATUS = _row("uav_{m}/policy_status", _STATUS, 1, transient_local=True, recorded=False)
 RECORDER_STATUS = _row("recorder_status", _STATUS, 1, transient_local=True, recorded=False)
+# every node's health (fleet/diagnostics.py), as diagnostic_updater publishes it: reliable, volatile, depth 1
+DIAGNOSTICS = _row("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", 1)
+# simulated time and frames (interface/sim_time.py, interface/frames.py; docs/fleet.md): /clock as rclcpp's
+# ClockQoS (best effort, depth 1: what rclpy's TimeSource subscribes), /tf and /tf_static as tf2_ros's
+# broadcasters offer them (reliable depth 100; reliable, transient local, depth 1)
+CLOCK = _row("/clock", "rosgraph_msgs/msg/Clock", 1, reliable=False, recorded=False)
+TF = _row("/tf", "tf2_msgs/msg/TFMessage", 100, recorded=False)
+TF_STATIC = _row("/tf_static", "tf2_msgs/msg/TFMessage", 1, transient_local=True, recorded=False)
+# the standard views beside the custom messages (fleet/standard_views.py; docs/fleet.md "Standard topics")
+ODOMETRY = _row("uav_{m}/odom", "nav_msgs/msg/Odometry", VIEW_DEPTH, view=True)
+GPS_FIX = _row("uav_{m}/gps/fix", "sensor_msgs/msg/NavSatFix", VIEW_DEPTH, view=True)
+BATTERY = _row("uav_{m}/battery", "sensor_msgs/msg/BatteryState", VIEW_DEPTH, view=True)
+USER_POSES = _row("users/poses", "geometry_msgs/msg/PoseArray", VIEW_DEPTH, view=True)
+STANDARD_VIEWS = (USER_POSES, ODOMETRY, GPS_FIX, BATTERY)
 
 TOPICS: tuple[Topic, ...] = (UAV_STATES, USERS, EXPERIENCE, ACTOR_PARAMETERS, EPISODE_METRICS, MARKERS,
-                             LEARNER_STATUS, RECORDER_STATUS, OBSERVATION, MOVE, AGENT_STATUS)
+                             LEARNER_STATUS, RECORDER_STATUS, DIAGNOSTICS, CLOCK, TF, TF_STATIC, OBSERVATION,
+                             MOVE, AGENT_STATUS, *STANDARD_VIEWS)
 
 
 def lookup(topic: str, namespace: str = NAMESPACE) -> tuple[Topic, int | None]:
     """The row of the full name ``topic`` and its UAV (None for a fleet-wide topic); ValueError if none."""
+    for row in TOPICS:
+        if row.absolute and row.relative == topic:
+            return row, None
     prefix = namespace.rstrip("/") + "/"
     if topic.startswith(prefix):
         for row in TOPICS:
@@ -136,6 +174,14 @@ def lookup(topic: str, namespace: str = NAMESPACE) -> tuple[Topic, int | None]:
                     not row.per_uav and row.name(namespace=namespace) == topic):
                 return row, uav
     raise ValueError(f"not a fleet topic: {topic}")
+
+
+def is_view(topic: str, namespace: str = NAMESPACE) -> bool:
+    """Whether the full name ``topic`` is one of the standard views (a row with ``view``)."""
+    try:
+        return lookup(topic, namespace)[0].view
+    except ValueError:
+        return False
 
 
 def fleet_topics(n_uavs: int, namespace: str = NAMESPACE, recorded_only: bool = False
