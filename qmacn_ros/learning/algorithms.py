@@ -28,6 +28,7 @@ from qmacn_ros.learning.classical import (
     matched_hidden,
 )
 from qmacn_ros.learning.config import TrainingConfig
+from qmacn_ros.learning.critic_input import SummarizedCritic, UavSummary, critic_input_dim
 from qmacn_ros.seeding import network_seed, seeded
 
 ActorKind = Literal["quantum", "mlp", "mlp_bounded"]
@@ -75,12 +76,19 @@ def recipe(algo: str) -> Recipe:
     return ALGORITHMS[algo]
 
 
-def _quantum_counts(actor_cfg: Any, critic_cfg: Any, sizes: NetworkSizes) -> tuple[int, int]:
+def critic_dim(training: TrainingConfig, sizes: NetworkSizes) -> int:
+    """Inputs of the critic network itself: 2 M N, or the summary's M (1 + H) (``training.critic_input``)."""
+    bins = training.critic_summary_bins
+    return critic_input_dim(training.critic_input, sizes.n_uavs, sizes.state_dim, bins)
+
+
+def _quantum_counts(actor_cfg: Any, critic_cfg: Any, training: TrainingConfig,
+                    sizes: NetworkSizes) -> tuple[int, int]:
     from qmacn_ros.quantum import QuantumActor, QuantumCritic
 
     with seeded(0):
         return (QuantumActor(actor_cfg, sizes.obs_dim, sizes.n_actions).num_parameters(),
-                QuantumCritic(critic_cfg, sizes.state_dim).num_parameters())
+                QuantumCritic(critic_cfg, critic_dim(training, sizes)).num_parameters())
 
 
 def classical_widths(actor_cfg: Any, critic_cfg: Any, training: TrainingConfig,
@@ -88,10 +96,10 @@ def classical_widths(actor_cfg: Any, critic_cfg: Any, training: TrainingConfig,
     """Hidden widths (actor, critic) of the MLPs: the configured one, or matched to the QNN counts."""
     if training.classical_hidden > 0:
         return training.classical_hidden, training.classical_hidden
-    actor_count, critic_count = _quantum_counts(actor_cfg, critic_cfg, sizes)
+    actor_count, critic_count = _quantum_counts(actor_cfg, critic_cfg, training, sizes)
     layers = training.classical_hidden_layers
     return (matched_hidden(sizes.obs_dim, sizes.n_actions, actor_count, layers),
-            matched_hidden(sizes.state_dim, 1, critic_count, layers))
+            matched_hidden(critic_dim(training, sizes), 1, critic_count, layers))
 
 
 def build_actor(algo: str, actor_cfg: Any, critic_cfg: Any, training: TrainingConfig, sizes: NetworkSizes,
@@ -113,18 +121,24 @@ def build_actor(algo: str, actor_cfg: Any, critic_cfg: Any, training: TrainingCo
 
 def build_critic(algo: str, actor_cfg: Any, critic_cfg: Any, training: TrainingConfig, sizes: NetworkSizes,
                  seed: int) -> nn.Module:
-    """V_phi with its deterministic initial parameters."""
+    """V_phi with its deterministic initial parameters; with ``training.critic_input: uav_summary`` a
+    :class:`SummarizedCritic` (it takes the full state and reads its summary)."""
     kind = recipe(algo).critic
+    if kind == "constant":
+        return ConstantCritic(sizes.state_dim)
+    dim = critic_dim(training, sizes)
     if kind == "quantum":
         from qmacn_ros.quantum import QuantumCritic
 
         with seeded(network_seed(seed, sizes.n_uavs)):
-            return QuantumCritic(critic_cfg, sizes.state_dim)
-    if kind == "constant":
-        return ConstantCritic(sizes.state_dim)
-    width = classical_widths(actor_cfg, critic_cfg, training, sizes)[1]
-    with seeded(network_seed(seed, sizes.n_uavs)):
-        return ClassicalCritic(sizes.state_dim, width, training.classical_hidden_layers)
+            critic: nn.Module = QuantumCritic(critic_cfg, dim)
+    else:
+        width = classical_widths(actor_cfg, critic_cfg, training, sizes)[1]
+        with seeded(network_seed(seed, sizes.n_uavs)):
+            critic = ClassicalCritic(dim, width, training.classical_hidden_layers)
+    if training.critic_input == "full":
+        return critic
+    return SummarizedCritic(critic, UavSummary(sizes.n_uavs, sizes.state_dim, training.critic_summary_bins))
 
 
 def build_networks(algo: str, actor_cfg: Any, critic_cfg: Any, training: TrainingConfig,

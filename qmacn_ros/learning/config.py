@@ -11,6 +11,7 @@ from typing import Literal
 
 from qmacn_ros.env.bounds import reward_scale_for
 from qmacn_ros.env.config import EnvConfig
+from qmacn_ros.learning.critic_input import CriticInput
 from qmacn_ros.schema import ConfigError, bounded
 
 
@@ -43,6 +44,10 @@ class TrainingConfig:
     classical_hidden: int = bounded(0, ge=0, doc="CMARL hidden width; 0 = match the QNN parameter count")
     classical_hidden_layers: int = bounded(1, ge=1)
     torch_threads: int = bounded(1, ge=1, doc="torch intra-op threads per training process")
+    #: what the centralized critic reads: the paper's full state (default) or a per-UAV summary of fixed
+    #: size in N (learning/critic_input.py; docs/training.md "Critic input")
+    critic_input: CriticInput = "full"
+    critic_summary_bins: int = bounded(3, ge=1, le=16, doc="uav_summary: quality bins H per UAV")
 
     def __post_init__(self) -> None:
         if self.epsilon_min > self.epsilon_init:

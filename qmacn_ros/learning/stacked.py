@@ -8,6 +8,7 @@ import torch
 from torch import nn
 
 from qmacn_ros.learning.classical import ClassicalActor, ClassicalCritic, MLPStack
+from qmacn_ros.learning.critic_input import SummarizedCritic
 from qmacn_ros.quantum.networks import QuantumNetwork
 from qmacn_ros.quantum.stacked import QuantumStack
 
@@ -25,7 +26,21 @@ class LoopStack:
         return torch.stack([net(x[s]) for s, net in enumerate(self.nets)])
 
 
-NetworkStack = QuantumStack | MLPStack | LoopStack
+class SummaryStack:
+    """Summarized critics: the stack of their inner critics, fed the summary of each state."""
+
+    def __init__(self, nets: Sequence[SummarizedCritic]) -> None:
+        self.summary = nets[0].summary
+        self.inner = network_stack([n.critic for n in nets])
+
+    def __len__(self) -> int:
+        return len(self.inner)
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        return self.inner(self.summary(x))
+
+
+NetworkStack = QuantumStack | MLPStack | LoopStack | SummaryStack
 
 
 def network_stack(nets: Sequence[nn.Module]) -> NetworkStack:
@@ -33,6 +48,8 @@ def network_stack(nets: Sequence[nn.Module]) -> NetworkStack:
 
     Quantum networks and the CMARL MLPs are batched; any other module is evaluated one by one.
     """
+    if all(isinstance(n, SummarizedCritic) for n in nets):
+        return SummaryStack(nets)  # type: ignore[arg-type]
     if all(isinstance(n, QuantumNetwork) for n in nets):
         return QuantumStack(nets)  # type: ignore[arg-type]
     if all(isinstance(n, (ClassicalActor, ClassicalCritic)) for n in nets):  # incl. the bounded actor
