@@ -10,10 +10,11 @@ import numpy as np
 import pennylane as qml
 import pytest
 import torch
+import yaml
 
 from qmacn_ros.experiments.qasm_cli import main
 from qmacn_ros.quantum import QNNConfig, QuantumActor, QuantumCritic
-from qmacn_ros.quantum.qasm import exact_expectations, to_qasm
+from qmacn_ros.quantum.qasm import circuit_stats, exact_expectations, qasm_stats, to_qasm
 
 _GATES = {"rx": qml.RX, "ry": qml.RY, "rz": qml.RZ, "u3": qml.U3, "u1": qml.PhaseShift, "h": qml.Hadamard}
 _LINE = re.compile(r"^(\w+)(?:\(([^)]*)\))?\s+(q\[\d+\](?:,q\[\d+\])?);$")
@@ -144,3 +145,46 @@ def test_cli_errors_name_the_problem(tmp_path: Path, capsys) -> None:
     for argv, message in cases:
         assert main(argv) == 2, argv
         assert message in capsys.readouterr().err, argv
+
+
+def test_qasm_stats_of_a_hand_written_program() -> None:
+    program = "\n".join([
+        "OPENQASM 2.0;", 'include "qelib1.inc";', "qreg q[3];", "creg c[3];", "// a comment q[0];",
+        "h q[0];", "h q[1];", "cx q[0],q[1];", "rx(0.5) q[2];", "cz q[1],q[2];", "u3(1,2,3) q[0];",
+        "measure q -> c;",
+    ])
+    # layers: h0 h1 rx2 | cx01 | cz12, u3 0  -> depth 3
+    assert qasm_stats(program) == {"gates": 6, "two_qubit_gates": 2, "depth": 3}
+
+
+@pytest.mark.parametrize(("entangler", "gates_per_pair", "depth_per_block"), [("cu3", 6, 22), ("cnot", 1, 6)])
+def test_circuit_stats_count_the_ansatz(entangler, gates_per_pair, depth_per_block) -> None:
+    # 4 qubits, ring (0,1) (1,2) (2,3) (3,0): per block 4 encodings + 4 U3 + 4 ring gates. CU3 is written
+    # as u1 c; u1 t; cx; u3 t; cx; u3 t: its target chain makes 2 + 4 x 5 = 22 layers a block (the
+    # ring returns to qubit 0), the CNOT ring 2 + 4 = 6
+    net = QuantumActor(QNNConfig(qubits=4, layers=3, entangler=entangler), 7, 5)
+    stats = circuit_stats(net)
+    blocks = 3 * 2
+    assert stats == {"qubits": 4, "parameters": net.num_parameters(), "blocks": blocks,
+                     "gates": blocks * (8 + 4 * gates_per_pair),
+                     "two_qubit_gates": blocks * 4 * (2 if entangler == "cu3" else 1),
+                     "depth": blocks * depth_per_block}
+
+
+def test_cli_stats_report_both_networks_of_the_profile(tmp_path: Path, capsys) -> None:
+    default = Path(__file__).resolve().parents[1] / "config" / "default.yaml"
+    assert main(["--config", str(default), "--stats"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    assert stats["n_uavs"] == 4
+    assert stats["actor"]["parameters"] == 144 and stats["actor"]["blocks"] == 6
+    assert stats["critic"]["blocks"] == 50 and stats["critic"]["parameters"] == 50 * 8 * 3
+    assert stats["critic"]["two_qubit_gates"] == 50 * 4 * 2
+    # the summary critic input: M (1 + H) = 4 x 4 values, 4 chunks of 4 qubits, 1 layer
+    profile = yaml.safe_load(default.read_text())
+    profile["training"]["critic_input"] = "uav_summary"
+    summary = tmp_path / "summary.yaml"
+    summary.write_text(yaml.safe_dump(profile))
+    assert main(["--config", str(summary), "--stats"]) == 0
+    assert json.loads(capsys.readouterr().out)["critic"]["blocks"] == 4
+    assert main(["--config", str(default), "--role", "actor"]) == 2
+    assert "--input is required" in capsys.readouterr().err

@@ -2,9 +2,13 @@
 
     qmacn-qasm --config config/default.yaml [--checkpoint run/ckpt.pt] --role actor --uav 0 \\
                --input "0.1,0.2,..." [--expectations] [--no-measure]
+    qmacn-qasm --config config/scale16.yaml --stats
 
 The input is the network's (normalised) input vector: obs_dim = 2 + M + 1 values for an actor,
-state_dim = 2 M N for the critic, with M UAVs and N users from the profile's env section.
+state_dim = 2 M N for the critic (with ``training.critic_input: uav_summary`` the summary's M (1 + H)
+values), with M UAVs and N users from the profile's env section. --stats prints instead, as JSON, each
+network's qubits, trainable parameters, re-uploading blocks, gates, two-qubit gates and depth of its
+exported circuit (quantum/qasm.py ``circuit_stats``): the NISQ cost of the profile's scale.
 Without --checkpoint the parameters are the seeded initial ones (--seed). --expectations also writes
 the engine's exact, noise-free expectation values of the measured observables as one JSON line on
 stderr, e.g. {"Z0": 0.12, ...}.
@@ -22,7 +26,7 @@ import torch
 
 from qmacn_ros.quantum.config import QNNConfig
 from qmacn_ros.quantum.networks import QuantumActor, QuantumCritic, QuantumNetwork
-from qmacn_ros.quantum.qasm import exact_expectations, to_qasm
+from qmacn_ros.quantum.qasm import circuit_stats, exact_expectations, to_qasm
 from qmacn_ros.schema import ConfigError, load_section
 
 
@@ -31,11 +35,26 @@ class CliError(Exception):
 
 
 def network_dims(config_path: str) -> tuple[int, int, int]:
-    """(n_uavs, obs_dim, state_dim) from the profile's env section (``EnvConfig.obs_dim``/``state_dim``)."""
+    """(n_uavs, obs_dim, critic input) from the profile's env and training sections (``EnvConfig.obs_dim``,
+    ``state_dim`` or the summary's width, learning/critic_input.py)."""
     from qmacn_ros.env import EnvConfig
+    from qmacn_ros.learning.config import TrainingConfig
+    from qmacn_ros.learning.critic_input import critic_input_dim
 
     env = load_section(config_path, "env", EnvConfig)
-    return env.world.n_uavs, env.obs_dim, env.state_dim
+    tc = load_section(config_path, "training", TrainingConfig)
+    m = env.world.n_uavs
+    return m, env.obs_dim, critic_input_dim(tc.critic_input, m, env.state_dim, tc.critic_summary_bins)
+
+
+def profile_stats(config_path: str) -> dict:
+    """:func:`circuit_stats` of the profile's actor (one UAV's; all M are alike) and critic."""
+    n_uavs, obs_dim, critic_dim = network_dims(config_path)
+    with torch.random.fork_rng():
+        actor = QuantumActor(load_section(config_path, "actor", QNNConfig), obs_dim, 5)
+        critic = QuantumCritic(load_section(config_path, "critic", QNNConfig), critic_dim)
+    return {"profile": config_path, "n_uavs": n_uavs, "actor": circuit_stats(actor),
+            "critic": circuit_stats(critic)}
 
 
 def parse_input(text: str, width: int) -> torch.Tensor:
@@ -66,6 +85,8 @@ def load_parameters(net: QuantumNetwork, path: str, role: str, uav: int) -> None
         state = actors[uav]
     else:
         state = ckpt["critic"]
+        if "critic.weights" in state:  # a SummarizedCritic (training.critic_input: uav_summary)
+            state = {"weights": state["critic.weights"]}
     try:
         net.load_state_dict(state)
     except (RuntimeError, TypeError, AttributeError) as exc:
@@ -78,9 +99,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="qmacn-qasm", description=__doc__.split("\n\n")[0])
     p.add_argument("--config", required=True, help="profile YAML (env, actor, critic sections)")
     p.add_argument("--checkpoint", help="checkpoint of a qmacn run (default: seeded initial parameters)")
-    p.add_argument("--role", required=True, choices=("actor", "critic"))
+    p.add_argument("--role", choices=("actor", "critic"), help="required unless --stats")
     p.add_argument("--uav", type=int, default=0, help="which UAV's actor (0-based, actor only)")
-    p.add_argument("--input", required=True, help='comma-separated input vector, e.g. "0.1,0.5,..."')
+    p.add_argument("--input", help='comma-separated input vector, e.g. "0.1,0.5,..." (unless --stats)')
+    p.add_argument("--stats", action="store_true",
+                   help="JSON: each network's qubits, parameters, blocks, gates, two-qubit gates, depth")
     p.add_argument("--expectations", action="store_true", help="JSON line of <O> on stderr")
     p.add_argument("--no-measure", action="store_true", help="omit the final 'measure q -> c;'")
     p.add_argument("--seed", type=int, default=0, help="torch seed of the initial parameters")
@@ -90,7 +113,12 @@ def build_parser() -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> tuple[str, dict[str, float] | None]:
     if not Path(args.config).is_file():
         raise CliError(f"--config: file not found: {args.config}")
-    n_uavs, obs_dim, state_dim = network_dims(args.config)
+    if args.stats:
+        return json.dumps(profile_stats(args.config), indent=2) + "\n", None
+    for name in ("role", "input"):
+        if getattr(args, name) is None:
+            raise CliError(f"--{name} is required (unless --stats)")
+    n_uavs, obs_dim, critic_dim = network_dims(args.config)
     config = load_section(args.config, args.role, QNNConfig)
     torch.manual_seed(args.seed)
     if args.role == "actor":
@@ -98,7 +126,7 @@ def run(args: argparse.Namespace) -> tuple[str, dict[str, float] | None]:
             raise CliError(f"--uav: must be in [0, {n_uavs}) for this profile, got {args.uav}")
         net: QuantumNetwork = QuantumActor(config, obs_dim, 5)
     else:
-        net = QuantumCritic(config, state_dim)
+        net = QuantumCritic(config, critic_dim)
     if args.checkpoint:
         load_parameters(net, args.checkpoint, args.role, args.uav)
     x = parse_input(args.input, net.input_dim)

@@ -19,6 +19,9 @@ from torch import Tensor
 from qmacn_ros.quantum.circuit import reference_probabilities
 from qmacn_ros.quantum.networks import QuantumNetwork
 
+#: program lines of :func:`to_qasm` that are not gates
+_NOT_GATES = ("OPENQASM", "include", "qreg", "creg", "measure")
+
 
 def _f(v: float) -> str:
     return repr(float(v))
@@ -78,4 +81,31 @@ def exact_expectations(net: QuantumNetwork, x: Tensor) -> dict[str, float]:
     return dict(zip(net.observable_names(), values, strict=True))
 
 
-__all__ = ["exact_expectations", "to_qasm"]
+def qasm_stats(program: str) -> dict[str, int]:
+    """Gate counts and depth of an OpenQASM 2.0 program written by :func:`to_qasm`: ``gates`` (every
+    qelib1 gate), ``two_qubit_gates`` and ``depth`` (layers of gates when each starts as soon as its qubits
+    are free; the final measurement not counted). Only gate lines on ``q[i]`` are read."""
+    level: dict[int, int] = {}
+    gates = two = 0
+    for line in program.splitlines():
+        head, _, operands = line.rpartition(" ")
+        name = head.split("(", 1)[0]
+        if not head or line.startswith("//") or name in _NOT_GATES or not operands.startswith("q["):
+            continue
+        wires = [int(w[2:-1]) for w in operands.rstrip(";").split(",")]
+        layer = 1 + max(level.get(w, 0) for w in wires)
+        level.update(dict.fromkeys(wires, layer))
+        gates += 1
+        two += len(wires) == 2
+    return {"gates": gates, "two_qubit_gates": two, "depth": max(level.values(), default=0)}
+
+
+def circuit_stats(net: QuantumNetwork) -> dict[str, int]:
+    """What a network costs on a device: qubits, trainable parameters, re-uploading blocks, and
+    :func:`qasm_stats` of its exported circuit (CU3 as 2 cx + 4 one-qubit gates, docs/quantum.md)."""
+    program = to_qasm(net, torch.zeros(net.input_dim, dtype=torch.float64), measure=False)
+    return {"qubits": net.ansatz.qubits, "parameters": net.num_parameters(), "blocks": net.ansatz.blocks,
+            **qasm_stats(program)}
+
+
+__all__ = ["circuit_stats", "exact_expectations", "qasm_stats", "to_qasm"]
