@@ -19,7 +19,7 @@ TABLE = {  # topic: (publisher profile, reliability, durability, depth)
     qos.EXPERIENCE: (qos.experience_qos(), R.RELIABLE, D.VOLATILE, 1000),
     qos.ACTOR_PARAMETERS: (qos.actor_parameters_qos(4), R.RELIABLE, D.TRANSIENT_LOCAL, 4),
     qos.EPISODE_METRICS: (qos.episode_metrics_qos(), R.RELIABLE, D.TRANSIENT_LOCAL, 100),
-    qos.MARKERS: (qos.markers_qos(), R.BEST_EFFORT, D.VOLATILE, 5),
+    qos.MARKERS: (qos.markers_qos(), R.RELIABLE, D.TRANSIENT_LOCAL, 5),
     qos.LEARNER_STATUS: (qos.status_qos(), R.RELIABLE, D.TRANSIENT_LOCAL, 1),
     qos.RECORDER_STATUS: (qos.status_qos(), R.RELIABLE, D.TRANSIENT_LOCAL, 1),
     qos.agent_status_topic(2): (qos.status_qos(), R.RELIABLE, D.TRANSIENT_LOCAL, 1),

@@ -48,9 +48,9 @@ def test_fix_error_is_the_injected_noise_and_velocity_the_move():
     for k, actions in enumerate(([HOVER, EAST, WEST, NORTH], [EAST, EAST, NORTH, HOVER]), start=1):
         before = out.info.uav_xy[0].copy()
         out = env.step(np.array([actions]))
-        f = views.uavs(Views(0, k, out))
+        f, fix = views.uavs(Views(0, k, out)), views.fixes(Views(0, k, out))
         views.seen(Views(0, k, out))
-        east, north, up = geodetic_to_enu(f.fix[:, 0], f.fix[:, 1], f.fix[:, 2], ORIGIN)
+        east, north, up = geodetic_to_enu(fix[:, 0], fix[:, 1], fix[:, 2], ORIGIN)
         error = np.stack([east, north], axis=-1) - out.info.uav_xy[0]
         injected = env._gps[0, k]  # the state noise n_s the env drew for this step (s_real = s_ideal + n_s)
         assert np.abs(injected).max() > 0.01
@@ -101,12 +101,14 @@ def test_messages():
     assert (odom.header.frame_id, odom.child_frame_id, odom.header.stamp) == ("map", "uav_0/base_link", stamp)
     assert (odom.pose.pose.position.x, odom.pose.pose.position.z) == (f.position_m[0, 0], f.position_m[0, 2])
     assert odom.twist.twist.linear.x == pytest.approx(env.config.uav.speed_mps)
-    fix = sv.navsatfix_msg(stamp, 2, f, views.gps_variance_m2)
+    fixes = views.fixes(Views(4, 1, out))
+    fix = sv.navsatfix_msg(stamp, 2, fixes, views.gps_variance_m2)
     assert fix.header.frame_id == "uav_2/gps_link"
-    assert (fix.latitude, fix.longitude, fix.altitude) == tuple(f.fix[2])
+    assert (fix.latitude, fix.longitude, fix.altitude) == tuple(fixes[2])
     assert fix.position_covariance_type == NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN
     assert list(fix.position_covariance) == pytest.approx([25.0, 0, 0, 0, 25.0, 0, 0, 0, 0], rel=1e-3)
-    assert sv.navsatfix_msg(stamp, 2, f, None).position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN
+    unknown = sv.navsatfix_msg(stamp, 2, fixes, None)
+    assert unknown.position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN
     battery = sv.battery_msg(stamp, 1, f, views)
     assert battery.present and battery.percentage == pytest.approx(f.battery_fraction[1], rel=1e-6)
     assert (battery.capacity, battery.design_capacity, battery.voltage) == pytest.approx((5.87, 5.87, 15.2))
@@ -114,6 +116,37 @@ def test_messages():
     poses = sv.user_poses_msg(stamp, out.info.user_xy[0])
     assert poses.header.frame_id == "map" and len(poses.poses) == env.n_users
     assert [(p.position.x, p.position.y) for p in poses.poses] == [tuple(xy) for xy in out.info.user_xy[0]]
+    assert all(p.orientation.w == 1.0 and p.position.z == 0.0 for p in poses.poses)
+
+    # reused messages: updated in place, equal to fresh ones of the next step
+    later = env.step(np.array([[NORTH, WEST, HOVER, EAST]]))
+    views.seen(Views(4, 1, out))
+    g, later_fixes = views.uavs(Views(4, 2, later)), views.fixes(Views(4, 2, later))
+    then, var = Time(sec=22), views.gps_variance_m2
+    for m in range(env.n_uavs):
+        old = (sv.odometry_msg(stamp, m, f), sv.navsatfix_msg(stamp, m, fixes, var),
+               sv.battery_msg(stamp, m, f, views))
+        fresh = (sv.odometry_msg(then, m, g), sv.navsatfix_msg(then, m, later_fixes, var),
+                 sv.battery_msg(then, m, g, views))
+        assert not any(_same(a, b) for a, b in zip(old, fresh, strict=True))  # the step changed each
+        reused = (sv.odometry_msg(then, m, g, old[0]), sv.navsatfix_msg(then, m, later_fixes, var, old[1]),
+                  sv.battery_msg(then, m, g, views, old[2]))
+        for a, b, c in zip(old, reused, fresh, strict=True):
+            assert a is b and _same(b, c), (type(a).__name__, m)
+    reused = sv.user_poses_msg(then, later.info.user_xy[0], poses)
+    assert reused is poses and _same(reused, sv.user_poses_msg(then, later.info.user_xy[0]))
+
+
+def _same(a, b) -> bool:
+    """Equal messages, field by field (a NaN equals a NaN here: the battery's unmeasured temperature)."""
+    for name in a.get_fields_and_field_types():
+        x, y = getattr(a, name), getattr(b, name)
+        if isinstance(x, np.ndarray):
+            if not np.array_equal(x, y):
+                return False
+        elif not (x == y or (isinstance(x, float) and math.isnan(x) and math.isnan(y))):
+            return False
+    return True
 
 
 def test_publishers_build_only_what_is_subscribed():

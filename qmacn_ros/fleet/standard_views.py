@@ -42,7 +42,6 @@ class UavFigures:
 
     position_m: np.ndarray  # (M, 3) true, map frame
     velocity_mps: np.ndarray  # (M, 3) over the step that led here, map frame
-    fix: np.ndarray  # (M, 3) GPS latitude [deg], longitude [deg], ellipsoidal height [m]
     battery_fraction: np.ndarray  # (M,) energy left / capacity, in [0, 1]
     charge_ah: np.ndarray  # (M,)
     current_a: np.ndarray  # (M,) mean over the step, negative: discharging
@@ -72,9 +71,14 @@ class StandardViews:
         velocity = np.zeros((len(xy), 3))
         if self._last is not None and self._last[:2] == (views.episode, views.step - 1):
             velocity[:, :2] = (xy - self._last[2]) / self.step_s
-        gps = np.asarray(i.gps_xy[0], dtype=float)
-        fix = np.stack(enu_to_geodetic(gps[:, 0], gps[:, 1], alt, self.origin), axis=-1)
         fraction = np.clip(np.asarray(i.energy_j[0], dtype=float) / self.capacity_j, 0.0, 1.0)
         power_w = np.asarray(i.energy_used_j[0], dtype=float) / self.step_s
-        return UavFigures(np.column_stack([xy, alt]), velocity, fix, fraction, fraction * self.capacity_ah,
+        return UavFigures(np.column_stack([xy, alt]), velocity, fraction, fraction * self.capacity_ah,
                           -power_w / self.voltage_v, np.asarray(i.alive[0], dtype=bool))
+
+    def fixes(self, views: Views) -> np.ndarray:
+        """(M, 3): every UAV's GPS fix, latitude [deg], longitude [deg], ellipsoidal height [m]: the env's
+        GPS-reported position (true + injected state noise) at the flight altitude, from ``origin``."""
+        i = views.out.info
+        gps = np.asarray(i.gps_xy[0], dtype=float)
+        return np.stack(enu_to_geodetic(gps[:, 0], gps[:, 1], i.altitude_m[0], self.origin), axis=-1)
