@@ -77,7 +77,7 @@ def main() -> int:
     from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
 
     ed_key = Ed25519PrivateKey.generate()
-    ed_pub, exp_bytes = ed_key.public_key(), signing.experience_bytes(exp)
+    ed_pub, exp_bytes = ed_key.public_key(), signing.experience_bytes(exp, sim.stamp())
     ed_sig = ed_key.sign(exp_bytes)
     ops = {
         "sim: sign observation (HMAC)": _time_us(lambda: sim.sign_observation(obs[0])),
@@ -87,7 +87,7 @@ def main() -> int:
         "agent: sign move (HMAC)": _time_us(lambda: agents[0].sign_move(moves[0])),
         "learner: check experience (HMAC)": _time_us(lambda: learner.accept_experience(exp)),
         "(Ed25519 sign of an experience, not used)": _time_us(
-            lambda: ed_key.sign(signing.experience_bytes(exp)), n=300),
+            lambda: ed_key.sign(signing.experience_bytes(exp, sim.stamp())), n=300),
         "(Ed25519 check of an experience, not used)": _time_us(lambda: ed_pub.verify(ed_sig, exp_bytes),
                                                               n=300),
     }

@@ -25,7 +25,7 @@ from qmacn_ros.interface import parameters
 from qmacn_ros.nodes import qos
 
 ROGUE_VERSION = 1000  # added to every genuine version it sees
-ROGUE_MARK = bytes(32)  # the rogue's own observations carry this tag (so it does not answer itself)
+ROGUE_MARK = bytes(48)  # the stamp and tag of the rogue's own observations (so it does not answer itself)
 
 
 class Rogue:
@@ -73,7 +73,8 @@ class Rogue:
                 ranks=msg.ranks, shape_dims=msg.shape_dims, checksum=parameters.checksum(values),
                 profile_digest=msg.profile_digest, signature=msg.signature)  # the digest is no secret
             if own_signature:
-                forged.signature = self.own_key.sign(signing.parameters_bytes(forged))
+                fresh = bytes(msg.signature)[:16]  # the genuine stamp (run, learner's boot)
+                forged.signature = fresh + self.own_key.sign(signing.parameters_bytes(forged, fresh))
             self.param_pub.publish(forged)
             self.sent["parameters"] += 1
 
@@ -106,6 +107,125 @@ class Rogue:
                                         profile_digest=msg.profile_digest,
                                         signature=msg.signature))
         self.sent["experiences"] += 1
+
+
+class Replayer:
+    """A participant without keys that records the fleet's genuine signed messages and plays them back.
+
+    In this run: each UAV's first observation of episode 0 again at the start of every later episode
+    (and each agent's move of the step before, with every observation), all of episode 0's experiences
+    after every later training episode, and the first (version 0) status of every agent and of the
+    learner with every episode end. With ``earlier`` (the ``captured`` of a Replayer of an earlier run on
+    the same keys): that run's observations, moves and experiences of the same (episode, step), and its
+    statuses. Always: a forged recorder status (unsigned) claiming no progress, with every episode end.
+    ``replay=False`` only records (the clean run whose messages a later run gets replayed).
+    """
+
+    def __init__(self, node, n_uavs: int, earlier: dict | None = None, replay: bool = True):
+        self.node, self.n_uavs, self.earlier, self.replay = node, n_uavs, earlier, replay
+        self.captured: dict = {"observation": {}, "move": {}, "experience": {}, "agent_status": {},
+                               "learner_status": []}
+        self.sent = {"observations": 0, "moves": 0, "experiences": 0, "statuses": 0, "earlier": 0,
+                     "recorder_statuses": 0}
+        self._seen: set[bytes] = set()  # signatures captured: its own replays are not captured again
+        for kind in ("observation", "move", "experience") if earlier is not None else ():
+            self._seen.update(bytes(msg.signature) for msg in earlier[kind].values())
+        for statuses in ([*earlier["agent_status"].values(), earlier["learner_status"]]
+                         if earlier is not None else []):
+            self._seen.update(bytes(array.array("Q", msg.data)) for msg in statuses)
+        self.obs_pubs = [node.create_publisher(Observation, qos.observation_topic(m), qos.observation_qos())
+                         for m in range(n_uavs)]
+        self.move_pubs = [node.create_publisher(Move, qos.move_topic(m), qos.move_qos())
+                          for m in range(n_uavs)]
+        self.exp_pub = node.create_publisher(Experience, qos.EXPERIENCE, qos.experience_qos())
+        self.status_pubs = [node.create_publisher(UInt64MultiArray, qos.agent_status_topic(m),
+                                                  qos.status_qos()) for m in range(n_uavs)]
+        self.learner_status_pub = node.create_publisher(UInt64MultiArray, qos.LEARNER_STATUS,
+                                                        qos.status_qos())
+        self.recorder_status_pub = node.create_publisher(UInt64MultiArray, qos.RECORDER_STATUS,
+                                                         qos.status_qos())
+        for m in range(n_uavs):
+            node.create_subscription(Observation, qos.observation_topic(m), self._on_observation,
+                                     qos.observation_qos())
+            node.create_subscription(Move, qos.move_topic(m), self._on_move, qos.move_qos())
+            node.create_subscription(UInt64MultiArray, qos.agent_status_topic(m),
+                                     lambda msg, m=m: self._on_status(("agent", m), msg), qos.status_qos())
+        node.create_subscription(Experience, qos.EXPERIENCE, self._on_experience, qos.experience_qos())
+        node.create_subscription(UInt64MultiArray, qos.LEARNER_STATUS,
+                                 lambda msg: self._on_status(("learner", -1), msg), qos.status_qos())
+
+    def _new(self, msg) -> bool:
+        sig = bytes(msg.signature) if hasattr(msg, "signature") else bytes(array.array("Q", msg.data))
+        if sig in self._seen:
+            return False
+        self._seen.add(sig)
+        return True
+
+    def _on_status(self, who, msg):
+        if not self._new(msg):
+            return
+        if who[0] == "agent":
+            self.captured["agent_status"].setdefault(who[1], []).append(msg)
+        else:
+            self.captured["learner_status"].append(msg)
+
+    def _on_observation(self, msg):
+        if not self._new(msg):
+            return
+        key = (msg.episode, msg.step, msg.uav_id)
+        self.captured["observation"][key] = msg
+        if not self.replay:
+            return
+        m = msg.uav_id
+        if msg.step == 0 and msg.episode >= 1 and (0, 0, m) in self.captured["observation"]:
+            self.obs_pubs[m].publish(self.captured["observation"][(0, 0, m)])  # this run's, again
+            self.sent["observations"] += 1
+        before = self.captured["move"].get((msg.episode, msg.step - 1, m))
+        if before is not None:
+            self.move_pubs[m].publish(before)
+            self.sent["moves"] += 1
+        if self.earlier is not None:
+            for kind, pubs in (("observation", self.obs_pubs), ("move", self.move_pubs)):
+                old = self.earlier[kind].get(key)
+                if old is not None:
+                    pubs[m].publish(old)
+                    self.sent["earlier"] += 1
+
+    def _on_move(self, msg):
+        if self._new(msg):
+            self.captured["move"][(msg.episode, msg.step, msg.uav_id)] = msg
+
+    def _on_experience(self, msg):
+        if not self._new(msg):
+            return
+        self.captured["experience"][(msg.episode, msg.step)] = msg
+        if not self.replay:
+            return
+        if self.earlier is not None and (msg.episode, msg.step) in self.earlier["experience"]:
+            self.exp_pub.publish(self.earlier["experience"][(msg.episode, msg.step)])
+            self.sent["earlier"] += 1
+        if not (msg.terminated or msg.truncated):
+            return
+        if msg.episode >= 1:
+            for (e, _), old in sorted(self.captured["experience"].items()):
+                if e == 0:
+                    self.exp_pub.publish(old)
+                    self.sent["experiences"] += 1
+        self.replay_statuses()
+
+    def replay_statuses(self):
+        """The first status of every agent and of the learner (version 0), the earlier run's, and a forged
+        recorder status (unsigned: the recorder has written nothing)."""
+        runs = [self.captured] + ([self.earlier] if self.earlier is not None else [])
+        for captured in runs:
+            for m, statuses in captured["agent_status"].items():
+                self.status_pubs[m].publish(statuses[0])
+                self.sent["statuses"] += 1
+            if captured["learner_status"]:
+                self.learner_status_pub.publish(captured["learner_status"][0])
+                self.sent["statuses"] += 1
+        self.recorder_status_pub.publish(UInt64MultiArray(data=[1, 1, 1, 0, 0] + [0] * 9))
+        self.sent["recorder_statuses"] += 1
 
 
 def main(argv: list[str]) -> int:

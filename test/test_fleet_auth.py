@@ -29,6 +29,7 @@ from qmacn_ros.tools import keys as keys_cli
 nacl_signing = pytest.importorskip("nacl.signing")
 
 N_UAVS = 3
+FRESH = struct.pack("<QQ", 0x1122334455667788, 0x0102030405060708)  # a stamp: run id, boot id
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +86,10 @@ def _crypto_hmac(key, data):
     return h.finalize()
 
 
+def FRESH_OF(g):  # noqa: N802 (a constant-like helper): the stamp a guard puts on what it signs
+    return struct.pack("<QQ", g.run_id, g.boot_id)
+
+
 def _guards(keys):
     drops = {"agent": DropCounter(), "sim": DropCounter(), "learner": DropCounter()}
     agent = auth.agent_auth(True, str(keys), 1, drops=drops["agent"])
@@ -98,29 +103,29 @@ def _guards(keys):
 
 def test_move_bytes_field_by_field():
     m = _move()
-    expected = (b"qmacn/move/1\0" + struct.pack("<IIBBQ", 2, 7, 1, 3, 4) + struct.pack("<I", 5)
+    expected = (b"qmacn/move/2\0" + FRESH + struct.pack("<IIBBQ", 2, 7, 1, 3, 4) + struct.pack("<I", 5)
                 + np.array([0.1, 0.2, 0.3, 0.25, 0.15], "<f4").tobytes() + b"\x00")
-    assert signing.move_bytes(m) == expected
+    assert signing.move_bytes(m, FRESH) == expected
 
 
 def test_observation_bytes_field_by_field():
     o = _observation()
-    expected = (b"qmacn/observation/1\0" + struct.pack("<IIB", 2, 7, 1) + struct.pack("<I", 6)
+    expected = (b"qmacn/observation/2\0" + FRESH + struct.pack("<IIB", 2, 7, 1) + struct.pack("<I", 6)
                 + (np.arange(6, dtype="<f4") * 10.5).tobytes() + b"\x01\x01" + struct.pack("<f", 0.25)
                 + struct.pack("<I", 8) + b"0123abcd")
-    assert signing.observation_bytes(o) == expected
+    assert signing.observation_bytes(o, FRESH) == expected
 
 
 def test_parameters_bytes_field_by_field():
     p = _params()
     def s(x):
         return struct.pack("<I", len(x.encode())) + x.encode()
-    expected = (b"qmacn/actor-parameters/1\0" + struct.pack("<QB", 3, 1) + s(p.architecture)
+    expected = (b"qmacn/actor-parameters/2\0" + FRESH + struct.pack("<QB", 3, 1) + s(p.architecture)
                 + struct.pack("<I", 12) + p.values.astype("<f4").tobytes()
                 + struct.pack("<I", 2) + s("w") + s("b")
                 + struct.pack("<I", 2) + bytes([2, 1]) + struct.pack("<I", 3) + struct.pack("<3I", 2, 4, 4)
                 + struct.pack("<I", p.checksum) + s("0123abcd"))
-    assert signing.parameters_bytes(p) == expected
+    assert signing.parameters_bytes(p, FRESH) == expected
 
 
 def test_array_types_give_the_same_bytes():
@@ -130,10 +135,10 @@ def test_array_types_give_the_same_bytes():
     e2.state = array.array("f", e1.state.tobytes())
     e2.actions = array.array("B", e1.actions)
     e2.observations = [float(x) for x in e1.observations]
-    assert signing.experience_bytes(e1) == signing.experience_bytes(e2)
+    assert signing.experience_bytes(e1, FRESH) == signing.experience_bytes(e2, FRESH)
     p1, p2 = _params(), _params()
     p2.ranks, p2.shape_dims = [2, 1], array.array("I", [2, 4, 4])
-    assert signing.parameters_bytes(p1) == signing.parameters_bytes(p2)
+    assert signing.parameters_bytes(p1, FRESH) == signing.parameters_bytes(p2, FRESH)
 
 
 # ---------------------------------------------------------------------------- signatures, independently
@@ -142,20 +147,24 @@ def test_array_types_give_the_same_bytes():
 def test_parameter_signature_is_ed25519_checked_by_pynacl(keys):
     _, _, learner, _ = _guards(keys)
     p = learner.sign_parameters(_params())
-    assert len(p.signature) == 64
-    nacl_signing.VerifyKey(_raw_public(keys / "learner.pub")).verify(signing.parameters_bytes(p), p.signature)
+    assert len(p.signature) == 16 + 64
+    fresh, sig = p.signature[:16], p.signature[16:]
+    assert fresh == struct.pack("<QQ", learner.run_id, learner.boot_id)
+    assert learner.run_id == int((keys / "run.id").read_text(), 16)
+    nacl_signing.VerifyKey(_raw_public(keys / "learner.pub")).verify(signing.parameters_bytes(p, fresh), sig)
     # Ed25519 is deterministic: libsodium with the same seed makes the same signature
     ref = nacl_signing.SigningKey(_raw_private(keys / "learner.key")).sign(
-        signing.parameters_bytes(p)).signature
-    assert ref == p.signature
+        signing.parameters_bytes(p, fresh)).signature
+    assert ref == sig
 
 
 def test_pynacl_signed_packet_accepted_by_agent(keys):
     agent, _, _, _ = _guards(keys)
     p = _params()
-    p.signature = nacl_signing.SigningKey(_raw_private(keys / "learner.key")).sign(
-        signing.parameters_bytes(p)).signature
-    assert agent.accept_parameters(p)
+    fresh = struct.pack("<QQ", agent.run_id, 77)
+    p.signature = fresh + nacl_signing.SigningKey(_raw_private(keys / "learner.key")).sign(
+        signing.parameters_bytes(p, fresh)).signature
+    assert agent.accept_parameters(p) == 77  # the learner's boot id, from the stamp
     assert agent.counts() == {}
 
 
@@ -163,11 +172,11 @@ def test_experience_hmac_checked_by_cryptography(keys):
     _, sim, learner, _ = _guards(keys)
     e = sim.sign_experience(_experience())
     key = bytes.fromhex((keys / "experience.key").read_text().strip())
-    assert e.signature == _crypto_hmac(key, signing.experience_bytes(e))
-    assert learner.accept_experience(e)
+    assert e.signature == FRESH_OF(sim) + _crypto_hmac(key, signing.experience_bytes(e, FRESH_OF(sim)))
+    assert learner.accept_experience(e) == sim.boot_id
     other = copy.deepcopy(e)  # an agent's key is not the experience key
-    other.signature = _crypto_hmac(bytes.fromhex((keys / "uav_1.key").read_text().strip()),
-                                   signing.experience_bytes(e))
+    other.signature = FRESH_OF(sim) + _crypto_hmac(bytes.fromhex((keys / "uav_1.key").read_text().strip()),
+                                                   signing.experience_bytes(e, FRESH_OF(sim)))
     assert not learner.accept_experience(other)
 
 
@@ -175,11 +184,11 @@ def test_move_and_observation_hmac_checked_by_cryptography(keys):
     agent, sim, _, _ = _guards(keys)
     key = bytes.fromhex((keys / "uav_1.key").read_text().strip())
     m = agent.sign_move(_move())
-    assert m.signature == _crypto_hmac(key, signing.move_bytes(m))
-    assert sim.accept_move(m)
+    assert m.signature == FRESH_OF(agent) + _crypto_hmac(key, signing.move_bytes(m, FRESH_OF(agent)))
+    assert sim.accept_move(m) == agent.boot_id
     o = sim.sign_observation(_observation())
-    assert o.signature == _crypto_hmac(key, signing.observation_bytes(o))
-    assert agent.accept_observation(o)
+    assert o.signature == FRESH_OF(sim) + _crypto_hmac(key, signing.observation_bytes(o, FRESH_OF(sim)))
+    assert agent.accept_observation(o) == sim.boot_id
 
 
 # ---------------------------------------------------------------------------- rejections
@@ -205,7 +214,8 @@ def test_rogue_parameter_packet_rejected(keys):
     assert not agent.accept_parameters(unsigned)
     own_key = copy.deepcopy(rogue)  # signed with a key of the rogue's own
     from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
-    own_key.signature = Ed25519PrivateKey.generate().sign(signing.parameters_bytes(own_key))
+    own_key.signature = genuine.signature[:16] + Ed25519PrivateKey.generate().sign(
+        signing.parameters_bytes(own_key, genuine.signature[:16]))
     assert not agent.accept_parameters(own_key)
     assert agent.accept_parameters(genuine)
     assert agent.counts() == {"auth_bad_signature": 4, "auth_missing_signature": 1}
@@ -279,19 +289,24 @@ def test_signature_of_one_type_does_not_verify_as_another(keys):
     agent, _, _, _ = _guards(keys)
     key = bytes.fromhex((keys / "uav_1.key").read_text().strip())
     o = _observation()
-    o.signature = signing.hmac_tag(key, signing.move_bytes(_move()))
-    assert not agent.accept_observation(o)
+    fresh = struct.pack("<QQ", agent.run_id, 5)
+    o.signature = fresh + signing.hmac_tag(key, signing.move_bytes(_move(), fresh))
+    assert agent.accept_observation(o) is None
 
 
-def test_disabled_guards_accept_everything_and_sign_nothing():
-    agent = auth.agent_auth(False, "", 1)
-    sim = auth.sim_auth(False, "", N_UAVS)
-    learner = auth.learner_auth(False, "")
-    assert agent.accept_parameters(_params()) and agent.accept_observation(_observation())
-    assert sim.accept_move(_move()) and learner.accept_experience(_experience())
-    assert agent.sign_move(_move()).signature == b""
-    assert learner.sign_parameters(_params()).signature == b""
-    assert sim.sign_experience(_experience()).signature == b""
+def test_disabled_guards_accept_everything_and_only_stamp():
+    """Off: nothing is checked or signed, but the stamp (run 0, the sender's boot) still travels, so the
+    receivers' order checks work the same; a message without one (an old bag's) has boot 0."""
+    agent = auth.agent_auth(False, "", 1, boot_id=41)
+    sim = auth.sim_auth(False, "", N_UAVS, boot_id=42)
+    learner = auth.learner_auth(False, "", boot_id=43)
+    assert agent.accept_parameters(_params()) == 0 and agent.accept_observation(_observation()) == 0
+    assert sim.accept_move(_move()) == 0 and learner.accept_experience(_experience()) == 0
+    assert agent.sign_move(_move()).signature == struct.pack("<QQ", 0, 41)
+    assert learner.sign_parameters(_params()).signature == struct.pack("<QQ", 0, 43)
+    assert sim.sign_experience(_experience()).signature == struct.pack("<QQ", 0, 42)
+    assert learner.accept_experience(sim.sign_experience(_experience())) == 42
+    assert sim.accept_move(agent.sign_move(_move())) == 41
 
 
 def test_enabled_without_keys_is_a_config_error(tmp_path):
@@ -309,15 +324,15 @@ def test_enabled_without_keys_is_a_config_error(tmp_path):
 
 def test_key_files_modes_and_manifest(keys):
     assert stat.S_IMODE(os.stat(keys).st_mode) == 0o700
-    private = ["learner.key", "experience.key"]
+    private = ["learner.key", "experience.key", "recorder.sign"]
     private += [f"uav_{m}.{x}" for m in range(N_UAVS) for x in ("key", "sign")]
     for name in private:
         assert stat.S_IMODE(os.stat(keys / name).st_mode) == 0o600, name
-    for name in ["learner.pub"] + [f"uav_{m}.pub" for m in range(N_UAVS)]:
+    for name in ["learner.pub", "recorder.pub", "run.id"] + [f"uav_{m}.pub" for m in range(N_UAVS)]:
         assert stat.S_IMODE(os.stat(keys / name).st_mode) == 0o644
     manifest = json.loads((keys / "fleet.json").read_text())
     assert manifest["n_uavs"] == N_UAVS
-    for role in ["learner"] + [f"uav_{m}" for m in range(N_UAVS)]:
+    for role in ["learner", "recorder"] + [f"uav_{m}" for m in range(N_UAVS)]:
         assert manifest["public_keys"][role]["sha256"] == hashlib.sha256(
             _raw_public(keys / f"{role}.pub")).hexdigest()
     hmac_keys = {(keys / f"uav_{m}.key").read_text() for m in range(N_UAVS)}
@@ -342,7 +357,8 @@ def test_qmacn_keys_cli(tmp_path, capsys):
     d = tmp_path / "run" / "keys"
     assert keys_cli.main([str(d), "--uavs", "2"]) == 0
     assert sorted(p.name for p in d.iterdir()) == ["experience.key", "fleet.json", "learner.key",
-                                                   "learner.pub", "uav_0.key", "uav_0.pub", "uav_0.sign",
+                                                   "learner.pub", "recorder.pub", "recorder.sign", "run.id",
+                                                   "uav_0.key", "uav_0.pub", "uav_0.sign",
                                                    "uav_1.key", "uav_1.pub", "uav_1.sign"]
     before = (d / "learner.key").read_bytes()
     assert keys_cli.main([str(d), "--uavs", "2"]) == 1  # never overwrites silently
@@ -362,18 +378,24 @@ def test_status_words_signed_and_checked_by_pynacl(keys):
     agent, sim, learner, _ = _guards(keys)
     words = [12345678901234, 7]
     signed = agent.sign_status(words)
-    assert signed[:2] == words and len(signed) == 2 + 8
-    sig = struct.pack("<8Q", *signed[2:])
-    expected_bytes = (b"qmacn/status/1\0" + struct.pack("<I", 5) + b"agent" + struct.pack("<iI", 1, 2)
-                      + struct.pack("<2Q", *words))
-    assert signing.status_bytes("agent", 1, words) == expected_bytes
+    assert signed[:2] == words and signed[2] == agent.run_id and len(signed) == 2 + 1 + 8
+    sig = struct.pack("<8Q", *signed[3:])
+    expected_bytes = (b"qmacn/status/2\0" + struct.pack("<I", 5) + b"agent"
+                      + struct.pack("<iQI", 1, agent.run_id, 2) + struct.pack("<2Q", *words))
+    assert signing.status_bytes("agent", 1, agent.run_id, words) == expected_bytes
     nacl_signing.VerifyKey(_raw_public(keys / "uav_1.pub")).verify(expected_bytes, sig)
     assert sim.accept_status("AgentStatus", signed, 1) == words
     assert learner.accept_agent_status(signed) == words  # any agent's key (the learner's topic loop)
     assert learner.accept_agent_status(signed, 1) == words
     lw = learner.sign_status([5, 2, 3])
     assert sim.accept_status("LearnerStatus", lw) == [5, 2, 3]
-    assert sim.accept_status("RecorderStatus", [1, 1, 0, 0, 0]) == [1, 1, 0, 0, 0]  # not authenticated
+    recorder = auth.recorder_auth(True, str(keys))
+    rw = recorder.sign_status([4, 1, 0, 0, 0])
+    nacl_signing.VerifyKey(_raw_public(keys / "recorder.pub")).verify(
+        signing.status_bytes("recorder", -1, recorder.run_id, [4, 1, 0, 0, 0]), struct.pack("<8Q", *rw[6:]))
+    assert sim.accept_status("RecorderStatus", rw) == [4, 1, 0, 0, 0]
+    assert sim.accept_status("RecorderStatus", [1, 1, 0, 0, 0]) is None  # unsigned: no longer taken
+    assert sim.accept_status("RecorderStatus", lw) is None  # the learner's signature as the recorder's
 
 
 def test_forged_status_rejected(keys):

@@ -13,31 +13,79 @@ from __future__ import annotations
 
 import pytest
 from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim
-from rogue_participant import ROGUE_VERSION, Rogue
+from rogue_participant import ROGUE_VERSION, Replayer, Rogue
 
 from qmacn_ros.fleet import guard
+from qmacn_ros.fleet.drops import STALE_STEP
+from qmacn_ros.fleet.freshness import STALE_STATUS
+from qmacn_ros.fleet.key_files import make_keys, new_run
 
 pytestmark = pytest.mark.slow  # in-process fleets, three of them: ~25 s
 
 
-def run_fleet(ros, profile, rogue: bool, authenticate: bool = True):
+def run_fleet(ros, profile, rogue: bool, authenticate: bool = True, participant=None, **keys):
     # the pause lets the learner's new parameters reach every agent before the next episode starts
     # (the synchronised episode boundary is issue 12's)
-    learner = make_learner(ros, profile, authenticate=authenticate)
-    agents = [make_agent(ros, profile, m, authenticate=authenticate) for m in range(N_UAVS)]
+    learner = make_learner(ros, profile, authenticate=authenticate, **keys)
+    agents = [make_agent(ros, profile, m, authenticate=authenticate, **keys) for m in range(N_UAVS)]
     bad = Rogue(ros.make_node("rogue"), N_UAVS) if rogue else None
-    sim = make_sim(ros, profile, episode_pause_s=1.0, authenticate=authenticate)
+    if participant is not None:
+        bad = participant(ros.make_node("replayer"))
+    sim = make_sim(ros, profile, episode_pause_s=1.0, authenticate=authenticate, **keys)
     assert ros.spin_until(lambda: sim.finished, timeout_s=90.0), sim.statistics()
     assert sim.exit_code == 0
     return sim, agents, learner, bad
 
 
-def test_rogue_changes_nothing_and_is_counted(ros, profile):
-    ref, _, ref_learner, _ = run_fleet(ros, profile, rogue=False)
-    for node in list(ros.nodes):  # a fresh fleet in the same context
+def fresh_fleet(ros):
+    """Remove every node: a fresh fleet in the same context."""
+    for node in list(ros.nodes):
         ros.executor.remove_node(node)
         ros.nodes.remove(node)
         node.destroy_node()
+
+
+def test_replayed_genuine_messages_change_nothing_and_are_counted(ros, profile, tmp_path):
+    """Issue 26: a keyless participant replays captured genuine messages of this run (episode 0's first
+    observations and experiences, earlier moves, version-0 statuses) and of an earlier run on the same
+    keys, and forges the recorder's status: the results equal the clean run's, no wait hits its bound,
+    and every replay is rejected and counted (stale_step, stale_status, auth_other_run)."""
+    keys = tmp_path / "keys"  # its own: the run id changes below
+    make_keys(keys, N_UAVS)
+    ref, _, ref_learner, recorder = run_fleet(
+        ros, profile, rogue=False, participant=lambda node: Replayer(node, N_UAVS, replay=False),
+        key_dir=str(keys))
+    earlier = recorder.captured
+    assert earlier["observation"] and earlier["experience"] and earlier["agent_status"]
+    fresh_fleet(ros)
+    new_run(keys)  # what scripts/fleet.sh does at every start with --keys reused
+    sim, agents, learner, replayer = run_fleet(
+        ros, profile, rogue=False, participant=lambda node: Replayer(node, N_UAVS, earlier=earlier),
+        key_dir=str(keys))
+    expected = [s.__dict__ for s in ref.loop.summaries]
+    assert [s.__dict__ for s in sim.loop.summaries] == expected
+    assert learner.version == ref_learner.version and learner.experiences == ref_learner.experiences
+    stats = sim.statistics()
+    assert stats["move_timeouts"] == 0 and stats["sync_timeouts"] == 0 and stats["backpressure_timeouts"] == 0
+    sent = replayer.sent
+    assert sent["observations"] > 0 and sent["experiences"] > 0 and sent["statuses"] > 0
+    assert sent["earlier"] > 0
+    assert ros.spin_until(lambda: sum(a.drops[STALE_STEP] for a in agents) >= sent["observations"]
+                          and learner.drops[STALE_STEP] >= sent["experiences"], timeout_s=5.0), (
+        sent, [a.drops.as_dict() for a in agents], learner.drops.as_dict())
+    # the statuses travel KEEP_LAST 1: a replay may overwrite another before delivery; some arrive
+    assert sim.drops[STALE_STATUS] > 0, sim.drops.as_dict()
+    other_run = guard.Reason.OTHER_RUN
+    assert sim.auth.counts().get(other_run, 0) > 0 and learner.auth.counts().get(other_run, 0) > 0
+    assert sum(a.auth.counts().get(other_run, 0) for a in agents) > 0
+    # the forged recorder status: unsigned words, rejected (it would have held the sim)
+    assert sim.auth.counts().get(guard.Reason.BAD_SIGNATURE, 0) >= 1
+    assert sim.loop.recorder is None
+
+
+def test_rogue_changes_nothing_and_is_counted(ros, profile):
+    ref, _, ref_learner, _ = run_fleet(ros, profile, rogue=False)
+    fresh_fleet(ros)
     sim, agents, learner, rogue = run_fleet(ros, profile, rogue=True)
     expected = [s.__dict__ for s in ref.loop.summaries]
     assert [s.__dict__ for s in sim.loop.summaries] == expected

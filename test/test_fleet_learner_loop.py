@@ -153,3 +153,23 @@ def test_an_agent_ahead_of_a_restarted_learner_is_overtaken(profile):
     assert isinstance(fx[0], Log) and isinstance(fx[1], PublishParameters)
     assert isinstance(fx[2], PublishStatus)
     assert SaveCheckpoint() == SaveCheckpoint()
+
+
+def test_the_experience_order_survives_a_restart_in_the_same_run_only(profile, tmp_path):
+    """A learner resumed in the same run takes none of the run's experiences up to its checkpoint again
+    (a replay of them after the restart); in a new run (another run.id) it starts a fresh order."""
+    ckpt = tmp_path / "learner.pt"
+    loop = make_loop(profile, ckpt)
+    loop.run_id = 9
+    loop.order.accept((77, 0, 5))  # the sim's (boot, episode, step) of the last experience taken
+    loop.save()
+    same = make_loop(profile, ckpt)
+    same.run_id = 9
+    same.resume_if_possible()
+    assert same.order.last == (77, 0, 5)
+    assert not same.order.accepts((77, 0, 5)) and not same.order.accepts((77, 0, 0))
+    assert same.order.accepts((77, 0, 6))
+    other = make_loop(profile, ckpt)
+    other.run_id = 10
+    other.resume_if_possible()
+    assert other.order.last is None and other.version == same.version  # the rest resumes alike

@@ -347,3 +347,19 @@ def test_on_status_dispatches_by_type(profile):
     loop.on_status(0.0, AgentStatus(8, 1), 2)
     loop.on_status(0.0, RecorderStatus(9, True, None))
     assert loop.learner.boot_id == 7 and loop.agents[2].version == 1 and loop.recorder.boot_id == 9
+
+
+def test_backpressure_holds_each_step_at_most_recorder_timeout_s(profile):
+    """A recorder that keeps reporting but never catches up (or a stuck one) holds a step no longer than
+    recorder_timeout_s: then the step opens, logged and counted."""
+    loop, _ = started(profile, max_steps_ahead=1, recorder_timeout_s=2.0, training_episodes=3)
+    loop.on_recorder_status(0.0, RecorderStatus(5, True, (0, 0)))
+    assert "OpenStep" in kinds(answer(loop, 0.1))
+    assert "OpenStep" not in kinds(answer(loop, 0.2))  # held from 0.2
+    for t in (0.5, 1.0, 1.5, 2.1):  # it keeps reporting the same step: not silent
+        assert loop.on_recorder_status(t, RecorderStatus(5, True, (0, 0))) == []
+        assert loop.tick(t) == []
+    fx = loop.tick(2.2)
+    assert kinds(fx) == ["Log", "OpenStep", "Views"] and "recorder_timeout_s" in fx[0].text
+    stats = loop.statistics(2.2)
+    assert stats["backpressure_timeouts"] == 1 and stats["backpressure_wait_s"] == pytest.approx(2.0)

@@ -80,8 +80,9 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
     def obs(values=good, uav_id=1, step=0, explore=True, epsilon=0.1, digest=agent.digest):
         msg = convert.observation_msg(tap.get_clock().now().to_msg(), 0, step, uav_id, values, True, explore,
                                       epsilon, profile_digest=digest)
-        msg.signature = signing.hmac_tag(SIM_SIGNER.uav_keys[1],  # agent 1's key
-                                         signing.observation_bytes(msg))
+        fresh = SIM_SIGNER.stamp()
+        msg.signature = fresh + signing.hmac_tag(SIM_SIGNER.uav_keys[1],  # agent 1's key
+                                                 signing.observation_bytes(msg, fresh))
         obs_pub.publish(msg)
 
     obs(uav_id=2)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from collections import Counter
 
-STALE_STEP = "stale_step"  # an (episode, step) not newer than the last one accepted
+STALE_STEP = "stale_step"  # a (boot, episode, step) not newer than the last one accepted: a replay
 
 
 class DropCounter:
@@ -33,15 +33,17 @@ class DropCounter:
 
 
 class StepOrder:
-    """Accepts ``(episode, step)`` keys only in increasing order; ``(0, 0)`` starts a new run."""
+    """Accepts one sender's ``(boot_id, episode, step)`` keys only in increasing order: each at most once,
+    and a restarted sender (a larger boot id, :func:`qmacn_ros.interface.status.new_boot_id`) may start
+    its episodes over (docs/fleet.md "Threat model")."""
 
-    def __init__(self) -> None:
-        self.last: tuple[int, int] | None = None
+    def __init__(self, last: tuple[int, ...] | None = None) -> None:
+        self.last = last
 
-    def accepts(self, key: tuple[int, int]) -> bool:
-        """True for a key newer than the last accepted one (or ``(0, 0)``); the caller then calls
-        :meth:`accept` once it has used the input."""
-        return self.last is None or key > self.last or key == (0, 0)
+    def accepts(self, key: tuple[int, ...]) -> bool:
+        """True for a key newer than the last accepted one; the caller then calls :meth:`accept` once it
+        has used the input."""
+        return self.last is None or key > self.last
 
-    def accept(self, key: tuple[int, int]) -> None:
+    def accept(self, key: tuple[int, ...]) -> None:
         self.last = key

@@ -24,6 +24,9 @@ LEARNER_KEY = "learner.key"
 LEARNER_PUB = "learner.pub"
 EXPERIENCE_KEY = "experience.key"  # HMAC, shared by the sim and the learner
 MANIFEST = "fleet.json"
+RECORDER_SIGN = "recorder.sign"  # Ed25519, the recorder's status
+RECORDER_PUB = "recorder.pub"
+RUN_FILE = "run.id"  # this run's identity (hex, not secret): renewed at every fleet start (new_run)
 
 
 def uav_key_name(m: int) -> str:
@@ -67,7 +70,7 @@ def make_keys(directory: str | os.PathLike, n_uavs: int, *, force: bool = False)
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     os.chmod(d, 0o700)
-    names = [LEARNER_KEY, LEARNER_PUB, EXPERIENCE_KEY, MANIFEST]
+    names = [LEARNER_KEY, LEARNER_PUB, EXPERIENCE_KEY, MANIFEST, RECORDER_SIGN, RECORDER_PUB, RUN_FILE]
     names += [f(m) for m in range(n_uavs) for f in (uav_key_name, uav_sign_name, uav_pub_name)]
     present = [n for n in names if (d / n).exists()]
     if present and not force:
@@ -75,21 +78,59 @@ def make_keys(directory: str | os.PathLike, n_uavs: int, *, force: bool = False)
     for n in present:
         (d / n).unlink()
     manifest: dict[str, Any] = {"format": 1, "n_uavs": int(n_uavs), "public_keys": {}}
-    roles = [("learner", LEARNER_KEY, LEARNER_PUB)]
+    roles = [("learner", LEARNER_KEY, LEARNER_PUB), ("recorder", RECORDER_SIGN, RECORDER_PUB)]
     roles += [(f"uav_{m}", uav_sign_name(m), uav_pub_name(m)) for m in range(n_uavs)]
     for role, key_name, pub_name in roles:
-        private = Ed25519PrivateKey.generate()
-        _write_private(d / key_name, private.private_bytes(
-            serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()))
-        public = private.public_key()
-        (d / pub_name).write_bytes(public.public_bytes(serialization.Encoding.PEM,
-                                                       serialization.PublicFormat.SubjectPublicKeyInfo))
-        os.chmod(d / pub_name, 0o644)
-        manifest["public_keys"][role] = {"file": pub_name, "sha256": fingerprint(public)}
+        manifest["public_keys"][role] = _write_pair(d, key_name, pub_name)
     for name in [EXPERIENCE_KEY] + [uav_key_name(m) for m in range(n_uavs)]:
         _write_private(d / name, (secrets.token_bytes(HMAC_KEY_BYTES).hex() + "\n").encode())
     (d / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
+    new_run(d)
     return manifest
+
+
+def _write_pair(d: Path, key_name: str, pub_name: str) -> dict[str, str]:
+    """A new Ed25519 pair as ``key_name`` (0600) and ``pub_name`` (0644); its manifest entry."""
+    private = Ed25519PrivateKey.generate()
+    _write_private(d / key_name, private.private_bytes(
+        serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()))
+    public = private.public_key()
+    (d / pub_name).write_bytes(public.public_bytes(serialization.Encoding.PEM,
+                                                   serialization.PublicFormat.SubjectPublicKeyInfo))
+    os.chmod(d / pub_name, 0o644)
+    return {"file": pub_name, "sha256": fingerprint(public)}
+
+
+def new_run(directory: str | os.PathLike) -> int:
+    """Start a new run on the keys in ``directory``: a fresh random run id in ``run.id`` (replaced
+    atomically; every node reads it at start, so the messages of earlier runs on the same keys never
+    verify as this run's). A folder made before the recorder signed its status gets the recorder's keys."""
+    d = Path(directory)
+    if not (d / RECORDER_SIGN).exists():
+        manifest_path = d / MANIFEST
+        manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {"public_keys": {}}
+        manifest["public_keys"]["recorder"] = _write_pair(d, RECORDER_SIGN, RECORDER_PUB)
+        manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
+    run_id = int.from_bytes(secrets.token_bytes(8), "little") or 1
+    tmp = d / f".{RUN_FILE}.{os.getpid()}"
+    tmp.write_text(f"{run_id:016x}\n")
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, d / RUN_FILE)
+    return run_id
+
+
+def load_run_id(directory: Path, what: str = "key_dir") -> int:
+    """The run id of ``directory/run.id`` (a ConfigError names the fix when it is missing or bad)."""
+    path = Path(directory) / RUN_FILE
+    if not path.is_file():
+        raise ConfigError(what, f"{path} not found: start a run with `qmacn-keys {directory} --new-run`")
+    try:
+        run_id = int(path.read_text().strip(), 16)
+    except ValueError:
+        run_id = 0
+    if not 0 < run_id < 2**64:
+        raise ConfigError(what, f"{path} does not hold a run id (16 hex digits)")
+    return run_id
 
 
 def _read(path: Path, what: str, private: bool) -> bytes:

@@ -26,6 +26,7 @@ import numpy as np
 
 from qmacn_ros.env.normalize import ObservationNormalizer, normalize_state
 from qmacn_ros.fleet import packing
+from qmacn_ros.fleet.drops import StepOrder
 from qmacn_ros.fleet.effects import Log
 from qmacn_ros.interface import parameters
 from qmacn_ros.interface.profile import profile_digest
@@ -57,8 +58,12 @@ class LearnerLoop:
     """See the module docstring. ``settings`` is a :class:`qmacn_ros.fleet.settings.LearnerSettings`."""
 
     def __init__(self, learner: Any, buffer: Any, training: Any, settings: Any, env_config: Any,
-                 profile_dict: dict, boot_id: int, algo: str = "qmacn") -> None:
+                 profile_dict: dict, boot_id: int, algo: str = "qmacn", run_id: int = 0) -> None:
         self.learner, self.buffer, self.training, self.s = learner, buffer, training, settings
+        self.run_id = int(run_id)
+        # the sim's (boot, episode, step) of the last experience taken (fleet/freshness.py); kept in the
+        # checkpoint, so a learner resumed in the same run takes none of the run's experiences again
+        self.order = StepOrder()
         self.env_config, self.profile_dict, self.boot_id, self.algo = env_config, profile_dict, boot_id, algo
         self.normalize_observations = ObservationNormalizer(env_config)
         self.profile_digest = profile_digest(env_config)  # in every parameter packet; experiences must match
@@ -93,6 +98,9 @@ class LearnerLoop:
         self.experiences = int(progress.get("experiences", 0))
         self.episodes = int(progress.get("episodes", 0))
         self.episodes_through = int(progress.get("episodes_through", 0))
+        fresh = progress.get("freshness", {})
+        if fresh.get("run_id") == self.run_id and fresh.get("last") is not None:
+            self.order = StepOrder(tuple(int(k) for k in fresh["last"]))
         if "numpy" in ckpt.get("rng", {}):
             self.rng.bit_generator.state = ckpt["rng"]["numpy"]
         return [Log("info", f"resumed from {path}: {self.learner.updates} updates, parameters "
@@ -104,7 +112,9 @@ class LearnerLoop:
         if self.checkpoint_path is None:
             return None
         progress = {"version": self.version, "updates": self.learner.updates, "experiences": self.experiences,
-                    "episodes": self.episodes, "episodes_through": self.episodes_through}
+                    "episodes": self.episodes, "episodes_through": self.episodes_through,
+                    "freshness": {"run_id": self.run_id,
+                                  "last": list(self.order.last) if self.order.last is not None else None}}
         body = checkpoint_dict(self.algo, self.learner, self.profile_dict, progress,
                                rng={"numpy": self.rng.bit_generator.state}, buffer=self.buffer)
         save_checkpoint(self.checkpoint_path, body)

@@ -59,7 +59,8 @@ class SimSettings(NodeSettings):
                                    doc="backpressure: run at most this many steps ahead of what the "
                                        "recorder reports written")
     recorder_timeout_s: float = bounded(5.0, gt=0.0, doc="a recorder silent this long no longer holds the "
-                                                         "fleet back (dead or restarting), s")
+                                                         "fleet back (dead or restarting), nor holds one "
+                                                         "step longer, s")
     episode_pause_s: float = bounded(0.0, ge=0.0, doc="pause between episodes, s")
     step_period_s: float = bounded(0.0, ge=0.0, doc="minimum wall time per step, s (0 = as fast as possible)")
     publish_markers: bool = bounded(True, doc="publish /fleet/markers (RViz) while someone subscribes")

@@ -14,7 +14,10 @@ tool read them with the standard types) on transient-local topics (:mod:`qmacn_r
   see those matches itself), and ``(episode, step)`` of the last ``UserStates`` it wrote (``has_step``
   = 0 before the first).
 
-``boot_id`` is a random number drawn when the process starts: a new value means the process restarted.
+``boot_id`` is drawn when the process starts (:func:`new_boot_id`: its start time in microseconds, then
+11 random bits): a new value means the process restarted, and a later start has the larger id, so a
+receiver takes a status only if it is not behind the last one it took from that sender: a newer boot, or
+the same boot with :meth:`progress` not smaller (``qmacn_ros.fleet.freshness.StatusOrder``).
 The sim uses them for the episode-boundary synchronisation and the recorder backpressure
 (:mod:`qmacn_ros.fleet.sim_loop`, docs/fleet.md "Reproducible runs" and "Lossless recording").
 """
@@ -22,6 +25,7 @@ The sim uses them for the episode-boundary synchronisation and the recorder back
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -30,9 +34,14 @@ from qmacn_ros.interface.malformed import MalformedError
 WRONG_SIZE = "wrong_size"
 
 
+BOOT_RANDOM_BITS = 11
+
+
 def new_boot_id() -> int:
-    """A random 63-bit id of this process's start."""
-    return int.from_bytes(os.urandom(8), "little") >> 1
+    """A 63-bit id of this process's start, ordered by start time: wall-clock microseconds since 1970
+    (52 bits, enough until 2112), then 11 random bits (two starts in one microsecond still differ)."""
+    micros = time.time_ns() // 1000 % (1 << (63 - BOOT_RANDOM_BITS))
+    return (micros << BOOT_RANDOM_BITS) | (int.from_bytes(os.urandom(2), "little") % (1 << BOOT_RANDOM_BITS))
 
 
 def _ints(data: Sequence[int], n: int, what: str) -> list[int]:
@@ -51,6 +60,10 @@ class LearnerStatus:
     def encode(self) -> list[int]:
         return [self.boot_id, self.episodes_through, self.version]
 
+    def progress(self) -> tuple[int, ...]:
+        """What only grows within one boot (compared in order)."""
+        return (self.episodes_through, self.version)
+
     @classmethod
     def decode(cls, data: Sequence[int]) -> LearnerStatus:
         return cls(*_ints(data, 3, "learner status"))
@@ -63,6 +76,9 @@ class AgentStatus:
 
     def encode(self) -> list[int]:
         return [self.boot_id, self.version]
+
+    def progress(self) -> tuple[int, ...]:
+        return (self.version,)
 
     @classmethod
     def decode(cls, data: Sequence[int]) -> AgentStatus:
@@ -78,6 +94,11 @@ class RecorderStatus:
     def encode(self) -> list[int]:
         episode, step = self.step if self.step is not None else (0, 0)
         return [self.boot_id, int(self.matched), int(self.step is not None), episode, step]
+
+    def progress(self) -> tuple[int, ...]:
+        """The written step first; ``matched`` only breaks ties (it matters before the first step)."""
+        episode, step = self.step if self.step is not None else (0, 0)
+        return (int(self.step is not None), episode, step, int(self.matched))
 
     @classmethod
     def decode(cls, data: Sequence[int]) -> RecorderStatus:

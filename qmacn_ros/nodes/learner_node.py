@@ -14,6 +14,7 @@ the parameters it holds with the next version, so versions keep increasing acros
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +24,8 @@ from std_msgs.msg import UInt64MultiArray
 
 from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.fleet import auth
-from qmacn_ros.fleet.drops import StepOrder
+from qmacn_ros.fleet import diagnostics as health
+from qmacn_ros.fleet.freshness import STALE_STATUS, StatusOrder
 from qmacn_ros.fleet.learner_loop import LearnerLoop, PublishParameters, PublishStatus, SaveCheckpoint
 from qmacn_ros.fleet.settings import LearnerSettings
 from qmacn_ros.interface import policy_file, topics
@@ -33,7 +35,7 @@ from qmacn_ros.interface.status import AgentStatus, new_boot_id
 from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.replay import ReplayBuffer
-from qmacn_ros.nodes import convert
+from qmacn_ros.nodes import convert, diagnostics
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
 from qmacn_ros.schema import load_yaml, replace
 
@@ -64,22 +66,24 @@ class LearnerNode(FleetNode):
         self.learner = CTDELearner(actors, critic, self.training)
         self.buffer = ReplayBuffer(self.training.buffer_capacity, self.state_dim, self.n_uavs, self.obs_dim,
                                    seed=s.seed, n_actions=N_ACTIONS)
-        self.auth = auth.learner_auth(s.authenticate, s.key_dir, self.n_uavs, drops=self.drops,
-                                      log=self.get_logger().warning)  # fleet/auth.py
         self.boot_id = new_boot_id()
+        self.auth = auth.learner_auth(s.authenticate, s.key_dir, self.n_uavs, drops=self.drops,
+                                      log=self.get_logger().warning, boot_id=self.boot_id)  # fleet/auth.py
         self.loop = LearnerLoop(self.learner, self.buffer, self.training, s, self.env_config,
-                                self.profile_dict, self.boot_id, s.algo)
-        self.order = StepOrder()
-        resumed = self.loop.resume_if_possible()
+                                self.profile_dict, self.boot_id, s.algo, run_id=self.auth.run_id)
+        self.statuses = StatusOrder()  # per agent: statuses only move forward (fleet/freshness.py)
+        resumed = self.loop.resume_if_possible()  # this run's checkpoint: its experience order too
 
         self.param_pub = self.publisher(topics.ACTOR_PARAMETERS, n_uavs=self.n_uavs)
         self.status_pub = self.publisher(topics.LEARNER_STATUS)
         self.subscribe(topics.EXPERIENCE, self._on_experience)
         for m in range(self.n_uavs):  # versions go on increasing after a restart (on_agent_version)
-            self.subscribe(topics.AGENT_STATUS, self._on_agent_status, m)
+            self.subscribe(topics.AGENT_STATUS, partial(self._on_agent_status, m), m)
         self.handlers.update({PublishParameters: self._do_parameters, PublishStatus: self._do_status,
                               SaveCheckpoint: lambda e: self.loop.save()})
         self.carry_out(resumed + self.loop.start())
+        self.diagnostics = diagnostics.attach(self, health.LearnerDiagnostics, "learner",
+                                              health.judge_learner, self._health)
         self.get_logger().info(
             f"learner ({s.algo}): {self.n_uavs} actors ({actors[0].architecture()}), critic "
             f"({critic.architecture()}), buffer {len(self.buffer)}/{self.buffer.capacity}, "
@@ -94,6 +98,12 @@ class LearnerNode(FleetNode):
 
     version = property(lambda self: self.loop.version)
     experiences = property(lambda self: self.loop.experiences)
+
+    def _health(self, now: float) -> health.LearnerHealth:
+        loop = self.loop
+        return health.LearnerHealth(now, loop.version, self.learner.updates, loop.experiences, loop.episodes,
+                                    len(self.buffer), self.buffer.capacity, self.training.learning_starts,
+                                    dict(loop.last_losses), self.drops.as_dict())
 
     def save(self) -> Path | None:
         return self.loop.save()
@@ -114,8 +124,8 @@ class LearnerNode(FleetNode):
     def _do_status(self, e: PublishStatus) -> None:
         self.status_pub.publish(UInt64MultiArray(data=self.auth.sign_status(e.status.encode())))
 
-    def _on_agent_status(self, msg: UInt64MultiArray) -> None:
-        data = self.auth.accept_agent_status(msg.data)  # signed by one of the fleet's agents (fleet/auth.py)
+    def _on_agent_status(self, uav_id: int, msg: UInt64MultiArray) -> None:
+        data = self.auth.accept_agent_status(msg.data, uav_id)  # signed by agent m (fleet/auth.py)
         if data is None:
             return
         try:
@@ -123,21 +133,25 @@ class LearnerNode(FleetNode):
         except MalformedError as exc:
             self.drop(exc.reason, "agent status")
             return
+        if not self.statuses.accepts(uav_id, status.boot_id, status.progress()):
+            self.drop(STALE_STATUS, f"agent status v{status.version} (boot {status.boot_id})")
+            return
         self.carry_out(self.loop.on_agent_version(status.version))
 
     def _on_experience(self, msg: Experience) -> None:
-        if not self.auth.accept_experience(msg):
-            return  # not signed by the sim: dropped, counted, logged at a rate limit
+        sim_boot = self.auth.accept_experience(msg)
+        if sim_boot is None:
+            return  # not signed by the sim for this run: dropped, counted, logged at a rate limit
         try:
             t = convert.parse_experience(msg, self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS,
                                          self.loop.profile_digest)  # from a sim of another profile: dropped
         except MalformedError as exc:
             self.drop(exc.reason, f"experience ({msg.episode}, {msg.step})", exc)
             return
-        key = (t.episode, t.step)
-        if self.stale(self.order, key, "experience"):
+        key = (sim_boot, t.episode, t.step)
+        if self.stale(self.loop.order, key, "experience"):  # a replay of this run's
             return
-        self.order.accept(key)
+        self.loop.order.accept(key)
         self.carry_out(self.loop.on_transition(t))
 
 
