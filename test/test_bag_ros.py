@@ -33,6 +33,7 @@ def _recorder(ros, bag: Path, **params):
         Parameter("n_uavs", value=2),
         Parameter("flush_interval_s", value=0.1),
         Parameter("discovery_period_s", value=0.1),
+        Parameter("diagnostics_period_s", value=3600.0),  # its own /diagnostics, recorded, would be extra
     ]
     overrides += [Parameter(k, value=v) for k, v in params.items()]
     return ros.add_node(RecorderNode(context=ros.context, parameter_overrides=overrides))
@@ -178,7 +179,8 @@ def _start_recorder_process(ros, bag: Path, *params: str) -> subprocess.Popen:
         ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
         PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
     )
-    args = ["-p", f"bag_path:={bag}", "-p", "n_uavs:=1", "-p", "flush_interval_s:=0.2", *params]
+    args = ["-p", f"bag_path:={bag}", "-p", "n_uavs:=1", "-p", "flush_interval_s:=0.2",
+            "-p", "diagnostics_period_s:=3600.0", *params]  # only what the test publishes
     return subprocess.Popen(
         [sys.executable, "-m", "qmacn_ros.nodes.recorder_node", "--ros-args", *args],
         env=env,
