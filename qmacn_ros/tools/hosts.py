@@ -3,10 +3,11 @@
 ``scripts/fleet.sh --hosts`` calls this module's command line (``python -m qmacn_ros.tools.hosts``):
 
 * ``up``: one namespace per host, a ground host (sim, learner, recorder) and one per UAV (its agent),
+  or with ``--agents-per-process K`` one per group of K UAVs (their agent process, ``uavs<a>-<b>``),
   plus a switch namespace holding the bridge ``br0``. Each host's ``eth0`` is one end of a veth pair
   whose other end is a port of the bridge. Nothing is created in the caller's namespace: no interface,
   no address, no route there changes. Addresses come from the benchmarking range 198.18.0.0/15
-  (``198.18.0.1`` ground, ``198.18.0.<11+m>`` UAV m, /24); a host's only routes are its /24 and the
+  (``198.18.0.1`` ground, ``198.18.0.<11+g>`` UAV host g, /24); a host's only routes are its /24 and the
   multicast range on ``eth0``, so nothing can leave the namespaces (there is nowhere to go).
 * ``prefix``: the command prefix that runs a fleet process in its host (``ip netns exec NS env ...``),
   with the discovery settings of the chosen mode and Fast DDS on UDPv4 only (its shared-memory
@@ -42,6 +43,8 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+
+from qmacn_ros.fleet.groups import agent_groups, uav_of_host
 
 PREFIX = "qmacn"
 SUBNET = "198.18.0"  # inside 198.18.0.0/15 (RFC 2544 benchmarking); /24 per run, runs are isolated
@@ -84,7 +87,7 @@ class HostsError(RuntimeError):
 
 @dataclass(frozen=True)
 class Host:
-    name: str          # "ground" or "uav<m>"
+    name: str          # "ground", "uav<m>" or (K UAVs per host) "uavs<first>-<last>"
     netns: str         # qmacn-<run>-<name>
     address: str
     port: str          # its bridge port in the switch namespace
@@ -99,18 +102,21 @@ class Network:
     loss_pct: float = 0.0
     repair: str = "fast"
     dds_profile: str = ""  # the fast-repair profile's path ("" with repair "default")
+    group_size: int = 1    # UAVs per host (fleet.sh --agents-per-process K: a host per agent process)
 
     @property
     def ground(self) -> Host:
         return self.hosts[0]
 
     def uav(self, m: int) -> Host:
-        return self.hosts[1 + int(m)]
+        """The host of UAV m (its group's, K > 1)."""
+        return self.hosts[1 + int(m) // self.group_size]
 
     def host_of(self, process: str) -> Host:
-        """The host a fleet process runs on: ``agent_<m>`` on UAV m's, the rest on the ground host."""
-        if process.startswith("agent_"):
-            return self.uav(int(process.split("_", 1)[1]))
+        """The host a fleet process runs on: ``agent_<m>`` / ``agents_<a>-<b>`` on its UAVs', the rest on
+        the ground host."""
+        if process.startswith(("agent_", "agents_")):
+            return self.uav(uav_of_host(process))
         return self.ground
 
     @property
@@ -124,12 +130,14 @@ class Network:
     def from_json(cls, text: str) -> Network:
         d = json.loads(text)
         return cls(d["run"], d["switch"], tuple(Host(**h) for h in d["hosts"]), d.get("discovery", "subnet"),
-                   float(d.get("loss_pct", 0.0)), d.get("repair", "fast"), d.get("dds_profile", ""))
+                   float(d.get("loss_pct", 0.0)), d.get("repair", "fast"), d.get("dds_profile", ""),
+                   int(d.get("group_size", 1)))
 
 
 def plan(run: str, n_uavs: int, discovery: str = "subnet", loss_pct: float = 0.0, repair: str = "fast",
-         profile_dir: str | os.PathLike = "") -> Network:
-    """Names and addresses of a run's hosts (nothing is created; the DDS profile goes into profile_dir)."""
+         profile_dir: str | os.PathLike = "", group_size: int = 1) -> Network:
+    """Names and addresses of a run's hosts (nothing is created; the DDS profile goes into profile_dir):
+    a host per UAV, or per group of ``group_size`` UAVs (one agent process each)."""
     if not run or not all(c.isalnum() for c in run) or len(run) > 20:
         raise ValueError(f"run id must be 1-20 letters or digits, got {run!r}")
     if not 1 <= n_uavs <= 200:
@@ -143,8 +151,10 @@ def plan(run: str, n_uavs: int, discovery: str = "subnet", loss_pct: float = 0.0
     profile = str(Path(profile_dir or ".").resolve() / f"{PREFIX}-{run}-dds.xml") if repair == "fast" else ""
     base = f"{PREFIX}-{run}"
     hosts = [Host("ground", f"{base}-ground", GROUND_ADDRESS, "p-ground")]
-    hosts += [Host(f"uav{m}", f"{base}-uav{m}", f"{SUBNET}.{11 + m}", f"p-uav{m}") for m in range(n_uavs)]
-    return Network(run, f"{base}-net", tuple(hosts), discovery, float(loss_pct), repair, profile)
+    for g, group in enumerate(agent_groups(n_uavs, group_size)):
+        name = f"uav{group[0]}" if group_size == 1 else f"uavs{group[0]}-{group[-1]}"
+        hosts.append(Host(name, f"{base}-{name}", f"{SUBNET}.{11 + g}", f"p-{name}"))
+    return Network(run, f"{base}-net", tuple(hosts), discovery, float(loss_pct), repair, profile, group_size)
 
 
 # ---------------------------------------------------------------------------- commands
@@ -348,6 +358,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p_up = sub.add_parser("up", help="create a run's hosts")
     p_up.add_argument("--run", required=True)
     p_up.add_argument("--uavs", type=int, required=True)
+    p_up.add_argument("--agents-per-process", type=int, default=1, help="UAVs per host (K)")
     p_up.add_argument("--discovery", choices=DISCOVERY_MODES, default="subnet")
     p_up.add_argument("--repair", choices=REPAIR_MODES, default="fast")
     p_up.add_argument("--loss", type=float, default=0.0,
@@ -376,7 +387,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         require_root()
         if args.cmd == "up":
-            net = plan(args.run, args.uavs, args.discovery, args.loss, args.repair, Path(args.state).parent)
+            net = plan(args.run, args.uavs, args.discovery, args.loss, args.repair, Path(args.state).parent,
+                       args.agents_per_process)
             Path(args.state).write_text(net.to_json())
             up(net, say)
         elif args.cmd == "down":
@@ -387,7 +399,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             say(f"removed {len(removed)} namespaces" + (f" ({', '.join(removed)})" if removed else ""))
         elif args.cmd == "flap":
             net = Network.from_json(Path(args.state).read_text())
-            m, t1, t2 = parse_flap(args.spec, len(net.hosts) - 1)
+            m, t1, t2 = parse_flap(args.spec, (len(net.hosts) - 1) * net.group_size)
             if args.after_log:
                 wait_for_pattern(Path(args.after_log), args.pattern)
                 say(f"clock started ({args.pattern!r} seen)")
