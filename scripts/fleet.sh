@@ -9,6 +9,10 @@
 #   --inference N       inference episodes afterwards (default 1)
 #   --max-steps N       cut every episode to N steps (default 0: the profile's, 180 steps)
 #   --profile PATH      profile YAML (default: the embedded config/default.yaml)
+#   --uavs M, --users N override the profile's UAVs and users (the map stays; config/scale*.yaml grow it): the
+#                       nodes load the written profile OUT/profile.yaml (docs/environment.md "Scale profiles")
+#   --agents-per-process K  host K UAVs' agents in each agent process, one node each on one executor
+#                       (default ceil(M / cores): about one agent process per core; docs/fleet.md)
 #   --seed S            seed of the environment and the networks (default 0)
 #   --algo A            the algorithm the learner trains and the agents fly (default qmacn): any name of the
 #                       registry qmacn_ros/learning/algorithms.py ALGORITHMS (qmacn, cmarl, the controls)
@@ -19,11 +23,15 @@
 #                       decision, as a QPU does (default 0: exact; docs/quantum.md "Shots")
 #   --move-timeout S    seconds to wait for a move before it hovers (default: config/fleet.yaml)
 #   --step-period S     at least S seconds of wall time per step (default 0: as fast as the agents answer)
+#   --wall-time         every node on wall time (use_sim_time false); default: simulated time, the sim's
+#                       /clock (docs/fleet.md "Simulated time"), for every node started here
 #   --out DIR           run folder (default runs/fleet-<UTC time>)
 #   --domain-id ID      ROS_DOMAIN_ID (default: a random one in 101..200)
 #   --timeout S         give up (exit 124) after S seconds of wall time (default 900)
 #   --no-record         do not start the recorder (and do not analyse)
 #   --no-analyze        record but do not run qmacn-analyze
+#   --foxglove [PORT]   serve the live fleet to the Foxglove app over its WebSocket protocol on 127.0.0.1:PORT
+#                       (default 8765; config/fleet.yaml foxglove_bridge; docs/fleet.md "Live view in Foxglove")
 #   --sync MODE         episode (default: episode e+1 runs on the parameters learned after e; one seed,
 #                       one run) or async (parameters are used whenever they arrive)
 #   --respawn-delay S   restart a crashed agent, learner or recorder after S seconds (default 1)
@@ -42,9 +50,9 @@ set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 TRAINING=3 INFERENCE=1 MAX_STEPS=0 PROFILE="" SEED=0 SHOTS=0 MOVE_TIMEOUT="" STEP_PERIOD="" OUT="" DOMAIN_ID=""
-TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS="" RESPAWN_DELAY=1 MAX_RESPAWNS=3 SYNC=episode
-HOSTS=0 DISCOVERY=subnet REPAIR=fast LOSS=0 FLAPS=() HOSTS_STATE=""
-POLICY="" POLICY_FILE=""  # --policy: qmacn_ros/interface/policy_file.py, tools/policy_check.py
+TIMEOUT=900 RECORD=1 ANALYZE=1 AUTH=1 KEYS="" RESPAWN_DELAY=1 MAX_RESPAWNS=3 SYNC=episode SIM_TIME=true
+FOXGLOVE="" HOSTS=0 DISCOVERY=subnet REPAIR=fast LOSS=0 FLAPS=() HOSTS_STATE=""
+UAVS="" USERS="" PER_PROCESS="" POLICY="" POLICY_FILE=""  # --policy: qmacn_ros/interface/policy_file.py, tools/policy_check.py
 ALGO=qmacn  # --algo: checked against the registry by the policy check below (it imports the registry anyway)
 
 say() { printf '\033[1m[fleet]\033[0m %s\n' "$*"; }
@@ -59,6 +67,9 @@ while (($#)); do
         --inference) INFERENCE="${2:-}"; shift 2 || die "--inference needs a value";;
         --max-steps) MAX_STEPS="${2:-}"; shift 2 || die "--max-steps needs a value";;
         --profile) PROFILE="${2:-}"; shift 2 || die "--profile needs a value";;
+        --uavs) UAVS="${2:-}"; shift 2 || die "--uavs needs a value";;
+        --users) USERS="${2:-}"; shift 2 || die "--users needs a value";;
+        --agents-per-process) PER_PROCESS="${2:-}"; shift 2 || die "--agents-per-process needs a value";;
         --seed) SEED="${2:-}"; shift 2 || die "--seed needs a value";;
         --algo) ALGO="${2:-}"; shift 2 || die "--algo needs a value";;
         --policy) POLICY="${2:-}"; shift 2 || die "--policy needs a value";;
@@ -70,6 +81,8 @@ while (($#)); do
         --timeout) TIMEOUT="${2:-}"; shift 2 || die "--timeout needs a value";;
         --no-record) RECORD=0; shift;;
         --no-analyze) ANALYZE=0; shift;;
+        --wall-time) SIM_TIME=false; shift;;
+        --foxglove) FOXGLOVE=8765; shift; if [[ "${1:-}" =~ ^[0-9]+$ ]]; then FOXGLOVE="$1"; shift; fi;;
         --sync) SYNC="${2:-}"; shift 2 || die "--sync needs a value";;
         --respawn-delay) RESPAWN_DELAY="${2:-}"; shift 2 || die "--respawn-delay needs a value";;
         --max-respawns) MAX_RESPAWNS="${2:-}"; shift 2 || die "--max-respawns needs a value";;
@@ -89,10 +102,14 @@ is_uint "$INFERENCE" || die "--inference must be a whole number, got '$INFERENCE
 ((TRAINING + INFERENCE > 0)) || die "--training plus --inference must be at least 1"
 is_uint "$MAX_STEPS" || die "--max-steps must be a whole number, got '$MAX_STEPS'"
 is_uint "$SEED" || die "--seed must be a whole number, got '$SEED'"
+[[ -z "$UAVS" ]] || is_uint "$UAVS" || die "--uavs must be a whole number, got '$UAVS'"
+[[ -z "$USERS" ]] || is_uint "$USERS" || die "--users must be a whole number, got '$USERS'"
+[[ -z "$PER_PROCESS" ]] || { is_uint "$PER_PROCESS" && ((PER_PROCESS >= 1)); } || die "--agents-per-process must be a whole number >= 1, got '$PER_PROCESS'"
 is_uint "$SHOTS" || die "--shots must be a whole number of shots (0: exact), got '$SHOTS'"
 is_uint "$TIMEOUT" || die "--timeout must be a whole number of seconds, got '$TIMEOUT'"
 is_uint "$RESPAWN_DELAY" || die "--respawn-delay must be a whole number of seconds, got '$RESPAWN_DELAY'"
 [[ "$SYNC" == episode || "$SYNC" == async ]] || die "--sync must be episode or async, got '$SYNC'"
+[[ -z "$FOXGLOVE" ]] || ((FOXGLOVE >= 1 && FOXGLOVE <= 65535)) || die "--foxglove PORT must be a TCP port (1..65535), got '$FOXGLOVE'"
 is_uint "$MAX_RESPAWNS" || die "--max-respawns must be a whole number, got '$MAX_RESPAWNS'"
 [[ -z "$MOVE_TIMEOUT" ]] || is_number "$MOVE_TIMEOUT" || die "--move-timeout must be a number, got '$MOVE_TIMEOUT'"
 [[ -z "$STEP_PERIOD" ]] || is_number "$STEP_PERIOD" || die "--step-period must be a number, got '$STEP_PERIOD'"
@@ -103,6 +120,7 @@ else
 fi
 if ((HOSTS)); then  # hosts: qmacn_ros/tools/hosts.py
     ((EUID == 0)) || die "--hosts makes a network namespace per host: it needs root (the one-host mode does not)"
+    [[ -z "$FOXGLOVE" ]] || die "--foxglove serves on this host's loopback, which the ground host's namespace does not share"
     [[ "$DISCOVERY" == subnet || "$DISCOVERY" == static ]] || die "--discovery must be subnet or static, got '$DISCOVERY'"
     [[ "$REPAIR" == fast || "$REPAIR" == default ]] || die "--repair must be fast or default, got '$REPAIR'"
     is_number "$LOSS" && awk -v p="$LOSS" 'BEGIN { exit !(p < 100) }' || die "--loss must be a percentage below 100, got '$LOSS'"
@@ -135,11 +153,12 @@ mkdir -p "$OUT/logs"
 OUT="$(cd "$OUT" && pwd)"
 : > "$OUT/pids"
 PARAMS="$ROOT/config/fleet.yaml"
-N_UAVS="$(python -c '
-import sys
-from qmacn_ros.env import load_env_config
-from qmacn_ros.interface.profile import resolve_profile
-print(load_env_config(str(resolve_profile(sys.argv[1]))).world.n_uavs)' "$PROFILE")" || die "cannot read the profile"
+LAYOUT_ARGS=(--profile "$PROFILE" --agents-per-process "${PER_PROCESS:-0}")  # qmacn_ros/tools/fleet_layout.py
+[[ -z "$UAVS$USERS" ]] || LAYOUT_ARGS+=(--write "$OUT/profile.yaml" ${UAVS:+--uavs "$UAVS"} ${USERS:+--users "$USERS"})
+mapfile -t LAYOUT < <(python -m qmacn_ros.tools.fleet_layout "${LAYOUT_ARGS[@]}" || echo "FAILED")
+[[ "${LAYOUT[-1]}" != FAILED ]] || die "cannot lay out the fleet (see above)"
+read -r N_UAVS PER_PROCESS <<< "${LAYOUT[0]}"
+[[ -z "$UAVS$USERS" ]] || PROFILE="$OUT/profile.yaml"
 for spec in "${FLAPS[@]}"; do ((${spec%%:*} < N_UAVS)) || die "--link-flap UAV must be below $N_UAVS: '$spec'"; done
 policy_rc=0  # check --algo, resolve --policy and load it into the algorithm's actors as the learner will: exit 2
 POLICY_FILE="$(python -m qmacn_ros.tools.policy_check check "${POLICY:-default}" --profile "$PROFILE" \
@@ -159,6 +178,7 @@ if ((AUTH)); then
         KEYS="$OUT/keys"; python -m qmacn_ros.tools.keys "$KEYS" --uavs "$N_UAVS" > /dev/null || die "cannot make keys"
     fi
     [[ -d "$KEYS" ]] || die "key folder not found: $KEYS"
+    python -m qmacn_ros.tools.keys "$KEYS" --new-run > /dev/null || die "cannot start a run on $KEYS"  # run.id
     AUTH_ARGS=(-p "authenticate:=true" -p "key_dir:=$(cd "$KEYS" && pwd)")
 fi
 
@@ -180,7 +200,9 @@ start() {  # start NAME EXE ARGS...: run EXE in the background, output to logs/N
     local name="$1" exe; exe="$(executable "$2")"; CMDS[$name]="$(printf '%q ' "${@:2}")"; shift 2
     local host=()  # with --hosts: ip netns exec <its host> env <its discovery settings>
     [[ -z "$HOSTS_STATE" ]] || mapfile -t host < <(python -m qmacn_ros.tools.hosts prefix --state "$HOSTS_STATE" --process "$name")
-    "${PDEATH[@]}" "${host[@]}" "${LAUNCH[@]}" "$exe" "$@" >> "$OUT/logs/$name.log" 2>&1 &
+    local clock=()  # every ROS node on the sim's /clock (or on wall time: --wall-time)
+    [[ " $* " != *" --ros-args "* ]] || clock=(-p "use_sim_time:=$SIM_TIME")
+    "${PDEATH[@]}" "${host[@]}" "${LAUNCH[@]}" "$exe" "$@" "${clock[@]}" >> "$OUT/logs/$name.log" 2>&1 &
     echo "$name $!" >> "$OUT/pids"  # for whoever needs to check on them (the tests)
     local i
     for i in "${!NAMES[@]}"; do [[ "${NAMES[$i]}" == "$name" ]] && { PIDS[$i]=$!; return; }; done
@@ -226,12 +248,14 @@ trap 'say "interrupted: stopping every process"; cleanup; exit 130' INT TERM HUP
 if ((HOSTS)); then
     HOSTS_STATE="$OUT/hosts.json"
     python -m qmacn_ros.tools.hosts up --run "f$$" --uavs "$N_UAVS" --discovery "$DISCOVERY" --loss "$LOSS" \
-        --repair "$REPAIR" --state "$HOSTS_STATE" || { say "FAILED: could not make the hosts"; exit 1; }
+        --repair "$REPAIR" --agents-per-process "$PER_PROCESS" --state "$HOSTS_STATE" || { say "FAILED: could not make the hosts"; exit 1; }
 fi
 
 # --- start the fleet -----------------------------------------------------------------------------
 say "run folder $OUT; ROS_DOMAIN_ID=$ROS_DOMAIN_ID; $N_UAVS UAVs; $ALGO; $TRAINING training + $INFERENCE inference episodes"
+say "agents: $((${#LAYOUT[@]} - 1)) processes of up to $PER_PROCESS UAVs (--agents-per-process)"
 say "executables: ${LAUNCH[*]:-$EXE_DIR}; authentication $( ((AUTH)) && echo "on, keys in $KEYS" || echo off)"
+say "time: $([[ $SIM_TIME == true ]] && echo "simulated (use_sim_time, the sim's /clock)" || echo "wall clock (--wall-time)")"
 COMMON=(-p "seed:=$SEED" "${AUTH_ARGS[@]}")
 [[ -n "$PROFILE" ]] && COMMON+=(-p "profile:=$PROFILE")  # else the nodes' embedded default
 sed 's/^/[fleet] /' "$OUT/logs/policy.log"
@@ -253,14 +277,22 @@ if [[ -n "$POLICY_FILE" ]]; then  # the file's parameters are v1: published befo
 fi
 if ((RECORD)); then
     if [[ -x "$EXE_DIR/recorder" ]]; then
-        start recorder recorder --ros-args --params-file "$PARAMS" -p "bag_path:=$OUT/bag" -p "n_uavs:=$N_UAVS"
+        start recorder recorder --ros-args --params-file "$PARAMS" -p "bag_path:=$OUT/bag" -p "n_uavs:=$N_UAVS" \
+            "${AUTH_ARGS[@]}"
     else
         say "no recorder executable: running without a bag"; RECORD=0
     fi
 fi
-for ((m = 0; m < N_UAVS; m++)); do
-    start "agent_$m" agent --ros-args --params-file "$PARAMS" -r "__ns:=/fleet/uav_$m" "${COMMON[@]}" -p "uav_id:=$m" \
-        -p "algo:=$ALGO" -p "shots:=$SHOTS"
+if [[ -n "$FOXGLOVE" ]]; then  # the live view: qmacn_ros/nodes/foxglove_bridge.py
+    start foxglove foxglove_bridge --ros-args --params-file "$PARAMS" -p "port:=$FOXGLOVE"
+    say "Foxglove: open a Foxglove WebSocket connection to ws://127.0.0.1:$FOXGLOVE (log: $OUT/logs/foxglove.log)"
+fi
+for process in "${LAYOUT[@]:1}"; do  # agent_<m> (one UAV: its namespace, uav_id) or agents_<a>-<b> (--uav-ids)
+    read -r name ids <<< "$process"
+    # the params file first: rclpy applies its /**/agent entries before the -p values only in that order
+    HOSTED=(--uav-ids "$ids" --ros-args --params-file "$PARAMS")  # a node per UAV in /fleet/uav_<m> (nodes/container.py)
+    [[ "$name" == agents_* ]] || HOSTED=(--ros-args --params-file "$PARAMS" -r "__ns:=/fleet/uav_$ids" -p "uav_id:=$ids")
+    start "$name" agent "${HOSTED[@]}" "${COMMON[@]}" -p "algo:=$ALGO" -p "shots:=$SHOTS"
 done
 SIM_ARGS=(--ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "training_episodes:=$TRAINING"
           -p "inference_episodes:=$INFERENCE" -p "max_steps_per_episode:=$MAX_STEPS"
@@ -334,7 +366,7 @@ print(f"[fleet] sync {s.get('sync', '?')}: {s.get('sync_wait_s', 0):.1f} s waite
 print(f"[fleet] {'episode':>7} {'mode':>9} {'reward':>9} {'support':>8} {'QoS':>8} {'energy kJ':>9} {'policy':>6}")
 for e in s["per_episode"]:
     print(f"[fleet] {e['episode']:>7} {e['mode']:>9} {e['total_reward']:>9.4f} {e['mean_support_rate']:>8.3f} "
-          f"{e['mean_total_qos']:>8.3f} {sum(e['energy_consumed_j']) / 1e3:>9.1f} {'v' + str(e['policy_version']):>6}")
+          f"{e['mean_total_qos']:>8.3f} {e['energy_consumed_j'] / 1e3:>9.1f} {'v' + str(e['policy_version']):>6}")
 EOF
 if [[ -n "$POLICY_FILE" ]]; then  # every episode flew the file's parameters (v1) or what was trained from them
     python - "$OUT/summary.json" "$POLICY_FILE" <<'EOF' || exit 1

@@ -50,7 +50,10 @@ def launch(out: Path, *args: str, path_prefix: Path | None = None, timeout_s: in
     env = {k: v for k, v in os.environ.items() if not k.startswith("ROS_")}
     if path_prefix is not None:
         env["PATH"] = f"{path_prefix}:{env['PATH']}"
-    return subprocess.Popen(["bash", str(SCRIPT), "--out", str(out), "--timeout", str(timeout_s), *args],
+    # a process per agent, as these tests' names expect (fleet.sh's default K depends on the cores; a
+    # test's own --agents-per-process comes later and wins)
+    return subprocess.Popen(["bash", str(SCRIPT), "--out", str(out), "--timeout", str(timeout_s),
+                             "--agents-per-process", "1", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
                             start_new_session=True, preexec_fn=interruptible)
 

@@ -3,7 +3,9 @@
 Message ``i`` recorded at ``t_i`` is due ``(t_i - t_0) / rate`` seconds after playback starts
 (``t_0``: the first selected message).  :class:`Player` sleeps until each message is due and hands
 it to a callback; it never catches up by skipping: a late message is sent at once and the lag is
-reported in :class:`PlaybackStats`.
+reported in :class:`PlaybackStats`. During playback the bag's own time is ``t_0 + (now - start) rate``
+(:meth:`Player.bag_time_ns`): what ``qmacn-play --clock`` publishes on ``/clock``, as ``ros2 bag play
+--clock`` does, so sim-time nodes follow a bag recorded on simulated time.
 """
 
 from __future__ import annotations
@@ -68,16 +70,26 @@ class Player:
     ) -> None:
         self.messages = list(messages)
         self.offsets = due_offsets(self.messages, rate)
+        self.rate = validate_rate(rate)
+        self.started_at: float | None = None  # the clock's value when :meth:`run` began
         self._clock = clock
         self._sleep = sleep
         self._max_sleep = max_sleep_s
+
+    def bag_time_ns(self, now: float | None = None) -> int | None:
+        """The bag's time at clock value ``now`` (default: the clock's now): ``t_0 + (now - start) rate``;
+        None before :meth:`run` began or without messages."""
+        if self.started_at is None or not self.messages:
+            return None
+        now = self._clock() if now is None else now
+        return self.messages[0].timestamp_ns + round((now - self.started_at) * self.rate * 1e9)
 
     def run(
         self, emit: Callable[[RawMessage], None], should_stop: Callable[[], bool] = lambda: False
     ) -> PlaybackStats:
         """Emit every message when due; ``should_stop`` is polled at least every ``max_sleep_s``."""
         stats = PlaybackStats()
-        start = self._clock()
+        start = self.started_at = self._clock()
         for message, offset in zip(self.messages, self.offsets, strict=True):
             while (wait := start + offset - self._clock()) > 0:
                 if should_stop():

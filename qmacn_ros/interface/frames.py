@@ -11,7 +11,8 @@ Below it, per UAV ``m`` (a tf prefix per robot, as multi-robot ROS 2 setups do):
   origin (the model places both there); ``uav_<m>/base_link -> ...`` on ``/tf_static``.
 
 No ``odom`` frame: the sim knows the true pose, nothing drifts to be corrected (REP 105 allows leaving
-it out). ``earth`` is left out too: ``map`` is not tied to a geodetic origin here.
+it out). No ``earth`` (ECEF) either: the map's geodetic origin (the profile's ``geodetic_origin``,
+:mod:`qmacn_ros.interface.geodesy`) serves the ``NavSatFix`` view.
 """
 
 from __future__ import annotations

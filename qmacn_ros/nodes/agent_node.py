@@ -1,4 +1,5 @@
-"""``agent``: one UAV's decentralized actor (``-p uav_id:=M``, ``-p algo:=...``), see docs/fleet.md.
+"""``agent``: one UAV's decentralized actor (``-p uav_id:=M``, ``-p algo:=...``), see docs/fleet.md; with
+``--uav-ids 0-3`` the actors of several UAVs in one process (docs/fleet.md "Agents per process").
 
 Subscribes its own observation, answers it with a Move chosen by pi_theta_m (epsilon-greedy in
 training mode, greedy in inference mode) and the policy version used. Actor parameters arrive on a
@@ -9,15 +10,18 @@ one is dropped and counted (qmacn_ros/fleet/policy.py AgentPolicy).
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
 import torch
 from qmacn_msgs.msg import ActorParameters, Move, Observation
+from rclpy.parameter import Parameter
 from std_msgs.msg import UInt64MultiArray
 
 from qmacn_ros.env.normalize import ObservationNormalizer
 from qmacn_ros.fleet import auth
+from qmacn_ros.fleet import diagnostics as health
 from qmacn_ros.fleet.drops import StepOrder
 from qmacn_ros.fleet.policy import AgentPolicy, choose
 from qmacn_ros.fleet.settings import AgentSettings
@@ -25,8 +29,9 @@ from qmacn_ros.interface import topics
 from qmacn_ros.interface.malformed import MalformedError
 from qmacn_ros.interface.profile import load_config, profile_digest, resolve_profile
 from qmacn_ros.interface.status import AgentStatus, new_boot_id
-from qmacn_ros.nodes import convert
+from qmacn_ros.nodes import convert, diagnostics
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
+from qmacn_ros.nodes.container import hosted_uav_ids, main_hosting
 from qmacn_ros.schema import ConfigError
 from qmacn_ros.seeding import agent_action_seed
 
@@ -53,11 +58,12 @@ class AgentNode(FleetNode):
                                   drops=self.drops, log=self.get_logger().warning,  # counts, logs drops
                                   shots=self.settings.shots)
         self.rng = np.random.default_rng(agent_action_seed(self.settings.seed, self.uav_id))
-        self.auth = auth.agent_auth(self.settings.authenticate, self.settings.key_dir, self.uav_id,
-                                    drops=self.drops, log=self.get_logger().warning)  # fleet/auth.py
-        self.answered = 0
-        self.order = StepOrder()
         self.boot_id = new_boot_id()
+        self.auth = auth.agent_auth(self.settings.authenticate, self.settings.key_dir, self.uav_id,
+                                    drops=self.drops, log=self.get_logger().warning,  # fleet/auth.py
+                                    boot_id=self.boot_id)
+        self.answered = 0
+        self.order = StepOrder()  # the sim's (boot, episode, step): each observation answered once
         self._move = Move()  # reused for every answer (convert.move_msg overwrites all its fields)
 
         self.move_pub = self.publisher(topics.MOVE, self.uav_id)
@@ -66,6 +72,9 @@ class AgentNode(FleetNode):
         # which version the next answer uses, for the sim's episode-boundary sync (interface/status.py)
         self.status_pub = self.publisher(topics.AGENT_STATUS, self.uav_id)
         self._publish_status()
+        self.latency = health.LatencyWindow()  # observation in -> move out, for /diagnostics
+        self.diagnostics = diagnostics.attach(self, health.AgentDiagnostics, "agent", health.judge_agent,
+                                              self._health)
         self.get_logger().info(f"agent of UAV {self.uav_id} ({self.settings.algo}): "
                                f"{self.policy.architecture}, {self.policy.layout.size} parameters, "
                                f"selection {self.selection}, "
@@ -82,8 +91,8 @@ class AgentNode(FleetNode):
     def _on_parameters(self, msg: ActorParameters) -> None:
         if msg.uav_id != self.uav_id:
             return  # the packet of another UAV's actor: not ours, not an error
-        if not self.auth.accept_parameters(msg):
-            return  # not signed by the fleet's learner: dropped, counted, logged at a rate limit
+        if self.auth.accept_parameters(msg) is None:
+            return  # not signed by the fleet's learner for this run: dropped, counted, logged at a rate limit
         try:
             packet = convert.parse_parameters(msg, self.digest)  # a learner of another profile: dropped
         except MalformedError as exc:
@@ -97,16 +106,22 @@ class AgentNode(FleetNode):
         if line is not None:
             self.get_logger().info(line)
 
+    def _health(self, now: float) -> health.AgentHealth:
+        return health.AgentHealth(now, self.uav_id, self.version, self.newest_version, self.answered,
+                                  *self.latency.take(), self.drops.as_dict())
+
     def _on_observation(self, msg: Observation) -> None:
-        if not self.auth.accept_observation(msg):
-            return  # not from the sim
+        received = time.perf_counter()
+        sim_boot = self.auth.accept_observation(msg)
+        if sim_boot is None:
+            return  # not from the sim, or of another run
         try:
             raw = convert.parse_observation(msg, self.uav_id, self.obs_dim, self.digest)
         except MalformedError as exc:
             self.drop(exc.reason, f"observation ({msg.episode}, {msg.step})", exc)
             return
-        key = (int(msg.episode), int(msg.step))
-        if self.stale(self.order, key, "observation"):
+        key = (sim_boot, int(msg.episode), int(msg.step))
+        if self.stale(self.order, key, "observation"):  # a replay of this run's
             return
         if not msg.alive:
             self.order.accept(key)
@@ -116,14 +131,21 @@ class AgentNode(FleetNode):
         epsilon = float(msg.epsilon) if msg.explore else 0.0
         choice = choose(self.actor, x, epsilon, self.rng, self.selection)
         self.move_pub.publish(self.auth.sign_move(convert.move_msg(
-            self.get_clock().now().to_msg(), msg.episode, msg.step, self.uav_id, choice.action, self.version,
+            msg.header.stamp, msg.episode, msg.step, self.uav_id, choice.action, self.version,  # its sim time
             choice.probabilities, choice.explored, reuse=self._move)))
         self.order.accept(key)
         self.answered += 1
+        self.latency.add(time.perf_counter() - received)
 
 
 def main(argv: list[str] | None = None) -> int:
-    return main_for(AgentNode, argv)
+    """One UAV's agent (``-p uav_id:=M``), or with ``--uav-ids 0-3`` (before ``--ros-args``) the agents of
+    several UAVs in this process, each a node in /fleet/uav_<m> on one executor (nodes/container.py)."""
+    ids = hosted_uav_ids(argv)
+    if ids is None:
+        return main_for(AgentNode, argv)
+    return main_hosting(lambda m: AgentNode(namespace=f"/fleet/uav_{m}",
+                                            parameter_overrides=[Parameter("uav_id", value=m)]), ids, argv)
 
 
 if __name__ == "__main__":

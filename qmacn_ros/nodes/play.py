@@ -1,15 +1,18 @@
-"""``qmacn-play BAG [--rate R] [--topics T ...]``: republish a recorded bag on its original timeline.
+"""``qmacn-play BAG [--rate R] [--topics T ...] [--clock [HZ]]``: republish a bag on its original timeline.
 
 There is no ``ros2 bag play`` without ros2cli.  Each recorded message is published as the raw CDR
 bytes that were recorded (``Publisher.publish(bytes)``), on its original topic and type, with the QoS
 its publisher offered when it was recorded (reliability, durability, depth), at the times given by
 :mod:`qmacn_ros.bag.timeline` (``rate`` 2 plays twice as fast).  An incomplete bag is played as far
-as it could be read, with a warning.
+as it could be read, with a warning. ``--clock [HZ]`` also publishes the bag's time on ``/clock`` (HZ times
+a second, default 40, and before each message), as ``ros2 bag play --clock`` does: nodes started with
+``use_sim_time`` follow the bag (a fleet bag recorded on simulated time plays 10 s per step at rate 1).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -23,6 +26,9 @@ from rosbags.interfaces import QosDurability
 
 from qmacn_ros.bag.reader import BagContents, BagReadError, RawMessage, read_bag
 from qmacn_ros.bag.timeline import PlaybackStats, Player, select, validate_rate
+from qmacn_ros.interface import topics as fleet_topics
+from qmacn_ros.nodes import qos as fleet_qos
+from qmacn_ros.nodes.clock import ClockPublisher, steady_timer
 from qmacn_ros.nodes.common import message_class
 
 
@@ -47,9 +53,17 @@ class BagPlayer:
     """Publishers for the selected topics of ``contents`` on ``node``, and the paced playback."""
 
     def __init__(
-        self, node: Node, contents: BagContents, topics: Sequence[str] | None = None, rate: float = 1.0
+        self, node: Node, contents: BagContents, topics: Sequence[str] | None = None, rate: float = 1.0,
+        clock_hz: float = 0.0,
     ) -> None:
         self.node = node
+        self.player: Player | None = None  # while playing
+        self.clock: ClockPublisher | None = None  # --clock: the bag's time on /clock
+        if clock_hz > 0:
+            self.clock = ClockPublisher(node.create_publisher(
+                message_class(fleet_topics.CLOCK.msgtype), fleet_topics.CLOCK.name(),
+                fleet_qos.profile(fleet_topics.CLOCK.qos(0))))
+            steady_timer(node, 1.0 / clock_hz, self._tick_clock)
         messages = select(contents.messages, topics)
         self.rate = validate_rate(rate)
         self.publishers = {}
@@ -80,9 +94,20 @@ class BagPlayer:
         """Publish every message when due, spinning ``spin(seconds)`` while waiting."""
 
         def emit(message: RawMessage) -> None:
+            if self.clock is not None:  # the clock first (unless a tick passed it): none from the future
+                self.clock.advance(message.timestamp_ns)
             self.publishers[message.topic].publish(message.data)
 
-        return Player(self.messages, self.rate, sleep=spin).run(emit, should_stop)
+        self.player = Player(self.messages, self.rate, sleep=spin)
+        try:
+            return self.player.run(emit, should_stop)
+        finally:
+            self.player = None
+
+    def _tick_clock(self) -> None:
+        now = self.player.bag_time_ns() if self.player is not None else None
+        if now is not None:
+            self.clock.advance(now)
 
 
 def _topic_list(values: list[str] | None) -> list[str] | None:
@@ -96,6 +121,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("bag", type=Path, help="rosbag2 directory (or one .mcap file)")
     parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (> 0), default 1")
     parser.add_argument("--topics", nargs="+", help="only these topics (default: all)")
+    parser.add_argument("--clock", type=float, nargs="?", const=40.0, default=0.0, metavar="HZ",
+                        help="publish the bag's time on /clock, HZ times a second (default 40), like "
+                             "ros2 bag play --clock")
     parser.add_argument(
         "--wait-for-subscribers",
         type=float,
@@ -113,6 +141,8 @@ def main(argv: list[str] | None = None) -> int:
     args, ros_args = parser.parse_known_args(sys.argv[1:] if argv is None else argv)
     try:
         validate_rate(args.rate)
+        if not (math.isfinite(args.clock) and args.clock >= 0):
+            raise ValueError(f"clock: must be a frequency >= 0 Hz, got {args.clock}")
         contents = read_bag(args.bag)
         topics = _topic_list(args.topics)
         select(contents.messages, topics)
@@ -134,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         executor.spin_once(timeout_sec=max(seconds, 0.0))
 
     try:
-        player = BagPlayer(node, contents, topics, args.rate)
+        player = BagPlayer(node, contents, topics, args.rate, clock_hz=args.clock)
         if args.wait_for_subscribers > 0 and not player.wait_for_subscribers(spin, args.wait_for_subscribers):
             node.get_logger().warning("not every topic has a subscriber; playing anyway")
         end = time.monotonic() + max(args.delay, 0.0)

@@ -10,7 +10,8 @@ time (like ``ros2 bag record``).
 * Every ``discovery_period_s`` it also subscribes any other topic under ``namespace`` that has a
   publisher, with a QoS adapted to the publishers (best effort if any offers best effort; transient
   local if all offer it).
-* ``topics`` (comma-separated) restricts recording to those names.
+* ``topics`` (comma-separated) restricts recording to those names; the standard views (Odometry,
+  NavSatFix, BatteryState, PoseArray: the table's ``view`` rows) are recorded only when named there.
 * It publishes its status on ``/fleet/recorder_status`` (:mod:`qmacn_ros.interface.status`): whether every
   per-UAV move subscription has matched a publisher (the sim waits for that before step 0), and the
   ``(episode, step)`` of the last ``UserStates`` written (the sim's backpressure).
@@ -31,10 +32,14 @@ from std_msgs.msg import UInt64MultiArray
 
 from qmacn_ros.bag.cdr import header_episode_step
 from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
+from qmacn_ros.fleet import auth
+from qmacn_ros.fleet import diagnostics as health
 from qmacn_ros.interface import topics
 from qmacn_ros.interface.status import RecorderStatus, new_boot_id
 from qmacn_ros.interface.topics import RECORDER_DEPTH
+from qmacn_ros.nodes import diagnostics
 from qmacn_ros.nodes import qos as fleet_qos
+from qmacn_ros.nodes.clock import steady_timer
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, message_class
 from qmacn_ros.schema import ConfigError, bounded
 
@@ -50,6 +55,9 @@ class RecorderSettings(BagWriterConfig):
     n_uavs: int = bounded(4, ge=1, le=255, doc="number of UAVs (per-UAV observation/move topics)")
     discovery_period_s: float = bounded(0.5, gt=0.0, doc="period of the search for new topics, s")
     max_duration_s: float = bounded(0.0, ge=0.0, doc="stop and close the bag after this long, s; 0 = never")
+    authenticate: bool = bounded(False, doc="sign the status with recorder.sign of key_dir (the sim of an "
+                                            "authenticating fleet takes no unsigned one)")
+    key_dir: str = bounded("", doc="the fleet's keys (qmacn-keys DIR); needed while authenticate is true")
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -102,10 +110,12 @@ class RecorderNode(FleetNode):
         for line in self.writer.continued:
             self.get_logger().warning(f"continuing {path}: {line}")
         self.boot_id = new_boot_id()
+        self.auth = auth.recorder_auth(s.authenticate, s.key_dir, boot_id=self.boot_id)  # fleet/auth.py
         self._own_status = topics.RECORDER_STATUS.name()
         self._users_topic = topics.USERS.name(namespace=s.namespace)
         self.status_pub = self.publisher(topics.RECORDER_STATUS)
         self._last_step: tuple[int, int] | None = None
+        self._flushed_step: tuple[int, int] | None = None  # the last reported
         self._unreported = 0
         self._matched = False
         self.counts: dict[str, int] = {}
@@ -122,9 +132,11 @@ class RecorderNode(FleetNode):
                 self._subscribe(topic, row.msgtype, fleet_qos.profile(offered.reader(RECORDER_DEPTH)),
                                 qos_profile(offered.reliability, offered.durability, offered.depth))
         self._discover()
-        self.create_timer(s.discovery_period_s, self._discover)
-        self.create_timer(min(s.flush_interval_s, 0.5), self._tick)
-        self.create_timer(STATUS_PERIOD_S, self._status_tick)
+        steady_timer(self, s.discovery_period_s, self._discover)  # wall time, also with use_sim_time
+        steady_timer(self, min(s.flush_interval_s, 0.5), self._tick)
+        steady_timer(self, STATUS_PERIOD_S, self._status_tick)
+        self.diagnostics = diagnostics.attach(self, health.RecorderDiagnostics, "recorder",
+                                              health.judge_recorder, self._health)
         files = self.writer.earlier_files
         self.get_logger().info(f"recording {len(self._recorded_subs)} topics to {path}"
                                + (f" (continued after {files} earlier file(s))" if files else ""))
@@ -170,10 +182,18 @@ class RecorderNode(FleetNode):
         if self._last_step is not None and not self.writer.closed:
             try:
                 self.writer.flush()
+                self._flushed_step = self._last_step
             except OSError as exc:  # disk full...: logged, the node keeps running
                 self.get_logger().error(f"cannot flush the bag: {exc}", throttle_duration_sec=10.0)
         status = RecorderStatus(self.boot_id, self._matched, self._last_step)
-        self.status_pub.publish(UInt64MultiArray(data=status.encode()))
+        self.status_pub.publish(UInt64MultiArray(data=self.auth.sign_status(status.encode())))
+
+    def _health(self, now: float) -> health.RecorderHealth:
+        w = self.writer
+        return health.RecorderHealth(now, str(w.path), w.written, w.flushed, w.pending_bytes,
+                                     0.0 if w.closed else w.flush_age(), self._last_step, self._flushed_step,
+                                     len(self._recorded_subs), tuple(sorted(self.dropped)),
+                                     sum(self.write_errors.values()))
 
     def _status_tick(self) -> None:
         """Report a change of the matching or unreported progress even while nothing arrives."""
@@ -190,6 +210,8 @@ class RecorderNode(FleetNode):
                 continue
             if topic == self._own_status:
                 continue
+            if self._wanted is None and topics.is_view(topic, self.settings.namespace):
+                continue  # a standard view of recorded data: recorded only if ``topics`` names it
             if (self._wanted is not None and topic not in self._wanted) or (
                 self._wanted is None and not topic.startswith(prefix)
             ):

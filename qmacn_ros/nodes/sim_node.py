@@ -3,6 +3,8 @@
 The control logic is :class:`qmacn_ros.fleet.sim_loop.SimLoop` (pure, unit-tested with a fake clock);
 this node feeds it moves, statuses and timer ticks and carries out the effects it returns: publish the
 observations, the UAV and user states and markers, the experiences and the episode metrics, finish.
+Each state's ``/clock`` and stamps are its simulated time, ``/tf`` its UAVs' poses (docs/fleet.md
+"Simulated time", "Frames and TF"); the tick timer runs on the steady clock.
 """
 
 from __future__ import annotations
@@ -16,13 +18,20 @@ from rclpy.duration import Duration
 from std_msgs.msg import UInt64MultiArray
 
 from qmacn_ros.fleet import auth, peers, sim_effects, sim_loop, sim_summary
+from qmacn_ros.fleet import diagnostics as health
+from qmacn_ros.fleet.freshness import STALE_STATUS, StatusOrder
 from qmacn_ros.fleet.settings import SimSettings
+from qmacn_ros.fleet.standard_views import StandardViews
 from qmacn_ros.interface import topics
-from qmacn_ros.interface.profile import resolve_profile
+from qmacn_ros.interface.profile import load_config, resolve_profile
+from qmacn_ros.interface.sim_time import SimTime
 from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
-from qmacn_ros.nodes import convert
+from qmacn_ros.nodes import convert, diagnostics
+from qmacn_ros.nodes.clock import ClockPublisher, steady_timer, time_msg
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
 from qmacn_ros.nodes.markers import MarkerView, coverage_radius_m
+from qmacn_ros.nodes.standard_views import StandardViewPublishers
+from qmacn_ros.nodes.tf_view import TfView
 
 
 class SimNode(FleetNode):
@@ -38,6 +47,7 @@ class SimNode(FleetNode):
         n = self.env.n_uavs
         self.auth = auth.sim_auth(s.authenticate, s.key_dir, n, drops=self.drops,
                                   log=self.get_logger().warning)  # fleet/auth.py
+        self.statuses = StatusOrder()
         self.coverage_m = coverage_radius_m(self.env.config)
         self.obs_pubs = [self.publisher(topics.OBSERVATION, m) for m in range(n)]
         self._obs_msgs = [Observation() for _ in range(n)]  # reused every step (observation_msg)
@@ -50,12 +60,21 @@ class SimNode(FleetNode):
             topics.UAV_STATES, topics.USERS, topics.EXPERIENCE, topics.EPISODE_METRICS))
         self.marker_pub = self.publisher(topics.MARKERS) if s.publish_markers else None
         self.markers = MarkerView(self.marker_pub, self.coverage_m) if self.marker_pub else None
-        self._stamp = self.get_clock().now().to_msg()
+        self.standard = StandardViewPublishers(self, n, StandardViews(  # Odometry, NavSatFix, BatteryState...
+            self.env.config, load_config(profile).geodetic_origin))
+        self.sim_time = SimTime.of(self.env.config)  # every stamp is t(episode, step) (interface/sim_time.py)
+        self.clock_pub = ClockPublisher(self.publisher(topics.CLOCK))
+        self.tf = TfView(self.publisher(topics.TF), self.publisher(topics.TF_STATIC), n)  # nodes/tf_view.py
         self.handlers.update({sim_effects.OpenStep: self._do_open, sim_effects.Views: self._do_views,
                               sim_effects.ExperienceOut: self._do_experience,
                               sim_effects.MetricsOut: self._do_metrics, sim_effects.Finish: self._do_finish})
-        self.timer = self.create_timer(self.loop.tick_period_s, self._on_tick)
+        self.timer = steady_timer(self, self.loop.tick_period_s, self._on_tick)  # never on sim time
+        self.diagnostics = diagnostics.attach(self, health.SimDiagnostics, "sim", health.judge_sim,
+                                              self._health)  # /diagnostics on a steady timer
         self.get_logger().info(f"profile {profile}: {self.loop.describe()}")
+
+    def _health(self, now: float) -> health.SimHealth:
+        return health.sim_health(self.loop, now, self.drops.total, self.diagnostics.reporter.before)
 
     def peers(self) -> peers.Peers:
         """What the graph shows of the sim's topics, judged by :meth:`SimLoop.peers`."""
@@ -73,8 +92,8 @@ class SimNode(FleetNode):
             self._guard(lambda now: self.loop.tick(now, self.peers() if self.loop.wants_peers else None))
 
     def _on_move(self, msg: Move) -> None:
-        if not self.auth.accept_move(msg):
-            return  # not from UAV m's agent: dropped, counted, logged at a rate limit
+        if self.auth.accept_move(msg) is None:
+            return  # not from UAV m's agent, or of another run: dropped, counted, logged at a rate limit
         mv = self.parsed(f"move ({msg.episode}, {msg.step})",
                          lambda: convert.parse_move(msg, self.env.n_actions))
         if mv is None:
@@ -93,8 +112,12 @@ class SimNode(FleetNode):
         if data is None:
             return  # rejected: counted, logged at a rate limit
         status = self.parsed(kind.__name__, lambda: kind.decode(data))
-        if status is not None:
-            self._guard(lambda now: self.loop.on_status(now, status, uav_id))
+        if status is None:
+            return
+        if not self.statuses.accepts((kind.__name__, uav_id), status.boot_id, status.progress()):
+            self.drop(STALE_STATUS, f"{kind.__name__} {status.encode()} of UAV {uav_id}")
+            return  # behind one taken before (a replay): statuses only move forward (fleet/freshness.py)
+        self._guard(lambda now: self.loop.on_status(now, status, uav_id))
 
     def _guard(self, step) -> None:
         """Run one loop input and its effects; a failure there is a bug, not bad input: exit 1."""
@@ -109,15 +132,16 @@ class SimNode(FleetNode):
 
     # ------------------------------------------------------------------ effects
     def _do_open(self, e: sim_effects.OpenStep) -> None:
-        self._stamp = stamp = self.get_clock().now().to_msg()
+        stamp = self._advance_clock(e.episode, e.step)
         for m, pub in enumerate(self.obs_pubs):
             pub.publish(self.auth.sign_observation(convert.observation_msg(
                 stamp, e.episode, e.step, m, e.observations[m], e.alive[m], e.explore, e.epsilon,
                 reuse=self._obs_msgs[m], profile_digest=self.loop.profile_digest)))
 
     def _do_views(self, e: sim_effects.Views) -> None:
-        """UAV states, users and markers; built only when someone subscribes (they are for viewing)."""
-        stamp = self._stamp
+        """UAV states, users, markers and the standard views; built only when someone subscribes."""
+        stamp = self._advance_clock(e.episode, e.step)
+        self.tf.publish(stamp, e.out.info)
         if self.uav_pub.get_subscription_count():
             for msg in convert.uav_states_of(stamp, e, self.env.battery_j):
                 self.uav_pub.publish(msg)
@@ -125,14 +149,22 @@ class SimNode(FleetNode):
             self.users_pub.publish(convert.users_of(stamp, e))
         if self.markers is not None:
             self.markers.publish(stamp, e.out.info)
+        self.standard.publish(stamp, e)  # the standard messages (nodes/standard_views.py)
+
+    def _advance_clock(self, episode: int, step: int) -> Any:
+        """The stamp of state ``(episode, step)``; ``/clock`` moves on to it first."""
+        ns = self.sim_time.ns(episode, step)
+        self.clock_pub.advance(ns)
+        return time_msg(ns)
 
     def _do_experience(self, e: sim_effects.ExperienceOut) -> None:
-        self._stamp = self.get_clock().now().to_msg()
+        stamp = time_msg(self.sim_time.ns(e.episode, e.step))  # the step the transition starts from
         self.exp_pub.publish(self.auth.sign_experience(convert.experience_msg(
-            self._stamp, **vars(e), profile_digest=self.loop.profile_digest)))
+            stamp, **vars(e), profile_digest=self.loop.profile_digest)))
 
     def _do_metrics(self, e: sim_effects.MetricsOut) -> None:
-        self.metrics_pub.publish(convert.metrics_msg(self.get_clock().now().to_msg(), e.summary))
+        stamp = time_msg(self.sim_time.ns(e.summary.episode, e.summary.steps))  # the episode's last state
+        self.metrics_pub.publish(convert.metrics_msg(stamp, e.summary))
 
     def _do_finish(self, e: sim_effects.Finish) -> None:
         for pub in (self.exp_pub, self.metrics_pub):  # let reliable readers have everything
