@@ -176,7 +176,9 @@ def test_a_websocket_client_receives_and_decodes_live_fleet_messages(tmp_path, r
     assert got is not None and f"ws://127.0.0.1:{port}" in log, log
     for topic, channel in got.channels.items():  # every advertised channel: CDR with a ros2msg schema
         assert (channel["encoding"], channel["schemaEncoding"]) == ("cdr", "ros2msg"), topic
-        assert channel["schema"].strip(), topic
+        schema = Schema(id=1, name=channel["schemaName"], encoding="ros2msg", data=channel["schema"].encode())
+        assert DecoderFactory().decoder_for("cdr", schema) is not None, topic  # the full text parses
+    assert {"/rosout", "/fleet/uav_states", "/fleet/episode_metrics"} <= set(got.channels)
     assert set(wanted) <= set(got.channels), sorted(got.channels)
     assert got.channels["/fleet/uav_states"]["schemaName"] == "qmacn_msgs/msg/UavState"
     assert got.channels["/fleet/uav_states"]["schema"] == channel_schema("qmacn_msgs/msg/UavState").text
