@@ -119,7 +119,11 @@ def test_agent_rejections_warn_only_when_new():
     assert values["rejected messages"] == "3" and values["rejected: stale_step"] == "1"
     assert values["answers since last report"] == "10"
     (again,) = d.judge_agent(dataclasses.replace(now, at=7.0), now, d.AgentDiagnostics())
-    assert again.level == d.OK and again.message.startswith("flying v3: 0 answers since the last report")
+    assert again.level == d.OK
+    assert again.message == "flying v3: 0 answers since the last report, inference 1.50 ms"
+    idle = dataclasses.replace(now, at=8.0, latency_mean_ms=None, latency_max_ms=None)  # nothing answered
+    assert d.judge_agent(idle, now, d.AgentDiagnostics())[0].message == ("flying v3: 0 answers since the "
+                                                                          "last report")
 
 
 def test_learner_reports_buffer_losses_and_errors_on_a_non_finite_loss():

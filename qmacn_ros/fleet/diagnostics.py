@@ -275,8 +275,8 @@ def judge_agent(now: AgentHealth, before: AgentHealth | None, s: AgentDiagnostic
     checks.append((level, f"an answer took {worst:.0f} ms"))
     answered = _new(now, before, "answered")
     return [status(f"uav_{now.uav_id}/agent: policy", f"uav_{now.uav_id}", checks,
-                   f"flying v{now.version}: {answered} answers since the last report, inference "
-                   f"{_ms(now.latency_mean_ms)} ms", {
+                   f"flying v{now.version}: {answered} answers since the last report"
+                   + ("" if now.latency_mean_ms is None else f", inference {now.latency_mean_ms:.2f} ms"), {
                        "policy version": now.version, "newest version": now.newest_version,
                        "answers": now.answered, "answers since last report": answered,
                        "inference latency mean (ms)": _ms(now.latency_mean_ms),
