@@ -17,7 +17,7 @@ pytestmark = pytest.mark.skipif(not EXE.exists(), reason="not set up: run script
 NODES = {"/sim", "/learner", "/recorder", *(f"/fleet/uav_{m}/agent" for m in range(4))}
 
 
-def _use_sim_time(ros, fqn: str, timeout_s: float = 20.0) -> bool | None:
+def _use_sim_time(ros, fqn: str, timeout_s: float = 120.0) -> bool | None:
     """The ``use_sim_time`` of the running node ``fqn`` (its parameter service); None: no answer."""
     from rclpy.parameter_client import AsyncParameterClient
 
@@ -49,7 +49,8 @@ def test_fleet_script_runs_every_node_on_sim_time(ros, tmp_path, reaper):
         Clock, "/clock", lambda m: ticks.append(m.clock.sec * 10**9 + m.clock.nanosec),
         qos.profile(topics.Qos(topics.BEST_EFFORT, topics.VOLATILE, 10_000)))
     out = tmp_path / "run"
-    # paced (0.3 s per step): the nodes stay up long enough to be asked for their parameters
+    # paced (0.3 s per step): the nodes stay up long enough to be asked for their parameters (a node in
+    # the graph answers once it spins: on a loaded machine the learner may take a minute to get there)
     proc = launch(out, "--training", "1", "--inference", "1", "--max-steps", "6", "--move-timeout", "5",
                   "--step-period", "0.3", "--domain-id", str(ros.domain_id), timeout_s=500)
     reaper.append(proc)

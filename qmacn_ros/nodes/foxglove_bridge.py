@@ -19,6 +19,7 @@ from foxglove.websocket import ChannelView, Client
 
 from qmacn_ros.fleet.foxglove import MESSAGE_ENCODING, Demand, FoxgloveSettings, channel_schema, table_qos
 from qmacn_ros.nodes import qos as fleet_qos
+from qmacn_ros.nodes.clock import steady_timer
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, message_class
 from qmacn_ros.nodes.recorder_node import adapted_qos
 
@@ -53,8 +54,8 @@ class FoxgloveBridgeNode(FleetNode):
         self.subs: dict[str, Any] = {}
         self.forwarded: dict[str, int] = {}
         self._discover()
-        self.create_timer(s.discovery_period_s, self._discover)
-        self.create_timer(0.1, self._follow_demand)
+        steady_timer(self, s.discovery_period_s, self._discover)  # wall time, also with use_sim_time
+        steady_timer(self, 0.1, self._follow_demand)
         self.get_logger().info(f"Foxglove WebSocket server on ws://{s.host}:{self.server.port} "
                                f"(subprotocol foxglove.sdk.v1)")
 
