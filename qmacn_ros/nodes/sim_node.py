@@ -167,7 +167,8 @@ class SimNode(FleetNode):
         self.metrics_pub.publish(convert.metrics_msg(stamp, e.summary))
 
     def _do_finish(self, e: sim_effects.Finish) -> None:
-        for pub in (self.exp_pub, self.metrics_pub):  # let reliable readers have everything
+        self.diagnostics.publish()  # the last report says "done"
+        for pub in (self.exp_pub, self.metrics_pub, self.diagnostics.publisher):  # reliable readers get all
             pub.wait_for_all_acked(Duration(seconds=2.0))
         self.get_logger().info(sim_summary.report(self.statistics(), self.settings.summary_path))
         if self.settings.shutdown_when_done:
