@@ -77,7 +77,7 @@ if [[ -z "$tf2_found" || "$tf2_found" == "$ROOT/install/"* ]]; then
 else
     step "using the installed tf2_msgs ($tf2_found)"
 fi
-build_hash="$( (hash_of "${build_inputs[@]}"; echo "${base_paths[*]}"; ls config/*.yaml; ls policies/*.pt 2>/dev/null || true) | sha256sum | cut -d' ' -f1)"
+build_hash="$( (hash_of "${build_inputs[@]}"; echo "${base_paths[*]}"; ls config/*.yaml config/*.rviz; ls policies/*.pt 2>/dev/null || true) | sha256sum | cut -d' ' -f1)"
 if [[ $FORCE == 1 || ! -f "$BUILD_STAMP" || "$(cat "$BUILD_STAMP")" != "$build_hash" ]]; then
     step "building $packages with colcon (about 30 s, a minute with tf2_msgs)"
     mkdir -p log
