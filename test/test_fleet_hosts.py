@@ -228,7 +228,8 @@ def _fleet(out: Path, *args: str, timeout_s: float = 600, move_timeout: str = "1
     pipes meanwhile: fleet.sh prints a few lines before the sim's progress)."""
     env = dict(os.environ)
     env.pop("ROS_DOMAIN_ID", None)
-    cmd = ["bash", str(FLEET), "--out", str(out), "--move-timeout", move_timeout, *args]
+    cmd = ["bash", str(FLEET), "--out", str(out), "--move-timeout", move_timeout, "--agents-per-process", "1",
+           *args]  # an agent process and host per UAV, as these tests' names expect
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         if during is not None:
