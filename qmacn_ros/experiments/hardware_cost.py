@@ -26,6 +26,7 @@ import torch
 from qmacn_ros.env import N_ACTIONS
 from qmacn_ros.experiments.hardware_config import HardwareCostConfig
 from qmacn_ros.interface.profile import load_config
+from qmacn_ros.learning.critic_input import critic_input_dim
 from qmacn_ros.quantum import QuantumActor, QuantumCritic
 from qmacn_ros.quantum.devices import compile_for_device, fake_backend, network_circuit
 from qmacn_ros.quantum.devices.cost import circuit_cost
@@ -41,7 +42,8 @@ def executions(config: HardwareCostConfig) -> tuple[dict, dict]:
     with torch.random.fork_rng():
         torch.manual_seed(config.seed)
         actor = QuantumActor(project.actor, env.obs_dim, N_ACTIONS)
-        critic = QuantumCritic(project.critic, env.state_dim)
+        critic = QuantumCritic(project.critic, critic_input_dim(tc.critic_input, env.world.n_uavs,
+                                                                env.state_dim, tc.critic_summary_bins))
     m, b = env.world.n_uavs, tc.batch_size
     k_a, k_c = len(ShiftPlan(actor.ansatz)), len(ShiftPlan(critic.ansatz))
     rounds = m if tc.update_scheme == "per_agent" else 1
