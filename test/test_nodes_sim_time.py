@@ -115,9 +115,11 @@ def test_fleet_on_sim_time_stamps_everything_with_the_mapping(ros, profile, tmp_
             assert (tr.translation.x, tr.translation.y, tr.translation.z) == (p.x, p.y, p.z)
     (static,) = g[topics.TF_STATIC.name()]
     parents = Counter(t.header.frame_id for t in static.transforms)
-    assert parents == {frames.base_link(m): 2 for m in range(N_UAVS)}
+    assert parents == {"earth": 1, **{frames.base_link(m): 2 for m in range(N_UAVS)}}
+    earth = static.transforms[0]  # earth -> map at the profile's geodetic origin (test_frames.py checks it)
+    assert earth.child_frame_id == "map" and earth.transform.rotation.w != 1.0
     assert {t.child_frame_id for t in static.transforms} == {
-        c for m in range(N_UAVS) for c in (frames.gps_link(m), frames.antenna_link(m))}
+        "map", *(c for m in range(N_UAVS) for c in (frames.gps_link(m), frames.antenna_link(m)))}
 
 
 def test_tf_only_when_watched_and_static_frames_for_late_listeners(ros, profile):
@@ -136,7 +138,7 @@ def test_tf_only_when_watched_and_static_frames_for_late_listeners(ros, profile)
     static = []
     late.create_subscription(TFMessage, "/tf_static", static.append, qos.profile(topics.TF_STATIC.qos(0)))
     assert ros.spin_until(lambda: static, timeout_s=5.0)
-    assert len(static[0].transforms) == 2 * N_UAVS
+    assert len(static[0].transforms) == 1 + 2 * N_UAVS  # earth -> map, two frames per UAV
 
 
 def test_recorder_on_sim_time_keeps_its_timers_on_wall_time_and_stamps_in_sim_time(ros, tmp_path):

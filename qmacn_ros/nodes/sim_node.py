@@ -64,7 +64,8 @@ class SimNode(FleetNode):
             self.env.config, load_config(profile).geodetic_origin))
         self.sim_time = SimTime.of(self.env.config)  # every stamp is t(episode, step) (interface/sim_time.py)
         self.clock_pub = ClockPublisher(self.publisher(topics.CLOCK))
-        self.tf = TfView(self.publisher(topics.TF), self.publisher(topics.TF_STATIC), n)  # nodes/tf_view.py
+        self.tf = TfView(self.publisher(topics.TF), self.publisher(topics.TF_STATIC), n,  # nodes/tf_view.py
+                         self.standard.views.origin)
         self.handlers.update({sim_effects.OpenStep: self._do_open, sim_effects.Views: self._do_views,
                               sim_effects.ExperienceOut: self._do_experience,
                               sim_effects.MetricsOut: self._do_metrics, sim_effects.Finish: self._do_finish})

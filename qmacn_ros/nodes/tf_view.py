@@ -1,4 +1,5 @@
-"""The sim's TF: ``map -> uav_<m>/base_link`` on ``/tf`` per state, the fixed frames on ``/tf_static``.
+"""The sim's TF: ``map -> uav_<m>/base_link`` on ``/tf`` per state, the fixed frames (``earth -> map``,
+each UAV's sensors) on ``/tf_static``.
 
 Frames and names are :mod:`qmacn_ros.interface.frames` (REP 103/105; docs/fleet.md "Frames and TF").
 Like the other views, the dynamic transforms are built only while ``/tf`` has a subscriber, so an
@@ -16,15 +17,19 @@ from geometry_msgs.msg import TransformStamped
 from tf2_msgs.msg import TFMessage
 
 from qmacn_ros.interface import frames
+from qmacn_ros.interface.geodesy import GeodeticOrigin
 
 __all__ = ["TfView", "static_message", "tf_message"]
 
 
-def _transform(stamp: Time, parent: str, child: str, xyz: tuple[float, float, float]) -> TransformStamped:
+def _transform(stamp: Time, parent: str, child: str, xyz: tuple[float, ...],
+               xyzw: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0)) -> TransformStamped:
+    """``parent -> child``; the rotation defaults to none (the model has no attitude: axes as map's)."""
     t = TransformStamped()
     t.header.stamp, t.header.frame_id, t.child_frame_id = stamp, parent, child
     t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = xyz
-    t.transform.rotation.w = 1.0  # the model has no attitude: axes parallel to map
+    r = t.transform.rotation
+    r.x, r.y, r.z, r.w = xyzw
     return t
 
 
@@ -36,19 +41,23 @@ def tf_message(stamp: Time, uav_xy: np.ndarray, altitude_m: np.ndarray, alive: n
         for m in range(len(alive)) if alive[m]])
 
 
-def static_message(n_uavs: int, stamp: Time | None = None) -> TFMessage:
-    """Every UAV's fixed frames (:func:`qmacn_ros.interface.frames.static_children`) at its body origin."""
+def static_message(n_uavs: int, origin: GeodeticOrigin | None = None, stamp: Time | None = None) -> TFMessage:
+    """``earth -> map`` at ``origin`` (if given), then every UAV's fixed frames
+    (:func:`qmacn_ros.interface.frames.static_children`) at its body origin."""
     stamp = Time() if stamp is None else stamp
-    return TFMessage(transforms=[_transform(stamp, frames.base_link(m), child, (0.0, 0.0, 0.0))
-                                 for m in range(n_uavs) for child in frames.static_children(m)])
+    earth = [] if origin is None else [
+        _transform(stamp, frames.EARTH, frames.MAP, *frames.earth_to_map(origin))]
+    return TFMessage(transforms=earth + [_transform(stamp, frames.base_link(m), child, (0.0, 0.0, 0.0))
+                                         for m in range(n_uavs) for child in frames.static_children(m)])
 
 
 class TfView:
     """Publishes the static frames at once and :meth:`publish` each state's transforms when watched."""
 
-    def __init__(self, tf_pub: Any, static_pub: Any, n_uavs: int) -> None:
+    def __init__(self, tf_pub: Any, static_pub: Any, n_uavs: int,
+                 origin: GeodeticOrigin | None = None) -> None:
         self.tf_pub, self.static_pub = tf_pub, static_pub
-        static_pub.publish(static_message(n_uavs))
+        static_pub.publish(static_message(n_uavs, origin))
 
     def publish(self, stamp: Time, info: Any) -> bool:
         """The transforms of a state's ``StepInfo`` (batch entry 0); False when nobody subscribes."""
