@@ -13,10 +13,10 @@ from collections.abc import Callable
 from typing import TypeVar
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.clock import Clock, ClockType
 
 from qmacn_ros.fleet.diagnostics import DiagnosticsSettings, Reporter, Status
 from qmacn_ros.interface import topics
+from qmacn_ros.nodes.clock import steady_timer
 from qmacn_ros.nodes.common import FleetNode, declare_settings
 
 S = TypeVar("S", bound=DiagnosticsSettings)
@@ -40,8 +40,7 @@ class Diagnostics:
                  judge: Callable[[object, object], list[Status]], gather: Callable[[float], object]) -> None:
         self.node, self.gather, self.reporter = node, gather, Reporter(judge)
         self.publisher = node.publisher(topics.DIAGNOSTICS)
-        self.timer = node.create_timer(settings.diagnostics_period_s, self.publish,
-                                       clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.timer = steady_timer(node, settings.diagnostics_period_s, self.publish)
 
     def publish(self) -> None:
         statuses = self.reporter(self.gather(time.monotonic()))
