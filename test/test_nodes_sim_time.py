@@ -123,9 +123,17 @@ def test_fleet_on_sim_time_stamps_everything_with_the_mapping(ros, profile, tmp_
 
 
 def test_tf_only_when_watched_and_static_frames_for_late_listeners(ros, profile):
-    """Nobody on /tf: the sim builds no transforms; /tf_static (transient local) reaches a late listener."""
+    """Nobody on /tf: the sim builds no transforms; /tf_static (transient local) reaches a late listener.
+    Agents on wall time (no use_sim_time) stamp their moves with the wall clock."""
+    import time
+
+    from qmacn_msgs.msg import Move
     from tf2_msgs.msg import TFMessage
 
+    moves = []
+    ros.make_node("moves").create_subscription(Move, topics.MOVE.name(0), moves.append,
+                                               qos.profile(topics.MOVE.qos(N_UAVS).reader(1000)))
+    started = time.time()
     agents = [make_agent(ros, profile, m) for m in range(N_UAVS)]
     sim = make_sim(ros, profile, training_episodes=0, inference_episodes=1, wait_for_learner=False,
                    startup_settle_s=0.2)
@@ -134,6 +142,8 @@ def test_tf_only_when_watched_and_static_frames_for_late_listeners(ros, profile)
     sim.tf.publish = lambda stamp, info: built.append(publish(stamp, info))
     assert ros.spin_until(lambda: sim.finished, timeout_s=60.0) and agents
     assert built == [False] * (STEPS + 1)  # asked every state, built none
+    assert ros.spin_until(lambda: len(moves) == STEPS)
+    assert all(started <= _ns(mv.header.stamp) / 1e9 <= time.time() for mv in moves)
     late = ros.make_node("late")
     static = []
     late.create_subscription(TFMessage, "/tf_static", static.append, qos.profile(topics.TF_STATIC.qos(0)))

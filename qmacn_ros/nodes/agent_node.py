@@ -110,6 +110,11 @@ class AgentNode(FleetNode):
         return health.AgentHealth(now, self.uav_id, self.version, self.newest_version, self.answered,
                                   *self.latency.take(), self.drops.as_dict())
 
+    def _stamp(self, observation: Observation) -> Any:
+        """A move's stamp: on simulated time its observation's (the state's time), else the wall clock's."""
+        clock = self.get_clock()
+        return observation.header.stamp if clock.ros_time_is_active else clock.now().to_msg()
+
     def _on_observation(self, msg: Observation) -> None:
         received = time.perf_counter()
         sim_boot = self.auth.accept_observation(msg)
@@ -131,7 +136,7 @@ class AgentNode(FleetNode):
         epsilon = float(msg.epsilon) if msg.explore else 0.0
         choice = choose(self.actor, x, epsilon, self.rng, self.selection)
         self.move_pub.publish(self.auth.sign_move(convert.move_msg(
-            msg.header.stamp, msg.episode, msg.step, self.uav_id, choice.action, self.version,  # its sim time
+            self._stamp(msg), msg.episode, msg.step, self.uav_id, choice.action, self.version,
             choice.probabilities, choice.explored, reuse=self._move)))
         self.order.accept(key)
         self.answered += 1
