@@ -117,6 +117,8 @@ def test_recorder_progress_orders_steps_across_episodes():
     assert all(order.accepts("recorder", s.boot_id, s.progress()) for s in seq)
     for old in seq[:-1]:  # every earlier status replayed
         assert not order.accepts("recorder", old.boot_id, old.progress())
+    # after the first step, matched may go off (a move publisher left): not a step back
+    assert order.accepts("recorder", 1, RecorderStatus(1, False, (1, 4)).progress())
 
 
 # ---------------------------------------------------------------------------- the run in the signature

@@ -96,9 +96,11 @@ class RecorderStatus:
         return [self.boot_id, int(self.matched), int(self.step is not None), episode, step]
 
     def progress(self) -> tuple[int, ...]:
-        """The written step first; ``matched`` only breaks ties (it matters before the first step)."""
+        """The written step; before the first one, ``matched`` (which only the start waits for: later a
+        move publisher that leaves may turn it off again)."""
         episode, step = self.step if self.step is not None else (0, 0)
-        return (int(self.step is not None), episode, step, int(self.matched))
+        written = self.step is not None
+        return (int(written), episode, step, 0 if written else int(self.matched))
 
     @classmethod
     def decode(cls, data: Sequence[int]) -> RecorderStatus:
