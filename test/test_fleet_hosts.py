@@ -287,6 +287,30 @@ def test_fleet_across_hosts_under_loss(tmp_path, namespaces_unchanged):
     assert (out / "analysis" / "episodes.csv").is_file()
 
 
+@needs_root
+@needs_install
+@pytest.mark.processes
+def test_fleet_across_group_hosts(tmp_path, namespaces_unchanged):
+    """--hosts --agents-per-process 2 (#27 item 2): a namespace per agent process, each holding two UAVs'
+    agents; the run completes, every step recorded, nothing left behind."""
+    out = tmp_path / "run"
+    steps, episodes, n_uavs = 6, 2, 4
+    proc = _fleet(out, "--hosts", "--agents-per-process", "2", "--training", "1", "--inference", "1",
+                  "--max-steps", str(steps))
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    net = hosts.Network.from_json((out / "hosts.json").read_text())
+    assert [h.name for h in net.hosts] == ["ground", "uavs0-1", "uavs2-3"] and net.group_size == 2
+    assert net.host_of("agents_2-3") == net.uav(3) == net.hosts[2]
+    assert "removed 4 namespaces" in proc.stdout  # the switch, the ground and the two group hosts
+    assert sorted(line.split()[0] for line in (out / "pids").read_text().splitlines()) == [
+        "agents_0-1", "agents_2-3", "learner", "recorder", "sim"]
+    _no_child_alive(out)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["episodes"] == episodes and summary["steps"] == episodes * steps
+    assert summary["authenticated"] and summary["auth_rejections"] == {}
+    _assert_every_step_recorded(out, summary, episodes, steps, n_uavs, training=1)
+
+
 def _assert_every_step_recorded(out: Path, summary: dict, episodes: int, steps: int, n_uavs: int,
                                 training: int) -> dict[str, int]:
     """The reliable topics in the bag: every step's observations, a move or a counted timeout for every
@@ -492,7 +516,8 @@ def test_link_flap_rejoins_with_the_newest_parameters(tmp_path, namespaces_uncha
 
     steps = 90
     proc = _fleet(out, "--hosts", "--training", "3", "--inference", "1", "--max-steps", str(steps),
-                  "--no-analyze", move_timeout="0.5", during=flap_around_v2, timeout_s=300)
+                  "--no-analyze", "--wall-time",  # the moves' stamps: when they were made, as log times
+                  move_timeout="0.5", during=flap_around_v2, timeout_s=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     assert not (out / "restarts").exists()  # agent 1 kept running through the flap
     _no_child_alive(out)

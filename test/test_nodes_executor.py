@@ -127,18 +127,23 @@ def test_an_idle_node_does_not_spin_the_cpu_and_stops_on_a_signal(executor, stop
     proc = start_agent(executor)
     try:
         assert f"spinning on the {executor} executor" in wait_until_spinning(proc)
-        with SpinnerClock() as clock:
-            before, start = cpu_seconds(proc.pid), clock()
-            clock.sleep(2.0)
-            busy = (cpu_seconds(proc.pid) - before) / (clock() - start)
-            assert busy < 0.5, f"an idle agent used {busy:.0%} of what a busy loop got"  # a busy loop: ~100 %
-            proc.send_signal(stop)
-            clock.wait_for(lambda: proc.poll() is not None, 10.0, "stopping on the signal")
-        assert proc.returncode == 0, proc.stdout.read()
+        assert_idle_then_stops(proc, stop)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def assert_idle_then_stops(proc: subprocess.Popen, stop: int) -> None:
+    """``proc`` uses far less CPU than a busy loop for 2 s, then ends with status 0 on ``stop``."""
+    with SpinnerClock() as clock:
+        before, start = cpu_seconds(proc.pid), clock()
+        clock.sleep(2.0)
+        busy = (cpu_seconds(proc.pid) - before) / (clock() - start)
+        assert busy < 0.5, f"an idle agent used {busy:.0%} of what a busy loop got"  # a busy loop: ~100 %
+        proc.send_signal(stop)
+        clock.wait_for(lambda: proc.poll() is not None, 10.0, "stopping on the signal")
+    assert proc.returncode == 0, proc.stdout.read()
 
 
 @pytest.mark.processes
@@ -161,3 +166,30 @@ def test_a_hung_teardown_ends_the_process_with_the_nodes_exit_code():
              "exit_if_teardown_hangs(lambda: 3, limit_s=30).cancel()\n")
     proc = subprocess.run([sys.executable, "-c", ended], capture_output=True, text=True, timeout=50)
     assert proc.returncode == 0 and "teardown" not in proc.stderr  # cancelled: the normal exit stands
+
+
+@pytest.mark.processes
+@needs_install
+@pytest.mark.parametrize("stop", [signal.SIGTERM, signal.SIGINT])
+def test_hosted_agents_share_one_executor_and_stop_on_a_signal(stop):
+    """``agent --uav-ids 0-1`` (#27 item 2): two nodes in their namespaces on one executor, idle quietly,
+    stop with status 0; a global namespace remap would give them one name: refused, exit 2."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randint(190, 230)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    params = ["--ros-args", "--params-file", str(ROOT / "config" / "fleet.yaml"), "-p", "authenticate:=false"]
+    proc = subprocess.Popen([str(EXE / "agent"), "--uav-ids", "0-1", *params], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        line = next((x for x in proc.stdout if "hosting" in x), "")
+        assert "hosting 2 nodes (/fleet/uav_0/agent, /fleet/uav_1/agent) on one events executor" in line
+        assert_idle_then_stops(proc, stop)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    same = subprocess.run([str(EXE / "agent"), "--uav-ids", "0,1", *params, "-r", "__ns:=/fleet/uav_0"],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert same.returncode == 2 and "share the name /fleet/uav_0/agent: drop -r __ns:=" in same.stderr
+    bad = subprocess.run([str(EXE / "agent"), "--uav-ids", "1-0", *params], env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert bad.returncode == 2 and "range '1-0' runs backwards" in bad.stderr

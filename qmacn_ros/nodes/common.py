@@ -7,7 +7,7 @@ import importlib
 import os
 import sys
 import threading
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
 
 import rclpy
@@ -25,8 +25,8 @@ from qmacn_ros.interface.topics import Topic
 from qmacn_ros.nodes import qos
 from qmacn_ros.schema import ConfigError, build
 
-__all__ = ["SPIN_POLL_S", "TEARDOWN_LIMIT_S", "FleetNode", "declare_settings", "main_for", "make_executor",
-           "parameter_descriptor", "spin_until_done"]
+__all__ = ["SPIN_POLL_S", "TEARDOWN_LIMIT_S", "FleetNode", "declare_settings", "main_for", "main_for_all",
+           "make_executor", "parameter_descriptor", "spin_until_done"]
 
 # spin_once returns at the latest after this; then the loop checks the context and the node's ``done``
 # and Python runs pending signal handlers (SIGTERM, SIGINT), so a wake-up lost on shutdown costs 0.5 s.
@@ -204,16 +204,16 @@ def make_executor(kind: str, context: rclpy.Context | None = None) -> Executor:
     return EventsExecutor(context=context)
 
 
-def spin_until_done(executor: Executor, node: FleetNode) -> None:
-    """Spin ``executor`` (holding ``node``) until the node finishes or the context shuts down.
+def spin_until_done(executor: Executor, *nodes: FleetNode) -> None:
+    """Spin ``executor`` (holding ``nodes``) until one of them finishes or the context shuts down.
 
-    The node is added once and never re-added: ``rclpy.spin_once(node, timeout_sec=...)`` re-adds it and
+    The nodes are added once and never re-added: ``rclpy.spin_once(node, timeout_sec=...)`` re-adds one and
     creates a timeout timer on every call, which costs more than a lockstep step's work. The
     EventsExecutor is driven by ``spin_once`` with a timeout because its ``spin()`` and
     ``spin_until_future_complete()`` busy-loop at 100 % CPU in this rclpy (7.1.6), ignoring SIGTERM; the
     single-threaded one the same way, so that the context is re-checked at least every ``SPIN_POLL_S``.
     """
-    while node.context.ok() and not node.done.done():
+    while nodes[0].context.ok() and not any(node.done.done() for node in nodes):
         executor.spin_once(timeout_sec=SPIN_POLL_S)
 
 
@@ -234,26 +234,43 @@ def exit_if_teardown_hangs(exit_code: Callable[[], int],
 
 def main_for(factory: Callable[[], FleetNode], argv: list[str] | None) -> int:
     """Run ``factory()``'s node until it finishes, Ctrl-C or an external shutdown (Jazzy idiom)."""
+    return main_for_all([factory], argv)
+
+
+def exit_code_of(nodes: Sequence[FleetNode]) -> int:
+    """A process's status: the first non-zero exit code of its nodes, else 0."""
+    return next((n.exit_code for n in nodes if n.exit_code), 0)
+
+
+def main_for_all(factories: Sequence[Callable[[], FleetNode]], argv: list[str] | None) -> int:
+    """Run the node of every factory in this process on one executor (the nodes/container.py case; one
+    node: ``main_for``) until one finishes, Ctrl-C or an external shutdown; then close and destroy each."""
     rclpy.init(args=sys.argv if argv is None else ["node", *argv])
-    node: FleetNode | None = None
+    nodes: list[FleetNode] = []
     executor: Executor | None = None
     try:
-        node = factory()
-        executor = make_executor(node.executor_kind)
-        executor.add_node(node)
-        node.get_logger().info(f"spinning on the {node.executor_kind} executor")
-        spin_until_done(executor, node)
-        return node.exit_code
+        nodes.extend(factory() for factory in factories)
+        names = [n.get_fully_qualified_name() for n in nodes]
+        if len(set(names)) != len(names):  # a global -r __ns:= puts every hosted node in one namespace
+            raise ConfigError("__ns", f"the nodes of one process share the name {names[0]}: drop -r __ns:=")
+        kind = nodes[0].executor_kind
+        executor = make_executor(kind)
+        for node in nodes:
+            executor.add_node(node)
+        nodes[0].get_logger().info(f"spinning on the {kind} executor" if len(nodes) == 1 else
+                                   f"hosting {len(nodes)} nodes ({', '.join(names)}) on one {kind} executor")
+        spin_until_done(executor, *nodes)
+        return exit_code_of(nodes)
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        return 0 if node is None else node.exit_code
+        return exit_code_of(nodes)
     finally:
-        if node is not None:
+        for node in nodes:
             node.close()  # the node's own flush (a checkpoint, the bag) is not timed
-        watchdog = exit_if_teardown_hangs(lambda: 0 if node is None else node.exit_code)
-        if node is not None:
+        watchdog = exit_if_teardown_hangs(lambda: exit_code_of(nodes))
+        for node in nodes:
             if executor is not None:
                 executor.remove_node(node)
             node.destroy_node()
