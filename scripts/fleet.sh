@@ -385,7 +385,8 @@ fi
 if ((RECORD)) && [[ -d "$OUT/bag" ]]; then
     say "bag: $OUT/bag"
     if ((ANALYZE)) && command -v qmacn-analyze >/dev/null 2>&1; then
-        arc=0; qmacn-analyze "$OUT/bag" --out "$OUT/analysis" > "$OUT/logs/analyze.log" 2>&1 || arc=$?
+        KEYS_ARG=(); ((AUTH)) && KEYS_ARG=(--keys "$KEYS")  # trust only the metrics the sim signed
+        arc=0; qmacn-analyze "$OUT/bag" --out "$OUT/analysis" "${KEYS_ARG[@]}" > "$OUT/logs/analyze.log" 2>&1 || arc=$?
         if ((arc == 0)); then
             say "analysis: $OUT/analysis (every step recorded, every episode matches the live metrics)"
         elif ((arc == 3 && ${RESPAWNS[recorder]:-0} > 0)); then  # a dead recorder cannot record

@@ -105,6 +105,7 @@ def synthetic_run(
     """
     Header, Time, Point, UavState, UserStates, Experience, EpisodeMetrics = _types()
     fields = {f.name for f in dataclasses.fields(Experience)}  # Experience.signature: newer definitions
+    metric_fields = {f.name for f in dataclasses.fields(EpisodeMetrics)}  # EpisodeMetrics.signature too
     rng = np.random.default_rng(seed)
     out: list[Recorded] = []
     clock = [t0_ns]
@@ -224,6 +225,7 @@ def synthetic_run(
                 s.move_timeouts,
                 np.float32(s.epsilon),
                 s.policy_version,
+                *([np.zeros(0, dtype=np.uint8)] if "signature" in metric_fields else []),
             ),
         )
     return out

@@ -192,8 +192,9 @@ def test_bags_recorded_before_this_change_still_analyze_repair_and_continue(tmp_
         for c in summary.channels.values():  # each the hash of the file's own (old) definition
             schema = summary.schemas[c.schema_id]
             assert c.metadata["topic_type_hash"] == text_type_hash(schema.data.decode(), schema.name)
-            # rosidl's where the type is unchanged since; Experience has terminated/truncated since #24
-            unchanged = c.topic != topics.EXPERIENCE.name()
+            # rosidl's where the type is unchanged since; Experience has terminated/truncated since #24,
+            # EpisodeMetrics a signature since #26
+            unchanged = c.topic not in (topics.EXPERIENCE.name(), topics.EPISODE_METRICS.name())
             assert (c.metadata["topic_type_hash"] == hashes[schema.name]) == unchanged
     # the continued bag (old and new definitions of Experience in its files) is read file by file
     assert continued.method == "rosbags" and not continued.problems

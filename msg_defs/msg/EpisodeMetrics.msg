@@ -14,3 +14,4 @@ float64 mean_residual_j           # mean over UAVs and steps of the residual ene
 uint32 move_timeouts              # moves that did not arrive in time and were played as hover
 float32 epsilon                   # exploration rate at the end of the episode (0 in inference)
 uint64 policy_version             # newest actor parameter version the agents used
+uint8[] signature                 # run id and the sim's boot id (16 bytes), then HMAC-SHA256 (32 bytes) with the experience key over both and every field above but the header (qmacn_ros/interface/metrics_auth.py); the stamp only when authentication is off; bags recorded before hold no such field

@@ -3,7 +3,8 @@
 Writes to DIR: ``episodes.csv`` (rebuilt metrics, the live ``EpisodeMetrics`` next to them and
 whether they agree), ``metrics.png`` (curves over episodes), ``map_episode_<n>.png`` (trajectories
 over the users with coverage; the last episode of each mode, or ``--episode``) and ``report.txt``
-(how the bag was read, what was missing or unreadable).
+(how the bag was read, what was missing or unreadable). ``--keys DIR`` (the run's key folder): only
+the ``EpisodeMetrics`` the run's sim signed are trusted; the others are left out and listed in the report.
 
 Exit status: 0 the bag is complete, nothing is missing and every rebuilt metric equals the live one;
 3 the bag was incomplete (truncated, corrupt, not closed), an episode lacks messages or its metrics
@@ -31,8 +32,11 @@ from qmacn_ros.bag.metrics import (
     rebuild,
 )
 from qmacn_ros.bag.reader import BagContents, BagReadError, read_bag
+from qmacn_ros.bag.trusted import WhyNot, without_untrusted_metrics
 from qmacn_ros.env.episode_metrics import EPISODE_COLUMNS
 from qmacn_ros.interface import topics
+from qmacn_ros.interface.metrics_auth import MetricsCheck
+from qmacn_ros.schema import ConfigError
 
 _TYPES = {UAV_STATE, USER_STATES, EXPERIENCE, EPISODE_METRICS}
 MARKER_ARRAY = topics.MARKERS.msgtype
@@ -125,11 +129,15 @@ def write_csv(rows: list[EpisodeRow], path: Path) -> None:
             )
 
 
-def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tuple[int, str]:
-    """Run the whole analysis; returns (exit status, report text)."""
+def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None,
+            why_not: WhyNot | None = None) -> tuple[int, str]:
+    """Run the whole analysis; returns (exit status, report text). ``why_not`` (``--keys``): the check of
+    each ``EpisodeMetrics``; those it rejects are left out and listed, without changing the status."""
     from qmacn_ros.bag.plots import plot_map, plot_metric_curves  # matplotlib only when plotting
 
-    contents = read_bag(bag)
+    contents, rejected = read_bag(bag), None
+    if why_not is not None:
+        contents, rejected = without_untrusted_metrics(contents, why_not)
     decoded, problems = decode_fleet_messages(contents)
     traces = collect(decoded, problems)
     rows = [rebuild(t) for t in traces]
@@ -163,6 +171,8 @@ def analyze(bag: Path, out: Path, map_episodes: list[int] | None = None) -> tupl
 
     mismatched = [r for r in rows if compare(r)]
     lines = [contents.report(), *[f"problem: {p}" for p in problems],
+             *([] if rejected is None else [f"untrusted EpisodeMetrics ignored: {len(rejected)}",
+                                             *[f"  {r}" for r in rejected]]),
              "messages against the steps played (finished episodes):",
              *gap_lines(traces, steps_index, n_uavs),
              f"episodes: {len(rows)}"]
@@ -193,9 +203,17 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="episode to draw a map of (repeatable; default: the last of each mode)",
     )
+    parser.add_argument("--keys", type=Path, metavar="DIR",
+                        help="the run's key folder: trust only the EpisodeMetrics its sim signed "
+                             "(the others are ignored and listed in the report)")
     args = parser.parse_args(argv)
     try:
-        status, report = analyze(args.bag, args.out, args.episode)
+        check = MetricsCheck.from_folder(args.keys) if args.keys is not None else None
+    except ConfigError as exc:
+        print(f"qmacn-analyze: {exc}", file=sys.stderr)
+        return 2
+    try:
+        status, report = analyze(args.bag, args.out, args.episode, check and check.why_not)
     except BagReadError as exc:
         print(f"qmacn-analyze: {exc}", file=sys.stderr)
         return 1

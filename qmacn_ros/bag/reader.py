@@ -22,6 +22,7 @@ from rosbags.typesys import get_types_from_idl, get_types_from_msg, get_typestor
 from rosbags.typesys.store import Typestore
 from rosbags.typesys.stores import Stores
 
+from qmacn_ros.bag.older import deserialize
 from qmacn_ros.bag.salvage import McapFormatError, SalvageResult, salvage_mcap
 
 
@@ -62,8 +63,8 @@ class BagContents:
     files: list[str] = field(default_factory=list)
 
     def decode(self, message: RawMessage) -> object:
-        """Deserialize ``message`` with the bag's own definitions."""
-        return (message.typestore or self.typestore).deserialize_cdr(message.data, message.msgtype)
+        """Deserialize ``message`` with the bag's own definitions (``bag.older.deserialize``)."""
+        return deserialize(message.typestore or self.typestore, message.data, message.msgtype)
 
     def report(self) -> str:
         """A human-readable account of the read."""

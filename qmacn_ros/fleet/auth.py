@@ -11,6 +11,7 @@ message                   from -> to          authenticated by                 k
 ========================  =================  ===============================  ======================
 ``ActorParameters``       learner -> agents   Ed25519, learner's key           ``learner.key`` / ``.pub``
 ``Experience``            sim -> learner      HMAC-SHA256, the experience key  ``experience.key``
+``EpisodeMetrics``        sim -> bag tools    HMAC-SHA256, the experience key  ``experience.key``
 ``Move`` of UAV m         agent m -> sim      HMAC-SHA256, UAV m's key         ``uav_<m>.key``
 ``Observation`` of UAV m  sim -> agent m      HMAC-SHA256, UAV m's key         ``uav_<m>.key``
 UAV m's policy status     agent m -> sim,     Ed25519, agent m's key           ``uav_<m>.sign`` / ``.pub``
@@ -66,6 +67,7 @@ from qmacn_ros.fleet.key_files import (
     uav_sign_name,
 )
 from qmacn_ros.fleet.signing import experience_bytes, move_bytes, observation_bytes, parameters_bytes
+from qmacn_ros.interface.metrics_auth import sign_metrics
 from qmacn_ros.schema import ConfigError
 
 
@@ -132,6 +134,10 @@ class SimAuth(Guard):
 
     def sign_experience(self, msg: Any) -> Any:
         return self._sign_hmac(self.experience_key, experience_bytes, msg)
+
+    def sign_metrics(self, msg: Any) -> Any:
+        """An ``EpisodeMetrics`` signed with the experience key (:mod:`qmacn_ros.interface.metrics_auth`)."""
+        return sign_metrics(msg, self.experience_key if self.enabled else None, self.stamp())
 
 
 class LearnerAuth(Guard):

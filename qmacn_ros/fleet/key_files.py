@@ -16,17 +16,21 @@ from typing import Any
 from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
 
+from qmacn_ros.interface.key_folder import (  # noqa: F401 (the readers every layer uses; re-exported)
+    EXPERIENCE_KEY,
+    HMAC_KEY_BYTES,
+    RUN_FILE,
+    load_hmac_key,
+    load_run_id,
+    read_key_file,
+)
 from qmacn_ros.schema import ConfigError
-
-HMAC_KEY_BYTES = 32
 
 LEARNER_KEY = "learner.key"
 LEARNER_PUB = "learner.pub"
-EXPERIENCE_KEY = "experience.key"  # HMAC, shared by the sim and the learner
 MANIFEST = "fleet.json"
 RECORDER_SIGN = "recorder.sign"  # Ed25519, the recorder's status
 RECORDER_PUB = "recorder.pub"
-RUN_FILE = "run.id"  # this run's identity (hex, not secret): renewed at every fleet start (new_run)
 
 
 def uav_key_name(m: int) -> str:
@@ -119,32 +123,9 @@ def new_run(directory: str | os.PathLike) -> int:
     return run_id
 
 
-def load_run_id(directory: Path, what: str = "key_dir") -> int:
-    """The run id of ``directory/run.id`` (a ConfigError names the fix when it is missing or bad)."""
-    path = Path(directory) / RUN_FILE
-    if not path.is_file():
-        raise ConfigError(what, f"{path} not found: start a run with `qmacn-keys {directory} --new-run`")
-    try:
-        run_id = int(path.read_text().strip(), 16)
-    except ValueError:
-        run_id = 0
-    if not 0 < run_id < 2**64:
-        raise ConfigError(what, f"{path} does not hold a run id (16 hex digits)")
-    return run_id
-
-
-def _read(path: Path, what: str, private: bool) -> bytes:
-    if not path.is_file():
-        raise ConfigError(what, f"key file {path} not found (make a fleet's keys with `qmacn-keys DIR`)")
-    if private and path.stat().st_mode & 0o077:
-        raise ConfigError(what, f"private key {path} is accessible by others (mode "
-                                f"{path.stat().st_mode & 0o777:#o}); chmod 600 it")
-    return path.read_bytes()
-
-
 def load_private(path: Path, what: str = "key_dir") -> Ed25519PrivateKey:
     try:
-        key = serialization.load_pem_private_key(_read(path, what, True), password=None)
+        key = serialization.load_pem_private_key(read_key_file(path, what, True), password=None)
     except (ValueError, TypeError) as exc:
         raise ConfigError(what, f"{path} is not a PEM private key without a password: {exc}") from exc
     if not isinstance(key, Ed25519PrivateKey):
@@ -154,20 +135,9 @@ def load_private(path: Path, what: str = "key_dir") -> Ed25519PrivateKey:
 
 def load_public(path: Path, what: str = "key_dir") -> Ed25519PublicKey:
     try:
-        key = serialization.load_pem_public_key(_read(path, what, False))
+        key = serialization.load_pem_public_key(read_key_file(path, what, False))
     except ValueError as exc:
         raise ConfigError(what, f"{path} is not a PEM public key: {exc}") from exc
     if not isinstance(key, Ed25519PublicKey):
         raise ConfigError(what, f"{path} is not an Ed25519 public key")
-    return key
-
-
-def load_hmac_key(path: Path, what: str = "key_dir") -> bytes:
-    text = _read(path, what, True).decode("ascii", "replace").strip()
-    try:
-        key = bytes.fromhex(text)
-    except ValueError:
-        key = b""
-    if len(key) != HMAC_KEY_BYTES:
-        raise ConfigError(what, f"{path} does not hold a {HMAC_KEY_BYTES}-byte hex HMAC key")
     return key

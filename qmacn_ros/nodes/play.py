@@ -7,6 +7,8 @@ its publisher offered when it was recorded (reliability, durability, depth), at 
 as it could be read, with a warning. ``--clock [HZ]`` also publishes the bag's time on ``/clock`` (HZ times
 a second, default 40, and before each message), as ``ros2 bag play --clock`` does: nodes started with
 ``use_sim_time`` follow the bag (a fleet bag recorded on simulated time plays 10 s per step at rate 1).
+``--keys DIR`` (the run's key folder) leaves out every ``EpisodeMetrics`` the run's sim did not sign
+(:mod:`qmacn_ros.bag.trusted`), each named on stderr.
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ from rosbags.interfaces import QosDurability
 
 from qmacn_ros.bag.reader import BagContents, BagReadError, RawMessage, read_bag
 from qmacn_ros.bag.timeline import PlaybackStats, Player, select, validate_rate
+from qmacn_ros.bag.trusted import without_untrusted_metrics
 from qmacn_ros.interface import topics as fleet_topics
+from qmacn_ros.interface.metrics_auth import MetricsCheck
 from qmacn_ros.nodes import qos as fleet_qos
 from qmacn_ros.nodes.clock import ClockPublisher, steady_timer
 from qmacn_ros.nodes.common import message_class
@@ -131,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
         metavar="S",
         help="wait up to S seconds for every topic to have a subscriber before playing",
     )
+    parser.add_argument("--keys", type=Path, metavar="DIR",
+                        help="the run's key folder: leave out the EpisodeMetrics its sim did not sign")
     parser.add_argument(
         "--delay",
         type=float,
@@ -143,7 +149,12 @@ def main(argv: list[str] | None = None) -> int:
         validate_rate(args.rate)
         if not (math.isfinite(args.clock) and args.clock >= 0):
             raise ValueError(f"clock: must be a frequency >= 0 Hz, got {args.clock}")
+        check = MetricsCheck.from_folder(args.keys) if args.keys is not None else None
         contents = read_bag(args.bag)
+        if check is not None:
+            contents, rejected = without_untrusted_metrics(contents, check.why_not)
+            for line in rejected:
+                print(f"qmacn-play: {line}", file=sys.stderr)
         topics = _topic_list(args.topics)
         select(contents.messages, topics)
     except (ValueError, BagReadError) as exc:

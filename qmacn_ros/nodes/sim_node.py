@@ -165,7 +165,7 @@ class SimNode(FleetNode):
 
     def _do_metrics(self, e: sim_effects.MetricsOut) -> None:
         stamp = time_msg(self.sim_time.ns(e.summary.episode, e.summary.steps))  # the episode's last state
-        self.metrics_pub.publish(convert.metrics_msg(stamp, e.summary))
+        self.metrics_pub.publish(self.auth.sign_metrics(convert.metrics_msg(stamp, e.summary)))
 
     def _do_finish(self, e: sim_effects.Finish) -> None:
         self.diagnostics.publish()  # the last report says "done"
