@@ -166,3 +166,18 @@ def test_old_metrics_bytes_read_as_todays_type_with_an_empty_signature():
         assert now.episode == was.episode and now.total_reward == was.total_reward
     with pytest.raises(Exception):  # noqa: B017 (bytes cut anywhere else still do not decode)
         deserialize(store, recorded[0].data[:-8], recorded[0].msgtype)
+
+
+def test_qmacn_play_leaves_out_what_its_keys_do_not_vouch_for(tmp_path, keys):
+    """The filter qmacn-play --keys applies before publishing (bag/trusted.py), and its usage error."""
+    from qmacn_ros.bag.trusted import without_untrusted_metrics
+    from qmacn_ros.nodes.play import main as play_main
+
+    write_run(tmp_path / "bag", _signed_run(keys))
+    contents = read_bag(tmp_path / "bag")
+    kept, lines = without_untrusted_metrics(contents, MetricsCheck.from_folder(keys).why_not)
+    assert len(kept.messages) == len(contents.messages) - 1
+    assert len(lines) == 1 and "bad signature" in lines[0]
+    metrics = [kept.decode(m) for m in kept.messages if m.topic == TOPIC_METRICS]
+    assert [m.episode for m in metrics] == [0, 1, 2] and all(np.isfinite(m.total_reward) for m in metrics)
+    assert play_main([str(tmp_path / "bag"), "--keys", str(tmp_path / "none")]) == 2
