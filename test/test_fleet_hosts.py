@@ -441,11 +441,14 @@ def test_under_loss_best_effort_views_thin_out_and_reliable_topics_deliver(tmp_p
 def test_link_flap_hovers_and_rejoins(tmp_path, namespaces_unchanged):
     """UAV 1's link down for 10 s: its moves time out (hover), its agent keeps running, it answers again.
 
-    A 3 s move timeout: only the flap, not a slow answer on a loaded machine, makes a move time out."""
+    A 3 s move timeout: only the flap, not a slow answer on a loaded machine, makes a move time out. The
+    flap starts 4 s after the sim saw every peer, so that the first parameters reach every agent before it
+    (a flap from 0 s can cover the whole start-up sync on a loaded machine: no step opens while the link is
+    down, and nothing times out), and steps of at least 0.2 s keep the 90 steps running through it."""
     out = tmp_path / "run"
     steps = 30
-    proc = _fleet(out, "--hosts", "--link-flap", "1:0-10", "--training", "1", "--inference", "2",
-                  "--max-steps", str(steps), "--no-analyze", move_timeout="3")
+    proc = _fleet(out, "--hosts", "--link-flap", "1:4-14", "--training", "1", "--inference", "2",
+                  "--max-steps", str(steps), "--step-period", "0.2", "--no-analyze", move_timeout="3")
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     flap_log = (out / "logs" / "flap_1.log").read_text()
     assert "link down" in flap_log and "link up" in flap_log
