@@ -564,7 +564,8 @@ def test_ctrl_c_removes_the_hosts(tmp_path, namespaces_unchanged):
     out = tmp_path / "run"
     env = dict(os.environ)
     env.pop("ROS_DOMAIN_ID", None)
-    proc = subprocess.Popen(["bash", str(FLEET), "--out", str(out), "--hosts", "--training", "50"],
+    proc = subprocess.Popen(["bash", str(FLEET), "--out", str(out), "--hosts", "--training", "50",
+                             "--agents-per-process", "1"],  # a host per UAV, as the count below expects
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
                             start_new_session=True, preexec_fn=interruptible)
     try:
