@@ -40,25 +40,40 @@ findings:
     table: paper
     claim: in the strong dual-noise env, QMACN w/ strong dual noise serves more users than ideal QMACN
   - question: At 1 update round per episode, do quantum actors beat beta_a-bounded MLP actors (MLP critic)?
-    experiment: Experiment 7
-    source: all_10k
-    table: controls
-    claim: quantum actors over MLP actors with bounded logits
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: quantum_vs_bounded_actors
+  - question: At 1 update round per episode, are quantum actors and beta_a-bounded MLP actors equivalent within 10 % (MLP critic)?
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: quantum_as_good_as_bounded_actors
+  - question: Does bounding the logits by beta_a lift MLP actors (MLP critic)?
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: bounding_lifts_mlp_actors
   - question: At 16 update rounds per episode, do quantum actors beat beta_a-bounded MLP actors (MLP critic)?
     experiment: Experiment 10
     source: schedule_10k/u16
     table: controls
     claim: quantum actors over MLP actors with bounded logits
   - question: Do quantum actors beat unbounded MLP actors (MLP critic)?
-    experiment: Experiment 7
-    source: all_10k
-    table: controls
-    claim: quantum actors over MLP actors, both with the MLP critic
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: quantum_vs_mlp_actors
   - question: Does the quantum critic beat the MLP critic (quantum actors)?
-    experiment: Experiment 7
-    source: all_10k
-    table: controls
-    claim: quantum critic over MLP critic, both with quantum actors
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: quantum_vs_mlp_critic
+  - question: Are the quantum and the MLP critic equivalent within 10 % (quantum actors)?
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: quantum_as_good_as_mlp_critic
   - question: Does a learned critic beat a constant baseline (quantum actors)?
     experiment: Experiment 7
     source: all_10k

@@ -74,7 +74,3 @@ sections:
     allow: ["55", "39", "104", "0.029"]
   - heading: "Experiment 12 "
     sources: [main_20seeds, all_10k/report.json, full_u4/report.json, schedule_10k, main_native_300/report.json]
-    # STALE, left for the process that rewrites this section (Experiment 12 is under way): the t-test Holm
-    # values of the claims table were taken over 6 claims; the rebuilt claims.json (7 claims) has 3.0e-10
-    # and 7.2e-09. Remove these (and the two table cells that hold them) when the section is rewritten.
-    allow: ["3.6e-10", "8.6e-09", "5.1e-11 / 3.6e-10", "1.4e-09 / 8.6e-09"]
