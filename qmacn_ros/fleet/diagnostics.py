@@ -337,16 +337,8 @@ class Reporter:
 
 # ------------------------------------------------------------------------------------------ gathering
 def sim_waits(loop: Any, now: float) -> tuple[float, float, int | None, bool]:
-    """What a :class:`~qmacn_ros.fleet.sim_loop.SimLoop` waits on (read from its bookkeeping): how long the
-    open sync point has waited (s, 0: none), how long backpressure has held the next step (s, 0: not), how
-    many states it is ahead of the recorder's last written one (None: no report), and whether the recorder
-    fell silent while behind (the sim then runs without backpressure)."""
-    rec, base = loop.recorder, loop._episode_base
-    ahead = (loop._states - base[rec.step[0]] - rec.step[1]
-             if rec is not None and rec.step is not None and rec.step[0] in base else None)
-    sync, held = loop._sync, loop._held_since
-    return (now - sync.started_at if sync is not None else 0.0, now - held if held is not None else 0.0,
-            ahead, loop._silence_logged)
+    """What a :class:`~qmacn_ros.fleet.sim_loop.SimLoop` waits on: :meth:`SimLoop.waits`."""
+    return loop.waits(now)
 
 
 def sim_health(loop: Any, now: float, rejected: int, before: SimHealth | None) -> SimHealth:

@@ -304,13 +304,25 @@ class SimLoop:
         self._try_open(now, fx)
 
     # ------------------------------------------------------------------ steps
-    def _held(self, now: float, fx: list) -> bool:
-        """Backpressure: the recorder is too far behind (and not silent for too long)."""
+    def states_ahead(self) -> int | None:
+        """How many states the sim is ahead of the recorder's last written one (None: no usable report)."""
         rec = self.recorder
         if rec is None or rec.step is None or rec.step[0] not in self._episode_base:
-            return False
-        written = self._episode_base[rec.step[0]] + rec.step[1]
-        if self._states - written <= self.s.max_steps_ahead:
+            return None
+        return self._states - (self._episode_base[rec.step[0]] + rec.step[1])
+
+    def waits(self, now: float) -> tuple[float, float, int | None, bool]:
+        """What the loop waits on at ``now``: how long the open sync point has waited (s, 0: none), how long
+        backpressure has held the next step (s, 0: not), :meth:`states_ahead`, and whether the recorder fell
+        silent while behind (the sim then runs without backpressure)."""
+        sync, held = self._sync, self._held_since
+        return (now - sync.started_at if sync is not None else 0.0, now - held if held is not None else 0.0,
+                self.states_ahead(), self._silence_logged)
+
+    def _held(self, now: float, fx: list) -> bool:
+        """Backpressure: the recorder is too far behind (and not silent for too long)."""
+        ahead = self.states_ahead()
+        if ahead is None or ahead <= self.s.max_steps_ahead:
             return False
         if now - self._recorder_seen_at >= self.s.recorder_timeout_s:
             if not self._silence_logged:
