@@ -32,7 +32,7 @@ setup(
             "recorder = qmacn_ros.nodes.recorder_node:main",
             "foxglove_bridge = qmacn_ros.nodes.foxglove_bridge:main",
             # tools (also on PATH after sourcing scripts/env.sh)
-            "qmacn-env-info = qmacn_ros.env.info:main",
+            "qmacn-env-info = qmacn_ros.experiments.env_info_cli:main",
             "qmacn-qasm = qmacn_ros.experiments.qasm_cli:main",
             "qmacn-hardware = qmacn_ros.experiments.hardware_cli:main",
             "qmacn-train = qmacn_ros.experiments.train_cli:main",

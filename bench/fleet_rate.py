@@ -18,10 +18,14 @@ one of the two rclpy executors the nodes offer (``executor`` parameter, docs/fle
   at start and, since #12, never runs more than ``max_steps_ahead`` steps ahead of what it wrote).
 
 ``--before DIR`` runs every fleet row a second time, interleaved, with the ``qmacn_ros`` package of
-another source tree (``git archive <commit> qmacn_ros config | tar -x -C DIR``; same messages), as rows
-marked ``(before)``: the speed before and after a change, in one run on one machine. Fleet nodes run as
-``python -m qmacn_ros.nodes.<node>_node`` with that tree first on ``PYTHONPATH`` and its
-``config/fleet.yaml``. Message authentication (#13) is off in every row (``-p authenticate:=false``)
+another source tree (``git archive <commit> qmacn_ros config | tar -x -C DIR``), as rows marked
+``(before)``: the speed before and after a change, in one run on one machine. Fleet nodes run as
+``python -m qmacn_ros.nodes.<node>_node`` in their tree's folder (``-m`` puts it first on ``sys.path``),
+with that tree's ``config/fleet.yaml`` and ``config/default.yaml`` (not the installed profile). A tree
+whose messages differ from today's (``Experience`` before #24) brings its own: ``DIR/install/qmacn_msgs``,
+built from its ``msg_defs`` (``colcon build --base-paths DIR/msg_defs --install-base DIR/install``), goes
+first on its rows' ``PYTHONPATH``, ``LD_LIBRARY_PATH`` and
+``AMENT_PREFIX_PATH``. Message authentication (#13) is off in every row (``-p authenticate:=false``)
 except the ``+ auth`` rows, the same fleets with authentication on (keys made by
 ``qmacn_ros.fleet.key_files.make_keys``): their ratio to the rows without is the cost of signing and checking.
 
@@ -150,8 +154,8 @@ def _die_with_parent() -> None:
     ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
-def _spawn(cmd: list[str], env: dict[str, str]) -> subprocess.Popen:
-    return subprocess.Popen(cmd, env=env, start_new_session=True, preexec_fn=_die_with_parent,
+def _spawn(cmd: list[str], env: dict[str, str], cwd: Path | None = None) -> subprocess.Popen:
+    return subprocess.Popen(cmd, env=env, cwd=cwd, start_new_session=True, preexec_fn=_die_with_parent,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
@@ -192,7 +196,8 @@ def run_echo(steps: int, domain: int, tmp: Path, kind: str) -> dict:
 
 
 def _node(role: str) -> list[str]:
-    """A fleet node as a module: the tree first on PYTHONPATH decides which code runs."""
+    """A fleet node as a module, run in its tree's folder: ``python -m`` puts the working directory first
+    on ``sys.path``, before ``PYTHONPATH``, so the folder decides which tree's code runs."""
     return [sys.executable, "-m", f"qmacn_ros.nodes.{role}_node"]
 
 
@@ -208,6 +213,18 @@ def _auth_args(auth: bool, tmp: Path) -> list[str]:
     return ["-p", "authenticate:=true", "-p", f"key_dir:={keys}"]
 
 
+def _own_messages(env: dict[str, str], code: Path) -> list[str]:
+    """``code``'s own build of qmacn_msgs (``code/install/qmacn_msgs``, a ``--before`` tree's), if it has
+    one: its libraries and prefix go first in ``env``; returns its Python folder for ``PYTHONPATH``."""
+    prefix = code / "install" / "qmacn_msgs"
+    if code == ROOT or not prefix.is_dir():
+        return []
+    for var, path in (("LD_LIBRARY_PATH", prefix / "lib"), ("AMENT_PREFIX_PATH", prefix)):
+        env[var] = os.pathsep.join([str(path), env.get(var, "")])
+    python = f"python{sys.version_info.major}.{sys.version_info.minor}"
+    return [str(prefix / "lib" / python / "site-packages")]
+
+
 def run_fleet(steps: int, domain: int, tmp: Path, kind: str, training: bool,
               echo_agents: bool = False, record: bool = False, code: Path = ROOT, auth: bool = False) -> dict:
     """sim + 4 agents (+ learner) on executor ``kind``: training episodes if ``training``, else inference.
@@ -216,20 +233,21 @@ def run_fleet(steps: int, domain: int, tmp: Path, kind: str, training: bool,
     ``record``: with the recorder. ``code``: the source tree whose ``qmacn_ros`` runs (``--before``).
     """
     env, summary = _env(domain), tmp / f"fleet_{int(training)}_{int(echo_agents)}_{int(record)}.json"
-    env["PYTHONPATH"] = os.pathsep.join([str(code), env.get("PYTHONPATH", "")])
+    env["PYTHONPATH"] = os.pathsep.join([str(code), *_own_messages(env, code), env.get("PYTHONPATH", "")])
     episodes = max(1, round(steps / STEPS_PER_EPISODE))
     max_steps = min(STEPS_PER_EPISODE, max(1, steps // episodes))
     params = ["--ros-args", "--params-file", str(code / "config" / "fleet.yaml"), "-p", f"executor:={kind}",
-              *_auth_args(auth, tmp)]
-    procs = [_spawn(_responder_cmd(m, kind) if echo_agents else
-                    [*_node("agent"), *params, "-r", f"__ns:=/fleet/uav_{m}", "-p", f"uav_id:={m}"], env)
-             for m in range(N_AGENTS)]
+              "-p", f"profile:={code / 'config' / 'default.yaml'}", *_auth_args(auth, tmp)]  # the tree's own
+    agents = [_responder_cmd(m, kind) if echo_agents else
+              [*_node("agent"), *params, "-r", f"__ns:=/fleet/uav_{m}", "-p", f"uav_id:={m}"]
+              for m in range(N_AGENTS)]
+    procs = [_spawn(cmd, env, code) for cmd in agents]
     if training:
-        procs.append(_spawn([*_node("learner"), *params, "-p", "learning_starts:=32"], env))
+        procs.append(_spawn([*_node("learner"), *params, "-p", "learning_starts:=32"], env, code))
     if record:
         bag = tmp / f"bag_{domain}_{time.monotonic_ns()}"
         procs.append(_spawn([*_node("recorder"), "--ros-args", "-p", f"bag_path:={bag}",
-                             "-p", f"n_uavs:={N_AGENTS}"], env))
+                             "-p", f"n_uavs:={N_AGENTS}"], env, code))
     sim_args = ["-p", f"wait_for_recorder:={str(record).lower()}",
                 "-p", f"training_episodes:={episodes if training else 0}",
                 "-p", f"inference_episodes:={0 if training else episodes}",
@@ -237,7 +255,7 @@ def run_fleet(steps: int, domain: int, tmp: Path, kind: str, training: bool,
                 "-p", f"summary_path:={summary}", "-p", f"wait_for_learner:={str(training).lower()}",
                 "-p", "publish_markers:=true"]
     try:
-        sim = subprocess.run([*_node("sim"), *params, *sim_args], env=env, timeout=600,
+        sim = subprocess.run([*_node("sim"), *params, *sim_args], env=env, cwd=code, timeout=600,
                              preexec_fn=_die_with_parent, capture_output=True,
                              text=True)
         if sim.returncode != 0 or not summary.exists():

@@ -28,9 +28,14 @@ weights do not change); fused fwd1 is the first forward after a weight update (m
 Expensive PennyLane combinations are skipped where noted (recorded as null with a reason).
 "stacked": the critics of R = 20 runs in one QuantumStack call (R x 32 samples), fwd+bwd, native,
 fused and fused-plain, with the floor of R x 32 samples, and one critic with R x 32 samples for comparison.
+"rounds": one CTDE update round (BatchedLearner.update, Algorithm 1 lines 13-17 for every UAV) of R = 1
+and R = 20 runs at |B| = 32 on the native kernel, the actors stepped one UAV at a time (per_agent, the
+path before issue 27) and as one fused stack (after), interleaved in one process, with the round's FLOP
+floor (per UAV: critic fwd+bwd and V(s') of |B| samples, actor fwd+bwd, per run). "at_32_and_1024"
+prints the native fwd+bwd / floor ratios at B = 32 and B = 1024 side by side with the rounds'.
 Prints a table and writes bench/results/qnn_throughput.json (with versions).
 
-    python bench/qnn_throughput.py [--config config/default.yaml] [--budget 0.5] [--quick]
+    python bench/qnn_throughput.py [--config config/default.yaml] [--budget 0.5] [--quick | --native-only]
 """
 
 from __future__ import annotations
@@ -191,6 +196,41 @@ def stacked_rows(make: Callable[[QNNConfig], QuantumNetwork], cfg: QNNConfig, ra
     return row
 
 
+def round_rows(config_path: str, rate: float, budget: float,
+               runs_list: tuple[int, ...] = (1, 20)) -> list[dict]:
+    """ms per update round (native kernel, |B| = 32), per-agent vs fused actors, and the round's floor."""
+    from qmacn_ros.env import EnvConfig, MobileAccessEnv
+    from qmacn_ros.learning.batched import BatchedLearner
+    from qmacn_ros.learning.config import TrainingConfig
+    from qmacn_ros.learning.ctde import CTDELearner
+    from qmacn_ros.learning.replay import Batch
+
+    env = MobileAccessEnv(load_section(config_path, "env", EnvConfig))
+    actor_cfg = on_kernel(load_section(config_path, "actor", QNNConfig), "native")
+    critic_cfg = on_kernel(load_section(config_path, "critic", QNNConfig), "native")
+    tc = dataclasses.replace(load_section(config_path, "training", TrainingConfig), reward_scale=1.0)
+    m, n, obs, state = env.n_uavs, tc.batch_size, env.obs_dim, env.state_dim
+    rows = []
+    for runs in runs_list:
+        learners = [CTDELearner([QuantumActor(actor_cfg, obs, env.n_actions) for _ in range(m)],
+                                QuantumCritic(critic_cfg, state), tc) for _ in range(runs)]
+        batches = [Batch(torch.rand(runs, n, state), torch.rand(runs, n, m, obs) * 2 - 1,
+                         torch.randint(0, env.n_actions, (runs, n, m)), torch.rand(runs, n),
+                         torch.rand(runs, n, state), torch.rand(runs, n, m, obs),
+                         torch.zeros(runs, n, dtype=torch.bool)) for _ in range(m)]
+        actor, critic = learners[0].actors[0], learners[0].critic
+        per_run = m * (4 * flops_forward(critic.ansatz, n) + 3 * flops_forward(actor.ansatz, n))
+        row = {"runs": runs, "uavs": m, "batch": n, "floor_s": runs * per_run / rate}
+        paths = {"per_agent": BatchedLearner(learners, fuse_actors=False),
+                 "fused": BatchedLearner(learners, fuse_actors=True)}
+        for _ in range(2):  # interleaved: before, after, before, after; the faster of each
+            for name, learner in paths.items():
+                t, _ = timed(lambda learner=learner, b=batches: learner.update(b), budget, max_reps=50)
+                row[f"{name}_s"] = min(t, row.get(f"{name}_s", t))
+        rows.append(row)
+    return rows
+
+
 def numpy_fn(net: QuantumNetwork, x: torch.Tensor):
     """The numpy single-input path (``expectations_numpy``, what the fleet's agents call), B = 1."""
     one = x[0].numpy()
@@ -263,7 +303,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--config", default=str(Path(__file__).resolve().parents[1] / "config" / "default.yaml"))
     p.add_argument("--budget", type=float, default=0.5, help="seconds per measurement")
-    p.add_argument("--quick", action="store_true", help="only fused, gates and pl-dq")
+    p.add_argument("--quick", action="store_true", help="only native, fused, gates and pl-dq")
+    p.add_argument("--native-only", action="store_true",
+                   help="only the native kernel's rows and the update rounds (no stacked row)")
     p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results" / "qnn_throughput.json"))
     args = p.parse_args(argv)
     torch.set_num_threads(1)
@@ -274,6 +316,8 @@ def main(argv: list[str] | None = None) -> int:
     sims = ["native", "fused", "fused-plain", "fused-ps", "gates", "pl-dq", "pl-dq-ps", "pl-lq-adj"]
     if args.quick:
         sims = ["native", "fused", "fused-plain", "gates", "pl-dq"]
+    if args.native_only:
+        sims = ["native"]
     rows = []
     for cname, (make, cfg) in build_circuits(args.config).items():
         net = make(on_kernel(cfg, "torch"))
@@ -321,10 +365,17 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(row)
             print_row(row, sims)
             sys.stdout.flush()
-    make, cfg = build_circuits(args.config)["critic"]
-    stacked = stacked_rows(make, cfg, rate, args.budget)
-    print("\ncritic fwd+bwd, ms: " + ", ".join(f"{k[:-2]} {v * 1e3:.3g}" for k, v in stacked.items()
-                                              if k.endswith("_s")))
+    stacked = {}
+    if not args.native_only:
+        make, cfg = build_circuits(args.config)["critic"]
+        stacked = stacked_rows(make, cfg, rate, args.budget)
+        print("\ncritic fwd+bwd, ms: " + ", ".join(f"{k[:-2]} {v * 1e3:.3g}" for k, v in stacked.items()
+                                                  if k.endswith("_s")))
+    rounds = round_rows(args.config, rate, args.budget)
+    side = side_by_side(rows, rounds)
+    print("\nnative fwd+bwd / FLOP floor:")
+    for key, value in side.items():
+        print(f"  {key:40s} {value:.3g}x")
     from importlib.metadata import version
 
     result = {
@@ -342,6 +393,8 @@ def main(argv: list[str] | None = None) -> int:
                  "the hand-written backward (FusedCircuit(adjoint=False)); vs_floor = fb time / floor_fb",
         "rows": rows,
         "stacked": stacked,
+        "rounds": rounds,
+        "at_32_and_1024": side,
         "vs_floor": [{"circuit": r["circuit"], "batch": r.get("batch", r.get("runs")),
                       "native_fb": r["native_fb_s"] / r["floor_fb_s"],
                       "fused_fb": r["fused_fb_s"] / r["floor_fb_s"],
@@ -355,6 +408,16 @@ def main(argv: list[str] | None = None) -> int:
     Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
     print(f"\nwrote {args.out}")
     return 0
+
+
+def side_by_side(rows: list[dict], rounds: list[dict]) -> dict[str, float]:
+    """native fwd+bwd / floor of the actor and critic at B = 32 and 1024, and of the update rounds."""
+    out = {f"{r['circuit']} B={r['batch']}": r["native_fb_s"] / r["floor_fb_s"]
+           for r in rows if r["circuit"] in ("actor", "critic") and r["batch"] in (32, 1024)}
+    for r in rounds:
+        for path in ("per_agent", "fused"):
+            out[f"round R={r['runs']} M={r['uavs']} |B|={r['batch']} {path}"] = r[f"{path}_s"] / r["floor_s"]
+    return out
 
 
 _HEADER_DONE = False

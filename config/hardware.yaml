@@ -13,7 +13,7 @@ eval:
   optimization_level: 3
   seed: 0
 cost:
-  profile: config/default.yaml
+  profiles: [config/default.yaml, config/scale16.yaml]   # each one's actor and critic (4 and 16 UAVs)
   devices: [fake_sherbrooke, fake_fez]
   shots: 1024
   optimization_level: 3

@@ -197,7 +197,7 @@ def synthetic_run(
                         np.zeros(3 * n_uavs, dtype=np.float32),
                         t == steps - 1,
                         False,
-                        *([""] if "profile_digest" in fields else []),
+                        *([""] if "env_digest" in fields else []),
                         *([np.zeros(0, dtype=np.uint8)] if "signature" in fields else []),
                     ),
                 )

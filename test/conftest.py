@@ -29,6 +29,10 @@ _domain_counter = itertools.count()
 
 def unique_domain_id() -> int:
     """A ROS domain id for this test, distinct across concurrent test processes and successive tests."""
+    shard, shards = int(os.environ.get("QMACN_TEST_SHARD", 0)), int(os.environ.get("QMACN_TEST_SHARDS", 1))
+    if shards > 1:  # scripts/test.sh --fast: each shard its own band of ids, so shards never share one
+        band = 100 // shards
+        return 1 + shard * band + next(_domain_counter) % band
     base = (os.getpid() * 7) % 90
     return 1 + (base + next(_domain_counter)) % 100
 

@@ -71,7 +71,7 @@ class Rogue:
                 uav_id=msg.uav_id, architecture=msg.architecture, values=array.array("f", values.tobytes()),
                 names=list(msg.names),
                 ranks=msg.ranks, shape_dims=msg.shape_dims, checksum=parameters.checksum(values),
-                profile_digest=msg.profile_digest, signature=msg.signature)  # the digest is no secret
+                env_digest=msg.env_digest, signature=msg.signature)  # the digest is no secret
             if own_signature:
                 fresh = bytes(msg.signature)[:16]  # the genuine stamp (run, learner's boot)
                 forged.signature = fresh + self.own_key.sign(signing.parameters_bytes(forged, fresh))
@@ -91,7 +91,7 @@ class Rogue:
         # an observation of a later step: an agent that took it would skip the real ones as stale
         self.obs_pubs[m].publish(Observation(episode=msg.episode, step=msg.step + 2, uav_id=m,
                                              values=msg.values, alive=True, explore=True, epsilon=1.0,
-                                             profile_digest=msg.profile_digest, signature=ROGUE_MARK))
+                                             env_digest=msg.env_digest, signature=ROGUE_MARK))
         self.sent["observations"] += 1
 
     def _on_experience(self, msg):
@@ -104,7 +104,7 @@ class Rogue:
                                         actions=msg.actions, reward=99.0, next_state=msg.next_state,
                                         next_observations=msg.next_observations,
                                         truncated=msg.truncated, terminated=msg.terminated,
-                                        profile_digest=msg.profile_digest,
+                                        env_digest=msg.env_digest,
                                         signature=msg.signature))
         self.sent["experiences"] += 1
 
@@ -228,23 +228,29 @@ class Replayer:
         self.sent["recorder_statuses"] += 1
 
 
-def main(argv: list[str]) -> int:
+def run_participant(make, name: str, argv: list[str]) -> int:
+    """``argv`` = N_UAVS OUT.json: spin ``make(node, n_uavs)`` (with a ``sent`` dict) on node ``name``,
+    print "<name> up", write ``sent`` to OUT.json on SIGINT or SIGTERM (oversized_participant's too)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
     n_uavs, out = int(argv[0]), argv[1]
     rclpy.init()
-    node = rclpy.create_node("rogue")
-    rogue = Rogue(node, n_uavs)
-    print("rogue up", flush=True)
+    node = rclpy.create_node(name)
+    participant = make(node, n_uavs)
+    print(f"{name} up", flush=True)
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         with open(out, "w") as f:
-            json.dump(rogue.sent, f)
+            json.dump(participant.sent, f)
     return 0
+
+
+def main(argv: list[str]) -> int:
+    return run_participant(Rogue, "rogue", argv)
 
 
 if __name__ == "__main__":

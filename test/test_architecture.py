@@ -3,14 +3,21 @@
 from __future__ import annotations
 
 import ast
+from functools import cache
 from pathlib import Path
 
 PACKAGE = Path(__file__).parents[1] / "qmacn_ros"
 ROS_ONLY = PACKAGE / "nodes"
 
 
+@cache
+def _tree(path: Path) -> ast.Module:
+    """The parsed module at ``path``, parsed once per session (every test here walks the whole package)."""
+    return ast.parse(path.read_text(), filename=str(path))
+
+
 def _imports(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text(), filename=str(path))
+    tree = _tree(path)
     names: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -41,7 +48,7 @@ ABOVE_THE_CORE = ("bag", "fleet", "nodes", "tools")  # bag and fleet use the cor
 
 def _qmacn_imports(path: Path) -> set[str]:
     """The first package level below qmacn_ros of every qmacn_ros import (also inside functions)."""
-    tree = ast.parse(path.read_text(), filename=str(path))
+    tree = _tree(path)
     names: set[str] = set()
     for node in ast.walk(tree):
         modules = []
@@ -76,7 +83,7 @@ def test_fleet_holds_no_command_line_or_root_only_code():
     """Operations tools (argument parsing, mains, network namespaces as root) live in qmacn_ros/tools/."""
     offenders = []
     for path in (PACKAGE / "fleet").rglob("*.py"):
-        tree = ast.parse(path.read_text(), filename=str(path))
+        tree = _tree(path)
         for node in ast.walk(tree):
             if (isinstance(node, ast.FunctionDef) and node.name == "main") or (
                     isinstance(node, ast.Attribute) and node.attr == "geteuid") or (
@@ -120,7 +127,7 @@ def _module_graph() -> dict[str, set[str]]:
         rel = path.relative_to(PACKAGE.parent).with_suffix("")
         module = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
         targets: set[str] = set()
-        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        for node in ast.walk(_tree(path)):
             if isinstance(node, ast.Import):
                 names = [alias.name for alias in node.names]
             elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:

@@ -25,10 +25,10 @@ def _tiny_episode(legacy: bool = False) -> list[tuple[str, int, object]]:
     uav = t["qmacn_msgs/msg/UavState"]
     users = t["qmacn_msgs/msg/UserStates"]
     exp_type = t["qmacn_msgs/msg/Experience"]
-    fields = {f.name for f in dataclasses.fields(exp_type)}  # newer definitions: profile_digest, signature
+    fields = {f.name for f in dataclasses.fields(exp_type)}  # newer definitions: env_digest, signature
 
     def exp(*values):
-        return exp_type(*values, *([""] if "profile_digest" in fields else []),
+        return exp_type(*values, *([""] if "env_digest" in fields else []),
                         *([np.zeros(0, np.uint8)] if "signature" in fields else []))
 
     residual = {0: (1000.0, 900.0), 1: (990.0, 880.0), 2: (970.0, 870.0)}

@@ -18,10 +18,17 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
+from qmacn_ros.bag import older
 from qmacn_ros.bag.analyze import main as analyze_main
 from qmacn_ros.bag.reader import read_bag
 from qmacn_ros.bag.repair import main as repair_main
-from qmacn_ros.bag.typestore import fleet_typestore, message_definition, text_type_hash
+from qmacn_ros.bag.typestore import (
+    SOURCE_MSG_DIR,
+    custom_types,
+    fleet_typestore,
+    message_definition,
+    text_type_hash,
+)
 from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
 from qmacn_ros.interface import topics
 
@@ -217,8 +224,56 @@ def test_an_old_bags_experiences_read_as_terminated_truncated():
         assert not hasattr(was, "truncated") and not hasattr(now, "done")
         assert (now.truncated, now.terminated) == (was.done, was.terminal)
         assert (now.episode, now.step, now.reward) == (was.episode, was.step, was.reward)
+        assert now.env_digest == was.profile_digest == older.field(was, "env_digest") == ""
         ends.append(now.terminated or now.truncated)
     assert ends == [False, False, False, True] * 2  # two training episodes of 4 steps
+
+
+def test_the_env_digest_of_messages_recorded_before_the_rename():
+    """Observation, Experience and ActorParameters held the environment digest as ``profile_digest``
+    before #24, in the place and of the type of today's ``env_digest``: bytes of the old definitions read as
+    today's types (what qmacn-play republishes) carry the same digest as ``env_digest`` and every other field
+    unchanged, and ``bag.older.field`` finds it by today's name in a message decoded with either."""
+    import numpy as np
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    names = ("Observation", "Experience", "ActorParameters")
+    old_store = get_typestore(Stores.ROS2_JAZZY)
+    old_types = dict(custom_types())
+    for name in names:
+        text = (SOURCE_MSG_DIR / f"{name}.msg").read_text()
+        assert text.count("\nstring env_digest ") == 1
+        old_types.update(get_types_from_msg(text.replace("\nstring env_digest ", "\nstring profile_digest "),
+                                            f"qmacn_msgs/msg/{name}"))
+    old_store.register(old_types)
+    t = old_store.types
+    header = t["std_msgs/msg/Header"](t["builtin_interfaces/msg/Time"](3, 4), "map")
+    f32, u8 = (lambda *v: np.array(v, np.float32)), (lambda *v: np.array(v, np.uint8))
+    digest, signature = "0123456789abcdef", u8(*range(48))
+    messages = {
+        "Observation": dict(header=header, episode=2, step=7, uav_id=1, values=f32(0.5, 1.5), alive=True,
+                            explore=False, epsilon=0.25),
+        "Experience": dict(header=header, episode=2, step=7, num_uavs=2, obs_dim=1, state=f32(1, 2),
+                           observations=f32(3, 4), actions=u8(0, 4), reward=0.75, next_state=f32(5, 6),
+                           next_observations=f32(7, 8), truncated=True, terminated=False),
+        "ActorParameters": dict(header=header, version=9, uav_id=1, architecture="qnn", values=f32(1, 2, 3),
+                                names=["w"], ranks=u8(1), shape_dims=np.array([3], np.uint32), checksum=77),
+    }
+    new_store = fleet_typestore()
+    for name, fields in messages.items():
+        msgtype = f"qmacn_msgs/msg/{name}"
+        was = t[msgtype](**fields, profile_digest=digest, signature=signature)
+        now = new_store.deserialize_cdr(old_store.serialize_cdr(was, msgtype), msgtype)
+        assert not hasattr(now, "profile_digest") and not hasattr(was, "env_digest")
+        assert now.env_digest == older.field(now, "env_digest") == older.field(was, "env_digest") == digest
+        for key, value in fields.items():
+            if key != "header":
+                assert np.array_equal(getattr(now, key), value), (name, key)
+        assert np.array_equal(now.signature, signature)
+        # today's type against the recorded one: the definitions differ (the type hash), the bytes do not
+        assert new_store.hash_rihs01(msgtype) != old_store.hash_rihs01(msgtype)
+        assert new_store.serialize_cdr(now, msgtype) == old_store.serialize_cdr(was, msgtype)
+    assert older.field(now, "no_such_field", "x") == "x"
 
 
 def test_compression_is_validated_and_zstd_is_smaller(tmp_path):

@@ -9,10 +9,11 @@ from pettingzoo.test import parallel_api_test
 
 from qmacn_ros.env import EnvConfig, MobileAccessEnv, with_noise
 from qmacn_ros.env.config import load_env_config
-from qmacn_ros.env.info import derived_figures, main
+from qmacn_ros.env.info import derived_figures
 from qmacn_ros.env.normalize import ObservationNormalizer, normalize_observations, normalize_state
 from qmacn_ros.env.pettingzoo_env import MobileAccessParallelEnv
 from qmacn_ros.env.placement import evaluate_placement, kmeans_placement, placement_reference
+from qmacn_ros.experiments.env_info_cli import main
 from qmacn_ros.schema import replace
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -56,6 +56,14 @@ def test_answers_come_from_the_named_claim(tmp_path: Path) -> None:
                        "0.02 (Holm over 2 (t and Wilcoxon: the larger)) | **equivalent** |")
 
 
+def test_a_claims_file_decided_by_the_t_test_quotes_its_t_p(tmp_path: Path) -> None:
+    results = _reports(tmp_path)
+    data = json.loads((results / "pre" / "claims.json").read_text())
+    (results / "pre" / "claims.json").write_text(json.dumps({"decision": "t", **data}))
+    b = answer(results, Finding("as good?", "Exp 11", "pre", "prestated", "eq"))
+    assert b.p_corrected == 0.01 and b.correction == "Holm over 2 (t)"
+
+
 def test_a_finding_that_names_no_single_claim_is_an_error(tmp_path: Path) -> None:
     results = _reports(tmp_path)
     with pytest.raises(ConfigError, match="0 claims"):

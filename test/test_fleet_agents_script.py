@@ -12,7 +12,7 @@ import subprocess
 import pytest
 from test_fleet_script import EXE, SCRIPT, alive, children, launch, sim_episodes, wait_for
 
-from qmacn_ros.interface.profile import SOURCE_PROFILE, load_config, profile_digest
+from qmacn_ros.interface.profile import SOURCE_PROFILE, env_digest, load_config
 from qmacn_ros.interface.scale import load_scaled
 
 pytestmark = pytest.mark.skipif(not EXE.exists(), reason="not set up: run scripts/setup.sh")
@@ -47,7 +47,7 @@ def test_grouped_agents_crash_restart_and_finish_with_a_complete_bag(tmp_path, r
     assert sorted(children(out)) == ["agent_2", "agents_0-1", "learner", "recorder", "sim"]
     written = load_config(out / "profile.yaml")  # what every node loaded: the written profile's digest
     assert written == load_scaled(SOURCE_PROFILE, 3, 8)
-    assert profile_digest(written.env) == profile_digest(load_scaled(SOURCE_PROFILE, 3, 8).env)
+    assert env_digest(written.env) == env_digest(load_scaled(SOURCE_PROFILE, 3, 8).env)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["episodes"] == 31 and summary["steps"] == 31 * 6
     assert summary["restarts_seen"].get("agent_0") == summary["restarts_seen"].get("agent_1") == 1

@@ -43,7 +43,7 @@ def _params(version=3, uav_id=1, seed=0):
     values = np.random.default_rng(seed).normal(size=12).astype(np.float32)
     return SimpleNamespace(version=version, uav_id=uav_id, architecture="quantum-actor:qubits=3,layers=1",
                            values=values, names=["w", "b"], ranks=bytes([2, 1]), shape_dims=[2, 4, 4],
-                           checksum=zlib.crc32(values.astype("<f4").tobytes()), profile_digest="0123abcd",
+                           checksum=zlib.crc32(values.astype("<f4").tobytes()), env_digest="0123abcd",
                            signature=b"")
 
 
@@ -55,7 +55,7 @@ def _move(uav_id=1, episode=2, step=7):
 
 def _observation(uav_id=1):
     return SimpleNamespace(episode=2, step=7, uav_id=uav_id, values=np.arange(6, dtype=np.float32) * 10.5,
-                           alive=True, explore=True, epsilon=0.25, profile_digest="0123abcd", signature=b"")
+                           alive=True, explore=True, epsilon=0.25, env_digest="0123abcd", signature=b"")
 
 
 def _experience(seed=0):
@@ -66,7 +66,7 @@ def _experience(seed=0):
                            actions=bytes([0, 4, 2]), reward=1.5, next_state=rng.random(12, dtype=np.float32),
                            next_observations=rng.random(18, dtype=np.float32),
                            truncated=False, terminated=False,
-                           profile_digest="0123abcd", signature=b"")
+                           env_digest="0123abcd", signature=b"")
 
 
 def _raw_private(path):
@@ -268,7 +268,7 @@ def test_tampered_experience_and_observation_rejected(keys):
     agent, sim, learner, _ = _guards(keys)
     e = sim.sign_experience(_experience())
     for field, value in (("reward", 9.0), ("step", 6), ("truncated", True), ("terminated", True),
-                         ("actions", bytes([1, 4, 2])), ("profile_digest", "ffff0000")):
+                         ("actions", bytes([1, 4, 2])), ("env_digest", "ffff0000")):
         bad = copy.deepcopy(e)
         setattr(bad, field, value)
         assert not learner.accept_experience(bad), field
@@ -277,7 +277,7 @@ def test_tampered_experience_and_observation_rejected(keys):
     bad.next_state[3] += 1.0
     assert not learner.accept_experience(bad)
     o = sim.sign_observation(_observation())
-    for field, value in (("epsilon", 0.5), ("alive", False), ("step", 99), ("profile_digest", "ffff0000")):
+    for field, value in (("epsilon", 0.5), ("alive", False), ("step", 99), ("env_digest", "ffff0000")):
         bad = copy.deepcopy(o)
         setattr(bad, field, value)
         assert not agent.accept_observation(bad), field

@@ -25,31 +25,38 @@ pytestmark = [pytest.mark.processes,
               pytest.mark.skipif(not (EXE / "sim").exists(), reason="not set up: run scripts/setup.sh")]
 
 
-def _fleet(out: Path, domain: int) -> dict:
+def fleet_run(out: Path, domain: int, *extra: str, timeout_s: float = 400) -> dict:
+    """fleet.sh's summary of a seeded run (``extra``: more options; test_fleet_oversized_script's too)."""
     # 4 x 45 = 180 transitions: the learner trains after episode 3, the inference episode flies v2
     proc = subprocess.run(["bash", str(FLEET), "--out", str(out), "--domain-id", str(domain),
                            "--training", "4", "--inference", "1", "--max-steps", "45", "--seed", "3",
-                           "--move-timeout", "5", "--no-analyze"],
-                          capture_output=True, text=True, timeout=400)
+                           "--move-timeout", "5", "--no-analyze", *extra],
+                          capture_output=True, text=True, timeout=timeout_s)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return json.loads((out / "summary.json").read_text())
 
 
-def test_rogue_beside_fleet_sh_changes_nothing(tmp_path):
-    domain = 201 + os.getpid() % 30
-    clean = _fleet(tmp_path / "clean", domain)
+def clean_and_attacked(tmp_path: Path, domain: int, participant: Path, up: str, *extra: str,
+                       timeout_s: float = 400) -> tuple[dict, dict, dict]:
+    """The summaries of a clean fleet_run and of one beside ``participant`` (a script run as
+    ``participant 4 OUT.json`` that prints ``up`` once ready), and what the participant sent."""
+    clean = fleet_run(tmp_path / "clean", domain, *extra, timeout_s=timeout_s)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     env.pop("ROS_LOCALHOST_ONLY", None)
-    sent_file = tmp_path / "rogue.json"
-    rogue = subprocess.Popen([sys.executable, str(ROGUE), "4", str(sent_file)], env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    sent_file = tmp_path / "participant.json"
+    proc = subprocess.Popen([sys.executable, str(participant), "4", str(sent_file)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        assert rogue.stdout.readline().strip() == "rogue up"
-        attacked = _fleet(tmp_path / "attacked", domain)
+        assert proc.stdout.readline().strip() == up
+        attacked = fleet_run(tmp_path / "attacked", domain, *extra, timeout_s=timeout_s)
     finally:
-        rogue.send_signal(signal.SIGINT)
-        rogue.wait(timeout=30)
-    sent = json.loads(sent_file.read_text())
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    return clean, attacked, json.loads(sent_file.read_text())
+
+
+def test_rogue_beside_fleet_sh_changes_nothing(tmp_path):
+    clean, attacked, sent = clean_and_attacked(tmp_path, 201 + os.getpid() % 30, ROGUE, "rogue up")
     assert sent["moves"] > 0 and sent["parameters"] > 0 and sent["experiences"] > 0, sent
     assert attacked["per_episode"] == clean["per_episode"]
     assert [e["policy_version"] for e in clean["per_episode"]] == [1, 1, 1, 1, 2]

@@ -72,6 +72,14 @@ def test_sim_rates_and_news_are_of_the_window_since_the_report_before():
     assert dict(first.values)["steps/s"] == "0" and first.level == d.OK
 
 
+def test_sim_lists_its_rejections_by_reason():
+    """The admission's reasons (#26 item 3) beside the authentication's, as the agents list theirs."""
+    now = sim_health(rejected=3, rejected_by_reason={"size_limit": 2, "auth_bad_signature": 1})
+    values = dict(by_name(d.judge_sim(now, None, SIM))["sim: lockstep"].values)
+    assert values["rejected messages"] == "3"
+    assert values["rejected: size_limit"] == "2" and values["rejected: auth_bad_signature"] == "1"
+
+
 def test_sync_and_backpressure_levels_follow_their_thresholds():
     statuses = by_name(d.judge_sim(sim_health(sync_waited_s=9.0, sync_missing=("agents [1] on v3",)), None,
                                    SIM))

@@ -40,7 +40,7 @@ def _move(episode=1, step=4):
 
 def _observation(episode=1, step=4):
     return SimpleNamespace(episode=episode, step=step, uav_id=1, values=np.arange(5, dtype=np.float32),
-                           alive=True, explore=False, epsilon=0.0, profile_digest="ab", signature=b"")
+                           alive=True, explore=False, epsilon=0.0, env_digest="ab", signature=b"")
 
 
 def _experience(episode=1, step=4):
@@ -48,12 +48,12 @@ def _experience(episode=1, step=4):
                            state=np.ones(4, np.float32),
                            observations=np.ones(10, np.float32), actions=bytes([1, 2]), reward=0.5,
                            next_state=np.ones(4, np.float32), next_observations=np.ones(10, np.float32),
-                           truncated=False, terminated=False, profile_digest="ab", signature=b"")
+                           truncated=False, terminated=False, env_digest="ab", signature=b"")
 
 
 def _params(version=2):
     return SimpleNamespace(version=version, uav_id=1, architecture="a", values=np.ones(3, np.float32),
-                           names=["w"], ranks=bytes([1]), shape_dims=[3], checksum=1, profile_digest="ab",
+                           names=["w"], ranks=bytes([1]), shape_dims=[3], checksum=1, env_digest="ab",
                            signature=b"")
 
 

@@ -13,7 +13,7 @@ from qmacn_ros.fleet.groups import (
     process_name,
     uav_of_host,
 )
-from qmacn_ros.interface.profile import SOURCE_PROFILE, load_config, profile_digest
+from qmacn_ros.interface.profile import SOURCE_PROFILE, env_digest, load_config
 from qmacn_ros.interface.scale import load_scaled
 from qmacn_ros.schema import ConfigError
 from qmacn_ros.tools import fleet_layout, hosts
@@ -68,7 +68,7 @@ def test_fleet_layout_prints_processes_and_writes_the_scaled_profile(tmp_path, c
                               "--agents-per-process", "4"]) == 0
     assert capsys.readouterr().out.splitlines() == ["6 4", "agents_0-3 0-3", "agents_4-5 4-5"]
     assert load_config(written) == load_scaled(SOURCE_PROFILE, 6, 40)
-    assert profile_digest(load_config(written).env) == profile_digest(load_scaled(SOURCE_PROFILE, 6, 40).env)
+    assert env_digest(load_config(written).env) == env_digest(load_scaled(SOURCE_PROFILE, 6, 40).env)
     assert fleet_layout.main(["--uavs", "65", "--write", str(tmp_path / "x.yaml")]) == 2
     assert "env.world.n_uavs: must be <= 64, got 65 (--uavs)" in capsys.readouterr().err
     assert not (tmp_path / "x.yaml").exists()

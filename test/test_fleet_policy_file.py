@@ -13,7 +13,7 @@ from fleet_profile import N_UAVS, ROOT, write_small_profile
 from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.fleet import packing
 from qmacn_ros.interface import parameters, policy_file
-from qmacn_ros.interface.profile import config_dict, load_config, profile_digest
+from qmacn_ros.interface.profile import config_dict, env_digest, load_config
 from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 from qmacn_ros.learning.checkpoint import checkpoint_dict, save_checkpoint
 from qmacn_ros.learning.ctde import CTDELearner
@@ -71,7 +71,7 @@ def test_export_keeps_the_actors_and_where_they_came_from(tmp_path, small):
     assert src["checkpoint_sha256"] == policy_file.file_sha256(final)
     assert src["profile_digest"] == policy_file.config_digest(config_dict(load_config(small)))
     assert src["env_digest"] == policy_file.env_digest(config_dict(load_config(small)))
-    assert src["env_digest"] == profile_digest(load_config(small).env)  # the one env digest the nodes send
+    assert src["env_digest"] == env_digest(load_config(small).env)  # the one env digest the nodes send
     assert body["architecture"]["actors"] == [a.architecture() for a in trained]
     with pytest.raises(ValueError, match="is a policy file already"):
         policy_file.export_policy(out, tmp_path / "again.pt")

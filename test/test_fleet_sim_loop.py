@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from fleet_profile import N_UAVS, STEPS
@@ -13,9 +15,9 @@ from qmacn_ros.fleet.guard import Guard
 from qmacn_ros.fleet.peers import Peers
 from qmacn_ros.fleet.settings import SimSettings
 from qmacn_ros.fleet.sim_effects import ExperienceOut
-from qmacn_ros.fleet.sim_loop import DONE, RUNNING, SYNCING, WAITING, SimLoop
+from qmacn_ros.fleet.sim_loop import DONE, DRAINING, RUNNING, SYNCING, WAITING, SimLoop
 from qmacn_ros.interface import topics
-from qmacn_ros.interface.profile import profile_digest
+from qmacn_ros.interface.profile import env_digest
 from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import ConfigError, build, load_section
@@ -309,9 +311,10 @@ def test_from_profile_builds_the_env_the_training_section_and_checks_the_depths(
     assert loop.env.config == ref.env.config and loop.training == ref.training
     first, again = (x.env.reset(episode_seeds=[5]).observations for x in (loop, ref))
     np.testing.assert_array_equal(first, again)
-    assert loop.profile_digest == profile_digest(load_env_config(str(profile)))
+    assert loop.env_digest == env_digest(load_env_config(str(profile)))
     assert loop.tick_period_s == 0.05 and make_loop(profile, move_timeout_s=0.1).tick_period_s == 0.025
-    monkeypatch.setattr(topics, "UAV_STATES_DEPTH", 100)  # 52 steps of 3 UAVs do not fit
+    monkeypatch.setattr(topics, "UAV_STATES", dataclasses.replace(topics.UAV_STATES, depth=100, steps=0))
+    # 52 steps of 3 UAVs do not fit 100
     with pytest.raises(ConfigError, match=r"sim\.max_steps_ahead: 50 steps of 3 UavState"):
         SimLoop.from_profile(profile, build(SimSettings, {**values, "max_steps_ahead": 50}, "sim"))
 
@@ -363,3 +366,34 @@ def test_backpressure_holds_each_step_at_most_recorder_timeout_s(profile):
     assert kinds(fx) == ["Log", "OpenStep", "Views"] and "recorder_timeout_s" in fx[0].text
     stats = loop.statistics(2.2)
     assert stats["backpressure_timeouts"] == 1 and stats["backpressure_wait_s"] == pytest.approx(2.0)
+
+
+def test_after_the_last_state_the_sim_waits_for_the_recorder_to_write_it(profile):
+    """Draining: the last step played, Finish comes only once the recorder reports the last state written
+    (or after recorder_timeout_s of no progress, logged and counted); the run's wall time ends at the
+    last step, not after the wait."""
+    loop, _ = started(profile, max_steps_ahead=50, recorder_timeout_s=5.0, training_episodes=0)
+    loop.on_recorder_status(0.0, RecorderStatus(5, True, (0, 0)))
+    for _k in range(STEPS):
+        fx = answer(loop, 0.1)
+    assert "Finish" not in kinds(fx) and "MetricsOut" in kinds(fx) and loop.phase == DRAINING
+    assert loop.on_recorder_status(0.5, RecorderStatus(5, True, (0, STEPS - 1))) == []  # one state short
+    assert loop.tick(0.6) == [] and loop.phase == DRAINING
+    assert kinds(loop.on_recorder_status(0.7, RecorderStatus(5, True, (0, STEPS)))) == ["Finish"]
+    stats = loop.statistics(9.0)
+    assert loop.phase == DONE and stats["wall_s"] == pytest.approx(0.1) and stats["final_drain_s"] == 0.6
+    assert stats["backpressure_timeouts"] == 0
+
+    stuck, _ = started(profile, max_steps_ahead=50, recorder_timeout_s=5.0, training_episodes=0)
+    stuck.on_recorder_status(0.0, RecorderStatus(5, True, (0, 0)))
+    for _k in range(STEPS):
+        answer(stuck, 0.1)
+    assert stuck.on_recorder_status(4.0, RecorderStatus(5, True, (0, 1))) == [] and stuck.tick(5.0) == []
+    fx = stuck.tick(5.1)  # reporting, but no nearer the end for recorder_timeout_s: finish anyway
+    assert kinds(fx) == ["Log", "Finish"] and f"{STEPS - 1} states behind" in fx[0].text
+    assert stuck.statistics(6.0)["backpressure_timeouts"] == 1
+
+    unrecorded, _ = started(profile, training_episodes=0)  # no recorder reports: nothing to wait for
+    for _k in range(STEPS):
+        fx = answer(unrecorded, 0.1)
+    assert kinds(fx)[-1] == "Finish" and unrecorded.phase == DONE

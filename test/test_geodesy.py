@@ -19,7 +19,7 @@ from qmacn_ros.interface.geodesy import (
     geodetic_to_ecef,
     geodetic_to_enu,
 )
-from qmacn_ros.interface.profile import config_dict, load_config, profile_digest
+from qmacn_ros.interface.profile import config_dict, env_digest, load_config
 from qmacn_ros.schema import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -95,7 +95,7 @@ def test_the_profile_section_is_validated_and_outside_the_digests(tmp_path):
     moved.write_text(yaml.safe_dump(data))
     other = load_config(moved)
     assert other.geodetic_origin == GeodeticOrigin(-33.9, 151.2, 58.0)
-    assert profile_digest(other.env) == profile_digest(default.env)
+    assert env_digest(other.env) == env_digest(default.env)
     assert config_dict(other) == config_dict(default) and "geodetic_origin" not in config_dict(other)
     for key, bad in (("latitude_deg", 90.5), ("longitude_deg", -181.0), ("altitude_m", "high")):
         data["geodetic_origin"] = {key: bad}

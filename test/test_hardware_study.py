@@ -12,6 +12,7 @@ from qmacn_ros.experiments import hardware_cli, hardware_cost, hardware_eval
 from qmacn_ros.experiments.hardware_config import HardwareConfig, HardwareCostConfig, HardwareEvalConfig
 from qmacn_ros.experiments.hardware_policies import load_fleet
 from qmacn_ros.experiments.rollout import evaluate
+from qmacn_ros.quantum import QNNConfig, QuantumActor
 from qmacn_ros.quantum.devices import EngineBackend
 from qmacn_ros.schema import ConfigError, build, load_yaml
 from qmacn_ros.seeding import EVAL_ACTION, EVAL_EPISODE, derive_seed
@@ -70,6 +71,20 @@ def test_the_exact_backend_replays_the_offline_evaluation_and_losses_are_paired(
     assert across[1]["mean_support_rate_loss"]["ci95"] == pytest.approx(0.0)
 
 
+def test_a_native_kernel_actor_gets_engine_noise_like_an_auto_one():
+    """Experiment 12's checkpoints say kernel: native, which simulates no noise: the noisy twin runs on
+    the kernel auto picks (torch for noise) with the same weights."""
+    actors = {}
+    for kernel in ("native", "auto"):
+        torch.manual_seed(3)
+        actors[kernel] = QuantumActor(QNNConfig(qubits=4, layers=2, kernel=kernel), 7, 5)
+    x = np.random.default_rng(0).uniform(-1, 1, (3, 7))
+    noisy = {k: EngineBackend("p", {"depolarizing": 0.01}).expectations(a, x) for k, a in actors.items()}
+    np.testing.assert_allclose(noisy["native"], noisy["auto"], atol=1e-6)
+    exact = EngineBackend("exact").expectations(actors["native"], x)
+    assert np.abs(noisy["native"]).sum() < np.abs(exact).sum()   # depolarizing contracts <O> towards 0
+
+
 def test_eval_cli_writes_json_table_and_figure(tmp_path):
     out = tmp_path / "hw"
     code = hardware_cli.main(["eval", "--episodes", "1", "--out", str(out), "--backend", "exact",
@@ -83,13 +98,73 @@ def test_eval_cli_writes_json_table_and_figure(tmp_path):
     assert hardware_cli.main(["eval", "--out", str(out), "--policy", str(tmp_path / "none.pt")]) == 2
 
 
+def test_eval_resume_writes_one_file_per_policy_and_does_not_run_it_again(tmp_path, monkeypatch):
+    out = tmp_path / "hw"
+    args = ["eval", "--episodes", "1", "--out", str(out), "--backend", "exact", "--backend", "readout r=0.03",
+            "--resume"]
+    assert hardware_cli.main(args) == 0
+    part = out / "policies" / "seed202.json"
+    first = json.loads((out / "eval.json").read_text())
+    assert json.loads(part.read_text())["policy"] == first["policies"][0]
+
+    def no_run(*_args):
+        raise AssertionError("a finished policy was evaluated again")
+
+    monkeypatch.setattr(hardware_cli, "evaluate_policy", no_run)
+    (out / "eval.json").unlink()
+    assert hardware_cli.main(args) == 0   # rebuilt from the part alone
+    assert json.loads((out / "eval.json").read_text()) == first
+    assert hardware_cli.main([*args[:2], "2", *args[3:]]) == 2   # 2 episodes: another study's file
+    assert hardware_cli.main([*args, "--policy", SHIPPED, "--policy", SHIPPED]) == 2   # one seed twice
+
+
 def test_cost_counts_follow_the_parameter_shift_rules_of_the_default_profile():
-    shape, nets = hardware_cost.executions(HardwareCostConfig())
+    shape, nets = hardware_cost.executions(HardwareCostConfig(), "config/default.yaml")
     # actor: 6 blocks x (4 U3 x 3 angles x 2 + 4 CU3 x (2 + 2 + 4)) = 336; critic: 50 blocks x 56 = 2800
     assert (shape["actor_shifted_circuits"], shape["critic_shifted_circuits"]) == (336, 2800)
     assert shape["per_decision"] == {"actor": 1} and shape["per_fleet_step"] == {"actor": 4}
     assert shape["per_update_round"] == {"critic": 4 * (2 * 32 + 32 * 2800), "actor": 4 * (32 + 32 * 336)}
     assert nets["critic"].num_parameters() == 1200
+
+
+def test_the_16_uav_profile_costs_what_its_larger_inputs_imply():
+    """Derived from the shapes alone: 4 qubits read 4 inputs per block; a block has 24 angles (4 U3 + 4
+    CU3) and 56 shifted circuits. M = 16, N = 100: observation 2 + M + 1 = 19 -> 5 blocks x 3 layers; state
+    2 M N = 3200 -> 800 blocks x 1 layer, 16 x the default's 2 x 4 x 25 = 200 (50 blocks)."""
+    config = HardwareCostConfig(profiles=("config/default.yaml", "config/scale16.yaml"))
+    base, _ = hardware_cost.executions(config, "config/default.yaml")
+    big, nets = hardware_cost.executions(config, "config/scale16.yaml")
+    assert (big["actor_parameters"], big["actor_shifted_circuits"]) == (15 * 24, 15 * 56)
+    assert (big["critic_parameters"], big["critic_shifted_circuits"]) == (800 * 24, 800 * 56)
+    assert big["critic_parameters"] == 16 * base["critic_parameters"]   # the state grows with M x N
+    assert nets["critic"].input_dim == 16 * 200 and nets["actor"].input_dim == 19
+    assert big["per_fleet_step"] == {"actor": 16}
+    # per_agent: M mini-batches, each 2|B| values and |B| x K_c shifted critics, |B| (1 + K_a) actor runs
+    assert big["per_update_round"] == {"critic": 16 * 32 * (2 + 800 * 56), "actor": 16 * 32 * (1 + 15 * 56)}
+    ratio = big["per_update_round"]["critic"] / base["per_update_round"]["critic"]
+    assert ratio == pytest.approx(4 * (2 + 44800) / (2 + 2800))   # ~64: 4 x the batches, 16 x the shifts
+    with pytest.raises(ConfigError, match=r"cost\.profiles"):
+        build(HardwareCostConfig, {"profiles": []}, "cost")
+
+
+def test_cost_markdown_has_a_row_per_profile_device_and_unit():
+    circuit = {"processor": "Eagle r3", "two_qubit_gate": "ecr", "qubits_used": 4, "depth": 9,
+               "two_qubit_gates": 3, "two_qubit_depth": 3, "one_qubit_pulses": 5, "virtual_rz": 2,
+               "duration_s": 1e-5, "readout_s": 1e-6, "rep_delay_s": 2.5e-4}
+    totals = {"executions": 1, "shots": 8, "two_qubit_gates_per_shot_sum": 3, "circuit_time_s": 1e-4,
+              "device_time_s": 2e-3}
+    profiles = []
+    for path, m in (("config/default.yaml", 4), ("config/scale16.yaml", 16)):
+        shape, _ = hardware_cost.executions(HardwareCostConfig(), path)
+        assert shape["n_uavs"] == m
+        device = {"device": "fake_sherbrooke", "circuits": {"actor": circuit, "critic": circuit},
+                  "totals": {u: totals for u in ("per_decision", "per_fleet_step", "per_update_round")}}
+        profiles.append({"counts": shape, "devices": [device]})
+    text = hardware_cost.markdown({"config": {"shots": 8, "optimization_level": 3, "seed": 0},
+                                   "profiles": profiles})
+    for label in ("default (M = 4)", "scale16 (M = 16)"):
+        assert sum(line.startswith(f"| {label} | fake_sherbrooke") for line in text.splitlines()) == 2 + 3
+    assert "critic 22,938,624" in text   # 16 x 32 x (2 + 44,800), written out for the 16-UAV profile
 
 
 def test_write_section_replaces_only_the_generated_block(tmp_path):
@@ -108,3 +183,11 @@ def test_the_shot_study_config_gives_exact_and_one_backend_per_shot_count():
     assert names == ["exact", "shots S=16", "shots S=64", "shots S=256", "shots S=1024", "shots S=8192"]
     with pytest.raises(ConfigError, match=r"eval\.shots_sweep"):
         build(HardwareConfig, {"eval": {"shots_sweep": [0]}}, "")
+
+
+def test_the_20_seed_device_study_config_gives_the_stated_backends():
+    config = build(HardwareConfig, load_yaml("config/hardware_20seeds.yaml"), "").eval
+    names = [b.name for b in hardware_eval.backends(config)]
+    assert names == ["exact", "shots S=1024", "depolarizing p=0.003", "depolarizing p=0.01", "readout r=0.03",
+                     "fake_sherbrooke", "fake_fez"]
+    assert config.episodes == config.batch and config.idle_noise

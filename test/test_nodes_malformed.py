@@ -16,8 +16,9 @@ from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noq
 from qmacn_ros.env.config import load_env_config  # noqa: E402
 from qmacn_ros.fleet import auth, guard, lockstep, packing, signing  # noqa: E402
 from qmacn_ros.interface import parameters  # noqa: E402
+from qmacn_ros.interface.cdr import SHAPE_LIMIT  # noqa: E402
 from qmacn_ros.interface.malformed import PROFILE_MISMATCH  # noqa: E402
-from qmacn_ros.interface.profile import profile_digest  # noqa: E402
+from qmacn_ros.interface.profile import env_digest  # noqa: E402
 from qmacn_ros.nodes import convert, qos  # noqa: E402
 from qmacn_ros.schema import ConfigError  # noqa: E402
 
@@ -79,7 +80,7 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
 
     def obs(values=good, uav_id=1, step=0, explore=True, epsilon=0.1, digest=agent.digest):
         msg = convert.observation_msg(tap.get_clock().now().to_msg(), 0, step, uav_id, values, True, explore,
-                                      epsilon, profile_digest=digest)
+                                      epsilon, env_digest=digest)
         fresh = SIM_SIGNER.stamp()
         msg.signature = fresh + signing.hmac_tag(SIM_SIGNER.uav_keys[1],  # agent 1's key
                                                  signing.observation_bytes(msg, fresh))
@@ -100,8 +101,8 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
     assert ros.spin_until(lambda: agent.drops["stale_step"] == 1)
     assert agent.answered == 1
 
-    assert agent.digest == learner.loop.profile_digest == profile_digest(load_env_config(profile))
-    packet = packing.pack(learner.learner.actors[1], uav_id=1, version=7, profile_digest=agent.digest)
+    assert agent.digest == learner.loop.env_digest == env_digest(load_env_config(profile))
+    packet = packing.pack(learner.learner.actors[1], uav_id=1, version=7, env_digest=agent.digest)
     msg = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
     bad_length = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
     bad_length.values = array.array("f", packet.values[:-1].tobytes())
@@ -111,18 +112,20 @@ def test_agent_drops_bad_observations_and_parameters(ros, profile):
     bad_arch = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
     bad_arch.architecture = "quantum-actor:qubits=9"
     bad_ranks = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
-    bad_ranks.ranks = array.array("B", [1, 1])
+    bad_ranks.ranks = array.array("B", [r + (i == 0) for i, r in enumerate(packet.layout.ranks)])
+    extra_rank = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
+    extra_rank.ranks = array.array("B", [*packet.layout.ranks, 1])  # more tensors than the actor has: unread
     nan_values = packet.values.copy()
     nan_values[0] = np.nan
     bad_nan = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
     bad_nan.values = array.array("f", nan_values.tobytes())
     bad_nan.checksum = parameters.checksum(nan_values)
     bad_profile = convert.parameters_msg(tap.get_clock().now().to_msg(), packet)
-    bad_profile.profile_digest = "another profile"  # a learner started with another profile
+    bad_profile.env_digest = "another profile"  # a learner started with another profile
     reasons = [parameters.WRONG_LENGTH, parameters.WRONG_CHECKSUM, parameters.WRONG_ARCHITECTURE,
-               parameters.WRONG_SHAPE, parameters.NOT_FINITE, parameters.WRONG_PROFILE]
-    for bad, reason in zip((bad_length, bad_checksum, bad_arch, bad_ranks, bad_nan, bad_profile), reasons,
-                           strict=True):
+               parameters.WRONG_SHAPE, parameters.NOT_FINITE, parameters.WRONG_PROFILE, SHAPE_LIMIT]
+    for bad, reason in zip((bad_length, bad_checksum, bad_arch, bad_ranks, bad_nan, bad_profile, extra_rank),
+                           reasons, strict=True):
         par_pub.publish(LEARNER_SIGNER.sign_parameters(bad))  # one at a time: the topic keeps the last M
         assert ros.spin_until(lambda reason=reason: agent.drops[reason] == 1), (reason, agent.drops.as_dict())
     obs(step=6)
@@ -146,10 +149,10 @@ def test_learner_drops_bad_experiences(ros, profile):
     observations = rng.random((N_UAVS, OBS_DIM)) * 100
 
     def exp(step=0, state=state, observations=observations, actions=(0, 1, 2), reward=0.5,
-            digest=learner.loop.profile_digest):
+            digest=learner.loop.env_digest):
         pub.publish(SIM_SIGNER.sign_experience(convert.experience_msg(
             tap.get_clock().now().to_msg(), 0, step, state, observations, np.asarray(actions), reward, state,
-            observations, False, False, profile_digest=digest)))
+            observations, False, False, env_digest=digest)))
 
     exp(state=state[:-1])
     exp(observations=observations[:2])

@@ -190,3 +190,24 @@ def test_claims_on_run_folders_section_and_json(tmp_path: Path) -> None:
     data = json.loads(json.dumps(to_json(cfg, decided)))   # NaN written as null: valid JSON
     assert [c["verdict"] for c in data["claims"]] == ["holds", by_id["s"].verdict, "undetermined"]
     assert data["claims"][2]["p_t"] is None
+
+
+def test_decision_t_decides_by_the_t_test_and_says_so() -> None:
+    few_a = summarize([2.0, 3.0, 4.0, 5.0, 6.0], range(5))
+    few_b = summarize([1.0, 1.9, 2.95, 4.1, 4.8], range(5))
+    result = claim_result(_spec(), few_a, few_b, 10.0)
+    both = decide([result], alpha=0.05)[0]
+    t_only = decide([result], alpha=0.05, decision="t")[0]
+    assert both.verdict == "undetermined"          # the rank test cannot go below 0.0625 with 5 pairs
+    assert t_only.p_t_holm < 0.05 and t_only.p_rank_holm == pytest.approx(0.0625)
+    assert t_only.verdict == "holds"
+    claims = {"claims": [{"id": "x", "family": "f", "question": "?", "test": "superiority",
+                          "metric": "final_total_reward", "a": "qmacn", "b": "cmarl"}]}
+    cfg = build(ClaimsConfig, {**claims, "decision": "t"})
+    assert "rest on the t-tests alone" in section(cfg, [t_only])[2]
+    assert to_json(cfg, [t_only])["decision"] == "t"
+    default = build(ClaimsConfig, claims)
+    assert default.decision == "t_and_rank" and "decision" not in to_json(default, [both])
+    with pytest.raises(ConfigError) as err:
+        build(ClaimsConfig, {**claims, "decision": "rank"})
+    assert err.value.key == "decision"

@@ -11,10 +11,10 @@ import pytest
 import yaml
 
 from qmacn_ros.env.config import EnvConfig, with_scale
-from qmacn_ros.env.info import main as env_info
 from qmacn_ros.env.info import scale_warnings
 from qmacn_ros.experiments import experiment_cli, train_cli
-from qmacn_ros.interface.profile import load_config, profile_digest
+from qmacn_ros.experiments.env_info_cli import main as env_info
+from qmacn_ros.interface.profile import env_digest, load_config
 from qmacn_ros.interface.scale import load_scaled, scaled, write_profile
 from qmacn_ros.schema import ConfigError, to_dict
 
@@ -40,7 +40,7 @@ def test_override_is_the_written_profile(tmp_path, n_uavs, n_users):
     project = load_scaled(DEFAULT, n_uavs, n_users)
     written = load_config(_written(tmp_path, n_uavs, n_users))
     assert project == written
-    assert profile_digest(project.env) == profile_digest(written.env) != profile_digest(EnvConfig())
+    assert env_digest(project.env) == env_digest(written.env) != env_digest(EnvConfig())
     assert (project.env.world.n_uavs, project.env.world.n_users) == (n_uavs, n_users)
     assert project.env.state_dim == 2 * n_uavs * n_users and project.env.obs_dim == 3 + n_uavs
 
@@ -48,7 +48,7 @@ def test_override_is_the_written_profile(tmp_path, n_uavs, n_users):
 def test_no_override_keeps_the_default_profile_and_its_digest(tmp_path):
     project = load_config(DEFAULT)
     assert scaled(project) is project and scaled(project, 4, 25) == project
-    assert profile_digest(load_scaled(DEFAULT).env) == profile_digest(EnvConfig())
+    assert env_digest(load_scaled(DEFAULT).env) == env_digest(EnvConfig())
     back = load_config(write_profile(load_scaled(DEFAULT, 12, 75), tmp_path / "p.yaml"))
     assert back == load_scaled(DEFAULT, 12, 75)  # every section survives the fleet's written profile
 

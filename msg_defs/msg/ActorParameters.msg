@@ -10,5 +10,5 @@ string[] names                    # parameter tensor names, in order
 uint8[] ranks                     # rank of each tensor
 uint32[] shape_dims               # the dimensions of all tensors concatenated (sum(ranks) values)
 uint32 checksum                   # CRC-32 (zlib) of values as little-endian float32 bytes
-string profile_digest             # the learner's env profile (qmacn_ros.interface.profile.profile_digest); an agent with another drops the packet
+string env_digest                 # the digest of the learner's env section (qmacn_ros.interface.profile.env_digest); an agent with another drops the packet; bags recorded before hold `profile_digest` in this place (the same digest: read as env_digest)
 uint8[] signature                 # Ed25519 (64 bytes) by the learner's key over every field above but the header (qmacn_ros/fleet/auth.py); empty when authentication is off

@@ -15,5 +15,5 @@ float32[] next_state              # s'
 float32[] next_observations       # o'
 bool truncated                    # the episode was cut off here by a time limit, the env's or the sim's max_steps_per_episode (Gymnasium's truncated; bootstrapping from s' is training.bootstrap_on_truncation's choice); bags recorded before #24 hold `done` in this place (the episode ended here, for any reason), read as truncated
 bool terminated                   # no UAV is alive after this transition (Gymnasium's terminated: absorbing, no bootstrapping from s'); the episode ends at the transition with terminated or truncated
-string profile_digest             # the sim's env profile (qmacn_ros.interface.profile.profile_digest); a learner with another drops the experience
+string env_digest                 # the digest of the sim's env section (qmacn_ros.interface.profile.env_digest); a learner with another drops the experience; bags recorded before hold `profile_digest` in this place (the same digest: read as env_digest)
 uint8[] signature                 # HMAC-SHA256 (32 bytes) with the experience key, shared by the sim and the learner only, over every field above but the header (qmacn_ros/fleet/auth.py); empty when authentication is off

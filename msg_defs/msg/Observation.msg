@@ -15,5 +15,5 @@ float32[] values
 bool alive                        # a dead UAV's actor need not answer
 bool explore                      # true in training mode: the actor acts epsilon-greedily
 float32 epsilon                   # exploration rate to use when explore is true, in [0, 1]
-string profile_digest             # the sim's env profile (qmacn_ros.interface.profile.profile_digest); an agent with another drops the observation
+string env_digest                 # the digest of the sim's env section (qmacn_ros.interface.profile.env_digest); an agent with another drops the observation; bags recorded before hold `profile_digest` in this place (the same digest: read as env_digest)
 uint8[] signature                 # HMAC-SHA256 (32 bytes) with UAV m's key, shared by agent m and the sim only, over every field above but the header (qmacn_ros/fleet/auth.py); empty when authentication is off

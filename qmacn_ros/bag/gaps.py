@@ -6,7 +6,8 @@ and ``UavState`` for ``k = 0..T``; ``UserStates`` for ``k = 0..T``; in training 
 ``k = 0..T-1``; and agent m answers with a ``Move`` for every ``k`` at which UAV m is alive (the
 ``UavState`` of step ``k`` says so). Every missing message is a gap; a missing move is explained when
 the episode had at least as many move timeouts (a move that never came is hovered, and not recorded).
-``(episode, step)`` and the UAV are read from the raw CDR (:mod:`qmacn_ros.bag.cdr`), nothing is decoded.
+``(episode, step)`` and the UAV are read from the raw CDR (:mod:`qmacn_ros.interface.cdr`), nothing is
+decoded.
 """
 
 from __future__ import annotations
@@ -14,10 +15,10 @@ from __future__ import annotations
 from collections import defaultdict
 from dataclasses import dataclass, field
 
-from qmacn_ros.bag.cdr import header_episode_step
 from qmacn_ros.bag.metrics import EpisodeTrace
 from qmacn_ros.bag.reader import RawMessage
 from qmacn_ros.interface import topics
+from qmacn_ros.interface.cdr import header_episode_step
 
 OBSERVATION = topics.OBSERVATION.msgtype  # the message types of the fleet's topic table
 MOVE = topics.MOVE.msgtype

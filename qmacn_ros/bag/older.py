@@ -3,6 +3,9 @@
 ``qmacn-play`` republishes a bag's raw CDR bytes as today's type, so a bag recorded from that playback
 holds today's definition with the bytes of the older one. Where a field was only appended since (its
 absent value has a fixed CDR form), those bytes decode as today's message with the field at that value.
+Where a field was only renamed (same place, same type), the bytes are the same: read as today's type they
+carry it under today's name, and :func:`field` finds it in a message decoded with its file's own (older)
+definition under the name it had there.
 """
 
 from __future__ import annotations
@@ -15,6 +18,18 @@ from rosbags.typesys.store import Typestore
 APPENDED = {
     "qmacn_msgs/msg/EpisodeMetrics": b"\0\0\0\0",  # uint8[] signature (#26), empty: after a uint64, aligned
 }
+
+# today's name of a field -> the name it had in bags recorded before (same place, same type)
+RENAMED = {
+    "env_digest": "profile_digest",  # Observation, Experience, ActorParameters (#24)
+}
+
+
+def field(decoded: Any, name: str, default: Any = None) -> Any:
+    """Field ``name`` (today's name) of a message decoded with its own, possibly older, definition."""
+    if hasattr(decoded, name):
+        return getattr(decoded, name)
+    return getattr(decoded, RENAMED.get(name, name), default)
 
 
 def deserialize(store: Typestore, data: bytes | memoryview, msgtype: str) -> Any:

@@ -5,7 +5,9 @@ Message ``i`` recorded at ``t_i`` is due ``(t_i - t_0) / rate`` seconds after pl
 it to a callback; it never catches up by skipping: a late message is sent at once and the lag is
 reported in :class:`PlaybackStats`. During playback the bag's own time is ``t_0 + (now - start) rate``
 (:meth:`Player.bag_time_ns`): what ``qmacn-play --clock`` publishes on ``/clock``, as ``ros2 bag play
---clock`` does, so sim-time nodes follow a bag recorded on simulated time.
+--clock`` does, so sim-time nodes follow a bag recorded on simulated time. The timeline holds anything
+with a ``timestamp_ns`` (:class:`Timed`): the recorded messages, and the states ``--standard-views``
+rebuilds (:class:`qmacn_ros.bag.views.StateDue`).
 """
 
 from __future__ import annotations
@@ -14,8 +16,16 @@ import math
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 from qmacn_ros.bag.reader import RawMessage
+
+
+class Timed(Protocol):
+    """An entry of the timeline: due at its bag time ``timestamp_ns``."""
+
+    @property
+    def timestamp_ns(self) -> int: ...
 
 
 def validate_rate(rate: float) -> float:
@@ -40,7 +50,7 @@ def select(messages: Iterable[RawMessage], topics: Sequence[str] | None) -> list
     return sorted(messages, key=lambda m: m.timestamp_ns)
 
 
-def due_offsets(messages: Sequence[RawMessage], rate: float = 1.0) -> list[float]:
+def due_offsets(messages: Sequence[Timed], rate: float = 1.0) -> list[float]:
     """Seconds after the start at which each message is due."""
     rate = validate_rate(rate)
     if not messages:
@@ -57,11 +67,11 @@ class PlaybackStats:
 
 
 class Player:
-    """Emit messages on their recorded timeline with an injectable clock (for tests)."""
+    """Emit messages (any :class:`Timed` entries) on their recorded timeline with an injectable clock."""
 
     def __init__(
         self,
-        messages: Sequence[RawMessage],
+        messages: Sequence[Timed],
         rate: float = 1.0,
         *,
         clock: Callable[[], float] = time.monotonic,
@@ -85,9 +95,10 @@ class Player:
         return self.messages[0].timestamp_ns + round((now - self.started_at) * self.rate * 1e9)
 
     def run(
-        self, emit: Callable[[RawMessage], None], should_stop: Callable[[], bool] = lambda: False
+        self, emit: Callable[[Any], None], should_stop: Callable[[], bool] = lambda: False
     ) -> PlaybackStats:
-        """Emit every message when due; ``should_stop`` is polled at least every ``max_sleep_s``."""
+        """Emit every entry of ``messages`` when due; ``should_stop`` is polled at least every
+        ``max_sleep_s``."""
         stats = PlaybackStats()
         start = self.started_at = self._clock()
         for message, offset in zip(self.messages, self.offsets, strict=True):

@@ -1,23 +1,19 @@
-"""``qmacn-env-info --config FILE [--config FILE ...] [--uavs M] [--users N] [--json]``: the derived figures
-of each profile's ``env`` section, with the k-means, tiling and random-walk support that say whether the
-world is trivial or hopeless at its scale (docs/environment.md "Scale profiles")."""
+"""The derived figures of a profile's ``env`` section, with the k-means, tiling and random-walk support
+that say whether the world is trivial or hopeless at its scale (docs/environment.md "Scale profiles");
+``qmacn-env-info`` (experiments/env_info_cli.py) prints them with the networks' cost."""
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 
 import numpy as np
 
 from qmacn_ros.env.channel import boresight_rx_dbm, noise_floor_dbm, range_for_level_m
-from qmacn_ros.env.config import EnvConfig, NoiseConfig, load_env_config, with_scale
+from qmacn_ros.env.config import EnvConfig, NoiseConfig
 from qmacn_ros.env.energy import battery_energy_j, hover_power, travel_power
 from qmacn_ros.env.mobile_access import MobileAccessEnv
 from qmacn_ros.env.noise import noise_model
 from qmacn_ros.env.placement import best_tiling, fly_to_targets, placement_reference
-from qmacn_ros.schema import ConfigError
 
 #: a user-blind tiling serving at least this share of the users leaves a fleet nothing to learn (trivial)
 TRIVIAL_SUPPORT = 0.9
@@ -119,44 +115,3 @@ def _random_walk(config: EnvConfig, seeds: np.ndarray, seed: int) -> dict[str, f
         support.append(out.info.support_rate.mean())
         reward.append(out.reward.mean())
     return {"support_rate": float(np.mean(support)), "reward": float(np.mean(reward))}
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="qmacn-env-info", description=__doc__.split("\n")[0])
-    parser.add_argument("--config", required=True, action="append",
-                        help="profile YAML (its env section is used); repeat it for several profiles")
-    parser.add_argument("--uavs", type=int, default=None, metavar="M", help="override env.world.n_uavs")
-    parser.add_argument("--users", type=int, default=None, metavar="N", help="override env.world.n_users")
-    parser.add_argument("--json", action="store_true", help="print JSON (several profiles: by path)")
-    parser.add_argument("--seeds", type=int, default=8, help="episodes for the placement figures (>= 1)")
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
-    if args.seeds < 1:
-        parser.error(f"--seeds must be >= 1, got {args.seeds}")
-    try:
-        configs = {path: with_scale(load_env_config(path), args.uavs, args.users) for path in args.config}
-    except ConfigError as exc:
-        print(f"qmacn-env-info: invalid config: {exc}", file=sys.stderr)
-        return 2
-    reports = {path: derived_figures(config, args.seeds, args.seed) for path, config in configs.items()}
-    if args.json:
-        print(json.dumps(reports[args.config[0]] if len(reports) == 1 else reports, indent=2))
-        return 0
-    for path, figures in reports.items():
-        if len(reports) > 1:
-            print(f"== {path}")
-        _print_figures(figures)
-    return 0
-
-
-def _print_figures(figures: dict) -> None:
-    for key, value in figures.items():
-        if key == "warnings":
-            continue
-        text = f"{value:.6g}" if isinstance(value, float) else str(value)
-        print(f"{key:32s} {text}")
-    for warning in figures["warnings"]:
-        print(f"WARNING: {warning}")
-
-if __name__ == "__main__":
-    sys.exit(main())

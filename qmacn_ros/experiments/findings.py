@@ -99,9 +99,12 @@ def answer(results: Path, finding: Finding) -> Answer:
     row = hits[0]
     if finding.table == "prestated":
         family = sum(1 for r in rows if r["family"] == row["family"])
+        decision = json.loads((results / finding.source / SOURCE_FILE["prestated"]).read_text()).get(
+            "decision", "t_and_rank")
+        p, how = ((_num(row["p_t_holm"]), "t") if decision == "t" else
+                  (max(_num(row["p_t_holm"]), _num(row["p_rank_holm"])), "t and Wilcoxon: the larger"))
         return Answer(finding, row["verdict"], _num(row["rel_pct"]), tuple(_num(x) for x in row["rel_ci"]),
-                      max(_num(row["p_t_holm"]), _num(row["p_rank_holm"])),
-                      f"Holm over {family} (t and Wilcoxon: the larger)", int(row["n_pairs"]))
+                      p, f"Holm over {family} ({how})", int(row["n_pairs"]))
     family = sum(1 for r in rows if r.get("p_t") is not None)
     return Answer(finding, row["verdict"], _num(row["rel_pct"]), tuple(_num(x) for x in row["rel_ci"]),
                   _num(row["p_holm"]), f"Holm over {family} (t)", int(row["n_pairs"]))

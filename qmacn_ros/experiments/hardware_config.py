@@ -45,13 +45,16 @@ class HardwareEvalConfig:
 class HardwareCostConfig:
     """Circuit executions, shots, gates and device time per decision and per training update."""
 
-    profile: str = "config/default.yaml"
+    #: the profiles whose networks are costed (each one's actor and critic), in the tables' order
+    profiles: tuple[str, ...] = ("config/default.yaml",)
     devices: tuple[str, ...] = ("fake_sherbrooke", "fake_fez")
     shots: int = bounded(1024, ge=1, doc="shots per circuit execution")
     optimization_level: int = bounded(3, ge=0, le=3, doc="Qiskit transpiler preset level")
     seed: int = bounded(0, ge=0, doc="transpiler seed and the networks' random weights")
 
     def __post_init__(self) -> None:
+        if not self.profiles:
+            raise ConfigError("profiles", "name at least one profile (config/default.yaml)")
         _check_devices(self.devices, "devices")
 
 

@@ -29,6 +29,8 @@ from qmacn_ros.quantum.networks import QuantumActor
 from qmacn_ros.seeding import EVAL_ACTION, EVAL_EPISODE, derive_seed
 
 METRICS = ("mean_support_rate", "total_reward")
+#: at most this many policies get a marker series (with their own CI) in the figure; more: the mean over them
+MAX_SERIES = 5
 
 
 class EstimatedActor(nn.Module):
@@ -141,7 +143,8 @@ def markdown(result: dict) -> str:
 
 
 def figure(result: dict, path: str) -> None:
-    """Support loss vs exact per backend (95 % CI), one marker series per policy."""
+    """Support loss vs exact per backend (95 % CI): one marker series per policy, or for more than
+    MAX_SERIES policies each one's mean and the mean over policies with its CI over them."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -152,11 +155,18 @@ def figure(result: dict, path: str) -> None:
     y = np.arange(len(names))
     count = len(result["policies"])
     for j, policy in enumerate(result["policies"]):
-        rows = policy["table"][1:]
-        loss = [r["mean_support_rate_loss"] for r in rows]
+        loss = [r["mean_support_rate_loss"] for r in policy["table"][1:]]
+        if count > MAX_SERIES:   # many policies: each one's mean only, the CI is the one over policies
+            ax.plot([s["mean"] for s in loss], y + 0.15, "o", ms=3, color="0.65", alpha=0.7,
+                    label="per-policy mean" if j == 0 else None)
+            continue
         offset = (j - (count - 1) / 2) * 0.8 / max(count, 1)
         ax.errorbar([s["mean"] for s in loss], y + offset, xerr=[np.nan_to_num(s["ci95"]) for s in loss],
                     fmt="o", ms=4, capsize=3, label=f"seed {policy['seed']}")
+    if count > MAX_SERIES:
+        across = [r["mean_support_rate_loss"] for r in result["across"][1:]]
+        ax.errorbar([s["mean"] for s in across], y - 0.15, xerr=[s["ci95"] for s in across], fmt="s",
+                    ms=5, capsize=4, color="k", label=f"mean over the {count} policies, 95 % CI over them")
     ax.axvline(0, color="0.6", lw=0.8)
     ax.set_yticks(y, names)
     ax.invert_yaxis()

@@ -82,7 +82,7 @@ def experiment_plan(project: ProjectConfig) -> list[RunSpec]:
     for name in ex.benchmarks:
         b = BENCHMARKS[name]
         specs += [RunSpec(name, b.algo, b.noise, s, ex.episodes, classical_hidden=b.classical_hidden,
-                          regime=b.regime) for s in seeds]
+                          regime=b.regime, critic_input=b.critic_input) for s in seeds]
     for lr in ex.learning_rates:
         if lr != project.training.lr_actor:
             specs += [RunSpec(lr_name(lr), "qmacn", "none", s, ex.episodes, lr_actor=lr) for s in seeds]

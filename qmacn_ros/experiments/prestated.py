@@ -12,6 +12,10 @@ seed (runs with one seed share their training and evaluation episodes):
   d + delta and d - delta; Holm within the family; **equivalent** when both corrected p < alpha, **not
   shown** otherwise.
 
+With ``decision: t`` in the claims file (for few seeds: with 5 pairs the smallest exact two-sided Wilcoxon
+p is 1/16, so a rule that needs both tests could never decide) the verdict rests on the t-tests alone and
+the Wilcoxon p-values are reported beside them as a check.
+
 A family is the set of claims stated for it: a claim that cannot be tested yet (its runs unfinished) counts
 with p = 1 in its family's correction, so partial results are never corrected over a smaller family.
 
@@ -38,6 +42,8 @@ CLAIMS_FILE = "claims.yaml"
 
 Metric = Literal["final_total_reward", "greedy_support", "noisy_support"]
 TestKind = Literal["superiority", "equivalence"]
+#: which corrected p-values decide a verdict: the t-test and the Wilcoxon test (default), or the t-test alone
+Decision = Literal["t_and_rank", "t"]
 BenchmarkName = Literal[BENCHMARK_NAMES]  # type: ignore[valid-type]
 #: what each metric reads from an experiment's results (Results.final / Results.eval_value)
 METRIC_TEXT: dict[str, str] = {
@@ -71,6 +77,7 @@ class ClaimsConfig:
     claims: tuple[ClaimSpec, ...]
     alpha: float = bounded(0.05, gt=0.0, lt=1.0)
     margin_pct: float = bounded(10.0, gt=0.0, lt=100.0, doc="equivalence margin, % of mean(b)")
+    decision: Decision = "t_and_rank"
 
     def __post_init__(self) -> None:
         if not self.claims:
@@ -182,9 +189,10 @@ def claim_result(spec: ClaimSpec, a: Summary, b: Summary, margin_pct: float) -> 
                        max(lower.pvalue, upper.pvalue), lower.exact and upper.exact)
 
 
-def verdict(result: ClaimResult, alpha: float) -> str:
+def verdict(result: ClaimResult, alpha: float, decision: Decision = "t_and_rank") -> str:
     """The verdict of a corrected claim under the rule of the module docstring."""
-    both = all(math.isfinite(p) and p < alpha for p in (result.p_t_holm, result.p_rank_holm))
+    deciding = (result.p_t_holm,) if decision == "t" else (result.p_t_holm, result.p_rank_holm)
+    both = all(math.isfinite(p) and p < alpha for p in deciding)
     if result.spec.test == "equivalence":
         return "equivalent" if both else "not shown"
     if not both or not math.isfinite(result.diff) or result.diff == 0:
@@ -199,7 +207,8 @@ def _family_holm(pvalues: list[float]) -> list[float]:
     return [a if math.isfinite(p) else math.nan for p, a in zip(pvalues, adjusted, strict=True)]
 
 
-def decide(results: Sequence[ClaimResult], alpha: float) -> list[ClaimResult]:
+def decide(results: Sequence[ClaimResult], alpha: float, decision: Decision = "t_and_rank"
+           ) -> list[ClaimResult]:
     """Holm-correct the t and the rank p-values within each family, then one verdict per claim."""
     import dataclasses
 
@@ -210,7 +219,7 @@ def decide(results: Sequence[ClaimResult], alpha: float) -> list[ClaimResult]:
         r_adj = _family_holm([out[i].p_rank for i in idx])
         for i, pt, pr in zip(idx, t_adj, r_adj, strict=True):
             corrected = dataclasses.replace(out[i], p_t_holm=pt, p_rank_holm=pr)
-            out[i] = dataclasses.replace(corrected, verdict=verdict(corrected, alpha))
+            out[i] = dataclasses.replace(corrected, verdict=verdict(corrected, alpha, decision))
     return out
 
 
@@ -228,7 +237,7 @@ def evaluate(config: ClaimsConfig, results: Results, final_fraction: float) -> l
     tested = [claim_result(c, metric_summary(results, c.a, c.metric, final_fraction),
                          metric_summary(results, c.b, c.metric, final_fraction), config.margin_pct)
               for c in config.claims]
-    return decide(tested, config.alpha)
+    return decide(tested, config.alpha, config.decision)
 
 
 __all__ = [
@@ -236,6 +245,7 @@ __all__ = [
     "ClaimResult",
     "ClaimSpec",
     "ClaimsConfig",
+    "Decision",
     "claim_result",
     "decide",
     "evaluate",

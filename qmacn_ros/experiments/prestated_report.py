@@ -46,16 +46,28 @@ HEADER = [
 def section(config: ClaimsConfig, results: list[ClaimResult]) -> list[str]:
     """Markdown lines: the rule, then one table per family."""
     metrics = sorted({r.spec.metric for r in results})
+    if config.decision == "t":
+        rule = ("Paired by seed. **superiority** (a > b): paired t-test, two-sided, Holm-corrected within "
+                f"the family; *holds* when the corrected p < {config.alpha:g} and a > b, *reversed* when it "
+                "is and a < b, else *undetermined*; CI 95 %. **equivalence**: TOST with the margin "
+                f"±{config.margin_pct:g} % of b's mean (in the test column, in the metric's units), the "
+                "larger one-sided t p, Holm within the family; *equivalent* when the corrected p < alpha, "
+                "else *not shown*; CI 90 % (the TOST interval). The verdicts rest on the t-tests alone "
+                "(claims.yaml `decision: t`): the Wilcoxon signed-rank p-values beside them are a check "
+                "(with 5 pairs the smallest exact two-sided one is 0.0625). ")
+    else:
+        rule = ("Paired by seed. **superiority** (a > b): paired t-test and Wilcoxon signed-rank test, "
+                "two-sided, each Holm-corrected within the family; *holds* when both corrected p < "
+                f"{config.alpha:g} and a > b, *reversed* when both are and a < b, else *undetermined*; "
+                f"CI 95 %. **equivalence**: TOST with the margin ±{config.margin_pct:g} % of b's mean (in "
+                "the test column, in the metric's units), the larger one-sided p of the t and of the "
+                "Wilcoxon tests, Holm within the family; *equivalent* when both corrected p < alpha, else "
+                "*not shown*; CI 90 % (the TOST interval). ")
     lines = [
         "## Pre-stated claims (claims.yaml, committed before the runs)",
         "",
-        "Paired by seed. **superiority** (a > b): paired t-test and Wilcoxon signed-rank test, two-sided, "
-        f"each Holm-corrected within the family; *holds* when both corrected p < {config.alpha:g} and a > b, "
-        "*reversed* when both are and a < b, else *undetermined*; CI 95 %. **equivalence**: TOST with the "
-        f"margin ±{config.margin_pct:g} % of b's mean (in the test column, in the metric's units), the "
-        "larger one-sided p of the t and of the Wilcoxon tests, Holm within the family; *equivalent* when "
-        "both corrected p < alpha, else *not shown*; CI 90 % (the TOST interval). A claim whose runs have "
-        "not finished counts with p = 1 in its family's correction (the family is the set stated).",
+        rule + "A claim whose runs have not finished counts with p = 1 in its family's correction (the "
+        "family is the set stated).",
         "",
         "Metrics: " + "; ".join(f"{m}: {METRIC_TEXT[m]}" for m in metrics) + ".",
     ]
@@ -87,7 +99,8 @@ def to_json(config: ClaimsConfig, results: list[ClaimResult]) -> dict[str, Any]:
             "p_t": _plain(r.p_t), "p_t_holm": _plain(r.p_t_holm), "p_rank": _plain(r.p_rank),
             "p_rank_holm": _plain(r.p_rank_holm), "rank_exact": r.rank_exact, "verdict": r.verdict,
         })
-    return {"alpha": config.alpha, "margin_pct": config.margin_pct, "claims": claims}
+    decision = {} if config.decision == "t_and_rank" else {"decision": config.decision}  # older files: none
+    return {"alpha": config.alpha, "margin_pct": config.margin_pct, **decision, "claims": claims}
 
 
 __all__ = ["CLAIMS_JSON", "claim_row", "section", "to_json"]

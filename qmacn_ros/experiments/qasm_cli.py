@@ -24,9 +24,10 @@ from pathlib import Path
 
 import torch
 
+from qmacn_ros.experiments import network_cost
 from qmacn_ros.quantum.config import QNNConfig
 from qmacn_ros.quantum.networks import QuantumActor, QuantumCritic, QuantumNetwork
-from qmacn_ros.quantum.qasm import circuit_stats, exact_expectations, to_qasm
+from qmacn_ros.quantum.qasm import exact_expectations, to_qasm
 from qmacn_ros.schema import ConfigError, load_section
 
 
@@ -35,26 +36,17 @@ class CliError(Exception):
 
 
 def network_dims(config_path: str) -> tuple[int, int, int]:
-    """(n_uavs, obs_dim, critic input) from the profile's env and training sections (``EnvConfig.obs_dim``,
-    ``state_dim`` or the summary's width, learning/critic_input.py)."""
+    """(n_uavs, obs_dim, critic input) of the profile at ``config_path`` (network_cost.network_dims)."""
     from qmacn_ros.env import EnvConfig
     from qmacn_ros.learning.config import TrainingConfig
-    from qmacn_ros.learning.critic_input import critic_input_dim
 
-    env = load_section(config_path, "env", EnvConfig)
-    tc = load_section(config_path, "training", TrainingConfig)
-    m = env.world.n_uavs
-    return m, env.obs_dim, critic_input_dim(tc.critic_input, m, env.state_dim, tc.critic_summary_bins)
+    return network_cost.network_dims(load_section(config_path, "env", EnvConfig),
+                                     load_section(config_path, "training", TrainingConfig))
 
 
 def profile_stats(config_path: str) -> dict:
     """:func:`circuit_stats` of the profile's actor (one UAV's; all M are alike) and critic."""
-    n_uavs, obs_dim, critic_dim = network_dims(config_path)
-    with torch.random.fork_rng():
-        actor = QuantumActor(load_section(config_path, "actor", QNNConfig), obs_dim, 5)
-        critic = QuantumCritic(load_section(config_path, "critic", QNNConfig), critic_dim)
-    return {"profile": config_path, "n_uavs": n_uavs, "actor": circuit_stats(actor),
-            "critic": circuit_stats(critic)}
+    return {"profile": config_path, **network_cost.profile_network_stats(config_path)}
 
 
 def parse_input(text: str, width: int) -> torch.Tensor:

@@ -22,6 +22,7 @@ class RunSpec:
     lr_actor: float | None = None
     classical_hidden: int | None = None
     regime: Literal["paper", "strong"] | None = None  # noise regime; None: the profile's
+    critic_input: Literal["full", "uav_summary"] | None = None  # training.critic_input; None: the profile's
 
     def directory(self, root: Path) -> Path:
         return Path(root) / "runs" / self.name / f"seed{self.seed}"

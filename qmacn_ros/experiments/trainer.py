@@ -75,6 +75,8 @@ def run_config(project: ProjectConfig, spec: RunSpec) -> ProjectConfig:
         training = replace(training, "training", lr_actor=spec.lr_actor)
     if spec.classical_hidden is not None:
         training = replace(training, "training", classical_hidden=spec.classical_hidden)
+    if spec.critic_input is not None:
+        training = replace(training, "training", critic_input=spec.critic_input)
     return ProjectConfig(
         env=with_noise(project.env, spec.noise, spec.regime),
         actor=project.actor,

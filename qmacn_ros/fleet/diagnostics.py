@@ -152,6 +152,7 @@ class SimHealth:
     steps_ahead: int | None  # of the recorder's last written state (None: no recorder report)
     recorder_silent: bool
     uavs: tuple[UavHealth, ...]
+    rejected_by_reason: Mapping[str, int] = field(default_factory=dict)  # the drop counter's, since start
 
 
 @dataclass(frozen=True)
@@ -228,7 +229,8 @@ def judge_sim(now: SimHealth, before: SimHealth | None, s: SimDiagnostics) -> li
             "phase": now.phase, "episode": now.episode, "step": now.step, "steps": now.steps,
             "steps/s": rate, "step latency mean (ms)": _ms(now.latency_mean_ms),
             "step latency max (ms)": _ms(now.latency_max_ms), "move timeouts": now.move_timeouts,
-            "move timeouts since last report": timeouts, "rejected messages": now.rejected})
+            "move timeouts since last report": timeouts, "rejected messages": now.rejected,
+            **{f"rejected: {k}": v for k, v in sorted(now.rejected_by_reason.items())}})
     waiting = ", ".join(now.sync_missing) or "nothing"
     sync = status("sim: sync", "sim", [
         (WARN, f"episode {now.episode} has waited {now.sync_waited_s:.1f} s for {waiting}")
@@ -341,8 +343,10 @@ def sim_waits(loop: Any, now: float) -> tuple[float, float, int | None, bool]:
     return loop.waits(now)
 
 
-def sim_health(loop: Any, now: float, rejected: int, before: SimHealth | None) -> SimHealth:
-    """A :class:`SimHealth` of a :class:`qmacn_ros.fleet.sim_loop.SimLoop` at steady time ``now``."""
+def sim_health(loop: Any, now: float, rejected: int, before: SimHealth | None,
+               by_reason: Mapping[str, int] | None = None) -> SimHealth:
+    """A :class:`SimHealth` of a :class:`qmacn_ros.fleet.sim_loop.SimLoop` at steady time ``now``
+    (``rejected`` messages in all, ``by_reason`` the drop counter's per-reason counts)."""
     lock, st = loop.lockstep, loop.stats
     recent = [x * 1e3 for x in st.latencies[before.latency_count if before is not None else 0:]]
     sync_waited, held, ahead, silent = sim_waits(loop, now)
@@ -357,7 +361,7 @@ def sim_health(loop: Any, now: float, rejected: int, before: SimHealth | None) -
         sum(recent) / len(recent) if recent else None, max(recent) if recent else None,
         int(lock.total_timeouts), rejected, st.sync_waits, st.sync_timeouts, sync_waited,
         tuple(loop.sync_missing()) if sync_waited else (), held, st.backpressure_waits,
-        st.backpressure_timeouts, ahead, silent, uavs)
+        st.backpressure_timeouts, ahead, silent, uavs, dict(by_reason or {}))
 
 
 class LatencyWindow:

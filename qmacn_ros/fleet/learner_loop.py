@@ -29,7 +29,7 @@ from qmacn_ros.fleet import packing
 from qmacn_ros.fleet.drops import StepOrder
 from qmacn_ros.fleet.effects import Log
 from qmacn_ros.interface import parameters
-from qmacn_ros.interface.profile import profile_digest
+from qmacn_ros.interface.profile import env_digest
 from qmacn_ros.interface.status import LearnerStatus
 from qmacn_ros.learning.checkpoint import checkpoint_dict, load_checkpoint, save_checkpoint
 from qmacn_ros.schema import ConfigError
@@ -66,7 +66,7 @@ class LearnerLoop:
         self.order = StepOrder()
         self.env_config, self.profile_dict, self.boot_id, self.algo = env_config, profile_dict, boot_id, algo
         self.normalize_observations = ObservationNormalizer(env_config)
-        self.profile_digest = profile_digest(env_config)  # in every parameter packet; experiences must match
+        self.env_digest = env_digest(env_config)  # in every parameter packet; experiences must match
         self.rng = np.random.default_rng(learner_update_seed(settings.seed))
         self.version = 0
         self.experiences = 0
@@ -129,7 +129,7 @@ class LearnerLoop:
         """Every actor's parameters with the next version (saved with the next checkpoint)."""
         self.version += 1
         self.dirty = True
-        digest = self.profile_digest
+        digest = self.env_digest
         return PublishParameters(self.version, tuple(packing.pack(actor, m, self.version, digest)
                                                       for m, actor in enumerate(self.learner.actors)))
 

@@ -20,8 +20,8 @@ def layout_of(network: torch.nn.Module) -> Layout:
     return layout
 
 
-def pack(network: torch.nn.Module, uav_id: int, version: int, profile_digest: str = "") -> ParameterPacket:
-    """The packet of ``network``'s current parameters, made under the env profile ``profile_digest``."""
+def pack(network: torch.nn.Module, uav_id: int, version: int, env_digest: str = "") -> ParameterPacket:
+    """The packet of ``network``'s current parameters, made under the env section ``env_digest``."""
     values = network.get_flat_parameters().detach().cpu().numpy().astype(np.float32).reshape(-1)
     return ParameterPacket(
         version=int(version),
@@ -30,7 +30,7 @@ def pack(network: torch.nn.Module, uav_id: int, version: int, profile_digest: st
         values=values,
         layout=layout_of(network),
         checksum=checksum(values),
-        profile_digest=str(profile_digest),
+        env_digest=str(env_digest),
     )
 
 

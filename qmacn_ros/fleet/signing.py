@@ -63,11 +63,11 @@ def _u32s(values: Any) -> bytes:
 
 def parameters_bytes(msg: Any, fresh: bytes) -> bytes:
     """What the learner signs of an ``ActorParameters``: version, UAV, architecture, values, layout, CRC,
-    profile digest."""
+    environment digest."""
     return b"".join((
         TAG_PARAMETERS, fresh, struct.pack("<QB", int(msg.version), int(msg.uav_id)), _str(msg.architecture),
         _f32s(msg.values), _u32(len(msg.names)), *(_str(n) for n in msg.names), _u8s(msg.ranks),
-        _u32s(msg.shape_dims), _u32(msg.checksum), _str(msg.profile_digest),
+        _u32s(msg.shape_dims), _u32(msg.checksum), _str(msg.env_digest),
     ))
 
 
@@ -85,7 +85,7 @@ def observation_bytes(msg: Any, fresh: bytes) -> bytes:
     return b"".join((
         TAG_OBSERVATION, fresh, struct.pack("<IIB", int(msg.episode), int(msg.step), int(msg.uav_id)),
         _f32s(msg.values), struct.pack("<BBf", bool(msg.alive), bool(msg.explore), float(msg.epsilon)),
-        _str(msg.profile_digest),
+        _str(msg.env_digest),
     ))
 
 
@@ -96,7 +96,7 @@ def experience_bytes(msg: Any, fresh: bytes) -> bytes:
         struct.pack("<IIII", int(msg.episode), int(msg.step), int(msg.num_uavs), int(msg.obs_dim)),
         _f32s(msg.state), _f32s(msg.observations), _u8s(msg.actions), struct.pack("<f", float(msg.reward)),
         _f32s(msg.next_state), _f32s(msg.next_observations),
-        struct.pack("<BB", bool(msg.truncated), bool(msg.terminated)), _str(msg.profile_digest),
+        struct.pack("<BB", bool(msg.truncated), bool(msg.terminated)), _str(msg.env_digest),
     ))
 
 

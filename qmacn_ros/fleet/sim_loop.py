@@ -11,7 +11,8 @@ observations (``OpenStep``), these views (``Views``), this experience (``Experie
 
 Phases: ``waiting`` (for every peer, then ``startup_settle_s``; or the startup timeout) -> ``syncing``
 (episode boundary, ``sync: episode`` only) -> ``running`` (one step open at a time, or held by
-backpressure / pacing / a pause) -> ... -> ``done``.
+backpressure / pacing / a pause) -> ... -> ``draining`` (the last state is published; waiting for a
+reporting recorder to have written it, at most ``recorder_timeout_s``) -> ``done``.
 
 * **Episode-boundary synchronisation** (``sync: episode``, the default): episode ``e`` starts only when
   the learner has ingested the last training episode before it (its status says ``episodes_through >=
@@ -26,7 +27,9 @@ backpressure / pacing / a pause) -> ... -> ``done``.
   is more than ``max_steps_ahead`` states ahead of the last ``UserStates`` the recorder wrote, unless
   the recorder has been silent for ``recorder_timeout_s`` (a dead recorder does not stop the fleet) or
   the step has been held that long (each hold is bounded; both are logged and counted as
-  ``backpressure_timeouts``).
+  ``backpressure_timeouts``). "Written" is the recorder's: a state whose ``UserStates`` and every
+  ``UavState`` are in the bag (``qmacn_ros.bag.progress``). After the last state the sim waits the same
+  way until the recorder has written all of it, so that fleet.sh stops a recorder with nothing queued.
 """
 
 from __future__ import annotations
@@ -47,7 +50,7 @@ from qmacn_ros.fleet.settings import MAX_STEPS_AHEAD, SYNC_EPISODE, SimSettings
 from qmacn_ros.fleet.sim_effects import ExperienceOut, Finish, MetricsOut, OpenStep, Views
 from qmacn_ros.fleet.sim_summary import RunStats
 from qmacn_ros.interface import topics
-from qmacn_ros.interface.profile import profile_digest
+from qmacn_ros.interface.profile import env_digest
 from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.schema import load_section
@@ -57,8 +60,8 @@ if TYPE_CHECKING:  # only annotated: the loop itself never signs, checks or coun
     from qmacn_ros.fleet.drops import DropCounter
     from qmacn_ros.fleet.guard import Guard
 
-WAITING, SYNCING, RUNNING, DONE = "waiting", "syncing", "running", "done"
-__all__ = ["DONE", "RUNNING", "SYNCING", "WAITING", "SimLoop"]
+WAITING, SYNCING, RUNNING, DRAINING, DONE = "waiting", "syncing", "running", "draining", "done"
+__all__ = ["DONE", "DRAINING", "RUNNING", "SYNCING", "WAITING", "SimLoop"]
 
 
 @dataclass
@@ -79,7 +82,7 @@ class SimLoop:
         self.total_episodes = settings.training_episodes + settings.inference_episodes
         self.lockstep = Lockstep(env.n_uavs, env.n_actions, settings.move_timeout_s)
         self.tick_period_s = min(0.05, settings.move_timeout_s / 4.0)  # the timer: the timeouts' resolution
-        self.profile_digest = profile_digest(env.config)  # with every observation and experience
+        self.env_digest = env_digest(env.config)  # with every observation and experience
         self.accumulator = EpisodeAccumulator(1, env.n_uavs)
         self.summaries: list[EpisodeRecord] = []
         self.stats = RunStats()
@@ -172,6 +175,8 @@ class SimLoop:
                 self._advance(now, fx)
             elif not self.lockstep.is_open:
                 self._try_open(now, fx)
+        elif self.phase == DRAINING:
+            self._try_done(now, fx)
         return fx
 
     def on_move(self, now: float, uav_id: int, episode: int, step: int, action: int,
@@ -219,6 +224,8 @@ class SimLoop:
             self._try_sync(now, fx)
         elif self.phase == RUNNING and not self.lockstep.is_open and self._held_since is not None:
             self._try_open(now, fx)
+        elif self.phase == DRAINING:
+            self._try_done(now, fx)
         return fx
 
     def _restarted(self, who: str) -> None:
@@ -417,8 +424,24 @@ class SimLoop:
         self._begin_episode(now, fx)
 
     def _finish(self, now: float, fx: list) -> None:
-        self.phase = DONE
+        """Every step is played (the run's wall time ends here): drain the recorder, then finish."""
         self.run_wall = now - self.run_started if self.run_started is not None else 0.0
+        self.phase, self._held_since = DRAINING, now
+        self._try_done(now, fx)
+
+    def _try_done(self, now: float, fx: list) -> None:
+        """Finish once a reporting recorder has written the last state (``states_ahead`` 1: the newest
+        published one is the one written), or it is silent, or ``recorder_timeout_s`` has passed."""
+        ahead = self.states_ahead()
+        behind = ahead is not None and ahead > 1 and now - self._recorder_seen_at < self.s.recorder_timeout_s
+        if behind and now - self._held_since < self.s.recorder_timeout_s:
+            return
+        if behind:
+            self.stats.backpressure_timeouts += 1
+            fx.append(Log("warning", f"the recorder is still {ahead - 1} states behind after "
+                                     f"{self.s.recorder_timeout_s} s: finishing anyway"))
+        self.stats.final_drain_s = now - self._held_since
+        self.phase, self._held_since = DONE, None
         fx.append(Finish(0))
 
     # ------------------------------------------------------------------ statistics
@@ -428,7 +451,8 @@ class SimLoop:
         dropped (``drops``) and its authentication (``auth``) when given."""
         st = self.stats
         lat = np.asarray(st.latencies) * 1e3
-        wall = self.run_wall if self.phase == DONE or self.run_started is None else now - self.run_started
+        wall = (self.run_wall if self.phase in (DONE, DRAINING) or self.run_started is None
+                else now - self.run_started)
         node = {} if drops is None else {"dropped_moves": drops.as_dict()}
         if auth is not None:  # forged/unsigned moves (also in dropped_moves)
             node.update(authenticated=auth.enabled, auth_rejections=auth.counts())
@@ -449,6 +473,7 @@ class SimLoop:
             "backpressure_waits": st.backpressure_waits,
             "backpressure_wait_s": st.backpressure_wait_s,
             "backpressure_timeouts": st.backpressure_timeouts,
+            "final_drain_s": st.final_drain_s,
             "restarts_seen": dict(sorted(st.restarts_seen.items())),
             "per_episode": [s.summary_entry() for s in self.summaries],
             **node,

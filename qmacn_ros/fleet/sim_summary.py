@@ -18,6 +18,7 @@ class RunStats:
     backpressure_waits: int = 0
     backpressure_wait_s: float = 0.0
     backpressure_timeouts: int = 0
+    final_drain_s: float = 0.0  # waited after the last state for the recorder to write it
     restarts_seen: dict[str, int] = field(default_factory=dict)
 
 

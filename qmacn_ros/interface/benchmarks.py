@@ -4,7 +4,8 @@ A benchmark is an algorithm (qmacn_ros.learning.algorithms.ALGORITHMS, or "rando
 noise mode of one noise regime (None: the profile's, qmacn_ros.env.config), plus overrides. The main
 six are the paper's Table "Comparative Analysis of QMACN"; the "strong" ones train in the strong noise
 regime (docs/environment.md "Noise regimes"); the controls separate "quantum" from architecture
-(docs/training.md "Controls").
+(docs/training.md "Controls"); ``qmacn_summary`` is QMACN whose critic reads the fixed-size
+``uav_summary`` of the state (``training.critic_input``, docs/training.md "Critic input").
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ class Benchmark:
     label: str
     regime: Literal["paper", "strong"] | None = None
     classical_hidden: int | None = None
+    critic_input: Literal["full", "uav_summary"] | None = None  # None: the profile's training.critic_input
 
 
 BENCHMARKS: dict[str, Benchmark] = {
@@ -42,10 +44,12 @@ BENCHMARKS: dict[str, Benchmark] = {
     "qmacn_mlp_critic": Benchmark("qmacn_mlp_critic", "none", "QMACN actors, MLP critic"),
     "cmarl_quantum_critic": Benchmark("cmarl_quantum_critic", "none", "CMARL actors, quantum critic"),
     "qmacn_constant_critic": Benchmark("qmacn_constant_critic", "none", "QMACN actors, constant baseline"),
+    "qmacn_summary": Benchmark("qmacn", "none", "QMACN, uav_summary critic input",
+                               critic_input="uav_summary"),
 }
 BENCHMARK_NAMES: tuple[str, ...] = tuple(BENCHMARKS)
 MAIN_BENCHMARKS: tuple[str, ...] = ("qmacn", "qmacn_state", "qmacn_action", "qmacn_dual", "cmarl", "random")
 STRONG_BENCHMARKS: tuple[str, ...] = ("qmacn_state_strong", "qmacn_action_strong", "qmacn_dual_strong")
 CONTROL_BENCHMARKS: tuple[str, ...] = ("cmarl_w64", "mlp_bounded", "qmacn_mlp_critic", "cmarl_quantum_critic",
-                                       "qmacn_constant_critic")
+                                       "qmacn_constant_critic", "qmacn_summary")
 LABELS: dict[str, str] = {name: b.label for name, b in BENCHMARKS.items()}

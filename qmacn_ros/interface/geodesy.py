@@ -7,8 +7,8 @@ origin, ECEF -> geodetic by Heikkinen's closed form (Heikkinen 1982; as in Zhu 1
 distance and at the poles. Pure numpy, no rclpy; the sim's standard views use it
 (qmacn_ros/fleet/standard_views.py, docs/fleet.md "Standard topics").
 
-The origin is ROS presentation only: it changes no simulation, so it is not part of the env profile
-digest (:func:`qmacn_ros.interface.profile.profile_digest`) nor of an experiment's or checkpoint's
+The origin is ROS presentation only: it changes no simulation, so it is not part of the environment
+digest (:func:`qmacn_ros.interface.profile.env_digest`) nor of an experiment's or checkpoint's
 recorded profile (:func:`qmacn_ros.interface.profile.config_dict`).
 """
 

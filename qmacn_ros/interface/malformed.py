@@ -1,8 +1,8 @@
-"""Inputs that cannot be used: the exception the codecs raise, and the profile-digest check."""
+"""Inputs that cannot be used: the exception the codecs raise, and the environment digest's check."""
 
 from __future__ import annotations
 
-PROFILE_MISMATCH = "profile_mismatch"  # made under another env profile (interface.profile.profile_digest)
+PROFILE_MISMATCH = "profile_mismatch"  # made under another env section (interface.profile.env_digest)
 
 
 class MalformedError(ValueError):
@@ -13,9 +13,9 @@ class MalformedError(ValueError):
         super().__init__(f"{reason}: {message}")
 
 
-def check_profile(received: str, expected: str, what: str, reason: str = PROFILE_MISMATCH) -> None:
-    """Raise MalformedError(``reason``) unless ``received`` is this node's profile digest ``expected``: data
-    made under another env profile would be normalised with the wrong scales, so it is never used."""
+def check_env_digest(received: str, expected: str, what: str, reason: str = PROFILE_MISMATCH) -> None:
+    """Raise MalformedError(``reason``) unless ``received`` is this node's environment digest ``expected``:
+    data made under another env section would be normalised with the wrong scales, so it is never used."""
     if received != expected:
-        raise MalformedError(reason, f"{what} is from env profile {received or '(none)'}, this node runs "
+        raise MalformedError(reason, f"{what} has env digest {received or '(none)'}, this node's is "
                                      f"{expected}: was it started with a different profile than the sim?")

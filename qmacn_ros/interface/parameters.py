@@ -26,7 +26,7 @@ WRONG_LENGTH = "param_length"
 WRONG_CHECKSUM = "param_checksum"
 NOT_FINITE = "param_not_finite"
 OLD_VERSION = "param_old_version"
-WRONG_PROFILE = "param_profile"  # packed by a learner on another env profile (malformed.check_profile)
+WRONG_PROFILE = "param_profile"  # packed by a learner on another env section (malformed.check_env_digest)
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ class ParameterPacket:
     values: np.ndarray  # float32, flat
     layout: Layout
     checksum: int
-    profile_digest: str = ""  # the learner's env profile (qmacn_ros.interface.profile.profile_digest)
+    env_digest: str = ""  # the learner's env section (qmacn_ros.interface.profile.env_digest)
 
 
 def checksum(values: np.ndarray) -> int:

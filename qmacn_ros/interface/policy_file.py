@@ -181,11 +181,11 @@ def load_into(path: str | Path, actors: Sequence[torch.nn.Module], profile: str 
 
 
 def env_digest(config: Mapping) -> str:
-    """The env profile digest (:func:`qmacn_ros.interface.profile.profile_digest`) of a plain profile
-    dict, validated with its defaults filled in."""
-    from qmacn_ros.interface.profile import profile_digest, project_config
+    """The environment digest (:func:`qmacn_ros.interface.profile.env_digest`) of a plain profile dict,
+    validated with its defaults filled in."""
+    from qmacn_ros.interface import profile
 
-    return profile_digest(project_config(dict(config)).env)
+    return profile.env_digest(profile.project_config(dict(config)).env)
 
 
 def _env_digest_or_none(config: Any) -> str | None:

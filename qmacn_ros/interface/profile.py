@@ -1,5 +1,5 @@
 """The profile every process loads: ProjectConfig (sections env, actor, critic, training, experiment,
-geodetic_origin), its loader, where a node's profile comes from (resolve_profile), and the env profile's
+geodetic_origin), its loader, where a node's profile comes from (resolve_profile), and the env section's
 digest."""
 
 from __future__ import annotations
@@ -52,9 +52,9 @@ def config_dict(config: ProjectConfig) -> dict[str, Any]:
     return {k: v for k, v in to_dict(config).items() if k not in PRESENTATION_SECTIONS}
 
 
-def profile_digest(config: EnvConfig) -> str:
-    """A short hash (16 hex digits of SHA-256) of the canonical env profile: every field of ``config``
-    as sorted JSON (docs/fleet.md "Profile digest"): the sim sends it with every observation and
+def env_digest(config: EnvConfig) -> str:
+    """A short hash (16 hex digits of SHA-256) of the canonical env section: every field of ``config``
+    as sorted JSON (docs/fleet.md "Environment digest"): the sim sends it with every observation and
     experience, the learner with every parameter packet, and a receiver whose own digest differs drops
     the data (counted, logged) rather than normalise it with another profile's scales."""
     canonical = json.dumps(to_dict(config), sort_keys=True, separators=(",", ":"), allow_nan=False)

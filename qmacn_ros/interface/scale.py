@@ -1,7 +1,7 @@
 """Scale as an input: a profile with ``--uavs M --users N`` (docs/environment.md "Scale profiles").
 
 Overriding the two counts gives the profile one would write with them: the same ProjectConfig, hence the
-same env digest (``profile_digest``). The map and everything else stay the profile's; the shipped scale
+same env digest (``env_digest``). The map and everything else stay the profile's; the shipped scale
 profiles (config/scale8.yaml, scale16.yaml, scale32.yaml) grow the map with the fleet.
 """
 

@@ -40,7 +40,7 @@ class SimTime:
 
     @classmethod
     def of(cls, config: EnvConfig) -> SimTime:
-        """The mapping of an env profile: its steps per episode and ``world.step_s``."""
+        """The mapping of an env section: its steps per episode and ``world.step_s``."""
         return cls(config.steps_per_episode, round(config.world.step_s * NS_PER_S))
 
     def ns(self, episode: int, step: int) -> int:

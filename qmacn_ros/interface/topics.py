@@ -39,6 +39,7 @@ ones out of it before they are read (docs/fleet.md "Authentication"); the record
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from dataclasses import dataclass
 
@@ -53,6 +54,7 @@ VOLATILE, TRANSIENT_LOCAL = "volatile", "transient_local"
 # every per-step topic keeps more than that many steps (UavState: one message per UAV and step).
 STEP_DEPTH = 100
 UAV_STATES_DEPTH = 1000
+UAV_STATES_STEPS = 52  # ... and at least this many steps of every UAV (50 + 2), for fleets beyond 19 UAVs
 N_UAVS_DEPTH = None  # a depth of one sample per UAV (the latest packet of every actor)
 # Reader history depths (Qos.reader).
 READER_DEPTH = 256  # a subscriber of authenticated messages (the agents, the learner, the sim)
@@ -93,6 +95,7 @@ class Topic:
     depth: int | None  # None: the number of UAVs (N_UAVS_DEPTH)
     recorded: bool  # the recorder subscribes it at start (the others only when discovered)
     view: bool = False  # a standard-message view: the recorder records it only if its ``topics`` names it
+    steps: int = 0  # a topic of one message per UAV and step: the depth holds at least this many steps
 
     @property
     def per_uav(self) -> bool:
@@ -111,7 +114,7 @@ class Topic:
         return self.relative.startswith("/")
 
     def qos(self, n_uavs: int) -> Qos:
-        depth = max(int(n_uavs), 1) if self.depth is None else self.depth
+        depth = max(int(n_uavs), 1) if self.depth is None else max(self.depth, self.steps * int(n_uavs))
         return Qos(self.reliability, self.durability, depth)
 
     def uav_of(self, topic: str) -> int | None:
@@ -129,7 +132,8 @@ def _row(relative: str, msgtype: str, depth: int | None, reliable: bool = True, 
 
 
 _STATUS = "std_msgs/msg/UInt64MultiArray"  # layouts: qmacn_ros.interface.status
-UAV_STATES = _row("uav_states", "qmacn_msgs/msg/UavState", UAV_STATES_DEPTH)
+UAV_STATES = dataclasses.replace(_row("uav_states", "qmacn_msgs/msg/UavState", UAV_STATES_DEPTH),
+                                 steps=UAV_STATES_STEPS)
 USERS = _row("users", "qmacn_msgs/msg/UserStates", STEP_DEPTH)
 OBSERVATION = _row("uav_{m}/observation", "qmacn_msgs/msg/Observation", STEP_DEPTH)
 MOVE = _row("uav_{m}/move", "qmacn_msgs/msg/Move", STEP_DEPTH, transient_local=True)
@@ -196,6 +200,7 @@ def fleet_topics(n_uavs: int, namespace: str = NAMESPACE, recorded_only: bool = 
 
 def check_steps_ahead(max_steps_ahead: int, n_uavs: int, limit: int) -> None:
     """The writers' depths must hold ``max_steps_ahead`` steps (+ 2) of every per-step topic."""
-    if max_steps_ahead > limit or (max_steps_ahead + 2) * n_uavs > UAV_STATES_DEPTH:
+    depth = UAV_STATES.qos(n_uavs).depth
+    if max_steps_ahead > limit or (max_steps_ahead + 2) * n_uavs > depth:
         raise ConfigError("sim.max_steps_ahead", f"{max_steps_ahead} steps of {n_uavs} UavState messages do "
-                                                 f"not fit the writer history ({UAV_STATES_DEPTH})")
+                                                 f"not fit the writer history ({depth})")

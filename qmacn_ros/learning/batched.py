@@ -7,6 +7,13 @@ losses are summed into one backward pass (run r's parameters get exactly the gra
 loss), and each run's own optimizers step. A run in a batch is therefore the same run as alone, up
 to the rounding of batched vs single matrix products. ``CTDELearner.update`` is this code with R = 1.
 
+Quantum actors whose stack is simulated in one call (noise-free, exact, autograd: ``QuantumStack.batched``)
+are updated together after the round's critic steps: the M x R actors as one stack, one kernel call
+forward and one backward instead of M (each actor's loss is its own; it reads only its own delta, which
+the critic steps after it do not change). Each actor's arithmetic is the same as in the per-agent
+order, bit for bit (test/test_learning_fused_actors.py); other actors (MLPs, shots, noise, parameter
+shift) step one UAV at a time in Algorithm 1's order, which keeps the order of their random draws.
+
 Mini-batches carry a leading run axis: :class:`Batch` fields (R, n, ...).
 """
 
@@ -22,6 +29,7 @@ from torch import nn
 from qmacn_ros.learning.config import TrainingConfig
 from qmacn_ros.learning.replay import Batch
 from qmacn_ros.learning.stacked import network_stack
+from qmacn_ros.quantum.stacked import QuantumStack
 
 
 class RunLearner(Protocol):
@@ -57,7 +65,7 @@ def _same_config(learners: Sequence[RunLearner]) -> None:
 class BatchedLearner:
     """R runs' CTDE updates as one batch (see the module docstring)."""
 
-    def __init__(self, learners: Sequence[RunLearner]) -> None:
+    def __init__(self, learners: Sequence[RunLearner], fuse_actors: bool = True) -> None:
         if not learners:
             raise ValueError("BatchedLearner needs at least one run")
         _same_config(learners)
@@ -68,6 +76,9 @@ class BatchedLearner:
         self.targets = (network_stack([lr.target_critic for lr in learners])
                         if self.config.target_network else None)
         self.actors = [network_stack([lr.actors[m] for lr in learners]) for m in range(self.n_agents)]
+        #: every run's every actor, UAV-major (index m R + r), where they can step as one stack
+        self.all_actors = (network_stack([lr.actors[m] for m in range(self.n_agents) for lr in learners])
+                           if fuse_actors else None)
 
     @property
     def runs(self) -> int:
@@ -112,6 +123,20 @@ class BatchedLearner:
         logits = self.actors[m](observations[:, :, m])  # (R, n, A): actor m sees o_m only
         return torch.log_softmax(logits, dim=-1).gather(2, actions[:, :, m:m + 1]).squeeze(2)
 
+    def _fused_actor_step(self, pending: Sequence[tuple[Batch, int, torch.Tensor]]) -> list[np.ndarray]:
+        """Eq. (l_actor) for every (batch, m, delta) of the round, all M x R actors as one stack and one
+        backward; each run's actor-m loss (R,) per m, in UAV order."""
+        assert self.all_actors is not None and [m for _, m, _ in pending] == list(range(self.n_agents))
+        observations = torch.cat([batch.observations[:, :, m] for batch, m, _ in pending])  # (M R, n, obs)
+        actions = torch.cat([batch.actions[:, :, m] for batch, m, _ in pending])  # (M R, n)
+        advantage = torch.cat([delta for _, _, delta in pending])
+        logits = self.all_actors(observations)
+        log_prob = torch.log_softmax(logits, dim=-1).gather(2, actions.unsqueeze(2)).squeeze(2)
+        actor_loss = -self._reduce(advantage * log_prob)  # (M R,)
+        self._step([lr.actor_optimizers[m] for m in range(self.n_agents) for lr in self.learners],
+                   [lr.actors[m] for m in range(self.n_agents) for lr in self.learners], actor_loss)
+        return list(actor_loss.detach().double().numpy().reshape(self.n_agents, self.runs))
+
     def update(self, batches: Batch | Sequence[Batch]) -> list[dict[str, float]]:
         """One round of Algorithm 1 lines 13-17 for every run; returns each run's mean losses.
 
@@ -130,18 +155,25 @@ class BatchedLearner:
         agent_groups = [[m] for m in everyone] if len(batches) > 1 else [everyone]
         critic_opts = [lr.critic_optimizer for lr in self.learners]
         critics = [lr.critic for lr in self.learners]
+        fused = isinstance(self.all_actors, QuantumStack) and self.all_actors.batched
+        pending: list[tuple[Batch, int, torch.Tensor]] = []  # (batch, m, delta) of the fused actor step
         for batch, agents in zip(batches, agent_groups, strict=True):
             delta = self.td_error(batch)
             critic_loss = self._reduce(delta.pow(2))  # Eq. (l_critic), per run
             self._step(critic_opts, critics, critic_loss)
             advantage = delta.detach()
             for m in agents:
+                if fused:
+                    pending.append((batch, m, advantage))
+                    continue
                 actor_loss = -self._reduce(advantage * self._log_prob(m, batch.observations, batch.actions))
                 self._step([lr.actor_optimizers[m] for lr in self.learners],
                            [lr.actors[m] for lr in self.learners], actor_loss)  # Eq. (l_actor)
                 actor_losses.append(actor_loss.detach().double().numpy())
             critic_losses.append(critic_loss.detach().double().numpy())
             abs_td.append(advantage.abs().mean(dim=-1).double().numpy())
+        if pending:
+            actor_losses = self._fused_actor_step(pending)
         for learner in self.learners:
             learner.updates += 1
             if learner.target_critic is not None and learner.updates % self.config.target_update_period == 0:

@@ -2,7 +2,8 @@
 
 A transition is xi = {s^t, o^t, a^t, r^t, s^{t+1}, o^{t+1}} plus a ``terminal`` flag (no bootstrap
 from s^{t+1}). States and observations are stored as given: the network inputs (normalised, float32).
-First in, first out once ``capacity`` is reached.
+First in, first out once ``capacity`` is reached. A buffer whose full size exceeds the memory available
+(or ``memory_limit_bytes``) is refused when it is made (:mod:`qmacn_ros.learning.replay_memory`).
 
 :class:`RunReplay` holds the buffers of R independent runs as one array with a run axis (each run
 with its own fill level and its own sampling RNG); :class:`ReplayBuffer` is one run of it.
@@ -15,6 +16,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 import torch
+
+from qmacn_ros.learning.replay_memory import check_buffer_fits
 
 
 @dataclass(frozen=True)
@@ -40,7 +43,8 @@ class RunReplay:
     FIELDS = ("state", "observations", "actions", "reward", "next_state", "next_observations", "terminal")
 
     def __init__(self, runs: int, capacity: int, state_dim: int, n_uavs: int, obs_dim: int,
-                 seeds: Sequence[int] = (), n_actions: int = 5) -> None:
+                 seeds: Sequence[int] = (), n_actions: int = 5,
+                 memory_limit_bytes: int | None = None) -> None:
         if runs < 1:
             raise ValueError(f"runs: must be >= 1, got {runs}")
         if capacity < 1:
@@ -50,6 +54,8 @@ class RunReplay:
             raise ValueError(f"seeds: expected {runs}, got {len(seeds)}")
         self.runs, self.capacity = int(runs), int(capacity)
         self.state_dim, self.n_uavs, self.obs_dim, self.n_actions = state_dim, n_uavs, obs_dim, n_actions
+        # the arrays take their pages only as they fill: refuse at once what could never fill
+        self.nbytes = check_buffer_fits(capacity, state_dim, n_uavs, obs_dim, runs, memory_limit_bytes)
         r, c = self.runs, self.capacity
         self.data = {
             "state": np.zeros((r, c, state_dim), np.float32),

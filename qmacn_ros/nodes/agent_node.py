@@ -19,6 +19,7 @@ from qmacn_msgs.msg import ActorParameters, Move, Observation
 from rclpy.parameter import Parameter
 from std_msgs.msg import UInt64MultiArray
 
+from qmacn_ros.env.mobile_access import N_ACTIONS
 from qmacn_ros.env.normalize import ObservationNormalizer
 from qmacn_ros.fleet import auth
 from qmacn_ros.fleet import diagnostics as health
@@ -27,9 +28,10 @@ from qmacn_ros.fleet.policy import AgentPolicy, choose
 from qmacn_ros.fleet.settings import AgentSettings
 from qmacn_ros.interface import topics
 from qmacn_ros.interface.malformed import MalformedError
-from qmacn_ros.interface.profile import load_config, profile_digest, resolve_profile
+from qmacn_ros.interface.message_limits import Sizes
+from qmacn_ros.interface.profile import env_digest, load_config, resolve_profile
 from qmacn_ros.interface.status import AgentStatus, new_boot_id
-from qmacn_ros.nodes import convert, diagnostics
+from qmacn_ros.nodes import admitted, convert, diagnostics
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
 from qmacn_ros.nodes.container import hosted_uav_ids, main_hosting
 from qmacn_ros.schema import ConfigError
@@ -51,7 +53,7 @@ class AgentNode(FleetNode):
             raise ConfigError("agent.uav_id", f"must be < the profile's {n_uavs} UAVs, got {self.uav_id}")
         torch.set_num_threads(self.settings.torch_threads)
         self.selection = project.training.action_selection
-        self.obs_dim, self.digest = self.env_config.obs_dim, profile_digest(self.env_config)  # the sim's
+        self.obs_dim, self.digest = self.env_config.obs_dim, env_digest(self.env_config)  # the sim's
         self.normalize = ObservationNormalizer(self.env_config)
         # The learner builds its actors with the same algorithm and seed: version 0 is the same on both sides.
         self.policy = AgentPolicy(project, self.settings.algo, self.settings.seed, self.uav_id,
@@ -67,8 +69,11 @@ class AgentNode(FleetNode):
         self._move = Move()  # reused for every answer (convert.move_msg overwrites all its fields)
 
         self.move_pub = self.publisher(topics.MOVE, self.uav_id)
-        self.subscribe(topics.OBSERVATION, self._on_observation, self.uav_id)
-        self.subscribe(topics.ACTOR_PARAMETERS, self._on_parameters, n_uavs=n_uavs)
+        # raw, within the profile's and its actor's sizes and the senders' rates (nodes/admitted.py)
+        self.admission = admitted.admission(self, "agent")
+        sizes = Sizes(n_uavs, self.obs_dim, self.env_config.state_dim, N_ACTIONS, self.policy.layout)
+        admitted.subscribe(self, self.admission, topics.OBSERVATION, sizes, self._on_observation, self.uav_id)
+        admitted.subscribe(self, self.admission, topics.ACTOR_PARAMETERS, sizes, self._on_parameters)
         # which version the next answer uses, for the sim's episode-boundary sync (interface/status.py)
         self.status_pub = self.publisher(topics.AGENT_STATUS, self.uav_id)
         self._publish_status()

@@ -29,7 +29,7 @@ from std_msgs.msg import Header
 from qmacn_ros.env.episode_metrics import MSG_PER_UAV, EpisodeRecord
 from qmacn_ros.fleet.sim_effects import Views
 from qmacn_ros.interface import parameters
-from qmacn_ros.interface.malformed import MalformedError, check_profile
+from qmacn_ros.interface.malformed import MalformedError, check_env_digest
 from qmacn_ros.interface.parameters import ParameterPacket, layout_from_fields
 
 FRAME_ID = "map"
@@ -61,7 +61,7 @@ def header(stamp: Time) -> Header:
 
 def observation_msg(
     stamp: Time, episode: int, step: int, uav_id: int, values: np.ndarray, alive: bool, explore: bool,
-    epsilon: float, reuse: Observation | None = None, profile_digest: str = "",
+    epsilon: float, reuse: Observation | None = None, env_digest: str = "",
 ) -> Observation:
     """An Observation; with ``reuse``, every field of that message is overwritten (see :func:`move_msg`)."""
     msg = Observation() if reuse is None else reuse
@@ -74,7 +74,7 @@ def observation_msg(
     msg.alive = bool(alive)
     msg.explore = bool(explore)
     msg.epsilon = float(epsilon)
-    msg.profile_digest = profile_digest
+    msg.env_digest = env_digest
     return msg
 
 
@@ -134,7 +134,7 @@ def users_of(stamp: Time, views: Views) -> UserStates:
 def experience_msg(
     stamp: Time, episode: int, step: int, state: np.ndarray, observations: np.ndarray, actions: np.ndarray,
     reward: float, next_state: np.ndarray, next_observations: np.ndarray, terminated: bool, truncated: bool,
-    profile_digest: str = "",
+    env_digest: str = "",
 ) -> Experience:
     n_uavs, obs_dim = np.shape(observations)
     return Experience(
@@ -142,7 +142,7 @@ def experience_msg(
         state=f32(state), observations=f32(observations),
         actions=array.array("B", np.asarray(actions, dtype=np.uint8).tobytes()), reward=float(reward),
         next_state=f32(next_state), next_observations=f32(next_observations),
-        terminated=bool(terminated), truncated=bool(truncated), profile_digest=profile_digest,
+        terminated=bool(terminated), truncated=bool(truncated), env_digest=env_digest,
     )
 
 
@@ -198,12 +198,12 @@ def parse_move(msg: Move, n_actions: int) -> ParsedMove:
 # --- sim -> agent ------------------------------------------------------------------------------
 
 
-def parse_observation(msg: Observation, uav_id: int, obs_dim: int, profile_digest: str | None = None
+def parse_observation(msg: Observation, uav_id: int, obs_dim: int, env_digest: str | None = None
                       ) -> np.ndarray:
     """The raw observation o_m (float64, shape (obs_dim,)) of a message addressed to ``uav_id``; with
-    ``profile_digest``, one made under another env profile is dropped (PROFILE_MISMATCH)."""
-    if profile_digest is not None:
-        check_profile(msg.profile_digest, profile_digest, f"observation ({msg.episode}, {msg.step})")
+    ``env_digest``, one made under another env section is dropped (PROFILE_MISMATCH)."""
+    if env_digest is not None:
+        check_env_digest(msg.env_digest, env_digest, f"observation ({msg.episode}, {msg.step})")
     if msg.uav_id != uav_id:
         raise MalformedError(WRONG_UAV, f"observation for UAV {msg.uav_id} on the topic of UAV {uav_id}")
     values = np.frombuffer(msg.values, dtype=np.float32)
@@ -225,21 +225,21 @@ def parameters_msg(stamp: Time, packet: ParameterPacket) -> ActorParameters:
         values=f32(packet.values), names=list(packet.layout.names),
         ranks=array.array("B", bytes(packet.layout.ranks)),
         shape_dims=array.array("I", packet.layout.shape_dims), checksum=packet.checksum,
-        profile_digest=packet.profile_digest,
+        env_digest=packet.env_digest,
     )
 
 
-def parse_parameters(msg: ActorParameters, profile_digest: str | None = None) -> ParameterPacket:
+def parse_parameters(msg: ActorParameters, env_digest: str | None = None) -> ParameterPacket:
     """The packet of an ActorParameters message; inconsistent shape fields raise MalformedError, and so
-    does (with ``profile_digest``) a packet of a learner that runs another env profile (WRONG_PROFILE)."""
-    if profile_digest is not None:
-        check_profile(msg.profile_digest, profile_digest, f"parameters v{msg.version}",
-                      parameters.WRONG_PROFILE)
+    does (with ``env_digest``) a packet of a learner that runs another env section (WRONG_PROFILE)."""
+    if env_digest is not None:
+        check_env_digest(msg.env_digest, env_digest, f"parameters v{msg.version}",
+                         parameters.WRONG_PROFILE)
     layout = layout_from_fields(msg.names, msg.ranks, msg.shape_dims)
     return ParameterPacket(
         version=int(msg.version), uav_id=int(msg.uav_id), architecture=str(msg.architecture),
         values=np.frombuffer(msg.values, dtype=np.float32).copy(), layout=layout, checksum=int(msg.checksum),
-        profile_digest=str(msg.profile_digest),
+        env_digest=str(msg.env_digest),
     )
 
 
@@ -263,11 +263,11 @@ class Transition:
 
 
 def parse_experience(msg: Experience, n_uavs: int, obs_dim: int, state_dim: int,
-                     n_actions: int, profile_digest: str | None = None) -> Transition:
+                     n_actions: int, env_digest: str | None = None) -> Transition:
     """The raw transition of an Experience message (sizes, finiteness and action range checked; with
-    ``profile_digest``, one made under another env profile is dropped, PROFILE_MISMATCH)."""
-    if profile_digest is not None:
-        check_profile(msg.profile_digest, profile_digest, f"experience ({msg.episode}, {msg.step})")
+    ``env_digest``, one made under another env section is dropped, PROFILE_MISMATCH)."""
+    if env_digest is not None:
+        check_env_digest(msg.env_digest, env_digest, f"experience ({msg.episode}, {msg.step})")
     if msg.num_uavs != n_uavs or msg.obs_dim != obs_dim:
         raise MalformedError(WRONG_SIZE, f"experience is for {msg.num_uavs} UAVs x {msg.obs_dim} observation "
                                     f"values, the learner has {n_uavs} x {obs_dim}")

@@ -30,12 +30,13 @@ from qmacn_ros.fleet.learner_loop import LearnerLoop, PublishParameters, Publish
 from qmacn_ros.fleet.settings import LearnerSettings
 from qmacn_ros.interface import policy_file, topics
 from qmacn_ros.interface.malformed import MalformedError
+from qmacn_ros.interface.message_limits import Sizes
 from qmacn_ros.interface.profile import load_config, resolve_profile
 from qmacn_ros.interface.status import AgentStatus, new_boot_id
 from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.replay import ReplayBuffer
-from qmacn_ros.nodes import convert, diagnostics
+from qmacn_ros.nodes import admitted, convert, diagnostics
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
 from qmacn_ros.schema import load_yaml, replace
 
@@ -76,9 +77,13 @@ class LearnerNode(FleetNode):
 
         self.param_pub = self.publisher(topics.ACTOR_PARAMETERS, n_uavs=self.n_uavs)
         self.status_pub = self.publisher(topics.LEARNER_STATUS)
-        self.subscribe(topics.EXPERIENCE, self._on_experience)
+        # raw, within the profile's sizes and the senders' rates, before conversion (nodes/admitted.py)
+        self.admission = admitted.admission(self, "learner")
+        sizes = Sizes(self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS)
+        admitted.subscribe(self, self.admission, topics.EXPERIENCE, sizes, self._on_experience)
         for m in range(self.n_uavs):  # versions go on increasing after a restart (on_agent_version)
-            self.subscribe(topics.AGENT_STATUS, partial(self._on_agent_status, m), m)
+            admitted.subscribe(self, self.admission, topics.AGENT_STATUS, sizes,
+                               partial(self._on_agent_status, m), m)
         self.handlers.update({PublishParameters: self._do_parameters, PublishStatus: self._do_status,
                               SaveCheckpoint: lambda e: self.loop.save()})
         self.carry_out(resumed + self.loop.start())
@@ -144,7 +149,7 @@ class LearnerNode(FleetNode):
             return  # not signed by the sim for this run: dropped, counted, logged at a rate limit
         try:
             t = convert.parse_experience(msg, self.n_uavs, self.obs_dim, self.state_dim, N_ACTIONS,
-                                         self.loop.profile_digest)  # from a sim of another profile: dropped
+                                         self.loop.env_digest)  # from a sim of another profile: dropped
         except MalformedError as exc:
             self.drop(exc.reason, f"experience ({msg.episode}, {msg.step})", exc)
             return

@@ -1,4 +1,5 @@
-"""``qmacn-play BAG [--rate R] [--topics T ...] [--clock [HZ]]``: republish a bag on its original timeline.
+"""``qmacn-play BAG [--rate R] [--topics T ...] [--clock [HZ]] [--standard-views [--profile P]]``: republish a
+bag on its original timeline.
 
 There is no ``ros2 bag play`` without ros2cli.  Each recorded message is published as the raw CDR
 bytes that were recorded (``Publisher.publish(bytes)``), on its original topic and type, with the QoS
@@ -8,7 +9,12 @@ as it could be read, with a warning. ``--clock [HZ]`` also publishes the bag's t
 a second, default 40, and before each message), as ``ros2 bag play --clock`` does: nodes started with
 ``use_sim_time`` follow the bag (a fleet bag recorded on simulated time plays 10 s per step at rate 1).
 ``--keys DIR`` (the run's key folder) leaves out every ``EpisodeMetrics`` the run's sim did not sign
-(:mod:`qmacn_ros.bag.trusted`), each named on stderr.
+(:mod:`qmacn_ros.bag.trusted`), each named on stderr. ``--standard-views`` also publishes what the sim
+published beside its custom messages and the recorder does not record (``/tf``, ``/tf_static``, Odometry,
+NavSatFix, BatteryState, the users' PoseArray; the markers if the bag lacks them), rebuilt from each
+recorded state by the sim's own converters (:mod:`qmacn_ros.nodes.play_views`) with the profile
+``--profile`` (default: the sim's default profile), and implies ``--clock`` (docs/recording.md "The
+standard views from a bag").
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -34,6 +41,10 @@ from qmacn_ros.interface.metrics_auth import MetricsCheck
 from qmacn_ros.nodes import qos as fleet_qos
 from qmacn_ros.nodes.clock import ClockPublisher, steady_timer
 from qmacn_ros.nodes.common import message_class
+
+if TYPE_CHECKING:  # --standard-views loads the profile (and torch with it): only when asked for
+    from qmacn_ros.bag.views import RecordedStates, StateDue
+    from qmacn_ros.fleet.standard_views import StandardViews
 
 
 def publisher_qos(offered: Sequence[object]) -> QoSProfile:
@@ -54,11 +65,12 @@ def publisher_qos(offered: Sequence[object]) -> QoSProfile:
 
 
 class BagPlayer:
-    """Publishers for the selected topics of ``contents`` on ``node``, and the paced playback."""
+    """Publishers for the selected topics of ``contents`` on ``node``, and the paced playback; with
+    ``states`` and ``views``, also the standard views of every recorded state (:class:`ViewsReplay`)."""
 
     def __init__(
         self, node: Node, contents: BagContents, topics: Sequence[str] | None = None, rate: float = 1.0,
-        clock_hz: float = 0.0,
+        clock_hz: float = 0.0, states: RecordedStates | None = None, views: StandardViews | None = None,
     ) -> None:
         self.node = node
         self.player: Player | None = None  # while playing
@@ -82,11 +94,22 @@ class BagPlayer:
                 continue
             self.publishers[topic] = node.create_publisher(cls, topic, publisher_qos(info.offered_qos))
         self.messages = [m for m in messages if m.topic in self.publishers]
+        self.replay = None
+        if states is not None and views is not None:
+            from qmacn_ros.nodes.play_views import ViewsReplay
+
+            self.replay = ViewsReplay(node, states, views)
+        # the timeline: the messages, and each rebuilt state right after its last recorded message
+        self.timeline: list[RawMessage | StateDue] = sorted(
+            [*self.messages, *(states.states if self.replay is not None else ())],
+            key=lambda entry: (entry.timestamp_ns, not isinstance(entry, RawMessage)))
 
     def wait_for_subscribers(self, spin: Callable[[float], None], timeout_s: float) -> bool:
-        """Spin until every publisher has a subscriber or ``timeout_s`` passes."""
+        """Spin until every publisher (a rebuilt view's too, but ``/tf_static``) has a subscriber or
+        ``timeout_s`` passes."""
         deadline = time.monotonic() + timeout_s
-        while any(p.get_subscription_count() == 0 for p in self.publishers.values()):
+        watched = [*self.publishers.values(), *(self.replay.watched() if self.replay is not None else ())]
+        while any(p.get_subscription_count() == 0 for p in watched):
             if time.monotonic() > deadline:
                 return False
             spin(0.05)
@@ -95,14 +118,17 @@ class BagPlayer:
     def play(
         self, spin: Callable[[float], None], should_stop: Callable[[], bool] = lambda: False
     ) -> PlaybackStats:
-        """Publish every message when due, spinning ``spin(seconds)`` while waiting."""
+        """Publish every message (and rebuilt state) when due, spinning ``spin(seconds)`` while waiting."""
 
-        def emit(message: RawMessage) -> None:
+        def emit(entry: RawMessage | StateDue) -> None:
             if self.clock is not None:  # the clock first (unless a tick passed it): none from the future
-                self.clock.advance(message.timestamp_ns)
-            self.publishers[message.topic].publish(message.data)
+                self.clock.advance(entry.timestamp_ns)
+            if isinstance(entry, RawMessage):
+                self.publishers[entry.topic].publish(entry.data)
+            else:
+                self.replay.publish(entry)
 
-        self.player = Player(self.messages, self.rate, sleep=spin)
+        self.player = Player(self.timeline, self.rate, sleep=spin)
         try:
             return self.player.run(emit, should_stop)
         finally:
@@ -118,6 +144,28 @@ def _topic_list(values: list[str] | None) -> list[str] | None:
     if not values:
         return None
     return [t for v in values for t in v.split(",") if t]
+
+
+def standard_views(contents: BagContents, profile: str) -> tuple[RecordedStates, StandardViews, list[str]]:
+    """The recorded states of ``contents`` and the sim's view figures of ``profile`` (the sim's default
+    when empty), with the notes to print; ValueError (a ConfigError naming the key for the profile) where
+    the profile or the bag cannot give them."""
+    from qmacn_ros.bag.views import RecordedStates
+    from qmacn_ros.fleet.standard_views import StandardViews
+    from qmacn_ros.interface.profile import load_config, resolve_profile
+    from qmacn_ros.schema import load_yaml
+
+    path = resolve_profile(profile)
+    project = load_config(path)  # a missing file or a bad geodetic_origin: ConfigError naming the key
+    notes = []
+    if "geodetic_origin" not in load_yaml(path):
+        o = project.geodetic_origin
+        notes.append(f"{path} has no geodetic_origin: the fixes and earth -> map use the default origin "
+                     f"({o.latitude_deg}, {o.longitude_deg}), as the sim did with this profile")
+    states = RecordedStates(contents, project.env)
+    if states.skipped:
+        notes.append(f"{states.skipped} recorded states lack a UavState or their UserStates: left out")
+    return states, StandardViews(project.env, project.geodetic_origin), notes
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -144,6 +192,13 @@ def main(argv: list[str] | None = None) -> int:
         metavar="S",
         help="seconds to let discovery settle before playing (default 0.5)",
     )
+    parser.add_argument("--standard-views", action="store_true",
+                        help="also publish /tf, /tf_static, Odometry, NavSatFix, BatteryState, the users' "
+                             "PoseArray (and markers) rebuilt from the recorded states as the sim built "
+                             "them; implies --clock")
+    parser.add_argument("--profile", default="", metavar="PATH",
+                        help="with --standard-views: the profile the fleet ran with (default: the sim's "
+                             "default profile)")
     args, ros_args = parser.parse_known_args(sys.argv[1:] if argv is None else argv)
     try:
         validate_rate(args.rate)
@@ -157,6 +212,15 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"qmacn-play: {line}", file=sys.stderr)
         topics = _topic_list(args.topics)
         select(contents.messages, topics)
+        if args.profile and not args.standard_views:
+            raise ValueError("--profile: only with --standard-views")
+        states, views = None, None
+        if args.standard_views:
+            states, views, notes = standard_views(contents, args.profile)
+            for line in notes:
+                print(f"qmacn-play: {line}", file=sys.stderr)
+            if args.clock == 0 and fleet_topics.CLOCK.name() not in contents.topics:
+                args.clock = 40.0  # the views are stamped in the bag's sim time: sim-time viewers need it
     except (ValueError, BagReadError) as exc:
         print(f"qmacn-play: {exc}", file=sys.stderr)
         return 2 if isinstance(exc, ValueError) else 1
@@ -175,17 +239,19 @@ def main(argv: list[str] | None = None) -> int:
         executor.spin_once(timeout_sec=max(seconds, 0.0))
 
     try:
-        player = BagPlayer(node, contents, topics, args.rate, clock_hz=args.clock)
+        player = BagPlayer(node, contents, topics, args.rate, clock_hz=args.clock, states=states, views=views)
         if args.wait_for_subscribers > 0 and not player.wait_for_subscribers(spin, args.wait_for_subscribers):
             node.get_logger().warning("not every topic has a subscriber; playing anyway")
         end = time.monotonic() + max(args.delay, 0.0)
         while time.monotonic() < end:
             spin(end - time.monotonic())
         stats = player.play(spin)
+        rebuilt = player.replay
         node.get_logger().info(
-            f"published {stats.published} messages on {len(player.publishers)} topics "
-            f"(max lag {stats.max_lag_s * 1e3:.1f} ms)"
-        )
+            f"published {stats.published - (rebuilt.published if rebuilt else 0)} messages on "
+            f"{len(player.publishers)} topics (max lag {stats.max_lag_s * 1e3:.1f} ms)"
+            + (f"; standard views of {rebuilt.published} states on {len(rebuilt.pubs.rebuilt)} topics"
+               if rebuilt else ""))
         # let reliable and transient-local data reach late readers before the publishers go away
         end = time.monotonic() + 0.5
         while time.monotonic() < end:

@@ -14,7 +14,11 @@ time (like ``ros2 bag record``).
   NavSatFix, BatteryState, PoseArray: the table's ``view`` rows) are recorded only when named there.
 * It publishes its status on ``/fleet/recorder_status`` (:mod:`qmacn_ros.interface.status`): whether every
   per-UAV move subscription has matched a publisher (the sim waits for that before step 0), and the
-  ``(episode, step)`` of the last ``UserStates`` written (the sim's backpressure).
+  ``(episode, step)`` of the last state whose ``UserStates`` *and* every ``UavState`` are written
+  (:class:`qmacn_ros.bag.progress.StateProgress`; the sim's backpressure).
+* Each callback writes every message its subscription holds, not just one (:data:`DRAIN_MAX`): the
+  executor takes one message per subscription per wait, which let the ``UavState`` topic (M messages a
+  step) fall behind the others by M - 1 messages a step (docs/recording.md "Lossless recording").
 * ``append``: continue an existing bag in a new file (a restarted recorder, ``scripts/fleet.sh``).
 
 It closes the bag (``metadata.yaml``) on Ctrl-C, SIGTERM or after ``max_duration_s``; killed with SIGKILL
@@ -27,14 +31,16 @@ import time
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+from rclpy.exceptions import InvalidHandle
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt64MultiArray
 
-from qmacn_ros.bag.cdr import header_episode_step
+from qmacn_ros.bag.progress import StateProgress
 from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
 from qmacn_ros.fleet import auth
 from qmacn_ros.fleet import diagnostics as health
 from qmacn_ros.interface import topics
+from qmacn_ros.interface.cdr import header_episode_step
 from qmacn_ros.interface.status import RecorderStatus, new_boot_id
 from qmacn_ros.interface.topics import RECORDER_DEPTH
 from qmacn_ros.nodes import diagnostics
@@ -81,8 +87,10 @@ def bag_qos(profile: QoSProfile) -> object:
     return qos_profile(reliability, durability, max(int(profile.depth), 1))
 
 
-STATUS_EVERY = 4  # report the progress after this many UserStates (and on the status timer)
+STATUS_EVERY = 4  # report the progress after it advanced this many states (and on the status timer)
 STATUS_PERIOD_S = 0.05
+DRAIN_MAX = 1000  # at most this many more messages of one subscription per callback (then the others' turn)
+
 
 def adapted_qos(offered: list[QoSProfile], depth: int = RECORDER_DEPTH) -> QoSProfile:
     """A subscription QoS that matches every offered profile and keeps what they keep."""
@@ -113,8 +121,10 @@ class RecorderNode(FleetNode):
         self.auth = auth.recorder_auth(s.authenticate, s.key_dir, boot_id=self.boot_id)  # fleet/auth.py
         self._own_status = topics.RECORDER_STATUS.name()
         self._users_topic = topics.USERS.name(namespace=s.namespace)
+        self._uav_states_topic = topics.UAV_STATES.name(namespace=s.namespace)
         self.status_pub = self.publisher(topics.RECORDER_STATUS)
-        self._last_step: tuple[int, int] | None = None
+        self.progress = StateProgress(s.n_uavs)
+        self._last_step: tuple[int, int] | None = None  # the progress last reported
         self._flushed_step: tuple[int, int] | None = None  # the last reported
         self._unreported = 0
         self._matched = False
@@ -131,6 +141,7 @@ class RecorderNode(FleetNode):
             if self._wanted is None or topic in self._wanted:
                 self._subscribe(topic, row.msgtype, fleet_qos.profile(offered.reader(RECORDER_DEPTH)),
                                 qos_profile(offered.reliability, offered.durability, offered.depth))
+        self.progress.with_uav_states = self._uav_states_topic in self._recorded_subs
         self._discover()
         steady_timer(self, s.discovery_period_s, self._discover)  # wall time, also with use_sim_time
         steady_timer(self, min(s.flush_interval_s, 0.5), self._tick)
@@ -156,6 +167,20 @@ class RecorderNode(FleetNode):
         )
 
     def _on_message(self, topic: str, data: bytes) -> None:
+        """Write this message, then what else the subscription holds (up to DRAIN_MAX)."""
+        self._write(topic, data)
+        sub = self._recorded_subs.get(topic)
+        for _ in range(DRAIN_MAX if sub is not None else 0):
+            try:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            except InvalidHandle:  # destroyed while shutting down
+                return
+            if taken is None:
+                return
+            self._write(topic, taken[0])
+
+    def _write(self, topic: str, data: bytes) -> None:
         if self.writer.closed:  # a callback still queued while the node shuts down
             return
         try:
@@ -166,11 +191,19 @@ class RecorderNode(FleetNode):
             self.write_errors[topic] = self.write_errors.get(topic, 0) + 1
             return
         self.counts[topic] += 1
+        if topic not in (self._users_topic, self._uav_states_topic):
+            return
+        try:
+            episode, step = header_episode_step(data)
+        except ValueError:
+            return
         if topic == self._users_topic:
-            try:
-                self._last_step = header_episode_step(data)
-            except ValueError:
-                return
+            self.progress.users(episode, step)
+        else:
+            self.progress.uav_state(episode, step)
+        written = self.progress.written()
+        if written is not None and written != self._last_step:
+            self._last_step = written
             self._unreported += 1
             if self._unreported >= STATUS_EVERY:
                 self._publish_status()

@@ -23,10 +23,11 @@ from qmacn_ros.fleet.freshness import STALE_STATUS, StatusOrder
 from qmacn_ros.fleet.settings import SimSettings
 from qmacn_ros.fleet.standard_views import StandardViews
 from qmacn_ros.interface import topics
+from qmacn_ros.interface.message_limits import Sizes
 from qmacn_ros.interface.profile import load_config, resolve_profile
 from qmacn_ros.interface.sim_time import SimTime
 from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
-from qmacn_ros.nodes import convert, diagnostics
+from qmacn_ros.nodes import admitted, convert, diagnostics
 from qmacn_ros.nodes.clock import ClockPublisher, steady_timer, time_msg
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
 from qmacn_ros.nodes.markers import MarkerView, coverage_radius_m
@@ -51,13 +52,21 @@ class SimNode(FleetNode):
         self.coverage_m = coverage_radius_m(self.env.config)
         self.obs_pubs = [self.publisher(topics.OBSERVATION, m) for m in range(n)]
         self._obs_msgs = [Observation() for _ in range(n)]  # reused every step (observation_msg)
+        # raw, within the profile's size limits and the senders' rates, before conversion (nodes/admitted.py)
+        self.admission = admitted.admission(self, "sim")
+        sizes = Sizes(n, self.env.obs_dim, self.env.state_dim, self.env.n_actions)
         for m in range(n):
-            self.subscribe(topics.MOVE, self._on_move, m)
-            self.subscribe(topics.AGENT_STATUS, partial(self._on_status, AgentStatus, m), m)
-        self.subscribe(topics.LEARNER_STATUS, partial(self._on_status, LearnerStatus, -1))
-        self.subscribe(topics.RECORDER_STATUS, partial(self._on_status, RecorderStatus, -1), reader=False)
-        self.uav_pub, self.users_pub, self.exp_pub, self.metrics_pub = (self.publisher(row) for row in (
-            topics.UAV_STATES, topics.USERS, topics.EXPERIENCE, topics.EPISODE_METRICS))
+            admitted.subscribe(self, self.admission, topics.MOVE, sizes, self._on_move, m)
+            admitted.subscribe(self, self.admission, topics.AGENT_STATUS, sizes,
+                               partial(self._on_status, AgentStatus, m), m)
+        admitted.subscribe(self, self.admission, topics.LEARNER_STATUS, sizes,
+                           partial(self._on_status, LearnerStatus, -1))
+        admitted.subscribe(self, self.admission, topics.RECORDER_STATUS, sizes,
+                           partial(self._on_status, RecorderStatus, -1), reader=False)
+        # the UavState writer holds 52 steps of every UAV at least (topics.UAV_STATES_STEPS)
+        self.uav_pub = self.publisher(topics.UAV_STATES, n_uavs=self.env.n_uavs)
+        self.users_pub, self.exp_pub, self.metrics_pub = (self.publisher(row) for row in (
+            topics.USERS, topics.EXPERIENCE, topics.EPISODE_METRICS))
         self.marker_pub = self.publisher(topics.MARKERS) if s.publish_markers else None
         self.markers = MarkerView(self.marker_pub, self.coverage_m) if self.marker_pub else None
         self.standard = StandardViewPublishers(self, n, StandardViews(  # Odometry, NavSatFix, BatteryState...
@@ -75,7 +84,8 @@ class SimNode(FleetNode):
         self.get_logger().info(f"profile {profile}: {self.loop.describe()}")
 
     def _health(self, now: float) -> health.SimHealth:
-        return health.sim_health(self.loop, now, self.drops.total, self.diagnostics.reporter.before)
+        return health.sim_health(self.loop, now, self.drops.total, self.diagnostics.reporter.before,
+                                 self.drops.as_dict())
 
     def peers(self) -> peers.Peers:
         """What the graph shows of the sim's topics, judged by :meth:`SimLoop.peers`."""
@@ -137,7 +147,7 @@ class SimNode(FleetNode):
         for m, pub in enumerate(self.obs_pubs):
             pub.publish(self.auth.sign_observation(convert.observation_msg(
                 stamp, e.episode, e.step, m, e.observations[m], e.alive[m], e.explore, e.epsilon,
-                reuse=self._obs_msgs[m], profile_digest=self.loop.profile_digest)))
+                reuse=self._obs_msgs[m], env_digest=self.loop.env_digest)))
 
     def _do_views(self, e: sim_effects.Views) -> None:
         """UAV states, users, markers and the standard views; built only when someone subscribes."""
@@ -161,7 +171,7 @@ class SimNode(FleetNode):
     def _do_experience(self, e: sim_effects.ExperienceOut) -> None:
         stamp = time_msg(self.sim_time.ns(e.episode, e.step))  # the step the transition starts from
         self.exp_pub.publish(self.auth.sign_experience(convert.experience_msg(
-            stamp, **vars(e), profile_digest=self.loop.profile_digest)))
+            stamp, **vars(e), env_digest=self.loop.env_digest)))
 
     def _do_metrics(self, e: sim_effects.MetricsOut) -> None:
         stamp = time_msg(self.sim_time.ns(e.summary.episode, e.summary.steps))  # the episode's last state
@@ -177,7 +187,8 @@ class SimNode(FleetNode):
 
     def statistics(self) -> dict[str, Any]:
         """Run statistics and per-episode metrics (the summary file's content), with the node's drops."""
-        return self.loop.statistics(time.monotonic(), self.drops, self.auth)
+        return {**self.loop.statistics(time.monotonic(), self.drops, self.auth),
+                "admission_rejections": self.admission.counts()}  # also in dropped_moves
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -44,7 +44,10 @@ def _weights_key(net: QuantumNetwork) -> tuple[int, int, int]:
 
 def twin(net: QuantumNetwork, **changes: object) -> QuantumNetwork:
     """A network of the same shape and weights whose config has ``changes`` (e.g. depolarizing=0.01);
-    built without touching torch's global random state."""
+    built without touching torch's global random state. A network on the native kernel keeps it where
+    it applies (kernel auto), so that noise, which that kernel does not simulate, can be changed too."""
+    if net.config.kernel == "native":
+        changes = {"kernel": "auto", **changes}
     config = replace(net.config, **changes)
     with torch.random.fork_rng():
         if isinstance(net, QuantumActor):

@@ -1,0 +1,74 @@
+"""Raw subscriptions whose messages pass :class:`qmacn_ros.fleet.admission.Admission` before rclpy converts
+them (docs/fleet.md "Bounded cost per message").
+
+:func:`subscribe` takes a topic of the table raw (``raw=True``: the CDR bytes, copied out of DDS, no
+conversion), deserializes what is admitted and calls the node's callback with the message. The sender
+(``publisher_gid`` of the message info) is asked for only where rclpy declares it (:data:`GIVES_SENDER`:
+rclpy 9.1.1, Kilted, and later) and the node spins the single-threaded executor: the Jazzy rclpy (7.1)
+has no ``publisher_gid``, and its EventsExecutor fails with ``SystemError`` on any callback that takes
+the message info (measured here), so on Jazzy the limits are checked and the rates are not. Each
+subscription has its own mutually exclusive callback group.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Mapping
+from typing import Any
+
+from rclpy import subscription
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.serialization import deserialize_message
+
+from qmacn_ros.fleet.admission import Admission, RateSettings, SenderRates
+from qmacn_ros.fleet.settings import SINGLE_THREADED
+from qmacn_ros.interface.cdr import CDR_MALFORMED
+from qmacn_ros.interface.message_limits import Sizes, topic_limit
+from qmacn_ros.interface.topics import Topic
+from qmacn_ros.nodes import qos
+from qmacn_ros.nodes.common import FleetNode, declare_settings, message_class
+
+# rclpy's message info names its sender (rclpy >= 9.1.1 declares the key in its MessageInfo type)
+GIVES_SENDER = "publisher_gid" in getattr(getattr(subscription, "MessageInfo", None), "__annotations__", {})
+
+
+def admission(node: FleetNode, section: str) -> Admission:
+    """The node's admission: the rate parameters (``sender_rate_hz``, ``sender_burst``) declared on it
+    (errors name ``<section>.<parameter>``), its drops counted with the node's."""
+    s = declare_settings(node, RateSettings, section)
+    return Admission(SenderRates(s.sender_rate_hz, s.sender_burst), node.drops, node.get_logger().warning)
+
+
+def sender_of(info: Mapping[str, Any] | None) -> Hashable | None:
+    """The publisher GID of a message info as a hashable value, or None when the middleware gives none."""
+    gid = info.get("publisher_gid") if info else None
+    if isinstance(gid, Mapping):
+        gid = gid.get("data")
+    if gid is None:
+        return None
+    return gid if isinstance(gid, Hashable) and not isinstance(gid, memoryview) else bytes(gid)
+
+
+def subscribe(node: FleetNode, gate: Admission, row: Topic, sizes: Sizes, callback: Callable[[Any], None],
+              uav_id: int | None = None, reader: bool = True) -> Any:
+    """A raw subscription of the table's ``row`` (its QoS, the reader depth when ``reader``) that admits
+    each message against ``row``'s limits for ``sizes`` before ``callback`` gets it converted."""
+    cls, name, limit = message_class(row.msgtype), row.name(uav_id), topic_limit(row, sizes)
+    offered = row.qos(sizes.n_uavs)
+
+    def on_raw_with_info(data: bytes, info: Mapping[str, Any]) -> None:
+        on_raw(data, sender_of(info))
+
+    def on_raw(data: bytes, sender: Hashable | None = None) -> None:
+        if not gate.admits(name, data, limit, sender):
+            return
+        try:
+            msg = deserialize_message(data, cls)
+        except Exception as exc:  # within its limits yet not convertible (a string that is not UTF-8...)
+            gate.reject(CDR_MALFORMED, f"{name}: {exc!r}")
+            return
+        callback(msg)
+
+    with_info = GIVES_SENDER and node.executor_kind == SINGLE_THREADED
+    return node.create_subscription(cls, name, on_raw_with_info if with_info else on_raw,
+                                    qos.profile(offered.reader() if reader else offered),
+                                    callback_group=MutuallyExclusiveCallbackGroup(), raw=True)
