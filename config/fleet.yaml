@@ -61,6 +61,7 @@ learner:
     checkpoint_every_updates: 1    # every training episode: a restarted learner loses nothing it trained
     learning_starts: 180           # one episode (the profile's 1000 needs ~6 episodes)
     updates_per_episode: 0         # 0 = the profile's
+    training_episodes: -1          # fleet.sh sets --training: the buffer holds what the run trains on; -1 = profile's
     torch_threads: 1
     diagnostics_period_s: 1.0      # /diagnostics every this many s of wall time
 recorder:                          # read when the recorder is started with --params-file config/fleet.yaml

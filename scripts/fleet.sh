@@ -45,7 +45,7 @@
 #   --loss PCT          with --hosts: drop PCT % of each UAV host's UDP datagrams, both ways (nftables)
 #   --link-flap M:T1-T2 with --hosts: UAV M's link down from T1 to T2 s after the sim saw every peer (repeatable)
 #   -h, --help          this text
-# Exit status: 0 done, 1 a process failed, 2 bad usage, 124 timeout, 130 interrupted.
+# Exit status: 0 done, 1 a process failed, 2 bad usage or a node's refused configuration, 124 timeout, 130 interrupted.
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -259,7 +259,7 @@ say "time: $([[ $SIM_TIME == true ]] && echo "simulated (use_sim_time, the sim's
 COMMON=(-p "seed:=$SEED" "${AUTH_ARGS[@]}")
 [[ -n "$PROFILE" ]] && COMMON+=(-p "profile:=$PROFILE")  # else the nodes' embedded default
 sed 's/^/[fleet] /' "$OUT/logs/policy.log"
-LEARNER_ARGS=(-p "algo:=$ALGO")
+LEARNER_ARGS=(-p "algo:=$ALGO" -p "training_episodes:=$TRAINING")  # its buffer holds what the run trains on
 [[ -z "$POLICY_FILE" ]] || LEARNER_ARGS+=(-p "policy_file:=$POLICY_FILE")
 start learner learner --ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "checkpoint_path:=$OUT/learner.pt" \
     "${LEARNER_ARGS[@]}"
@@ -326,6 +326,11 @@ while alive "$SIM_PID"; do
             if ((SECONDS >= ${DUE[$name]})); then unset "DUE[$name]"; respawn "$name"; fi
         elif [[ "${PIDS[$i]}" != "$SIM_PID" ]] && ! alive "${PIDS[$i]}"; then
             rc=0; wait "${PIDS[$i]}" || rc=$?
+            if ((rc == 2)); then  # a configuration error (nodes/common.py): a restart would fail the same way
+                say "FAILED: $name refused its configuration (status 2); last lines of its log:"
+                tail -n 15 "$OUT/logs/$name.log" >&2 || true
+                exit 2
+            fi
             if [[ "$name" != flap_* ]] && ((${RESPAWNS[$name]:-0} < MAX_RESPAWNS)); then  # as launch's respawn
                 RESPAWNS[$name]=$((${RESPAWNS[$name]:-0} + 1)) DUE[$name]=$((SECONDS + RESPAWN_DELAY))
                 echo "$name $rc $(date -u +%T)" >> "$OUT/restarts"

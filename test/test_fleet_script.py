@@ -10,6 +10,9 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
+
+from qmacn_ros.interface.profile import SOURCE_PROFILE
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "fleet.sh"
@@ -127,6 +130,26 @@ def test_a_dying_agent_stops_the_fleet_without_respawns(tmp_path, reaper):
     assert proc.returncode == 1, log
     assert "executables: /" in log and "FAILED: agent_2 exited" in log
     assert not [name for name, pid in pids.items() if alive(pid)]
+
+
+@pytest.mark.processes
+def test_a_node_that_refuses_its_configuration_fails_the_run_without_restarts(tmp_path, reaper):
+    """Exit status 2 (a configuration error) is final: a restart would fail the same way. Here the learner
+    refuses a replay buffer the machine cannot hold (a billion transitions, all of which the run's
+    million training episodes could fill: the buffer is sized from --training, learning/replay_memory.py)."""
+    profile = yaml.safe_load(SOURCE_PROFILE.read_text())
+    profile["training"]["buffer_capacity"] = 1_000_000_000
+    (tmp_path / "huge_buffer.yaml").write_text(yaml.safe_dump(profile))
+    out = tmp_path / "run"
+    proc = launch(out, "--no-record", "--profile", str(tmp_path / "huge_buffer.yaml"),
+                  "--training", "1000000", "--inference", "0", "--max-respawns", "3")
+    reaper.append(proc)
+    log, _ = proc.communicate(timeout=170)
+    assert proc.returncode == 2, log
+    assert "FAILED: learner refused its configuration (status 2)" in log
+    assert "training.buffer_capacity" in log and "more than the memory available" in log
+    assert "CRASHED" not in log and not (out / "restarts").exists()
+    assert not [name for name, pid in children(out).items() if alive(pid)]
 
 
 @pytest.mark.processes

@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from qmacn_ros.learning.replay import ReplayBuffer, RunReplay
-from qmacn_ros.learning.replay_memory import GIB, available_bytes, buffer_bytes, transition_bytes
+from qmacn_ros.learning.replay_memory import (
+    GIB,
+    available_bytes,
+    buffer_bytes,
+    capacity_for_run,
+    transition_bytes,
+)
 from qmacn_ros.schema import ConfigError
 
 
@@ -41,3 +47,12 @@ def test_available_memory_from_meminfo(tmp_path):
     if here is not None:  # this machine: a buffer of twice its available memory is refused by default
         with pytest.raises(ConfigError, match=r"more than the memory available \(MemAvailable\)"):
             ReplayBuffer(2 * here // transition_bytes(1000, 4, 7) + 1, 1000, 4, 7)
+
+
+def test_a_run_holds_no_more_transitions_than_it_trains_on():
+    assert capacity_for_run(50_000, 3, 180) == 540  # fleet.sh's default: 3 training episodes
+    assert capacity_for_run(50_000, 1000, 180) == 50_000  # the profile's |D| caps a long run
+    assert capacity_for_run(50_000, 0, 180) == 1  # an inference-only fleet: no full-size buffer
+    assert capacity_for_run(50_000, -1, 180) == 50_000  # unknown: the profile's
+    # the 64-UAV inference fleet: the buffer that was refused (20.69 GiB) is now one transition
+    assert buffer_bytes(capacity_for_run(50_000, 0, 180), 51_200, 64, 67) == transition_bytes(51_200, 64, 67)

@@ -122,4 +122,7 @@ class LearnerSettings(NetworkSettings):
     checkpoint_every_updates: int = bounded(10, ge=1, doc="write the checkpoint every this many updates")
     learning_starts: int = bounded(0, ge=0, doc="transitions before training; 0 = the profile's")
     updates_per_episode: int = bounded(0, ge=0, doc="update rounds per episode; 0 = the profile's")
+    training_episodes: int = bounded(-1, ge=-1, doc="episodes the sim trains (fleet.sh passes --training): "
+                                                    "the replay buffer holds at most the transitions they "
+                                                    "produce; -1 = unknown, the profile's buffer_capacity")
     torch_threads: int = bounded(1, ge=1, doc="torch intra-op threads")

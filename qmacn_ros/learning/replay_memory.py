@@ -42,6 +42,16 @@ def available_bytes(meminfo: str | Path = "/proc/meminfo") -> int | None:
     return None
 
 
+def capacity_for_run(capacity: int, training_episodes: int, steps_per_episode: int) -> int:
+    """The transitions a buffer needs: ``capacity`` (the profile's |D|), or fewer where a run of
+    ``training_episodes`` episodes of ``steps_per_episode`` steps produces fewer (at least 1; a negative
+    ``training_episodes``, unknown, keeps ``capacity``). An inference-only fleet (0 training episodes)
+    then holds no full-size buffer it never fills."""
+    if training_episodes < 0:
+        return int(capacity)
+    return max(1, min(int(capacity), int(training_episodes) * int(steps_per_episode)))
+
+
 def check_buffer_fits(capacity: int, state_dim: int, n_uavs: int, obs_dim: int, runs: int = 1,
                       limit_bytes: int | None = None) -> int:
     """The full buffers' bytes; a ConfigError on ``training.buffer_capacity`` if they exceed

@@ -36,6 +36,7 @@ from qmacn_ros.interface.status import AgentStatus, new_boot_id
 from qmacn_ros.learning.algorithms import NetworkSizes, build_networks
 from qmacn_ros.learning.ctde import CTDELearner
 from qmacn_ros.learning.replay import ReplayBuffer
+from qmacn_ros.learning.replay_memory import capacity_for_run
 from qmacn_ros.nodes import admitted, convert, diagnostics
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for
 from qmacn_ros.schema import load_yaml, replace
@@ -65,7 +66,9 @@ class LearnerNode(FleetNode):
                   if s.policy_file else None)
         self.training = self.training.resolved(self.env_config, project.critic.beta)  # reward_scale: auto
         self.learner = CTDELearner(actors, critic, self.training)
-        self.buffer = ReplayBuffer(self.training.buffer_capacity, self.state_dim, self.n_uavs, self.obs_dim,
+        capacity = capacity_for_run(self.training.buffer_capacity, s.training_episodes,
+                                    self.env_config.steps_per_episode)  # what this run can fill
+        self.buffer = ReplayBuffer(capacity, self.state_dim, self.n_uavs, self.obs_dim,
                                    seed=s.seed, n_actions=N_ACTIONS)
         self.boot_id = new_boot_id()
         self.auth = auth.learner_auth(s.authenticate, s.key_dir, self.n_uavs, drops=self.drops,
