@@ -13,7 +13,8 @@ of every fleet process (sim, agent processes, learner, recorder and their childr
 ``--sample-s``: the peak and the value at the end of the run), CPU of those processes over the run's
 window (from the sim's summary: the last ``wall_s`` before its final drain), per UAV and step and per UAV
 as cores, whether the bag is complete and matches the live metrics (fleet.sh's exit status 0), and for
-a training row the replay buffer's full size from the profile (learning/replay_memory.py) beside the
+every row the replay buffer's full size from the profile (learning/replay_memory.py) and the size the
+run's learner holds (``capacity_for_run``: at most what its training episodes fill), beside the
 learner's RSS. Prints a table, writes bench/results/fleet_scale.json (rows merged by (M, mode) into an
 existing file unless --fresh) and fleet_scale.png.
 
@@ -41,7 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from qmacn_ros.interface.profile import load_config  # noqa: E402
 from qmacn_ros.interface.scale import scaled, write_profile  # noqa: E402
-from qmacn_ros.learning.replay_memory import buffer_bytes  # noqa: E402
+from qmacn_ros.learning.replay_memory import buffer_bytes, capacity_for_run  # noqa: E402
 
 RESULTS = ROOT / "bench" / "results" / "fleet_scale.json"
 PLOT = RESULTS.with_suffix(".png")
@@ -175,6 +176,8 @@ def run_row(m: int, mode: str, steps: int, work: Path, sample_s: float, timeout_
     if not summary_path.exists():
         row["error"] = proc.stdout[-2000:] + proc.stderr[-2000:]
         return row
+    if proc.returncode != 0:  # what fleet.sh said about it
+        row["error"] = proc.stdout[-2000:] + proc.stderr[-2000:]
     s = json.loads(summary_path.read_text())
     names = [line.split()[0] for line in (out / "pids").read_text().splitlines()]
     t_done = _done_time(out / "logs" / "sim.log")
@@ -192,11 +195,15 @@ def run_row(m: int, mode: str, steps: int, work: Path, sample_s: float, timeout_
         "cpu_s": cpu, "cpu_cores": cpu / s["wall_s"], "cpu_cores_per_uav": cpu / s["wall_s"] / m,
         "cpu_ms_per_uav_step": 1e3 * cpu / (m * s["steps"]),
     })
-    if mode == "training":
-        dims = project.env
-        row["replay_buffer_gib"] = buffer_bytes(project.training.buffer_capacity, dims.state_dim, m,
-                                                dims.obs_dim) / GIB
-        row["buffer_capacity"] = project.training.buffer_capacity
+    dims = project.env
+    # the profile's full-size buffer, and the one this run's learner holds (fleet.sh passes --training:
+    # learning/replay_memory.capacity_for_run)
+    held = capacity_for_run(project.training.buffer_capacity, training, dims.steps_per_episode)
+    row["replay_buffer_gib"] = buffer_bytes(project.training.buffer_capacity, dims.state_dim, m,
+                                            dims.obs_dim) / GIB
+    row["buffer_capacity"] = project.training.buffer_capacity
+    row["run_buffer_capacity"] = held
+    row["run_buffer_gib"] = buffer_bytes(held, dims.state_dim, m, dims.obs_dim) / GIB
     return row
 
 
