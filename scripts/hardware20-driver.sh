@@ -10,7 +10,9 @@
 # HW20_OUT/policies, and eval.json/md/png of the fleets done so far after each one. A missing HW20_OUT
 # first takes the per-fleet files already committed in HW20_RESULTS/policies, so a later session goes on
 # where the committed ones end. Nothing is committed: copy HW20_OUT's eval.* and policies/ into
-# HW20_RESULTS to commit the fleets done.
+# HW20_RESULTS to commit the fleets done. HW20_SEEDS (e.g. "$(seq 410 419)") runs a subset: two drivers on
+# disjoint subsets and the same HW20_OUT use both cores (each rewrites eval.* from its own fleets; a last
+# call with every seed and every file there rebuilds them from all).
 set -u
 MAIN=$(cd "$(dirname "$0")/.." && pwd)
 CODE=${HW20_CODE:-/work/hw20-code}
@@ -30,7 +32,7 @@ if [ ! -d "$OUT" ] && [ -d "$RESULTS/policies" ]; then
   mkdir -p "$OUT/policies" && cp "$RESULTS"/policies/*.json "$OUT/policies/" 2>/dev/null
 fi
 policies=()
-for seed in $(seq 400 419); do policies+=(--policy "$TRAINED/qmacn/seed$seed/final.pt"); done
+for seed in ${HW20_SEEDS:-$(seq 400 419)}; do policies+=(--policy "$TRAINED/qmacn/seed$seed/final.pt"); done
 echo "hw20: code $(cat "$CODE/COMMIT") start $(date -Is)"
 (cd "$CODE" && PYTHONPATH=$CODE${PYTHONPATH:+:$PYTHONPATH} python -m qmacn_ros.experiments.hardware_cli eval \
     --config "$CODE/config/hardware_20seeds.yaml" --resume --out "$OUT" "${policies[@]}") \
