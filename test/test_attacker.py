@@ -52,6 +52,10 @@ def test_rates_parse_and_bad_ones_are_refused():
     (["forge-metrics", "--count", "0"], "--count: must be a whole number >= 1"),
     (["--duration", "-1", "forge-metrics"], "--duration: must be >= 0 seconds"),
     (["--out", "/no/such/folder/x.json", "forge-metrics"], "--out: no such folder"),
+    (["replay", "--uavs", "0"], "--uavs: must be a whole number >= 1"),
+    (["replay", "--uavs", "257"], "--uavs must be in 1..256"),
+    (["replay", "--delay", "soon"], "--delay: must be a number of seconds"),
+    (["replay", "--from-bag", "/no/such/bag"], "--from-bag: no such bag /no/such/bag"),
     ([], "the following arguments are required: mode"),
 ])
 def test_usage_errors_exit_2_and_name_the_argument(args, says):

@@ -218,6 +218,16 @@ def test_an_experience_reward_that_disagrees_with_userstates_is_reported():
     assert row.total_reward == 0.25  # the float64 UserStates rewards still give the total
 
 
+def test_a_replayed_experience_is_left_out_and_noted_not_a_restart():
+    """#26: a replay of a step's Experience (recorded because it was on the topic) is no new episode."""
+    episode = _tiny_episode()
+    replays = [m for m in episode if "Experience" in m[0]]
+    (clean,) = [rebuild(t) for t in collect(episode)]
+    (row,) = [rebuild(t) for t in collect([*episode, *replays, *replays])]  # before the fix: 3 traces
+    assert row.problems == clean.problems and row.columns == clean.columns and row.total_reward == 0.25
+    assert row.notes == ("4 Experience messages of steps already recorded left out (replays)",)
+
+
 def test_reward_without_experiences_comes_from_userstates():
     (row,) = [rebuild(t) for t in collect(m for m in _tiny_episode() if "Experience" not in m[0])]
     assert row.total_reward == 0.25 and row.reward_source == REWARD_FROM_USERS

@@ -71,6 +71,7 @@ class EpisodeTrace:
     live: object | None = None  # the recorded EpisodeMetrics
     first_stamp_ns: int = 0
     occurrence: int = 0  # > 0: this episode number was recorded before (the sim restarted)
+    repeated_experiences: int = 0  # Experience messages of a step already held (replays), left out
 
     def n_uavs(self) -> int:
         return 1 + max((m for per in self.uav.values() for m in per), default=-1)
@@ -144,6 +145,9 @@ def collect(
 
     A message that repeats what an episode's trace already holds (same step, same UAV; a second
     EpisodeMetrics) starts a new trace of that episode number: the sim was restarted and counted again.
+    An ``Experience`` never does (a restarted sim's states start the new trace before its experiences):
+    one of a step the trace already holds is a replay (this run's or an earlier run's, recorded because
+    it was on the topic), counted in the trace's ``repeated_experiences`` and left out.
     Inconsistent messages are left out and described in ``problems``; their step then counts as missing.
     """
     problems = [] if problems is None else problems
@@ -187,7 +191,11 @@ def collect(
                 _optional_float(msg, "overlap"),
             )
         elif msgtype == EXPERIENCE:
-            trace(msg.episode, stamp, lambda t, k=k: k in t.rewards).rewards[k] = float(msg.reward)
+            t = trace(msg.episode, stamp, lambda t: False)
+            if k in t.rewards:
+                t.repeated_experiences += 1
+            else:
+                t.rewards[k] = float(msg.reward)
         elif msgtype == EPISODE_METRICS:
             trace(msg.episode, stamp, lambda t: t.live is not None).live = msg
     return ordered
@@ -233,6 +241,9 @@ def rebuild(trace: EpisodeTrace) -> EpisodeRow:
     elif mode == "training" and source != REWARD_FROM_USERS:
         problems.append("no Experience recorded: reward unknown")
 
+    if trace.repeated_experiences:
+        notes.append(f"{trace.repeated_experiences} Experience messages of steps already recorded left out "
+                     "(replays)")
     acc = _accumulate(trace, steps, reward_of)
     return EpisodeRow(
         rebuilt=_rebuilt_record(acc, trace.episode, mode, steps),
