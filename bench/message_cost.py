@@ -5,13 +5,19 @@ message").
    status array and a parameter packet with 100 000 names, against the raw size and shape check that now
    rejects them (:class:`qmacn_ros.fleet.admission.Admission`), and both for a genuine move. The fastest
    of several repetitions.
-2. ``flood``: a keyless publisher sends junk moves as fast as it can for ``--seconds`` to a receiver
+2. ``recorder``: the recorder's check (:mod:`qmacn_ros.fleet.recorded_limits`, the default profile)
+   of a genuine message of every topic it checks and of the two oversized ones, beside what writing the
+   message to a bag costs (``BagWriter.write`` and a flush, zstd: what the check spares for a rejected
+   one, or adds to for an admitted one). The fastest of several repetitions.
+3. ``flood``: a keyless publisher sends junk moves as fast as it can for ``--seconds`` to a receiver
    process subscribed reliably (depth 256) that either never takes them (``idle``: only the DDS
    threads and the kernel work), takes them raw and checks them (``raw_check``, the nodes' path), or
    lets rclpy convert them (``converted``, the path before). Reports messages sent and the receiver's CPU
    seconds (user + system, all its threads) per message.
 
-    python bench/message_cost.py [--seconds 4]      (after ``source scripts/env.sh``)
+    python bench/message_cost.py [--seconds 4] [--no-flood]      (after ``source scripts/env.sh``)
+
+``--no-flood`` keeps the results file's flood rows (``flood_from_an_earlier_run``).
 
 Prints a table and writes ``bench/results/message_cost.json``.
 """
@@ -74,6 +80,93 @@ def convert_vs_check() -> dict:
         check = _best(lambda data=data, row=row, limit=limit: gate.admits(row.relative, data, limit))
         out[name] = {"bytes": len(data), "convert_ms": convert * 1e3, "check_ms": check * 1e3,
                      "admitted": gate.admits(row.relative, data, limit)}
+    return out
+
+
+def _recorder_messages() -> dict:
+    """A genuine message of every topic the recorder checks (the default profile's sizes), and the two
+    oversized ones, with their topics."""
+    import numpy as np
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import Point
+    from qmacn_msgs.msg import (
+        ActorParameters,
+        EpisodeMetrics,
+        Experience,
+        Move,
+        Observation,
+        UavState,
+        UserStates,
+    )
+    from std_msgs.msg import UInt64MultiArray
+
+    from qmacn_ros.fleet.packing import pack
+    from qmacn_ros.interface import topics
+    from qmacn_ros.interface.profile import resolve_profile
+    from qmacn_ros.interface.scale import load_scaled
+    from qmacn_ros.learning.algorithms import NetworkSizes, build_actor
+    from qmacn_ros.nodes.convert import parameters_msg
+    from qmacn_ros.nodes.markers import fleet_markers
+
+    project = load_scaled(resolve_profile(""))
+    env = project.env
+    m, n, obs, state = env.world.n_uavs, env.world.n_users, env.obs_dim, env.state_dim
+    f32 = lambda k: array.array("f", [0.5] * k)  # noqa: E731
+    f64 = lambda k: array.array("d", [0.5] * k)  # noqa: E731
+    sig = bytes(48)
+    actor = build_actor("qmacn", project.actor, project.critic, project.training,
+                        NetworkSizes(m, obs, state, 5), 0, 0)
+    return {
+        "genuine UavState": (topics.UAV_STATES.name(), UavState(alive=True)),
+        "genuine UserStates": (topics.USERS.name(), UserStates(
+            positions=[Point()] * n, traffic_class=bytes(n), requested_rate_mbps=f64(n),
+            serving_uav=array.array("h", [0] * n), achieved_rate_mbps=f64(n), shannon_rate_mbps=f64(n),
+            sinr_db=f64(n), qos=f64(n))),
+        "genuine Observation": (topics.OBSERVATION.name(0), Observation(values=f32(obs), signature=sig)),
+        "genuine Move": (topics.MOVE.name(0), Move(action_probabilities=f32(5), signature=sig)),
+        "genuine Experience": (topics.EXPERIENCE.name(), Experience(
+            state=f32(state), observations=f32(m * obs), actions=bytes(m), next_state=f32(state),
+            next_observations=f32(m * obs), signature=sig)),
+        "genuine EpisodeMetrics": (topics.EPISODE_METRICS.name(), EpisodeMetrics(
+            mode="training", energy_consumed_j=f64(m), final_residual_j=f64(m), signature=sig)),
+        "genuine MarkerArray": (topics.MARKERS.name(), fleet_markers(
+            Time(), np.ones((m, 2)), np.full(m, 100.0), np.ones(m, bool), np.ones((n, 2)), np.zeros(n),
+            250.0)),
+        "genuine ActorParameters": (topics.ACTOR_PARAMETERS.name(),
+                                    parameters_msg(Time(), pack(actor, 0, 1))),
+        "status array 1.6 MB": (topics.LEARNER_STATUS.name(),
+                                UInt64MultiArray(data=array.array("Q", range(200_000)))),
+        "parameters, 100 000 names": (topics.ACTOR_PARAMETERS.name(),
+                                      ActorParameters(names=[f"t{i}" for i in range(100_000)])),
+    }, project
+
+
+def recorder_check() -> dict:
+    import tempfile
+
+    from rclpy.serialization import serialize_message
+
+    from qmacn_ros.bag.writer import BagWriter, BagWriterConfig
+    from qmacn_ros.fleet.admission import Admission
+    from qmacn_ros.fleet.recorded_limits import recorded_limits, recorder_sizes
+    from qmacn_ros.interface import topics
+
+    messages, project = _recorder_messages()
+    limits, gate = recorded_limits(recorder_sizes(project)), Admission(None)
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp, BagWriter(Path(tmp) / "bag", BagWriterConfig()) as writer:
+        for name, (topic, msg) in messages.items():
+            data, limit = serialize_message(msg), limits[topic]
+            if topic not in writer.topics:
+                writer.add_topic(topic, topics.lookup(topic)[0].msgtype)
+            check = _best(lambda data=data, topic=topic, limit=limit: gate.admits(topic, data, limit), 20)
+
+            def write(data=data, topic=topic) -> None:
+                writer.write(topic, 0, data)
+                writer.flush()
+
+            out[name] = {"topic": topic, "bytes": len(data), "check_ms": check * 1e3,
+                         "write_ms": _best(write) * 1e3, "admitted": gate.admits(topic, data, limit)}
     return out
 
 
@@ -154,13 +247,22 @@ def flood(mode: str, seconds: float) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=4.0)
+    parser.add_argument("--no-flood", action="store_true", help="skip the flood part (seconds of processes)")
     args = parser.parse_args()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    results = {"convert_vs_check": convert_vs_check(),
-               "flood": [flood(mode, args.seconds) for mode in ("idle", "raw_check", "converted")]}
+    results = {"convert_vs_check": convert_vs_check(), "recorder": recorder_check()}
+    if args.no_flood:  # keep the flood rows of the results file, marked as earlier
+        earlier = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+        results["flood"] = earlier.get("flood", [])
+        results["flood_from_an_earlier_run"] = True
+    else:
+        results["flood"] = [flood(mode, args.seconds) for mode in ("idle", "raw_check", "converted")]
     for name, r in results["convert_vs_check"].items():
         print(f"{name:28s} {r['bytes']:>9d} B  convert {r['convert_ms']:8.3f} ms  "
               f"check {r['check_ms']:8.4f} ms  {'admitted' if r['admitted'] else 'rejected'}")
+    for name, r in results["recorder"].items():
+        print(f"recorder {name:28s} {r['bytes']:>9d} B  check {r['check_ms'] * 1e3:7.1f} us  "
+              f"write {r['write_ms']:8.3f} ms  {'admitted' if r['admitted'] else 'rejected'}")
     for r in results["flood"]:
         print(f"flood {r['mode']:10s} sent {r['sent']:>7d} ({r['sent_per_s']:.0f}/s)  receiver "
               f"{r['receiver_us_per_message']:.1f} us/message, {r['callbacks']} callbacks, "

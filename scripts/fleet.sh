@@ -277,8 +277,9 @@ if [[ -n "$POLICY_FILE" ]]; then  # the file's parameters are v1: published befo
 fi
 if ((RECORD)); then
     if [[ -x "$EXE_DIR/recorder" ]]; then
-        start recorder recorder --ros-args --params-file "$PARAMS" -p "bag_path:=$OUT/bag" -p "n_uavs:=$N_UAVS" \
-            "${AUTH_ARGS[@]}"
+        REC_ARGS=(-p "bag_path:=$OUT/bag" -p "n_uavs:=$N_UAVS" "${AUTH_ARGS[@]}")
+        [[ -n "$PROFILE" ]] && REC_ARGS+=(-p "profile:=$PROFILE")  # sizes what it writes (fleet/recorded_limits.py)
+        start recorder recorder --ros-args --params-file "$PARAMS" "${REC_ARGS[@]}"
     else
         say "no recorder executable: running without a bag"; RECORD=0
     fi

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 
 import pytest
+from bag_limits import check_bag
 from fleet_helpers import (
     N_UAVS,
     STEPS,
@@ -33,7 +34,8 @@ def test_recorded_fleet_run_analyzes_to_the_live_metrics(ros, tmp_path):
         RecorderNode(
             context=ros.context,
             parameter_overrides=params(bag_path=str(tmp_path / "bag"), n_uavs=N_UAVS, flush_interval_s=0.2,
-                                       authenticate=True, key_dir=str(fleet_keys())),  # a signed status
+                                       authenticate=True, key_dir=str(fleet_keys()),  # a signed status
+                                       profile=str(profile)),  # what it may write: this profile's sizes
         )
     )
     make_learner(ros, profile, tmp_path / "learner.pt")
@@ -60,6 +62,11 @@ def test_recorded_fleet_run_analyzes_to_the_live_metrics(ros, tmp_path):
     assert contents.topics["/fleet/markers"].count > 0
     assert contents.topics["/fleet/actor_parameters"].count >= N_UAVS
     assert all(contents.topics[f"/fleet/uav_{m}/move"].count == 3 * STEPS for m in range(N_UAVS))
+    # every genuine message is within the limits the recorder checks (#26): none refused, all checked
+    assert recorder.admission.counts() == {}
+    checked, refused = check_bag(contents, profile)
+    assert refused == {}
+    assert checked == {t: i.count for t, i in contents.topics.items() if t != "/diagnostics"}
 
     radius = coverage_radius_from_markers(contents)  # the map's discs: the sim's own coverage radius
     assert radius == pytest.approx(coverage_radius_m(load_env_config(str(profile)))) and radius > 0

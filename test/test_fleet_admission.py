@@ -12,10 +12,22 @@ import pytest
 pytest.importorskip("rclpy", reason="rclpy missing: source scripts/env.sh (scripts/test.sh does)")
 pytest.importorskip("qmacn_msgs.msg", reason="qmacn_msgs not built: run scripts/setup.sh")
 
-from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point
+from qmacn_msgs.msg import (
+    ActorParameters,
+    EpisodeMetrics,
+    Experience,
+    Move,
+    Observation,
+    UavState,
+    UserStates,
+)
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import UInt64MultiArray
 
+from qmacn_ros.bag.older import APPENDED
 from qmacn_ros.fleet.admission import RATE_LIMITED, Admission, SenderRates, TokenBucket
 from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.freshness import STAMP_BYTES
@@ -25,15 +37,18 @@ from qmacn_ros.interface.cdr import CDR_MALFORMED, SHAPE_LIMIT, SIZE_LIMIT, CdrE
 from qmacn_ros.interface.message_limits import (
     MAX_SIGNATURE_BYTES,
     MAX_STATUS_TRAILER_WORDS,
+    ParameterCounts,
     Sizes,
     topic_limit,
 )
 from qmacn_ros.interface.parameters import Layout
 from qmacn_ros.nodes.admitted import sender_of
+from qmacn_ros.nodes.markers import fleet_markers
 
-M, OBS, STATE, ACTIONS = 4, 7, 40, 5
+M, OBS, N, ACTIONS = 4, 7, 5, 5
+STATE = 2 * M * N
 ACTOR = Layout(("w0", "w1", "b"), ((3, 4), (4, 5), (5,)))  # 12 + 20 + 5 = 37 values, 5 dims
-SIZES = Sizes(M, OBS, STATE, ACTIONS, ACTOR)
+SIZES = Sizes(M, OBS, STATE, ACTIONS, ACTOR, n_users=N)
 
 
 def f32(n: int) -> array.array:
@@ -61,6 +76,17 @@ def genuine() -> dict:
         topics.AGENT_STATUS: UInt64MultiArray(data=[1, 2] + [3] * TRAILER_WORDS),
         topics.LEARNER_STATUS: UInt64MultiArray(data=[1, 2, 3] + [3] * TRAILER_WORDS),
         topics.RECORDER_STATUS: UInt64MultiArray(data=[1, 1, 1, 0, 5] + [3] * TRAILER_WORDS),
+        # what only the recorder checks
+        topics.UAV_STATES: UavState(episode=2, step=9, uav_id=3, altitude_m=100.0, alive=True),
+        topics.USERS: UserStates(episode=2, step=9, positions=[Point(x=1.0)] * N, traffic_class=bytes(N),
+                                 requested_rate_mbps=[1.0] * N, serving_uav=[-1] * N,
+                                 achieved_rate_mbps=[1.0] * N, shannon_rate_mbps=[1.0] * N,
+                                 sinr_db=[-1000.0] * N, qos=[0.5] * N),
+        topics.EPISODE_METRICS: EpisodeMetrics(episode=2, mode="inference", steps=45,
+                                               energy_consumed_j=[1.0] * M, final_residual_j=[2.0] * M,
+                                               signature=sig[:48]),
+        topics.MARKERS: fleet_markers(Time(sec=1), np.ones((M, 2)), np.full(M, 100.0), np.ones(M, bool),
+                                      np.ones((N, 2)), np.arange(N) % M - 1, 250.0),
     }
 
 
@@ -116,6 +142,8 @@ def test_oversized_messages_are_rejected_by_their_length():
     (topics.OBSERVATION, "values", OBS + 1),
     (topics.EXPERIENCE, "actions", M + 1),
     (topics.ACTOR_PARAMETERS, "names", len(ACTOR.names) + 1),
+    (topics.USERS, "qos", N + 1),
+    (topics.EPISODE_METRICS, "final_residual_j", M + 1),
 ])
 def test_a_sequence_longer_than_the_profile_allows_is_a_shape_rejection(row, field, n):
     msg = genuine()[row]
@@ -142,9 +170,17 @@ def _dimension():
 
 @pytest.mark.parametrize("row", list(genuine()), ids=lambda r: r.relative)
 def test_every_truncation_is_malformed(row):
-    data = serialize_message(genuine()[row])
+    """... but where a message ends before a field appended since bags were first recorded (bag/older.py:
+    the signature of EpisodeMetrics, #26), which qmacn-play republishes from such bags."""
+    msg = genuine()[row]
+    data = serialize_message(msg)
+    older_end = None
+    if row == topics.EPISODE_METRICS:
+        msg.signature = b""
+        older_end = len(serialize_message(msg)) - len(APPENDED[row.msgtype])  # the bytes of the older type
     for cut in range(len(data) - cdr.TRAILING_SLACK - 1):
-        assert reason(row, data[:cut]) == CDR_MALFORMED, cut
+        older = older_end is not None and older_end <= cut < older_end + 4
+        assert reason(row, data[:cut]) == (None if older else CDR_MALFORMED), cut
 
 
 def test_malformed_bytes():
@@ -185,8 +221,39 @@ def test_header_episode_step_reads_a_move():
 def test_parameter_limits_need_the_actor():
     with pytest.raises(ValueError):
         topic_limit(topics.ACTOR_PARAMETERS, Sizes(M, OBS, STATE, ACTIONS))
-    with pytest.raises(ValueError):
-        topic_limit(topics.USERS, SIZES)
+    with pytest.raises(ValueError, match="number of users"):
+        topic_limit(topics.USERS, Sizes(M, OBS, STATE, ACTIONS, ACTOR))
+    for row in (topics.DIAGNOSTICS, topics.TF, topics.ODOMETRY):  # recorded unchecked
+        with pytest.raises(ValueError, match="nothing in the fleet reads it"):
+            topic_limit(row, SIZES)
+
+
+def test_markers_hold_two_per_uav_and_one_of_the_users():
+    markers = genuine()[topics.MARKERS]
+    assert len(markers.markers) == 2 * M + 1 and len(markers.markers[-1].points) == N
+    markers.markers.append(markers.markers[0])
+    assert reason(topics.MARKERS, serialize_message(markers)) == SHAPE_LIMIT
+    markers = genuine()[topics.MARKERS]
+    markers.markers[-1].points.append(Point())
+    assert reason(topics.MARKERS, serialize_message(markers)) == SHAPE_LIMIT
+    markers = genuine()[topics.MARKERS]
+    markers.markers[0].text = "t" * 257
+    assert reason(topics.MARKERS, serialize_message(markers)) == SHAPE_LIMIT
+
+
+def test_the_widest_parameter_counts_admit_every_actor_they_were_taken_of():
+    small = Layout(("w",), ((50,),))
+    counts = ParameterCounts.widest([ACTOR, small])
+    assert counts == ParameterCounts(50, 3, 5)
+    wide = Sizes(M, OBS, STATE, ACTIONS, counts)
+    packet = genuine()[topics.ACTOR_PARAMETERS]
+    limit = topic_limit(topics.ACTOR_PARAMETERS, wide)
+    cdr.check(serialize_message(packet), limit.layout, limit.limits, limit.max_bytes)
+    packet.values = f32(50)
+    cdr.check(serialize_message(packet), limit.layout, limit.limits, limit.max_bytes)
+    packet.values = f32(51)
+    with pytest.raises(CdrError):
+        cdr.check(serialize_message(packet), limit.layout, limit.limits, limit.max_bytes)
 
 
 # ------------------------------------------------------------------------------------------ rates

@@ -162,6 +162,13 @@ def test_recorder_backlog_flush_age_and_write_errors():
     assert d.judge_recorder(dataclasses.replace(failing, at=3.0), failing, r)[0].level == d.WARN  # earlier
     unknown = dataclasses.replace(h, not_recorded=("/x",))
     assert d.judge_recorder(unknown, None, r)[0].message == "not recording /x"
+    oversized = dataclasses.replace(h, at=2.0, rejected={"size_limit": 3, "cdr_malformed": 1})
+    (s,) = d.judge_recorder(oversized, h, r)
+    values = dict(s.values)
+    assert s.level == d.WARN
+    assert s.message == "4 messages rejected since the last report (cdr_malformed 1, size_limit 3)"
+    assert values["rejected messages"] == "4" and values["rejected: size_limit"] == "3"
+    assert d.judge_recorder(dataclasses.replace(oversized, at=3.0), oversized, r)[0].level == d.OK  # none new
 
 
 def test_thresholds_are_validated_with_their_names():

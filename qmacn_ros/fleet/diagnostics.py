@@ -194,6 +194,7 @@ class RecorderHealth:
     topics: int
     not_recorded: tuple[str, ...]
     write_errors: int
+    rejected: Mapping[str, int] = field(default_factory=dict)  # not written (over the limits), by reason
 
 
 # ------------------------------------------------------------------------------------------ judges
@@ -304,13 +305,15 @@ def judge_learner(now: LearnerHealth, before: LearnerHealth | None, s: LearnerDi
 
 def judge_recorder(now: RecorderHealth, before: RecorderHealth | None, s: RecorderDiagnostics
                    ) -> list[Status]:
-    """``recorder: bag``: written and flushed messages and steps, the backlog; ERROR on write errors."""
+    """``recorder: bag``: written and flushed messages and steps, the backlog, rejected messages (WARN);
+    ERROR on write errors."""
     errors = _new(now, before, "write_errors")
+    rejected, rejections = _rejections(now, before)
     checks = [(ERROR, f"{errors} messages could not be written since the last report") if errors > 0 else
               (WARN, f"{now.write_errors} messages could not be written") if now.write_errors else (OK, ""),
               (WARN if now.flush_age_s >= s.diagnostics_flush_warn_s else OK,
                f"last flushed {now.flush_age_s:.1f} s ago"),
-              (WARN if now.not_recorded else OK, f"not recording {', '.join(now.not_recorded)}")]
+              (WARN if now.not_recorded else OK, f"not recording {', '.join(now.not_recorded)}"), *rejections]
 
     def step(key: tuple[int, int] | None) -> str:
         return "none" if key is None else f"episode {key[0]} step {key[1]}"
@@ -321,7 +324,8 @@ def judge_recorder(now: RecorderHealth, before: RecorderHealth | None, s: Record
                        "backlog (messages)": now.written - now.flushed, "backlog (bytes)": now.pending_bytes,
                        "last flush (s ago)": now.flush_age_s, "written step": step(now.written_step),
                        "flushed step": step(now.flushed_step), "topics": now.topics,
-                       "write errors": now.write_errors})]
+                       "write errors": now.write_errors, "rejected messages": rejected,
+                       **{f"rejected: {k}": v for k, v in sorted(now.rejected.items())}})]
 
 
 @dataclass

@@ -41,12 +41,15 @@ class CdrError(ValueError):
 @dataclass(frozen=True)
 class Field:
     """One field of a layout: ``kind`` a primitive name of :data:`PRIMITIVES`, ``string``, ``seq`` (of
-    primitive ``element``), ``strings`` or ``struct``/``structs`` (one or a sequence of ``fields``)."""
+    primitive ``element``), ``strings`` or ``struct``/``structs`` (one or a sequence of ``fields``).
+    ``appended``: a field added to the end of the message type since bags were first recorded
+    (:data:`qmacn_ros.bag.older.APPENDED`): bytes that end where it begins are the older definition's."""
 
     name: str
     kind: str
     element: str = ""
     fields: tuple[Field, ...] = ()
+    appended: bool = False
 
 
 Layout = tuple[Field, ...]
@@ -66,6 +69,11 @@ def seq(name: str, element: str) -> Field:
 
 def strings(name: str) -> Field:
     return Field(name, "strings")
+
+
+def appended(f: Field) -> Field:
+    """``f`` as a field appended since bags were first recorded (the last fields of a layout only)."""
+    return Field(f.name, f.kind, f.element, f.fields, appended=True)
 
 
 def struct_of(name: str, *fields: Field) -> Field:
@@ -157,6 +165,8 @@ class _Reader:
 def _walk(r: _Reader, layout: Layout, limits: Limits, prefix: str) -> None:
     for f in layout:
         name = prefix + f.name
+        if f.appended and r.end - _align(r.pos, 4) < 4:  # ends before it: the older definition's bytes
+            return
         if f.kind in PRIMITIVES:
             r.skip(PRIMITIVES[f.kind])
         elif f.kind == "string":
@@ -167,10 +177,25 @@ def _walk(r: _Reader, layout: Layout, limits: Limits, prefix: str) -> None:
             for _ in range(r.count(name, limits.count(name, False))):
                 r.string(name, limits.string)
         elif f.kind == "struct":
-            _walk(r, f.fields, limits, name + ".")
-        else:  # structs
-            for _ in range(r.count(name, limits.count(name, False))):
+            flat = _flat(f.fields)
+            if flat is not None:
+                r.skip(flat[0], flat[1])
+            else:
                 _walk(r, f.fields, limits, name + ".")
+        else:  # structs
+            n, flat = r.count(name, limits.count(name, False)), _flat(f.fields)
+            if flat is not None:  # one step for all of them (a sequence of points, of colours)
+                r.skip(flat[0], n * flat[1])
+            else:
+                for _ in range(n):
+                    _walk(r, f.fields, limits, name + ".")
+
+
+def _flat(fields: tuple[Field, ...]) -> tuple[int, int] | None:
+    """``(size, count)`` when ``fields`` are ``count`` primitives of one size (a Point: three f64), whose
+    CDR is that of ``count`` numbers of ``size`` bytes; else None."""
+    sizes = {PRIMITIVES.get(f.kind) for f in fields}
+    return (sizes.pop(), len(fields)) if len(sizes) == 1 and None not in sizes else None
 
 
 def _endian(data: bytes | memoryview) -> str:

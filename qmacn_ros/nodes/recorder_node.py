@@ -20,6 +20,12 @@ time (like ``ros2 bag record``).
   executor takes one message per subscription per wait, which let the ``UavState`` topic (M messages a
   step) fall behind the others by M - 1 messages a step (docs/recording.md "Lossless recording").
 * ``append``: continue an existing bag in a new file (a restarted recorder, ``scripts/fleet.sh``).
+* Before it writes a message of a table topic that has limits (every recorded and discovered fleet topic
+  but ``/diagnostics``; :mod:`qmacn_ros.fleet.recorded_limits`, sized by ``profile`` scaled to
+  ``n_uavs``), the message passes :class:`qmacn_ros.fleet.admission.Admission`'s check of its raw bytes:
+  an oversized or malformed one is not written, counted per reason (its drop counter: ``/diagnostics``,
+  the closing log line) and logged at most once a second (docs/fleet.md "Bounded cost per message").
+  Other topics are written as they arrive.
 
 It closes the bag (``metadata.yaml``) on Ctrl-C, SIGTERM or after ``max_duration_s``; killed with SIGKILL
 it leaves a bag readable up to its last flush (``flush_interval_s``; see docs/recording.md).
@@ -39,8 +45,12 @@ from qmacn_ros.bag.progress import StateProgress
 from qmacn_ros.bag.writer import BagWriter, BagWriterConfig, qos_profile
 from qmacn_ros.fleet import auth
 from qmacn_ros.fleet import diagnostics as health
+from qmacn_ros.fleet.admission import Admission
+from qmacn_ros.fleet.recorded_limits import recorded_limits, recorder_sizes
 from qmacn_ros.interface import topics
 from qmacn_ros.interface.cdr import header_episode_step
+from qmacn_ros.interface.profile import resolve_profile
+from qmacn_ros.interface.scale import load_scaled
 from qmacn_ros.interface.status import RecorderStatus, new_boot_id
 from qmacn_ros.interface.topics import RECORDER_DEPTH
 from qmacn_ros.nodes import diagnostics
@@ -59,6 +69,8 @@ class RecorderSettings(BagWriterConfig):
     namespace: str = bounded(topics.NAMESPACE, doc="topics discovered under this namespace are recorded")
     topics: str = bounded("", doc="comma-separated topic names: record only these; empty = all fleet topics")
     n_uavs: int = bounded(4, ge=1, le=255, doc="number of UAVs (per-UAV observation/move topics)")
+    profile: str = bounded("", doc="profile YAML of the fleet (scaled to n_uavs): the size limits of what "
+                                   "is written; empty = the embedded default")
     discovery_period_s: float = bounded(0.5, gt=0.0, doc="period of the search for new topics, s")
     max_duration_s: float = bounded(0.0, ge=0.0, doc="stop and close the bag after this long, s; 0 = never")
     authenticate: bool = bounded(False, doc="sign the status with recorder.sign of key_dir (the sim of an "
@@ -117,6 +129,10 @@ class RecorderNode(FleetNode):
         self.writer = BagWriter(path, s.writer_config(), append=s.append)
         for line in self.writer.continued:
             self.get_logger().warning(f"continuing {path}: {line}")
+        # what may be written: each table topic's limits (fleet/recorded_limits.py), checked raw
+        sizes = recorder_sizes(load_scaled(resolve_profile(s.profile), s.n_uavs))
+        self.limits = recorded_limits(sizes, s.namespace)
+        self.admission = Admission(None, self.drops, self.get_logger().warning)
         self.boot_id = new_boot_id()
         self.auth = auth.recorder_auth(s.authenticate, s.key_dir, boot_id=self.boot_id)  # fleet/auth.py
         self._own_status = topics.RECORDER_STATUS.name()
@@ -183,6 +199,9 @@ class RecorderNode(FleetNode):
     def _write(self, topic: str, data: bytes) -> None:
         if self.writer.closed:  # a callback still queued while the node shuts down
             return
+        limit = self.limits.get(topic)
+        if limit is not None and not self.admission.admits(topic, data, limit):
+            return  # oversized or malformed: counted and logged, not written
         try:
             self.writer.write(topic, self.get_clock().now().nanoseconds, data)
         except OSError as exc:  # disk full, bag removed...: keep running, say so once per topic
@@ -226,7 +245,7 @@ class RecorderNode(FleetNode):
         return health.RecorderHealth(now, str(w.path), w.written, w.flushed, w.pending_bytes,
                                      0.0 if w.closed else w.flush_age(), self._last_step, self._flushed_step,
                                      len(self._recorded_subs), tuple(sorted(self.dropped)),
-                                     sum(self.write_errors.values()))
+                                     sum(self.write_errors.values()), self.admission.counts())
 
     def _status_tick(self) -> None:
         """Report a change of the matching or unreported progress even while nothing arrives."""
@@ -272,8 +291,11 @@ class RecorderNode(FleetNode):
         if not self.writer.closed:
             self.writer.close()
             total = sum(self.counts.values())
+            rejected = self.admission.counts()
             self.get_logger().info(
-                f"bag {self.writer.path} closed: {total} messages on {len(self.counts)} topics"
+                f"bag {self.writer.path} closed: {total} messages on {len(self.counts)} topics; "
+                f"{sum(rejected.values())} rejected unread"
+                + "".join(f", {n} {reason}" for reason, n in sorted(rejected.items()))
             )
 
 
