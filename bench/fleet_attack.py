@@ -6,9 +6,12 @@ inference episodes with authentication on and the recorder writing a bag (the si
 junk moves/s on UAV 0's move topic from ``python -m qmacn_ros.nodes.attacker flood`` (always this tree's
 attacker), started before the sim and niced (``--nice``, default 19: the issue's "niced keyless flood").
 Each junk move claims the open step with this run's stamp and a random tag (the sim computes an HMAC to
-reject it). Per row: steps/s and its ratio to the clean row, move timeouts, the junk sent and the rate
-reached, what the sim counted as dropped (its summary's ``dropped_moves``), and whether
-``qmacn-analyze`` found every step in the bag (exit 0). A row whose sim has no result after ``--row-timeout``
+reject one that arrives before UAV 0's genuine move of that step, and refuses the others by their key).
+Per row: steps/s and its ratio to the clean row, move timeouts, the junk sent and the rate reached, what
+the sim counted as dropped (its summary's ``dropped_moves``), whether ``qmacn-analyze`` found every step
+in the bag (exit 0), and the genuine moves in the bag (``moves``: one per (episode, step, UAV) that
+verifies under its UAV's key; a flood row that lost none from the bag has the clean row's number
+wherever no move timed out). A row whose sim has no result after ``--row-timeout``
 seconds is stopped and reported ``stalled``, with the steps it reached (UAV 1's observations in its bag) and
 the junk it had rejected (its log's count).
 
@@ -125,7 +128,30 @@ def run_row(flood: str, code: Path, domain: int, tmp: Path, episodes: int, steps
             "move_timeouts": s["move_timeouts"], "dropped": sum(s.get("dropped_moves", {}).values()),
             "dropped_by_reason": s.get("dropped_moves", {}), **junk,
             "bag_complete": _bag_complete(run / "bag", keys, run / "analysis"),
+            "genuine_moves_in_bag": _genuine_moves(run / "bag", keys),
             "per_episode": s["per_episode"]}
+
+
+def _genuine_moves(bag: Path, keys: Path) -> int:
+    """The moves in the bag that verify under their UAV's key (this run), one per (episode, step, UAV): what
+    the agents sent and the recorder kept, junk left out (the bag holds every junk move it received)."""
+    from rclpy.serialization import deserialize_message
+
+    from qmacn_ros.bag.reader import read_bag
+    from qmacn_ros.fleet.auth import sim_auth
+    from qmacn_ros.interface.cdr import header_episode_step
+    from qmacn_ros.interface.topics import MOVE
+    from qmacn_ros.nodes.common import message_class
+
+    guard, cls, found = sim_auth(True, str(keys), N_AGENTS), message_class(MOVE.msgtype), set()
+    for message in read_bag(bag, topics=[MOVE.name(m) for m in range(N_AGENTS)]).messages:
+        try:
+            key = (message.topic, *header_episode_step(message.data))
+        except ValueError:
+            continue
+        if key not in found and guard.accept_move(deserialize_message(message.data, cls)) is not None:
+            found.add(key)
+    return len(found)
 
 
 def _rejected_logged(sim_log: Path) -> int:
@@ -152,7 +178,8 @@ def _median(results: list[dict]) -> dict:
     if done:
         out.update({k: float(np.median([r[k] for r in done])) for k in
                     ("steps_per_s", "latency_p50_ms", "latency_p99_ms")})
-        out.update({k: int(np.sum([r[k] for r in done])) for k in ("move_timeouts", "dropped")})
+        out.update({k: int(np.sum([r[k] for r in done])) for k in ("move_timeouts", "dropped",
+                                                                   "genuine_moves_in_bag")})
         out.update(steps=done[0]["steps"], bag_complete=all(r["bag_complete"] for r in done),
                    steps_per_s_each_repeat=[r["steps_per_s"] for r in done],
                    dropped_by_reason_each_repeat=[r["dropped_by_reason"] for r in done])
@@ -166,7 +193,8 @@ def _line(name: str, r: dict, ratio: float, row_timeout_s: float) -> str:
                 f"{r['rejected_when_stalled']})")
     return (f"{name:<24} {r['junk_rate']:>9.0f} {r['steps_per_s']:>8.1f} {ratio:>7.0%} "
             f"{r['latency_p99_ms']:>8.1f} {r['move_timeouts']:>8} {r['dropped']:>9} "
-            f"{'ok' if r['bag_complete'] else 'GAPS':>4} {r['same_results_as_clean']!s:>5}"
+            f"{'ok' if r['bag_complete'] else 'GAPS':>4} {r['genuine_moves_in_bag']:>6} "
+            f"{r['same_results_as_clean']!s:>5}"
             + (f"  ({r['stalled_repeats']} repeats stalled)" if r["stalled_repeats"] else ""))
 
 
@@ -178,8 +206,9 @@ def report(runs: dict, rows: list, args: argparse.Namespace, trees: dict, load_s
               "code": str(trees[""]), "code_label": args.label,
               "before": str(trees.get(BEFORE)) if args.before else None, "before_label": args.before_label,
               "complete": final, "load_average_start_end": [load_start, os.getloadavg()], "rows": []}
-    header = ("row", "junk/s", "steps/s", "vs clean", "p99 ms", "timeouts", "dropped", "bag", "same")
-    lines = ["{:<24} {:>9} {:>8} {:>8} {:>8} {:>8} {:>9} {:>4} {:>5}".format(*header)]
+    header = ("row", "junk/s", "steps/s", "vs clean", "p99 ms", "timeouts", "dropped", "bag", "moves",
+              "same")
+    lines = ["{:<24} {:>9} {:>8} {:>8} {:>8} {:>8} {:>9} {:>4} {:>6} {:>5}".format(*header)]
     for flood, mark in rows:
         if not runs[(flood, mark)]:
             continue

@@ -15,7 +15,7 @@ import pytest
 from fleet_helpers import N_UAVS, STEPS, make_agent, make_learner, make_sim
 from rogue_participant import ROGUE_VERSION, Replayer, Rogue
 
-from qmacn_ros.fleet import guard
+from qmacn_ros.fleet import guard, lockstep
 from qmacn_ros.fleet.drops import STALE_STEP
 from qmacn_ros.fleet.freshness import STALE_STATUS
 from qmacn_ros.fleet.key_files import make_keys, new_run
@@ -76,7 +76,11 @@ def test_replayed_genuine_messages_change_nothing_and_are_counted(ros, profile, 
     # the statuses travel KEEP_LAST 1: a replay may overwrite another before delivery; some arrive
     assert sim.drops[STALE_STATUS] > 0, sim.drops.as_dict()
     other_run = guard.Reason.OTHER_RUN
-    assert sim.auth.counts().get(other_run, 0) > 0 and learner.auth.counts().get(other_run, 0) > 0
+    # the earlier run's moves of the open step: authenticated (auth_other_run) when they reach the sim before
+    # the agent's move, refused by their key (duplicate_move) after it (this run's replays are stale)
+    sim_earlier = sim.auth.counts().get(other_run, 0) + sim.admission.counts().get(lockstep.DUPLICATE, 0)
+    assert sim_earlier > 0 and learner.auth.counts().get(other_run, 0) > 0, (
+        sim.auth.counts(), sim.admission.counts())
     assert sum(a.auth.counts().get(other_run, 0) for a in agents) > 0
     # the forged recorder status: unsigned words, rejected (it would have held the sim)
     assert sim.auth.counts().get(guard.Reason.BAD_SIGNATURE, 0) >= 1
@@ -98,10 +102,15 @@ def test_rogue_changes_nothing_and_is_counted(ros, profile):
     # every rogue message rejected by authentication, counted by reason (the last ones may still be in flight)
     def total(guard):
         return sum(guard.counts().values())
+    # a rogue move that reaches the sim after the agent's is refused by its key before authentication
+    # (duplicate_move: nodes/sim_node.py _refused_move), counted in the sim's admission instead
+    def screened():
+        return sum(sim.admission.counts().values())
+    assert set(sim.admission.counts()) <= {lockstep.DUPLICATE, lockstep.STALE_STEP, lockstep.NO_STEP_OPEN}
     # (statuses travel KEEP_LAST: the sim counts each one that reaches it; the learner reads the agents')
-    assert ros.spin_until(lambda: total(sim.auth) >= rogue.sent["moves"] + N_UAVS + 1
+    assert ros.spin_until(lambda: total(sim.auth) + screened() >= rogue.sent["moves"] + N_UAVS + 1
                           and total(learner.auth) >= rogue.sent["experiences"], timeout_s=5.0), (
-        rogue.sent, sim.auth.counts(), learner.auth.counts())
+        rogue.sent, sim.auth.counts(), sim.admission.counts(), learner.auth.counts())
     assert total(sim.auth) <= rogue.sent["moves"] + rogue.sent["statuses"]
     assert total(learner.auth) <= rogue.sent["experiences"] + rogue.sent["statuses"]
     # parameter packets travel KEEP_LAST depth M: a burst of the rogue's may overwrite its own older ones
@@ -112,8 +121,8 @@ def test_rogue_changes_nothing_and_is_counted(ros, profile):
     # the agent statuses, whose 8 signature words are zeros)
     rejected = sim.auth.counts()
     assert set(rejected) == {guard.Reason.MISSING, guard.Reason.BAD_SIGNATURE}
-    assert rejected[guard.Reason.MISSING] >= rogue.sent["moves"] // 2 + 1
-    assert rejected[guard.Reason.BAD_SIGNATURE] >= rogue.sent["moves"] // 2 + N_UAVS
+    assert rejected[guard.Reason.MISSING] + screened() >= rogue.sent["moves"] // 2 + 1
+    assert rejected[guard.Reason.BAD_SIGNATURE] + screened() >= rogue.sent["moves"] // 2 + N_UAVS
     assert sim.statistics()["auth_rejections"] == rejected
     # the agents: every forged packet for their own UAV and every injected observation
     per_agent = [a.auth.counts() for a in agents]

@@ -14,7 +14,7 @@ from fleet_helpers import N_UAVS, fleet_keys, make_agent, make_learner, make_sim
 from qmacn_msgs.msg import ActorParameters, Experience, Move, Observation  # noqa: E402
 
 from qmacn_ros.env.config import load_env_config  # noqa: E402
-from qmacn_ros.fleet import auth, guard, lockstep, packing, signing  # noqa: E402
+from qmacn_ros.fleet import auth, lockstep, packing, signing  # noqa: E402
 from qmacn_ros.interface import parameters  # noqa: E402
 from qmacn_ros.interface.cdr import SHAPE_LIMIT  # noqa: E402
 from qmacn_ros.interface.malformed import PROFILE_MISMATCH  # noqa: E402
@@ -52,7 +52,7 @@ def test_sim_drops_bad_moves_and_waits_for_good_ones(ros, profile):
     move(episode=1)
     move(probs=[0.5, float("nan"), 0.5, 0.0, 0.0])
     move(probs=[1.0, 0.0])
-    expected = {guard.Reason.UNKNOWN_SIGNER: 1, lockstep.ACTION_OUT_OF_RANGE: 1, lockstep.FUTURE_STEP: 2,
+    expected = {lockstep.UNKNOWN_UAV: 1, lockstep.ACTION_OUT_OF_RANGE: 1, lockstep.FUTURE_STEP: 2,
                 convert.NOT_FINITE: 1, convert.WRONG_SIZE: 1}
     assert ros.spin_until(lambda: sim.drops.as_dict() == expected), sim.drops.as_dict()
     assert sim.loop.stats.steps_done == 0 and sim.loop.lockstep.missing() == (0, 1, 2)

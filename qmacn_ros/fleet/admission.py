@@ -6,7 +6,9 @@ authenticated. No rclpy here: the nodes pass the bytes, the sender and the clock
 
 Rejections are counted per reason in the node's drop counter (with its other drops: the sim's summary,
 every node's ``/diagnostics``) and in :attr:`Admission.rejected` (the summary's ``admission_rejections``):
-``size_limit``, ``shape_limit``, ``cdr_malformed`` (:mod:`qmacn_ros.interface.cdr`) and ``rate_limited``.
+``size_limit``, ``shape_limit``, ``cdr_malformed`` (:mod:`qmacn_ros.interface.cdr`) and ``rate_limited``,
+and under the receiver's own reasons what its screen refused (the sim: a move the lockstep would drop,
+``stale_step``, ``duplicate_move``...; :meth:`Admission.admits`).
 """
 
 from __future__ import annotations
@@ -18,11 +20,13 @@ from dataclasses import dataclass
 
 from qmacn_ros.fleet.drops import DropCounter
 from qmacn_ros.fleet.guard import RateLimitedLog
-from qmacn_ros.interface.cdr import CdrError, check
+from qmacn_ros.interface.cdr import SIZE_LIMIT, CdrError, check
 from qmacn_ros.interface.message_limits import TopicLimit
 from qmacn_ros.schema import bounded
 
 RATE_LIMITED = "rate_limited"  # a sender above its rate on a topic (only where the sender is known)
+# a receiver's bounded peek at a raw message: why it would drop it whoever sent it, or None
+Screen = Callable[[bytes | memoryview], str | None]
 
 
 @dataclass(frozen=True)
@@ -86,13 +90,22 @@ class Admission:
         self.rejected = DropCounter()  # only what admission rejected
         self._log = RateLimitedLog(log, clock=clock)
 
-    def admits(self, topic: str, data: bytes | memoryview, limit: TopicLimit, sender: Hashable | None = None
-               ) -> bool:
+    def admits(self, topic: str, data: bytes | memoryview, limit: TopicLimit, sender: Hashable | None = None,
+               screen: Screen | None = None) -> bool:
         """Whether ``data`` (a raw message on ``topic`` from ``sender``, None when unknown) may be
-        deserialized; a rejection is counted and logged at a rate limit."""
+        deserialized; a rejection is counted and logged at a rate limit.
+
+        The cheapest checks first: the sender's rate, the length, then ``screen`` (the receiver's bounded
+        peek: a reason it would drop the message whoever sent it, e.g. a move for a step that is not open),
+        then the whole layout."""
         limited = sender is not None and self.rates is not None
         if limited and not self.rates.admits(topic, sender, self.clock()):
             return self.reject(RATE_LIMITED, f"{topic}: sender {sender!r} above its rate")
+        if len(data) > limit.max_bytes:
+            return self.reject(SIZE_LIMIT, f"{topic}: {len(data)} bytes (at most {limit.max_bytes})")
+        reason = screen(data) if screen is not None else None
+        if reason is not None:
+            return self.reject(reason, f"{topic}: refused by its screen before authentication")
         try:
             check(data, limit.layout, limit.limits, limit.max_bytes)
         except CdrError as exc:

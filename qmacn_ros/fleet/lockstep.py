@@ -88,7 +88,19 @@ class Lockstep:
         self._versions.fill(-1)
 
     def offer(self, uav_id: int, episode: int, step: int, action: int, policy_version: int) -> str | None:
-        """Take one move; returns None if accepted, else the reason it was dropped."""
+        """Take one move; returns None if accepted, else the reason it was dropped (:meth:`check`)."""
+        reason = self.check(uav_id, episode, step, action, policy_version)
+        if reason is None:
+            self._received[uav_id] = True
+            self._actions[uav_id] = action
+            self._versions[uav_id] = policy_version
+        return reason
+
+    def check(self, uav_id: int, episode: int, step: int, action: int, policy_version: int) -> str | None:
+        """Why :meth:`offer` would drop this move now (None: it would take it), changing nothing.
+
+        It reads nothing but these numbers, so it holds whoever sent the move: the sim drops a move it
+        refuses before authenticating it (docs/fleet.md "Bounded cost per message")."""
         if not 0 <= uav_id < self.n_uavs:
             return UNKNOWN_UAV
         if not 0 <= action < self.n_actions:
@@ -106,9 +118,6 @@ class Lockstep:
             return DUPLICATE
         if policy_version < self.min_version:
             return OLD_PARAMETERS
-        self._received[uav_id] = True
-        self._actions[uav_id] = action
-        self._versions[uav_id] = policy_version
         return None
 
     @property

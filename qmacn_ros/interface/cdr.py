@@ -16,6 +16,7 @@ aligned to its size (8 at most) counted from the byte after the header; a string
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -226,11 +227,45 @@ def header_episode_step(data: bytes | memoryview) -> tuple[int, int]:
     few bytes, no decoding) to tell the sim how far it has written (docs/recording.md "Lossless
     recording"). Raises ValueError (:class:`CdrError`) when the bytes are too short or not CDR.
     """
-    r = _Reader(data, _endian(data))
-    try:
-        _walk(r, (HEADER,), Limits({}, string=len(data)), "")
-        r.skip(4, 2)
-    except CdrError as exc:
-        raise CdrError(exc.reason, "message too short for a header, episode and step") from None
-    episode, step = struct.unpack_from(r.endian + "II", data, HEADER_BYTES + r.pos - 8)
+    episode, step = after_header(data, ("u32", "u32"))
     return int(episode), int(step)
+
+
+_FORMATS = {"bool": "?", "u8": "B", "i16": "h", "u32": "I", "i32": "i", "f32": "f", "u64": "Q", "f64": "d"}
+FRAME_ID_AT = 8  # the header's frame_id length, after its stamp (sec, nanosec), from the first field
+
+
+@functools.lru_cache(maxsize=64)
+def _fields_after(kinds: tuple[str, ...], endian: str, start: int) -> tuple[struct.Struct, int]:
+    """One ``struct`` for ``kinds`` from field position ``start`` (alignment padding as ``x``), and the
+    position after them."""
+    fmt, pos = endian, start
+    for kind in kinds:
+        size = PRIMITIVES[kind]
+        aligned = _align(pos, size)
+        fmt += "x" * (aligned - pos) + _FORMATS[kind]
+        pos = aligned + size
+    return struct.Struct(fmt), pos
+
+
+def after_header(data: bytes | memoryview, kinds: tuple[str, ...]) -> tuple[int | float | bool, ...]:
+    """The values of the primitives ``kinds`` (names of :data:`PRIMITIVES`) that follow a message's Header.
+
+    A bounded peek: the header's frame_id length, then one ``struct`` read, whatever the message's length
+    (the sim reads a move's episode, step, UAV, action and version so, before any other check:
+    docs/fleet.md "Bounded cost per message"). Raises ValueError (:class:`CdrError`) when the bytes are
+    too short or not CDR.
+    """
+    endian = _endian(data)
+    end = len(data) - HEADER_BYTES
+    if end < FRAME_ID_AT + 4:
+        raise CdrError(CDR_MALFORMED, "message too short for a header")
+    length = struct.unpack_from(endian + "I", data, HEADER_BYTES + FRAME_ID_AT)[0]  # with its NUL
+    start = FRAME_ID_AT + 4 + length
+    if length == 0 or start > end:
+        raise CdrError(CDR_MALFORMED, f"a header frame_id of {length} bytes in a message of {len(data)}")
+    # the padding depends on the position modulo 8 only: one Struct per (kinds, endian, start % 8)
+    fields, stop = _fields_after(kinds, endian, start % 8)
+    if start - start % 8 + stop > end:
+        raise CdrError(CDR_MALFORMED, f"message too short for a header and {', '.join(kinds)}")
+    return fields.unpack_from(data, HEADER_BYTES + start)

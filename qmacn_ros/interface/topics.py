@@ -31,9 +31,10 @@ The reasons for each QoS (docs/fleet.md):
   --clock`` makes ``/clock`` from the bag's timestamps; the poses are in ``UavState``).
 
 A subscriber may keep a deeper history than the writer (:meth:`Qos.reader`; the depth is the reader's
-own, it changes no match): a reader of authenticated messages keeps ``READER_DEPTH`` samples, so that a
-burst of messages from a participant without the fleet's keys (rejected once read) cannot push genuine
-ones out of it before they are read (docs/fleet.md "Authentication"); the recorder keeps
+own, it changes no match): a reader of authenticated messages keeps its row's ``reader_depth``
+(``READER_DEPTH`` samples; the sim's move readers ``MOVE_READER_DEPTH``), so that a burst of messages from
+a participant without the fleet's keys (rejected once read) cannot push genuine ones out of it before they
+are read (docs/fleet.md "Authentication", "Bounded cost per message"); the recorder keeps
 ``RECORDER_DEPTH``, so that a recorder busy for a moment does not overwrite what it received.
 """
 
@@ -58,6 +59,10 @@ UAV_STATES_STEPS = 52  # ... and at least this many steps of every UAV (50 + 2),
 N_UAVS_DEPTH = None  # a depth of one sample per UAV (the latest packet of every actor)
 # Reader history depths (Qos.reader).
 READER_DEPTH = 256  # a subscriber of authenticated messages (the agents, the learner, the sim)
+# the sim's move readers: a keyless flood of 20 000 junk moves/s fills 256 samples in 13 ms, less than a
+# loaded machine may leave the sim unscheduled; 4096 hold 0.2 s of it (docs/fleet.md "Bounded cost per
+# message")
+MOVE_READER_DEPTH = 4096
 RECORDER_DEPTH = 1000  # the recorder
 VIEW_DEPTH = 10  # the standard views (RViz reads depth 5)
 
@@ -96,6 +101,7 @@ class Topic:
     recorded: bool  # the recorder subscribes it at start (the others only when discovered)
     view: bool = False  # a standard-message view: the recorder records it only if its ``topics`` names it
     steps: int = 0  # a topic of one message per UAV and step: the depth holds at least this many steps
+    reader_depth: int = READER_DEPTH  # what a reader of it keeps (Qos.reader)
 
     @property
     def per_uav(self) -> bool:
@@ -136,7 +142,8 @@ UAV_STATES = dataclasses.replace(_row("uav_states", "qmacn_msgs/msg/UavState", U
                                  steps=UAV_STATES_STEPS)
 USERS = _row("users", "qmacn_msgs/msg/UserStates", STEP_DEPTH)
 OBSERVATION = _row("uav_{m}/observation", "qmacn_msgs/msg/Observation", STEP_DEPTH)
-MOVE = _row("uav_{m}/move", "qmacn_msgs/msg/Move", STEP_DEPTH, transient_local=True)
+MOVE = dataclasses.replace(_row("uav_{m}/move", "qmacn_msgs/msg/Move", STEP_DEPTH, transient_local=True),
+                           reader_depth=MOVE_READER_DEPTH)
 EXPERIENCE = _row("experience", "qmacn_msgs/msg/Experience", 1000)
 ACTOR_PARAMETERS = _row("actor_parameters", "qmacn_msgs/msg/ActorParameters", N_UAVS_DEPTH,
                         transient_local=True)

@@ -4,8 +4,9 @@ It holds none of the fleet's keys and does what anyone on the domain can (docs/f
 
 * ``flood --uav M --rate R``: junk moves on ``uav_<M>/move`` at R messages/s (``unlimited``: as fast as
   it can publish). Each claims the step the sim last opened for UAV M, with that observation's run/boot
-  stamp and a random tag, so the sim must compute an HMAC before it can reject it (the costliest junk a
-  keyless sender can make).
+  stamp and a random tag, so the sim must compute an HMAC to reject one that arrives while UAV M's move
+  of that step is missing (the costliest junk a keyless sender can make); later ones it refuses by
+  their key (docs/fleet.md "Bounded cost per message").
 * ``forge-metrics``: for the first genuine ``EpisodeMetrics`` it sees, ``--count`` forged copies of it
   with NaN rewards and no signature (what made a run's analysis fail before #26 item 2).
 * ``replay [--uavs M] [--delay S] [--from-bag BAG]``: every genuine message it captures on the fleet's

@@ -146,7 +146,7 @@ class FleetNode(Node):
         of authenticated messages (:meth:`qmacn_ros.interface.topics.Qos.reader`)."""
         offered = row.qos(n_uavs)
         return self.create_subscription(message_class(row.msgtype), row.name(uav_id), callback,
-                                        qos.profile(offered.reader() if reader else offered))
+                                        qos.profile(offered.reader(row.reader_depth) if reader else offered))
 
     def parsed(self, what: str, parse: Callable[[], T]) -> T | None:
         """``parse()``, or None once the MalformedError it raised is dropped as ``what`` (counted, logged)."""

@@ -18,7 +18,10 @@ time (like ``ros2 bag record``).
   (:class:`qmacn_ros.bag.progress.StateProgress`; the sim's backpressure).
 * Each callback writes every message its subscription holds, not just one (:data:`DRAIN_MAX`): the
   executor takes one message per subscription per wait, which let the ``UavState`` topic (M messages a
-  step) fall behind the others by M - 1 messages a step (docs/recording.md "Lossless recording").
+  step) fall behind the others by M - 1 messages a step (docs/recording.md "Lossless recording"). The
+  move topics keep the sim's move readers' depth (``topics.MOVE_READER_DEPTH``), so that a keyless flood
+  of junk moves, which the recorder writes as it writes everything, does not push the genuine moves out
+  of its history before they are written (docs/fleet.md "Bounded cost per message").
 * ``append``: continue an existing bag in a new file (a restarted recorder, ``scripts/fleet.sh``).
 * Before it writes a message of a table topic that has limits (every recorded and discovered fleet topic
   but ``/diagnostics``; :mod:`qmacn_ros.fleet.recorded_limits`, sized by ``profile`` scaled to
@@ -37,7 +40,6 @@ import time
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from rclpy.exceptions import InvalidHandle
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt64MultiArray
 
@@ -53,7 +55,7 @@ from qmacn_ros.interface.profile import resolve_profile
 from qmacn_ros.interface.scale import load_scaled
 from qmacn_ros.interface.status import RecorderStatus, new_boot_id
 from qmacn_ros.interface.topics import RECORDER_DEPTH
-from qmacn_ros.nodes import diagnostics
+from qmacn_ros.nodes import admitted, diagnostics
 from qmacn_ros.nodes import qos as fleet_qos
 from qmacn_ros.nodes.clock import steady_timer
 from qmacn_ros.nodes.common import FleetNode, declare_settings, main_for, message_class
@@ -155,7 +157,8 @@ class RecorderNode(FleetNode):
         # stores that) and the recorder's own deep history
         for topic, (row, offered) in topics.fleet_topics(s.n_uavs, s.namespace, recorded_only=True).items():
             if self._wanted is None or topic in self._wanted:
-                self._subscribe(topic, row.msgtype, fleet_qos.profile(offered.reader(RECORDER_DEPTH)),
+                depth = max(RECORDER_DEPTH, row.reader_depth)  # the sim's move readers' depth, at least
+                self._subscribe(topic, row.msgtype, fleet_qos.profile(offered.reader(depth)),
                                 qos_profile(offered.reliability, offered.durability, offered.depth))
         self.progress.with_uav_states = self._uav_states_topic in self._recorded_subs
         self._discover()
@@ -183,18 +186,11 @@ class RecorderNode(FleetNode):
         )
 
     def _on_message(self, topic: str, data: bytes) -> None:
-        """Write this message, then what else the subscription holds (up to DRAIN_MAX)."""
+        """Write this message, then what else the subscription holds (up to DRAIN_MAX; nodes/admitted.py)."""
         self._write(topic, data)
         sub = self._recorded_subs.get(topic)
-        for _ in range(DRAIN_MAX if sub is not None else 0):
-            try:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            except InvalidHandle:  # destroyed while shutting down
-                return
-            if taken is None:
-                return
-            self._write(topic, taken[0])
+        if sub is not None:
+            admitted.drain(sub, lambda taken, _info: self._write(topic, taken), DRAIN_MAX)
 
     def _write(self, topic: str, data: bytes) -> None:
         if self.writer.closed:  # a callback still queued while the node shuts down

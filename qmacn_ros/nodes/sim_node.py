@@ -23,7 +23,8 @@ from qmacn_ros.fleet.freshness import STALE_STATUS, StatusOrder
 from qmacn_ros.fleet.settings import SimSettings
 from qmacn_ros.fleet.standard_views import StandardViews
 from qmacn_ros.interface import topics
-from qmacn_ros.interface.message_limits import Sizes
+from qmacn_ros.interface.cdr import after_header
+from qmacn_ros.interface.message_limits import MOVE_KEY, Sizes
 from qmacn_ros.interface.profile import load_config, resolve_profile
 from qmacn_ros.interface.sim_time import SimTime
 from qmacn_ros.interface.status import AgentStatus, LearnerStatus, RecorderStatus
@@ -55,8 +56,9 @@ class SimNode(FleetNode):
         # raw, within the profile's size limits and the senders' rates, before conversion (nodes/admitted.py)
         self.admission = admitted.admission(self, "sim")
         sizes = Sizes(n, self.env.obs_dim, self.env.state_dim, self.env.n_actions)
-        for m in range(n):
-            admitted.subscribe(self, self.admission, topics.MOVE, sizes, self._on_move, m)
+        for m in range(n):  # a move the lockstep would drop is dropped by its key, before its HMAC
+            admitted.subscribe(self, self.admission, topics.MOVE, sizes, self._on_move, m,
+                               screen=self._refused_move)
             admitted.subscribe(self, self.admission, topics.AGENT_STATUS, sizes,
                                partial(self._on_status, AgentStatus, m), m)
         admitted.subscribe(self, self.admission, topics.LEARNER_STATUS, sizes,
@@ -117,6 +119,16 @@ class SimNode(FleetNode):
                 self.drop(reason, f"move of UAV {mv.uav_id} for ({mv.episode}, {mv.step})")
             return effects
         self._guard(offer)
+
+    def _refused_move(self, data: bytes | memoryview) -> str | None:
+        """Why the lockstep would drop this raw move now, whoever sent it (read from its key: episode, step,
+        UAV, action, version); None: check it whole, authenticate it, offer it (docs/fleet.md "Bounded
+        cost per message")."""
+        try:
+            episode, step, uav_id, action, version = after_header(data, MOVE_KEY)
+        except ValueError:
+            return None  # the admission's check says why
+        return self.loop.lockstep.check(uav_id, episode, step, action, version)
 
     def _on_status(self, kind: type, uav_id: int, msg: UInt64MultiArray) -> None:
         data = self.auth.accept_status(kind.__name__, msg.data, uav_id)  # agents' and learner's are signed
