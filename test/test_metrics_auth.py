@@ -116,6 +116,21 @@ def test_a_forged_episode_metrics_is_ignored_and_reported_with_keys(tmp_path, ke
     assert [int(r["episode"]) for r in rows] == [0, 0, 1, 2]
 
 
+def test_a_replayed_genuine_episode_metrics_is_left_out_with_keys(tmp_path, keys):
+    run = [r for r in _signed_run(keys) if not (r.topic == TOPIC_METRICS and np.isnan(r.msg.total_reward))]
+    metrics = [r for r in run if r.topic == TOPIC_METRICS]
+    first, last = metrics[0], metrics[-1]
+    replayed = [*run, Recorded(TOPIC_METRICS, last.timestamp_ns + 1, first.msg)]  # episode 0's, unchanged
+    write_run(tmp_path / "bag", replayed)
+    assert analyze_main([str(tmp_path / "bag"), "--out", str(tmp_path / "out"), "--keys", str(keys)]) == 0
+    rows = list(csv.DictReader((tmp_path / "out" / "episodes.csv").open()))
+    assert [int(r["episode"]) for r in rows] == [0, 1, 2]
+    assert all(r["matches_live"] == "yes" for r in rows)
+    report = (tmp_path / "out" / "report.txt").read_text()
+    assert "untrusted EpisodeMetrics ignored: 1" in report
+    assert "EpisodeMetrics of episode 0" in report and "replayed (a copy of one already taken)" in report
+
+
 def test_keys_of_another_run_trust_no_metrics(tmp_path, keys):
     write_run(tmp_path / "bag", _signed_run(keys))
     new_run(keys)
