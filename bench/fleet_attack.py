@@ -20,8 +20,9 @@ e.g. ``git archive HEAD qmacn_ros config | tar -x -C DIR`` to measure a commit, 
 edit) first on ``PYTHONPATH``; ``--before DIR`` runs every row again with another tree, interleaved, as rows
 marked ``(before)``. Rows are repeated ``--repeat`` times, interleaved; medians reported.
 Prints a table, writes bench/results/fleet_attack.json.
+``--executor`` runs the sim on the other executor (default: config/fleet.yaml's, the EventsExecutor).
 Usage: python bench/fleet_attack.py [--episodes 2] [--steps 60] [--repeat 1] [--row-timeout 120]
-       [--floods clean,5000,20000,unlimited] [--code DIR] [--before DIR] [--work DIR]
+       [--floods clean,5000,20000,unlimited] [--code DIR] [--before DIR] [--executor KIND] [--work DIR]
 (after ``source scripts/env.sh``)
 """
 
@@ -79,7 +80,7 @@ def _bag_complete(bag: Path, keys: Path, out: Path) -> bool:
 
 
 def run_row(flood: str, code: Path, domain: int, tmp: Path, episodes: int, steps: int, nice: int,
-            row_timeout_s: float) -> dict:
+            row_timeout_s: float, executor: str = "") -> dict:
     """One fleet run (sim, 4 agents, recorder) under ``flood`` ('clean' or a rate for the attacker); a sim
     without a result after ``row_timeout_s`` is stopped and reported ``stalled``."""
     from qmacn_ros.fleet.key_files import make_keys, new_run
@@ -105,7 +106,8 @@ def run_row(flood: str, code: Path, domain: int, tmp: Path, episodes: int, steps
     sim = _spawn([*_node("sim"), *params, "-p", "training_episodes:=0",
                   "-p", f"inference_episodes:={episodes}", "-p", f"max_steps_per_episode:={steps}",
                   "-p", f"summary_path:={summary}", "-p", "wait_for_recorder:=true",
-                  "-p", "wait_for_learner:=false"], env, sim_log)
+                  "-p", "wait_for_learner:=false",
+                  *(["-p", f"executor:={executor}"] if executor else [])], env, sim_log)
     stalled = False
     try:
         sim.wait(timeout=row_timeout_s)
@@ -203,6 +205,7 @@ def report(runs: dict, rows: list, args: argparse.Namespace, trees: dict, load_s
     """Write bench/results/fleet_attack.json from the rows run so far; ``final``: print the table too."""
     result = {"n_agents": N_AGENTS, "episodes": args.episodes, "steps_per_episode": args.steps,
               "repeat": args.repeat, "attacker_nice": args.nice, "row_timeout_s": args.row_timeout,
+              "sim_executor": args.executor or "config/fleet.yaml's",
               "code": str(trees[""]), "code_label": args.label,
               "before": str(trees.get(BEFORE)) if args.before else None, "before_label": args.before_label,
               "complete": final, "load_average_start_end": [load_start, os.getloadavg()], "rows": []}
@@ -246,6 +249,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="another source tree: every row again with it, interleaved")
     parser.add_argument("--label", default="", help="what --code is (e.g. its commit), kept in the JSON")
     parser.add_argument("--before-label", default="", help="what --before is, kept in the JSON")
+    parser.add_argument("--executor", choices=("events", "single_threaded"), default=None,
+                        help="the sim's executor (default: config/fleet.yaml's)")
     parser.add_argument("--work", type=Path, default=None,
                         help="keep every row's logs and bag here (default: a temporary folder)")
     args = parser.parse_args(argv)
@@ -274,7 +279,8 @@ def main(argv: list[str] | None = None) -> int:
             for i, (flood, mark) in enumerate(rows):
                 try:
                     runs[(flood, mark)].append(run_row(flood, trees[mark], base + i, work, args.episodes,
-                                                       args.steps, args.nice, args.row_timeout))
+                                                       args.steps, args.nice, args.row_timeout,
+                                                       args.executor or ""))
                 except RuntimeError as exc:
                     print(f"{flood}{mark} repeat {rep}: failed: {str(exc)[-600:]}", file=sys.stderr)
                 report(runs, rows, args, trees, load_start, final=False)  # a kill keeps what is done
