@@ -125,6 +125,55 @@ def _move_writer(path, clock, **config):
     return writer, write
 
 
+def _moves(n: int) -> list[bytes]:
+    store = fleet_typestore()
+    t = store.types
+    return [store.serialize_cdr(t["qmacn_msgs/msg/Move"](
+        t["std_msgs/msg/Header"](t["builtin_interfaces/msg/Time"](0, i), "map"), 0, i, 0, i % 5, 0,
+        np.zeros(0, dtype=np.float32), False, np.zeros(0, dtype=np.uint8)), "qmacn_msgs/msg/Move")
+        for i in range(n)]
+
+
+@pytest.mark.parametrize("config", [BagWriterConfig(),
+                                    BagWriterConfig(max_file_bytes=30000, flush_bytes=2048,
+                                                    compression="none")])
+def test_a_batch_is_written_in_order_with_distinct_stamps(tmp_path, config):
+    moves = _moves(300)
+    users = next(r.cdr() for r in synthetic_run(n_episodes=1, steps=1) if r.topic == "/fleet/users")
+    writer = BagWriter(tmp_path / "bag", config)
+    writer.add_topic("/fleet/uav_0/move", "qmacn_msgs/Move", [qos_profile()])
+    writer.add_topic("/fleet/users", "qmacn_msgs/UserStates", [qos_profile()])
+    writer.write_batch("/fleet/uav_0/move", 5000, moves[:200])
+    writer.write_batch("/fleet/uav_0/move", 9000, [])
+    writer.write("/fleet/users", 6000, users)
+    writer.write_batch("/fleet/uav_0/move", 7000, moves[200:])
+    assert writer.written == 301
+    writer.close()
+    contents = read_bag(tmp_path / "bag")
+    assert contents.method == "rosbags" and contents.complete
+    got = [(m.topic, m.timestamp_ns, m.data) for m in contents.messages]
+    assert got == sorted([("/fleet/uav_0/move", 5000 + i, moves[i]) for i in range(200)]
+                         + [("/fleet/users", 6000, users)]
+                         + [("/fleet/uav_0/move", 7000 + i, moves[200 + i]) for i in range(100)],
+                         key=lambda m: m[1])
+    files = sorted((tmp_path / "bag").glob("*.mcap"))
+    assert (len(files) > 1) == bool(config.max_file_bytes)
+    assert all(f.stat().st_size <= config.max_file_bytes for f in files if config.max_file_bytes)
+    sequences = []
+    for file in files:  # the reference reader: CRCs, statistics, each channel's sequence numbers
+        with file.open("rb") as fh:
+            reader = make_reader(fh)
+            stats = reader.get_summary().statistics
+            messages = list(reader.iter_messages())
+        assert stats.message_count == len(messages)
+        assert stats.message_start_time == min(m.log_time for _, _, m in messages)
+        assert stats.message_end_time == max(m.log_time for _, _, m in messages)
+        sequences += [m.sequence for _, ch, m in messages if ch.topic == "/fleet/uav_0/move"]
+        list(StreamReader(io.BytesIO(file.read_bytes()), validate_crcs=True).records)
+    if not config.max_file_bytes:
+        assert sequences == list(range(300))
+
+
 def test_flush_interval_bounds_what_reaches_the_file(tmp_path):
     now = [0.0]
     writer, write = _move_writer(tmp_path / "bag", lambda: now[0], flush_interval_s=1.0)

@@ -93,6 +93,19 @@ def test_drain_stops_at_a_destroyed_subscription():
     assert got == [b"a", b"b"]
 
 
+def test_take_appends_what_the_subscription_holds_in_order_under_one_hold():
+    handle = FakeHandle([bytes([i]) for i in range(10)])
+    assert admitted.take(fake_sub(handle), 4, [b"first"]) == [b"first", *[bytes([i]) for i in range(4)]]
+    assert len(handle.messages) == 6 and not handle.held  # bounded; the handle released
+    assert admitted.take(fake_sub(handle), 10, []) == [bytes([i]) for i in range(4, 10)]
+    assert admitted.take(fake_sub(handle), 10, [b"x"]) == [b"x"]  # empty
+
+
+def test_take_keeps_what_it_has_at_a_destroyed_subscription():
+    handle = FakeHandle([b"a"], destroyed_after=0)
+    assert admitted.take(fake_sub(handle), 10, [b"given"]) == [b"given"]
+
+
 # ---------------------------------------------------------------------------- the cheap rejection order
 
 def test_after_header_reads_a_moves_key_at_every_alignment():

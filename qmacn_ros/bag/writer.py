@@ -277,6 +277,26 @@ class BagWriter:
         self.written += 1
         self.tick()
 
+    def write_batch(self, topic: str, timestamp_ns: int, messages: Sequence[bytes]) -> None:
+        """Append serialized messages of ``topic`` received together, in order, the i-th stamped
+        ``timestamp_ns + i`` (one clock read for a batch; the stamps stay distinct and ordered): as many
+        :meth:`write` calls, with the checks and the flush check done once for the batch, message by
+        message only where the bag is split."""
+        self._check_open()
+        if topic not in self._topics:
+            raise KeyError(f"topic {topic} was not registered with add_topic")
+        if timestamp_ns < 0:
+            raise ValueError(f"timestamp must be >= 0 ns, got {timestamp_ns}")
+        if self.config.max_file_bytes or self.config.max_file_duration_s:
+            for i, data in enumerate(messages):
+                self.write(topic, timestamp_ns + i, data)
+            return
+        assert self._file is not None
+        self._file.write_messages(self._channels[topic], int(timestamp_ns), messages)
+        self._counts[topic] += len(messages)
+        self.written += len(messages)
+        self.tick()
+
     def _must_split(self, topic: str, timestamp_ns: int, size: int) -> bool:
         file = self._file
         assert file is not None

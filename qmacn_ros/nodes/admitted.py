@@ -14,7 +14,8 @@ Each callback takes every message its subscription holds, not just the one the e
 (:func:`drain`, at most :data:`DRAIN_MAX` more): one pass of rclpy's executor costs ~0.2-0.3 ms, the
 checks that reject junk a few µs, so a node that took one message per pass fell behind a keyless flood
 and lost genuine messages out of the flooded topic's history (docs/fleet.md "Bounded cost per
-message"). The recorder drains its subscriptions with the same helper.
+message"). The recorder takes what its subscriptions hold in batches (:func:`take`) and writes each batch
+at once.
 """
 
 from __future__ import annotations
@@ -56,6 +57,23 @@ def drain(sub: Any, handle: Callable[[Any, Mapping[str, Any]], None], limit: int
             return n
         handle(*taken)
     return limit
+
+
+def take(sub: Any, limit: int, into: list[Any]) -> list[Any]:
+    """Append to ``into`` the messages ``sub`` holds (as :func:`drain` takes them, without their message
+    info), up to ``limit``, all taken under one hold of its handle; ``into``. Stops early when the
+    subscription is empty or destroyed (what was taken before stays in ``into``)."""
+    try:
+        with sub.handle:
+            take_message, msg_type, raw = sub.handle.take_message, sub.msg_type, sub.raw
+            for _ in range(limit):
+                taken = take_message(msg_type, raw)
+                if taken is None:
+                    break
+                into.append(taken[0])
+    except InvalidHandle:
+        pass
+    return into
 
 
 def admission(node: FleetNode, section: str) -> Admission:

@@ -18,7 +18,10 @@ time (like ``ros2 bag record``).
   (:class:`qmacn_ros.bag.progress.StateProgress`; the sim's backpressure).
 * Each callback writes every message its subscription holds, not just one (:data:`DRAIN_MAX`): the
   executor takes one message per subscription per wait, which let the ``UavState`` topic (M messages a
-  step) fall behind the others by M - 1 messages a step (docs/recording.md "Lossless recording"). The
+  step) fall behind the others by M - 1 messages a step (docs/recording.md "Lossless recording"). What
+  one callback takes is checked and written as a batch with one clock read: its i-th message is stamped
+  the receive time + i ns, so stamps stay distinct and in arrival order (a flood costs no clock read and
+  no flush check per message; docs/fleet.md "Attacks on a running fleet"). The
   move topics keep the sim's move readers' depth (``topics.MOVE_READER_DEPTH``), so that a keyless flood
   of junk moves, which the recorder writes as it writes everything, does not push the genuine moves out
   of its history before they are written (docs/fleet.md "Bounded cost per message").
@@ -37,6 +40,7 @@ it leaves a bag readable up to its last flush (``flush_interval_s``; see docs/re
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -186,42 +190,48 @@ class RecorderNode(FleetNode):
         )
 
     def _on_message(self, topic: str, data: bytes) -> None:
-        """Write this message, then what else the subscription holds (up to DRAIN_MAX; nodes/admitted.py)."""
-        self._write(topic, data)
+        """Write this message and what else the subscription holds (up to DRAIN_MAX) as one batch."""
         sub = self._recorded_subs.get(topic)
-        if sub is not None:
-            admitted.drain(sub, lambda taken, _info: self._write(topic, taken), DRAIN_MAX)
+        self._write(topic, admitted.take(sub, DRAIN_MAX, [data]) if sub is not None else [data])
 
-    def _write(self, topic: str, data: bytes) -> None:
+    def _write(self, topic: str, batch: list[bytes]) -> None:
+        """Write the admitted messages of ``batch`` (one topic, in arrival order) with one receive-time
+        clock read: the i-th written is stamped that time + i ns (bag/writer.py ``write_batch``)."""
         if self.writer.closed:  # a callback still queued while the node shuts down
             return
         limit = self.limits.get(topic)
-        if limit is not None and not self.admission.admits(topic, data, limit):
-            return  # oversized or malformed: counted and logged, not written
+        if limit is not None:  # oversized or malformed ones are counted and logged, not written
+            admits = self.admission.admits
+            batch = [data for data in batch if admits(topic, data, limit)]
+            if not batch:
+                return
         try:
-            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+            self.writer.write_batch(topic, self.get_clock().now().nanoseconds, batch)
         except OSError as exc:  # disk full, bag removed...: keep running, say so once per topic
             if self.write_errors.get(topic, 0) == 0:
                 self.get_logger().error(f"cannot write {topic} to the bag: {exc}")
-            self.write_errors[topic] = self.write_errors.get(topic, 0) + 1
+            self.write_errors[topic] = self.write_errors.get(topic, 0) + len(batch)
             return
-        self.counts[topic] += 1
-        if topic not in (self._users_topic, self._uav_states_topic):
-            return
-        try:
-            episode, step = header_episode_step(data)
-        except ValueError:
-            return
+        self.counts[topic] += len(batch)
         if topic == self._users_topic:
-            self.progress.users(episode, step)
-        else:
-            self.progress.uav_state(episode, step)
-        written = self.progress.written()
-        if written is not None and written != self._last_step:
-            self._last_step = written
-            self._unreported += 1
-            if self._unreported >= STATUS_EVERY:
-                self._publish_status()
+            self._progress(batch, self.progress.users)
+        elif topic == self._uav_states_topic:
+            self._progress(batch, self.progress.uav_state)
+
+    def _progress(self, batch: list[bytes], written: Callable[[int, int], None]) -> None:
+        """Count each state message of ``batch`` as written; report every STATUS_EVERY new states."""
+        for data in batch:
+            try:
+                episode, step = header_episode_step(data)
+            except ValueError:
+                continue
+            written(episode, step)
+            last = self.progress.written()
+            if last is not None and last != self._last_step:
+                self._last_step = last
+                self._unreported += 1
+                if self._unreported >= STATUS_EVERY:
+                    self._publish_status()
 
     def _publish_status(self) -> None:
         """Flush, then report: the progress the sim sees is on disk (a killed recorder loses at most the
