@@ -3,10 +3,10 @@
 A node that subscribes a topic anyone on the domain can publish to takes the message raw (the CDR bytes
 the publisher sent) and checks it here before rclpy converts it (docs/fleet.md "Bounded cost per
 message"): :func:`check` walks a message's :data:`Layout` reading only the lengths of its strings and
-sequences, so its cost is one step per field (and per element of a string sequence, whose count is
-checked first), never per byte or per number. A message longer than its layout allows at the limits, or
-with a sequence longer than its limit, or truncated, or not CDR, raises :class:`CdrError` with the
-reason the node counts.
+sequences, so its cost is one step per string or sequence and one per run of fixed-size fields (and
+per element of a string sequence, whose count is checked first), never per byte or per number. A
+message longer than its layout allows at the limits, or with a sequence longer than its limit, or
+truncated, or not CDR, raises :class:`CdrError` with the reason the node counts.
 
 The layouts follow the CDR (XCDR1) that Fast DDS writes for rclpy: a 4-byte encapsulation header
 (``00 01`` little endian, ``00 00`` big endian, two option bytes), then the fields, each primitive
@@ -131,67 +131,6 @@ def _max_fields(layout: Layout, limits: Limits, prefix: str) -> int:
     return total
 
 
-class _Reader:
-    """Walks the bytes after the encapsulation header; every read is checked against the end."""
-
-    def __init__(self, data: bytes | memoryview, endian: str) -> None:
-        self.data, self.endian, self.pos, self.end = data, endian, 0, len(data) - HEADER_BYTES
-
-    def skip(self, size: int, count: int = 1) -> None:
-        start = _align(self.pos, size) if count else self.pos
-        if start + size * count > self.end:
-            raise CdrError(CDR_MALFORMED, f"truncated at byte {HEADER_BYTES + start}")
-        self.pos = start + size * count
-
-    def u32(self) -> int:
-        self.skip(4)
-        return struct.unpack_from(self.endian + "I", self.data, HEADER_BYTES + self.pos - 4)[0]
-
-    def string(self, name: str, limit: int) -> None:
-        length = self.u32()  # with its NUL
-        if length == 0 or length - 1 > limit:
-            raise CdrError(SHAPE_LIMIT if length else CDR_MALFORMED,
-                           f"{name}: a string of {length} bytes (at most {limit} characters)")
-        self.skip(1, length)
-        if self.data[HEADER_BYTES + self.pos - 1] != 0:
-            raise CdrError(CDR_MALFORMED, f"{name}: a string without its NUL")
-
-    def count(self, name: str, limit: int) -> int:
-        n = self.u32()
-        if n > limit:
-            raise CdrError(SHAPE_LIMIT, f"{name}: {n} elements (at most {limit})")
-        return n
-
-
-def _walk(r: _Reader, layout: Layout, limits: Limits, prefix: str) -> None:
-    for f in layout:
-        name = prefix + f.name
-        if f.appended and r.end - _align(r.pos, 4) < 4:  # ends before it: the older definition's bytes
-            return
-        if f.kind in PRIMITIVES:
-            r.skip(PRIMITIVES[f.kind])
-        elif f.kind == "string":
-            r.string(name, limits.count(name, True))
-        elif f.kind == "seq":
-            r.skip(PRIMITIVES[f.element], r.count(name, limits.count(name, False)))
-        elif f.kind == "strings":
-            for _ in range(r.count(name, limits.count(name, False))):
-                r.string(name, limits.string)
-        elif f.kind == "struct":
-            flat = _flat(f.fields)
-            if flat is not None:
-                r.skip(flat[0], flat[1])
-            else:
-                _walk(r, f.fields, limits, name + ".")
-        else:  # structs
-            n, flat = r.count(name, limits.count(name, False)), _flat(f.fields)
-            if flat is not None:  # one step for all of them (a sequence of points, of colours)
-                r.skip(flat[0], n * flat[1])
-            else:
-                for _ in range(n):
-                    _walk(r, f.fields, limits, name + ".")
-
-
 def _flat(fields: tuple[Field, ...]) -> tuple[int, int] | None:
     """``(size, count)`` when ``fields`` are ``count`` primitives of one size (a Point: three f64), whose
     CDR is that of ``count`` numbers of ``size`` bytes; else None."""
@@ -208,15 +147,167 @@ def _endian(data: bytes | memoryview) -> str:
 def check(data: bytes | memoryview, layout: Layout, limits: Limits, limit_bytes: int | None = None) -> None:
     """Raise :class:`CdrError` unless ``data`` is one whole message of ``layout`` within ``limits``.
 
-    ``limit_bytes`` (default :func:`max_bytes`) is checked first, on the length alone.
+    ``limit_bytes`` (default :func:`max_bytes`) is checked first, on the length alone. The walk follows
+    ``layout``'s plan (:func:`_plan`, made once per layout and limits): each run of fixed-size fields is
+    one step, whatever alignment it starts at.
     """
     limit_bytes = max_bytes(layout, limits) if limit_bytes is None else limit_bytes
     if len(data) > limit_bytes:
         raise CdrError(SIZE_LIMIT, f"{len(data)} bytes (at most {limit_bytes})")
-    reader = _Reader(data, _endian(data))
-    _walk(reader, layout, limits, "")
-    if reader.end - reader.pos > TRAILING_SLACK:
-        raise CdrError(CDR_MALFORMED, f"{reader.end - reader.pos} bytes after the last field")
+    u32 = _U32[_endian(data)]
+    end = len(data) - HEADER_BYTES
+    pos = _run(data, u32, 0, end, _plan_of(layout, limits))
+    if end - pos > TRAILING_SLACK:
+        raise CdrError(CDR_MALFORMED, f"{end - pos} bytes after the last field")
+
+
+_U32 = {"<": struct.Struct("<I"), ">": struct.Struct(">I")}
+# the steps of a plan: (_FIXED, deltas) a run of fixed-size fields, its length from each position modulo 8;
+# (_STRING, name, limit); (_SEQ, name, element size, count limit, elements per counted item);
+# (_STRINGS, name, count limit, string limit); (_STRUCTS, name, count limit, plan); (_STRUCT, plan) a
+# struct holding an appended field; (_APPENDED,) before an appended field
+_FIXED, _STRING, _SEQ, _STRINGS, _STRUCTS, _STRUCT, _APPENDED = range(7)
+_PLANS: dict[tuple[int, int], tuple[Layout, Limits, tuple]] = {}
+_MAX_PLANS = 256
+
+
+def _plan_of(layout: Layout, limits: Limits) -> tuple:
+    """``layout``'s plan for ``limits``, kept for these very objects (at most :data:`_MAX_PLANS`)."""
+    key = (id(layout), id(limits))
+    kept = _PLANS.get(key)
+    if kept is not None and kept[0] is layout and kept[1] is limits:
+        return kept[2]
+    if len(_PLANS) >= _MAX_PLANS:
+        _PLANS.clear()
+    plan = _plan(layout, limits, "")
+    _PLANS[key] = (layout, limits, plan)
+    return plan
+
+
+def _has_appended(fields: tuple[Field, ...]) -> bool:
+    return any(f.appended or _has_appended(f.fields) for f in fields)
+
+
+def _plan(layout: Layout, limits: Limits, prefix: str) -> tuple:
+    """The steps that check a message of ``layout``: what a field-by-field walk does, with a struct
+    without appended fields walked as its fields and consecutive fixed-size fields merged into one step."""
+    steps: list[tuple] = []
+    fixed: list[int] = []
+
+    def close_fixed() -> None:
+        if fixed:
+            steps.append((_FIXED, _fixed_deltas(tuple(fixed))))
+            fixed.clear()
+
+    def add(fields: tuple[Field, ...], prefix: str) -> None:
+        for f in fields:
+            name = prefix + f.name
+            if f.appended:
+                close_fixed()
+                steps.append((_APPENDED,))
+            if f.kind in PRIMITIVES:
+                fixed.append(PRIMITIVES[f.kind])
+            elif f.kind == "struct" and not _has_appended(f.fields):
+                add(f.fields, name + ".")  # a flat struct is its primitives, one after another
+            else:
+                close_fixed()
+                steps.append(_step(f, name, limits))
+
+    add(layout, prefix)
+    close_fixed()
+    return tuple(steps)
+
+
+def _step(f: Field, name: str, limits: Limits) -> tuple:
+    if f.kind == "string":
+        return (_STRING, name, limits.count(name, True))
+    if f.kind == "seq":
+        return (_SEQ, name, PRIMITIVES[f.element], limits.count(name, False), 1)
+    if f.kind == "strings":
+        return (_STRINGS, name, limits.count(name, False), limits.string)
+    if f.kind == "struct":  # holding an appended field
+        return (_STRUCT, _plan(f.fields, limits, name + "."))
+    flat = _flat(f.fields)  # structs
+    if flat is not None:  # one step for all of them (a sequence of points, of colours)
+        return (_SEQ, name, flat[0], limits.count(name, False), flat[1])
+    return (_STRUCTS, name, limits.count(name, False), _plan(f.fields, limits, name + "."))
+
+
+def _fixed_deltas(sizes: tuple[int, ...]) -> tuple[int, ...]:
+    """The bytes fields of ``sizes`` take (each aligned to its size) from each starting position modulo 8."""
+    deltas = []
+    for start in range(8):
+        pos = start
+        for size in sizes:
+            pos = _align(pos, size) + size
+        deltas.append(pos - start)
+    return tuple(deltas)
+
+
+def _run(data: bytes | memoryview, u32: struct.Struct, pos: int, end: int, plan: tuple) -> int:
+    """Check the fields of ``plan`` from ``pos`` (after the encapsulation header) up to ``end``; the
+    position after them."""
+    for step in plan:
+        kind = step[0]
+        if kind == _FIXED:
+            after = pos + step[1][pos & 7]
+            if after > end:
+                raise CdrError(CDR_MALFORMED, f"truncated at byte {HEADER_BYTES + pos}")
+            pos = after
+        elif kind == _STRING:
+            pos = _string_at(data, u32, pos, end, step[1], step[2])
+        elif kind == _SEQ:
+            _, name, size, limit, per = step
+            pos, n = _count_at(data, u32, pos, end, name, limit)
+            if n:
+                start = _align(pos, size)
+                pos = start + size * per * n
+                if pos > end:
+                    raise CdrError(CDR_MALFORMED, f"truncated at byte {HEADER_BYTES + start}")
+        elif kind == _STRINGS:
+            _, name, limit, string_limit = step
+            pos, n = _count_at(data, u32, pos, end, name, limit)
+            for _ in range(n):
+                pos = _string_at(data, u32, pos, end, name, string_limit)
+        elif kind == _STRUCTS:
+            _, name, limit, inner = step
+            pos, n = _count_at(data, u32, pos, end, name, limit)
+            for _ in range(n):
+                pos = _run(data, u32, pos, end, inner)
+        elif kind == _STRUCT:
+            pos = _run(data, u32, pos, end, step[1])
+        elif end - _align(pos, 4) < 4:  # _APPENDED: ends before it: the older definition's bytes
+            return pos
+    return pos
+
+
+def _u32_at(data: bytes | memoryview, u32: struct.Struct, pos: int, end: int) -> tuple[int, int]:
+    start = _align(pos, 4)
+    if start + 4 > end:
+        raise CdrError(CDR_MALFORMED, f"truncated at byte {HEADER_BYTES + start}")
+    return start + 4, u32.unpack_from(data, HEADER_BYTES + start)[0]
+
+
+def _string_at(data: bytes | memoryview, u32: struct.Struct, pos: int, end: int, name: str,
+               limit: int) -> int:
+    pos, length = _u32_at(data, u32, pos, end)  # with its NUL
+    if length == 0 or length - 1 > limit:
+        raise CdrError(SHAPE_LIMIT if length else CDR_MALFORMED,
+                       f"{name}: a string of {length} bytes (at most {limit} characters)")
+    if pos + length > end:
+        raise CdrError(CDR_MALFORMED, f"truncated at byte {HEADER_BYTES + pos}")
+    pos += length
+    if data[HEADER_BYTES + pos - 1] != 0:
+        raise CdrError(CDR_MALFORMED, f"{name}: a string without its NUL")
+    return pos
+
+
+def _count_at(data: bytes | memoryview, u32: struct.Struct, pos: int, end: int, name: str,
+              limit: int) -> tuple[int, int]:
+    pos, n = _u32_at(data, u32, pos, end)
+    if n > limit:
+        raise CdrError(SHAPE_LIMIT, f"{name}: {n} elements (at most {limit})")
+    return pos, n
 
 
 def header_episode_step(data: bytes | memoryview) -> tuple[int, int]:
