@@ -75,15 +75,20 @@ findings:
     table: prestated
     claim: quantum_as_good_as_mlp_critic
   - question: Does a learned critic beat a constant baseline (quantum actors)?
-    experiment: Experiment 7
-    source: all_10k
-    table: controls
-    claim: a learned critic over a constant baseline
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: learned_vs_constant_critic
   - question: Does QMACN beat CMARL at the paper's width 64?
-    experiment: Experiment 7
-    source: all_10k
-    table: controls
-    claim: QMACN over CMARL at width 64
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: qmacn_vs_cmarl_w64
+  - question: Does CMARL at the paper's width 64 beat CMARL at the matched width?
+    experiment: Experiment 12
+    source: main_20seeds
+    table: prestated
+    claim: cmarl_w64_vs_cmarl
   - question: Do 16 update rounds per episode lift QMACN over the paper's 1 (10 000 episodes)?
     experiment: Experiments 8 and 10
     source: schedule_10k

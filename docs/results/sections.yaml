@@ -74,3 +74,5 @@ sections:
     allow: ["55", "39", "104", "0.029"]
   - heading: "Experiment 12 "
     sources: [main_20seeds, all_10k/report.json, full_u4/report.json, schedule_10k, main_native_300/report.json]
+    # the number of runs packed after part 3 (7 benchmarks x 20 seeds; qmacn-results pack's log)
+    allow: ["140"]
