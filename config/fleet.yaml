@@ -43,6 +43,8 @@ sim:
     algo: qmacn                    # the learner's (fleet.sh --algo): the initial actor; a packet may switch it
     seed: 0                        # same seed as the learner: identical initial actors (version 0)
     torch_threads: 1
+    move_readers: 1                # readers the first move waits for: the sim (fleet.sh: 2 with the recorder)
+    move_readers_wait_s: 2.0       # the longest that wait (then logged and the move sent)
     diagnostics_period_s: 1.0      # /diagnostics every this many s of wall time
     diagnostics_latency_warn_ms: 250.0    # WARN when an answer (observation in, move out) took this long
     diagnostics_latency_error_ms: 1000.0  # ERROR when one took this long

@@ -293,7 +293,8 @@ for process in "${LAYOUT[@]:1}"; do  # agent_<m> (one UAV: its namespace, uav_id
     # the params file first: rclpy applies its /**/agent entries before the -p values only in that order
     HOSTED=(--uav-ids "$ids" --ros-args --params-file "$PARAMS")  # a node per UAV in /fleet/uav_<m> (nodes/container.py)
     [[ "$name" == agents_* ]] || HOSTED=(--ros-args --params-file "$PARAMS" -r "__ns:=/fleet/uav_$ids" -p "uav_id:=$ids")
-    start "$name" agent "${HOSTED[@]}" "${COMMON[@]}" -p "algo:=$ALGO" -p "shots:=$SHOTS"
+    start "$name" agent "${HOSTED[@]}" "${COMMON[@]}" -p "algo:=$ALGO" -p "shots:=$SHOTS" \
+        -p "move_readers:=$((1 + RECORD))"  # the sim and the recorder: a restarted agent's first move reaches both
 done
 SIM_ARGS=(--ros-args --params-file "$PARAMS" "${COMMON[@]}" -p "training_episodes:=$TRAINING"
           -p "inference_episodes:=$INFERENCE" -p "max_steps_per_episode:=$MAX_STEPS"

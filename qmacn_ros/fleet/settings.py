@@ -103,6 +103,11 @@ class AgentSettings(NetworkSettings):
     shots: int = bounded(0, ge=0, le=1_000_000, doc="estimate the quantum actor's expectations from this "
                                                     "many sampled bitstrings per decision, as a QPU does "
                                                     "(0: the profile's actor.shots, exact by default)")
+    move_readers: int = bounded(1, ge=1, le=64, doc="readers of this agent's moves its first move waits for "
+                                                    "(the sim; fleet.sh passes 2 when the recorder records):"
+                                                    " a restarted agent's first moves reach every reader")
+    move_readers_wait_s: float = bounded(2.0, ge=0.0, le=60.0, doc="the longest that first wait (then logged "
+                                                                   "and the move sent)")
     torch_threads: int = bounded(1, ge=1, doc="torch intra-op threads")
 
 

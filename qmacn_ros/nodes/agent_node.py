@@ -69,6 +69,7 @@ class AgentNode(FleetNode):
         self._move = Move()  # reused for every answer (convert.move_msg overwrites all its fields)
 
         self.move_pub = self.publisher(topics.MOVE, self.uav_id)
+        self._readers_awaited = False  # the first move waits for its readers (_await_move_readers)
         # raw, within the profile's and its actor's sizes and the senders' rates (nodes/admitted.py)
         self.admission = admitted.admission(self, "agent")
         sizes = Sizes(n_uavs, self.obs_dim, self.env_config.state_dim, N_ACTIONS, self.policy.layout)
@@ -120,6 +121,23 @@ class AgentNode(FleetNode):
         clock = self.get_clock()
         return observation.header.stamp if clock.ros_time_is_active else clock.now().to_msg()
 
+    def _await_move_readers(self) -> None:
+        """Before this boot's first move: wait (at most ``move_readers_wait_s``) until the move publisher
+        has matched ``move_readers`` readers. At the fleet's start the sim has already waited for them; a
+        restarted agent answers at once, and its first moves would otherwise reach the sim before the
+        recorder has discovered the new publisher (lost from the bag: a volatile topic keeps nothing for a
+        late reader)."""
+        if self._readers_awaited:
+            return
+        self._readers_awaited = True
+        want, deadline = self.settings.move_readers, time.monotonic() + self.settings.move_readers_wait_s
+        while self.move_pub.get_subscription_count() < want and time.monotonic() < deadline:
+            time.sleep(0.005)  # discovery runs in the middleware's threads
+        have = self.move_pub.get_subscription_count()
+        if have < want:
+            self.get_logger().warning(f"first move sent to {have} of the {want} move readers expected "
+                                      f"(waited {self.settings.move_readers_wait_s} s)")
+
     def _on_observation(self, msg: Observation) -> None:
         received = time.perf_counter()
         sim_boot = self.auth.accept_observation(msg)
@@ -140,6 +158,7 @@ class AgentNode(FleetNode):
         x = self.normalize(raw)
         epsilon = float(msg.epsilon) if msg.explore else 0.0
         choice = choose(self.actor, x, epsilon, self.rng, self.selection)
+        self._await_move_readers()
         self.move_pub.publish(self.auth.sign_move(convert.move_msg(
             self._stamp(msg), msg.episode, msg.step, self.uav_id, choice.action, self.version,
             choice.probabilities, choice.explored, reuse=self._move)))
