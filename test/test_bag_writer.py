@@ -137,7 +137,7 @@ def _moves(n: int) -> list[bytes]:
 @pytest.mark.parametrize("config", [BagWriterConfig(),
                                     BagWriterConfig(max_file_bytes=30000, flush_bytes=2048,
                                                     compression="none")])
-def test_a_batch_is_written_in_order_with_distinct_stamps(tmp_path, config):
+def test_a_batch_is_written_in_order_with_its_one_stamp(tmp_path, config):
     moves = _moves(300)
     users = next(r.cdr() for r in synthetic_run(n_episodes=1, steps=1) if r.topic == "/fleet/users")
     writer = BagWriter(tmp_path / "bag", config)
@@ -152,10 +152,9 @@ def test_a_batch_is_written_in_order_with_distinct_stamps(tmp_path, config):
     contents = read_bag(tmp_path / "bag")
     assert contents.method == "rosbags" and contents.complete
     got = [(m.topic, m.timestamp_ns, m.data) for m in contents.messages]
-    assert got == sorted([("/fleet/uav_0/move", 5000 + i, moves[i]) for i in range(200)]
-                         + [("/fleet/users", 6000, users)]
-                         + [("/fleet/uav_0/move", 7000 + i, moves[200 + i]) for i in range(100)],
-                         key=lambda m: m[1])
+    assert got == ([("/fleet/uav_0/move", 5000, moves[i]) for i in range(200)]  # in arrival order
+                   + [("/fleet/users", 6000, users)]
+                   + [("/fleet/uav_0/move", 7000, moves[200 + i]) for i in range(100)])
     files = sorted((tmp_path / "bag").glob("*.mcap"))
     assert (len(files) > 1) == bool(config.max_file_bytes)
     assert all(f.stat().st_size <= config.max_file_bytes for f in files if config.max_file_bytes)

@@ -142,8 +142,8 @@ class McapFile:
         self.message_count += 1
 
     def write_messages(self, channel_id: int, first_ns: int, messages: Sequence[bytes]) -> None:
-        """Buffer ``messages`` of one channel, in order, the i-th logged (and published) at
-        ``first_ns + i``: :meth:`write_message` with the bookkeeping done once for all."""
+        """Buffer ``messages`` of one channel, in order, each logged (and published) at ``first_ns`` (the
+        batch's receive time): :meth:`write_message` with the bookkeeping done once for all."""
         if channel_id not in self.channel_counts:
             raise KeyError(f"unknown channel id {channel_id}")
         if not messages:
@@ -151,15 +151,14 @@ class McapFile:
         add = self._writer.add_message
         sequence = self.channel_counts[channel_id]
         for i, data in enumerate(messages):
-            stamp = first_ns + i
-            add(channel_id, stamp, data, stamp, (sequence + i) & 0xFFFFFFFF)
+            add(channel_id, first_ns, data, first_ns, (sequence + i) & 0xFFFFFFFF)
         n = len(messages)
         size = n * _MESSAGE + sum(map(len, messages))
         self._pending += size
         self._pending_messages += size
         self._pending_index[channel_id] = self._pending_index.get(channel_id, 0) + n
         self.start_ns = min(self.start_ns, first_ns)
-        self.end_ns = max(self.end_ns, first_ns + n - 1)
+        self.end_ns = max(self.end_ns, first_ns)
         self.channel_counts[channel_id] += n
         self.message_count += n
 

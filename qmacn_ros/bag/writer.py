@@ -278,18 +278,19 @@ class BagWriter:
         self.tick()
 
     def write_batch(self, topic: str, timestamp_ns: int, messages: Sequence[bytes]) -> None:
-        """Append serialized messages of ``topic`` received together, in order, the i-th stamped
-        ``timestamp_ns + i`` (one clock read for a batch; the stamps stay distinct and ordered): as many
-        :meth:`write` calls, with the checks and the flush check done once for the batch, message by
-        message only where the bag is split."""
+        """Append serialized messages of ``topic`` received together, in order, each stamped
+        ``timestamp_ns`` (one clock read for a batch, as a clock read per message gives messages taken at
+        once; on simulated time every message of a step has its step's time anyway): as many :meth:`write`
+        calls, with the checks and the flush check done once for the batch, message by message only where
+        the bag is split. Readers keep the order of equal stamps (the file order)."""
         self._check_open()
         if topic not in self._topics:
             raise KeyError(f"topic {topic} was not registered with add_topic")
         if timestamp_ns < 0:
             raise ValueError(f"timestamp must be >= 0 ns, got {timestamp_ns}")
         if self.config.max_file_bytes or self.config.max_file_duration_s:
-            for i, data in enumerate(messages):
-                self.write(topic, timestamp_ns + i, data)
+            for data in messages:
+                self.write(topic, timestamp_ns, data)
             return
         assert self._file is not None
         self._file.write_messages(self._channels[topic], int(timestamp_ns), messages)

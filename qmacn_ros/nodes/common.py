@@ -14,6 +14,7 @@ import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.task import Future
 
@@ -204,6 +205,9 @@ def make_executor(kind: str, context: rclpy.Context | None = None) -> Executor:
     return EventsExecutor(context=context)
 
 
+RCLError = rclpy_implementation.RCLError  # what rclpy raises when a call meets a context shut down
+
+
 def spin_until_done(executor: Executor, *nodes: FleetNode) -> None:
     """Spin ``executor`` (holding ``nodes``) until one of them finishes or the context shuts down.
 
@@ -214,7 +218,12 @@ def spin_until_done(executor: Executor, *nodes: FleetNode) -> None:
     single-threaded one the same way, so that the context is re-checked at least every ``SPIN_POLL_S``.
     """
     while nodes[0].context.ok() and not any(node.done.done() for node in nodes):
-        executor.spin_once(timeout_sec=SPIN_POLL_S)
+        try:
+            executor.spin_once(timeout_sec=SPIN_POLL_S)
+        except RCLError:  # the context shut down (Ctrl-C, SIGTERM) between the check and the wait
+            if nodes[0].context.ok():
+                raise
+            return
 
 
 def exit_if_teardown_hangs(exit_code: Callable[[], int],

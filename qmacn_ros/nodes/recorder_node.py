@@ -19,9 +19,9 @@ time (like ``ros2 bag record``).
 * Each callback writes every message its subscription holds, not just one (:data:`DRAIN_MAX`): the
   executor takes one message per subscription per wait, which let the ``UavState`` topic (M messages a
   step) fall behind the others by M - 1 messages a step (docs/recording.md "Lossless recording"). What
-  one callback takes is checked and written as a batch with one clock read: its i-th message is stamped
-  the receive time + i ns, so stamps stay distinct and in arrival order (a flood costs no clock read and
-  no flush check per message; docs/fleet.md "Attacks on a running fleet"). The
+  one callback takes is checked and written as a batch with one clock read: each of its messages is
+  stamped that receive time, in arrival order (a flood costs no clock read and no flush check per
+  message; docs/fleet.md "Attacks on a running fleet"). The
   move topics keep the sim's move readers' depth (``topics.MOVE_READER_DEPTH``), so that a keyless flood
   of junk moves, which the recorder writes as it writes everything, does not push the genuine moves out
   of its history before they are written (docs/fleet.md "Bounded cost per message").
@@ -196,7 +196,7 @@ class RecorderNode(FleetNode):
 
     def _write(self, topic: str, batch: list[bytes]) -> None:
         """Write the admitted messages of ``batch`` (one topic, in arrival order) with one receive-time
-        clock read: the i-th written is stamped that time + i ns (bag/writer.py ``write_batch``)."""
+        clock read: each is stamped that time (bag/writer.py ``write_batch``; on sim time the step's)."""
         if self.writer.closed:  # a callback still queued while the node shuts down
             return
         limit = self.limits.get(topic)
@@ -298,11 +298,10 @@ class RecorderNode(FleetNode):
             self.writer.close()
             total = sum(self.counts.values())
             rejected = self.admission.counts()
+            refused = "".join(f", {n} {reason}" for reason, n in sorted(rejected.items()))
+            refused = f"; {sum(rejected.values())} rejected unread{refused}" if rejected else ""
             self.get_logger().info(
-                f"bag {self.writer.path} closed: {total} messages on {len(self.counts)} topics; "
-                f"{sum(rejected.values())} rejected unread"
-                + "".join(f", {n} {reason}" for reason, n in sorted(rejected.items()))
-            )
+                f"bag {self.writer.path} closed: {total} messages on {len(self.counts)} topics{refused}")
 
 
 def main(argv: list[str] | None = None) -> int:
